@@ -1,0 +1,87 @@
+"""Command-line interface: ``eha-analysis COMMAND [options]``.
+
+Each command lives in a module that provides ``add_commands(subparsers)``;
+the modules are listed in :data:`COMMAND_MODULES`. Commands return a process
+exit code. Errors derived from :class:`~eha_analysis.errors.EHAError` are
+printed as one line on stderr (``error: ...``) with exit code 2, never as a
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+
+import numpy as np
+
+from .errors import EHAError
+
+#: Modules that contribute subcommands (each has ``add_commands(subparsers)``).
+COMMAND_MODULES = [
+    "eha_analysis.commands",
+]
+
+
+def to_jsonable(obj):
+    """Convert numpy scalars/arrays and complex numbers ([re, im]) for ``json``."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (complex, np.complexfloating)):
+        return [float(obj.real), float(obj.imag)]
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    return obj
+
+
+def print_json(obj):
+    """Print one JSON object on stdout."""
+    print(json.dumps(to_jsonable(obj), indent=2, allow_nan=False))
+
+
+def add_params_option(parser):
+    """The common ``--params FILE`` option."""
+    parser.add_argument("--params", metavar="FILE", default=None,
+                        help="TOML file overriding the paper preset (tables [plant], [mismatch], "
+                             "[scenario.*], [simulation]; keys as printed by 'params --json')")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="eha-analysis",
+        description="Workbench for the underwater electro-hydrostatic actuator of Nie et al., "
+                    "Electronics 2022, 11, 1286: plant model, observers, controllers, linear "
+                    "analysis, theorem checks and reports. All quantities in SI units.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).add_commands(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except EHAError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

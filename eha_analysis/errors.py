@@ -1,0 +1,45 @@
+"""Exceptions with messages an engineer can act on.
+
+Every error the workbench raises on bad input or a failed run derives from
+:class:`EHAError`; the CLI turns it into one line on stderr and a non-zero
+exit code instead of a traceback.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class EHAError(Exception):
+    """Base class of all errors the CLI reports as one line."""
+
+
+class ParameterError(EHAError, ValueError):
+    """A parameter set or file is invalid; the message names field, value and what is allowed."""
+
+
+class SimulationDiverged(EHAError, RuntimeError):
+    """A simulation left the physically meaningful region or produced non-finite numbers.
+
+    Parameters
+    ----------
+    time : float
+        Simulation time [s] of the last valid state.
+    state : array_like
+        The last valid state, in the plant's state order.
+    names : sequence of str
+        Names of the state components (for the message).
+    reason : str
+        What went wrong.
+    where : str
+        Which run (controller name, study) diverged.
+    """
+
+    def __init__(self, time, state, names, reason, where="simulation"):
+        self.time = float(time)
+        self.state = np.asarray(state, dtype=float).copy()
+        self.names = tuple(names)
+        self.reason = reason
+        self.where = where
+        shown = ", ".join(f"{n}={v:.6g}" for n, v in zip(self.names, self.state))
+        super().__init__(f"{where} diverged at t = {self.time:.4f} s ({reason}); state: {shown}")

@@ -1,0 +1,284 @@
+r"""The model equations, written once (paper section 2.1, eqs. (1)-(6)).
+
+Everything that simulates, linearizes or compiles the EHA starts from the
+sympy expressions built here.
+
+Simulation plant (states ``x1, x2, P1, P2, xc``; inputs ``w, F, d1, d2``)
+---------------------------------------------------------------------------
+.. math::
+
+   m_L \ddot x_L &= (P_1 - P_{s0})A_1 - (P_2 - P_{s0})A_2 - B_m \dot x_L - F - \tilde d_1
+                   + F_{stop}                                           && (1)\\
+   \frac{V_1}{\beta_e}\dot P_1 &= -A_1 \dot x_L + Q_p + (1-s) Q_c + L_1
+                   + \frac{V_1}{\beta_e}\frac{\tilde d_2}{2A_1}          && (2)\\
+   \frac{V_2}{\beta_e}\dot P_2 &=  A_2 \dot x_L - Q_p + s\,Q_c + L_2
+                   - \frac{V_2}{\beta_e}\frac{\tilde d_2}{2A_2}          && (2)\\
+   Q_p &= D_p w - L_p, \quad Q_c = G_v\,(P_c - P_{low})                  && (3)\text{-}(4)\\
+   Q_c &= A_e \dot x_c - \frac{V_c}{\beta_e}\dot P_c,\quad
+   P_c = P_{s0} + \frac{K_x x_c}{A_e},\quad V_c = V_{c0} - A_e x_c     && (5)
+
+with :math:`V_1 = V_{01} + A_1 x_L`, :math:`V_2 = V_{02} - A_2 x_L`,
+leakages :math:`L_1 = -C_i(P_1-P_2) - Q_r - C_e(P_1-P_{s0})`,
+:math:`L_2 = C_i(P_1-P_2) + Q_r - C_e(P_2-P_{s0})`, :math:`L_p = C_p(P_1-P_2)`, where
+:math:`Q_r` is the flow of the cross-port relief valves (zero below ``dP_relief``).
+
+Conventions we chose where the paper is silent or inconsistent (NOTES.md):
+
+* ``x_c`` is the diaphragm displacement that *expels* oil, so ``Q_c`` is the
+  flow from the compensator into the circuit: positive when extending (the
+  rod side must be topped up by (A_1 - A_2) x_L'), negative when retracting.
+  With this sign the paper's eq. (5) is exact continuity and its gamma follows.
+* The compensator is massless: the static relation ``P_c A_e = P_s0 A_e +
+  K_x x_c`` of the paper holds at all times, so eq. (5) gives
+  ``x_c' = Q_c / (A_e - V_c K_x / (beta_e A_e))``.
+* The pressure-operated valve of Figure 2 ties the compensator to the
+  chamber of lower pressure (``s = 1``: rod side, when ``P_1 >= P_2``); with
+  ``valve_mode = 'direction'`` it follows the paper's eqs. (3)-(4) literally
+  (rod side when ``x_L' >= 0``). Its flow is laminar with conductance ``G_v``.
+* External leakage leaves the circuit (to the sea); internal and pump
+  leakage flow from chamber 1 to chamber 2.
+* End stops at ``x_L = 0`` and ``x_L = stroke`` are a compression-only
+  spring-damper ``F_stop``; cross-port relief valves (not in the paper) cap
+  the pressure difference when the pump drives the piston into a stop.
+
+Control-oriented model, eq. (6)
+-------------------------------
+With :math:`x_3 = (P_1-P_{s0})A_1 - (P_2-P_{s0})A_2`:
+
+.. math::
+
+   \dot x_3 = -\alpha(x_1) x_2 + \beta(x_1) D_p w - \gamma + \varphi (+\tilde d_2),\quad
+   \alpha = \beta_e\Big(\frac{A_1^2}{V_1}+\frac{A_2^2}{V_2}\Big),\quad
+   \beta = \beta_e\Big(\frac{A_1}{V_1}+\frac{A_2}{V_2}\Big)
+
+   \gamma = \begin{cases}
+     \big(\frac{\beta_e A_2 A_e}{V_2} - \frac{V_c A_2 K_x}{V_2 A_e}\big)\dot x_c & s = 1\\
+     -\big(\frac{\beta_e A_1 A_e}{V_1} - \frac{V_c A_1 K_x}{V_1 A_e}\big)\dot x_c & s = 0
+   \end{cases}
+
+   \varphi = L_1\frac{\beta_e A_1}{V_1} - L_2\frac{\beta_e A_2}{V_2}
+             - L_p\Big(\frac{\beta_e A_1}{V_1}+\frac{\beta_e A_2}{V_2}\Big)
+
+The paper prints gamma without the factor ``x_c'`` (dimensionally it must be
+there; NOTES.md) and selects the branch by the sign of ``x_L'``; our
+``gamma`` takes the branch ``s`` explicitly so it can be evaluated with the
+plant's valve state or with the paper's direction rule.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+
+from .codegen import compile_module, function_source
+from .params import PlantParams
+
+# ----------------------------------------------------------------------------- symbols
+STATE_NAMES = ("x1", "x2", "P1", "P2", "xc")
+STATE_UNITS = ("m", "m/s", "Pa", "Pa", "m")
+STATE_DOCS = ("piston position x_L", "piston velocity", "head-side pressure",
+              "rod-side pressure", "diaphragm displacement (expelling oil)")
+INPUT_NAMES = ("w", "F", "d1", "d2")
+INPUT_UNITS = ("rad/s", "N", "N", "N/s")
+INPUT_DOCS = ("pump (motor) speed", "external load F(t)", "mismatch force Delta d~_1",
+              "mismatch load-force rate Delta d~_2")
+AUX_NAMES = ("x3", "xc_dot", "Qc", "Pc", "s", "V1", "V2", "L_ext")
+AUX_UNITS = ("N", "m/s", "m^3/s", "Pa", "-", "m^3", "m^3", "m^3/s")
+AUX_DOCS = ("load force (P1-Ps)A1-(P2-Ps)A2", "diaphragm velocity", "compensator flow",
+            "compensator pressure", "valve state (1: rod side tied)", "head-side volume",
+            "rod-side volume", "external leakage to sea")
+
+#: Numeric plant parameters in the order of the compiled parameter vector.
+PARAM_NAMES = tuple(f.name for f in dataclasses.fields(PlantParams) if f.name != "valve_mode") + (
+    "valve_by_pressure",)
+
+X = sp.symbols(STATE_NAMES, real=True)
+U = sp.symbols(INPUT_NAMES, real=True)
+P = sp.symbols(PARAM_NAMES, real=True)
+SYM = dict(zip(STATE_NAMES + INPUT_NAMES + PARAM_NAMES, X + U + P))
+
+
+def param_vector(pp: PlantParams) -> np.ndarray:
+    """Plant parameters as the flat vector the compiled functions take."""
+    vals = [float(getattr(pp, n)) for n in PARAM_NAMES[:-1]]
+    vals.append(1.0 if pp.valve_mode == "pressure" else 0.0)
+    return np.array(vals)
+
+
+def param_subs(pp: PlantParams) -> dict:
+    """Substitution dict symbol -> value for a parameter set."""
+    return dict(zip(P, param_vector(pp)))
+
+
+# ----------------------------------------------------------------------------- pieces
+def volumes(x1, s=SYM):
+    """Chamber volumes V_1, V_2 [m^3]."""
+    return s["V_01"] + s["A_1"] * x1, s["V_02"] - s["A_2"] * x1
+
+
+def load_force_x3(P1, P2, s=SYM):
+    """x_3 = (P_1 - P_s0) A_1 - (P_2 - P_s0) A_2 [N]."""
+    return (P1 - s["P_s0"]) * s["A_1"] - (P2 - s["P_s0"]) * s["A_2"]
+
+
+def relief_flow(P1, P2, s=SYM):
+    """Cross-port relief valve flow from chamber 1 to 2 [m^3/s] (zero below cracking)."""
+    dP = P1 - P2
+    return s["G_relief"] * (sp.Max(0, dP - s["dP_relief"]) - sp.Max(0, -dP - s["dP_relief"]))
+
+
+def leakages(P1, P2, s=SYM):
+    """Chamber leakages L_1, L_2 (into the chamber), pump leakage L_p, external total [m^3/s].
+
+    L_1 and L_2 include the cross-port relief flow, so eq. (6)'s phi covers it.
+    """
+    Li = s["C_i"] * (P1 - P2) + relief_flow(P1, P2, s)
+    Le1 = s["C_e"] * (P1 - s["P_s0"])
+    Le2 = s["C_e"] * (P2 - s["P_s0"])
+    return -Li - Le1, Li - Le2, s["C_p"] * (P1 - P2), Le1 + Le2
+
+
+def compensator_volume(xc, s=SYM):
+    """Compensator oil volume V_c = V_c0 - A_e x_c [m^3]."""
+    return s["V_c0"] - s["A_e"] * xc
+
+
+def compensator_pressure(xc, s=SYM):
+    """Compensator pressure P_c = P_s0 + K_x x_c / A_e [Pa] (paper, static relation)."""
+    return s["P_s0"] + s["K_x"] * xc / s["A_e"]
+
+
+def compensator_factor(xc, s=SYM):
+    """A_e - V_c K_x/(beta_e A_e) [m^2]: Q_c = factor * x_c' (eq. 5)."""
+    return s["A_e"] - compensator_volume(xc, s) * s["K_x"] / (s["beta_e"] * s["A_e"])
+
+
+def valve_rod_side(x2, P1, P2, s=SYM):
+    """Condition 'compensator tied to the rod side (s = 1)' as a sympy boolean."""
+    by_pressure = s["valve_by_pressure"] > sp.Rational(1, 2)
+    return sp.Or(sp.And(by_pressure, P1 >= P2), sp.And(sp.Not(by_pressure), x2 >= 0))
+
+
+def plant_equations():
+    """Symbolic right-hand side of the simulation plant and its auxiliary outputs.
+
+    Returns
+    -------
+    rhs : sympy.Matrix
+        d/dt of (x1, x2, P1, P2, xc) in m/s, m/s^2, Pa/s, Pa/s, m/s.
+    aux : sympy.Matrix
+        The quantities of :data:`AUX_NAMES`.
+    """
+    x1, x2, P1, P2, xc = X
+    w, F, d1, d2 = U
+    s = SYM
+    V1, V2 = volumes(x1)
+    L1, L2, Lp, Lext = leakages(P1, P2)
+    Pc = compensator_pressure(xc)
+    rod = valve_rod_side(x2, P1, P2)
+    Qc = sp.Piecewise((s["G_v"] * (Pc - P2), rod), (s["G_v"] * (Pc - P1), True))
+    Qc1 = sp.Piecewise((0, rod), (Qc, True))
+    Qc2 = sp.Piecewise((Qc, rod), (0, True))
+    Qp = s["D_p"] * w - Lp
+    be = s["beta_e"]
+    dP1 = be / V1 * (-s["A_1"] * x2 + Qp + Qc1 + L1) + d2 / (2 * s["A_1"])
+    dP2 = be / V2 * (s["A_2"] * x2 - Qp + Qc2 + L2) - d2 / (2 * s["A_2"])
+    x3 = load_force_x3(P1, P2)
+    k, c, L = s["k_stop"], s["c_stop"], s["stroke"]
+    Fstop = sp.Piecewise((sp.Max(0, -k * x1 - c * x2), x1 < 0),
+                         (sp.Min(0, -k * (x1 - L) - c * x2), x1 > L), (0, True))
+    dx2 = (x3 - s["B_m"] * x2 - F - d1 + Fstop) / s["m_L"]
+    dxc = Qc / compensator_factor(xc)
+    rhs = sp.Matrix([x2, dx2, dP1, dP2, dxc])
+    aux = sp.Matrix([x3, dxc, Qc, Pc, sp.Piecewise((1, rod), (0, True)), V1, V2, Lext])
+    return rhs, aux
+
+
+# ----------------------------------------------------------------------------- eq. (6)
+def alpha(x1, s=SYM):
+    """alpha(x1) = beta_e (A_1^2/V_1 + A_2^2/V_2) [N/m] (eq. 6)."""
+    V1, V2 = volumes(x1, s)
+    return s["beta_e"] * (s["A_1"] ** 2 / V1 + s["A_2"] ** 2 / V2)
+
+
+def beta(x1, s=SYM):
+    """beta(x1) = beta_e (A_1/V_1 + A_2/V_2) [N/m^3] (eq. 6)."""
+    V1, V2 = volumes(x1, s)
+    return s["beta_e"] * (s["A_1"] / V1 + s["A_2"] / V2)
+
+
+def gamma(x1, xc, xc_dot, rod_side, s=SYM):
+    """Compensator disturbance gamma [N/s] (eq. 6, with the x_c' factor the paper dropped).
+
+    ``rod_side`` is 1 (compensator tied to the rod side; the paper's
+    extension branch) or 0 (head side; retraction branch).
+    """
+    V1, V2 = volumes(x1, s)
+    Vc = compensator_volume(xc, s)
+    g_ext = (s["beta_e"] * s["A_2"] * s["A_e"] / V2 - Vc * s["A_2"] * s["K_x"] / (V2 * s["A_e"]))
+    g_ret = -(s["beta_e"] * s["A_1"] * s["A_e"] / V1 - Vc * s["A_1"] * s["K_x"] / (V1 * s["A_e"]))
+    return (rod_side * g_ext + (1 - rod_side) * g_ret) * xc_dot
+
+
+def phi(x1, P1, P2, s=SYM):
+    """Total leakage term phi [N/s] (eq. 6)."""
+    V1, V2 = volumes(x1, s)
+    L1, L2, Lp, _ = leakages(P1, P2, s)
+    b1, b2 = s["beta_e"] * s["A_1"] / V1, s["beta_e"] * s["A_2"] / V2
+    return L1 * b1 - L2 * b2 - Lp * (b1 + b2)
+
+
+def control_model_x3_rate(x1, x2, P1, P2, xc, xc_dot, rod_side, w, d2=0, s=SYM):
+    """x_3' of eq. (6): -alpha x2 + beta D_p w - gamma + phi (+ Delta d~_2) [N/s]."""
+    return (-alpha(x1, s) * x2 + beta(x1, s) * s["D_p"] * w
+            - gamma(x1, xc, xc_dot, rod_side, s) + phi(x1, P1, P2, s) + d2)
+
+
+def control_model_equations():
+    """Eq. (6) as a 3-state system in (x1, x2, x3) with inputs (w, F, gamma).
+
+    Leakage phi is left out (the paper neglects it against gamma; its
+    magnitude is reported separately). Used by the linear analysis.
+
+    Returns
+    -------
+    states, inputs : tuple of sympy.Symbol
+    rhs : sympy.Matrix
+    """
+    x1, x2, x3 = sp.symbols("x1 x2 x3", real=True)
+    w, F, g = sp.symbols("w F gamma", real=True)
+    s = SYM
+    rhs = sp.Matrix([x2,
+                     x3 / s["m_L"] - s["B_m"] / s["m_L"] * x2 - F / s["m_L"],
+                     -alpha(x1) * x2 + beta(x1) * s["D_p"] * w - g])
+    return (x1, x2, x3), (w, F, g), rhs
+
+
+# ----------------------------------------------------------------------------- numeric
+@lru_cache(maxsize=None)
+def compiled():
+    """The generated and compiled numeric functions (module), built once per process.
+
+    Functions: ``plant_rhs(x, u, p)``, ``plant_aux(x, u, p)``,
+    ``cm_alpha(x1, p)``, ``cm_beta(x1, p)``, ``cm_gamma(x1, xc, xcd, rod, p)``,
+    ``cm_phi(x1, P1, P2, p)``, each returning a tuple.
+    """
+    return compile_module("model", _generated_sources, sources=[__file__])
+
+
+def _generated_sources():
+    rhs, aux = plant_equations()
+    x1, xc, xcd, rod, P1, P2 = sp.symbols("x1 xc xcd rod P1 P2", real=True)
+    sc = lambda n: (n, [])  # noqa: E731  scalar argument
+    return [
+        function_source("plant_rhs", [("x", X), ("u", U), ("p", P)], list(rhs)),
+        function_source("plant_aux", [("x", X), ("u", U), ("p", P)], list(aux)),
+        function_source("cm_alpha", [sc("x1"), ("p", P)], [alpha(x1)]),
+        function_source("cm_beta", [sc("x1"), ("p", P)], [beta(x1)]),
+        function_source("cm_gamma", [sc("x1"), sc("xc"), sc("xcd"), sc("rod"), ("p", P)],
+                        [gamma(x1, xc, xcd, rod)]),
+        function_source("cm_phi", [sc("x1"), sc("P1"), sc("P2"), ("p", P)], [phi(x1, P1, P2)]),
+    ]

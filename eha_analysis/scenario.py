@@ -1,0 +1,121 @@
+"""The paper's scenario as functions of time (section 3.1): reference, load, mismatch, shock.
+
+All functions take the time ``t`` [s] and a flat parameter vector built by
+:func:`scenario_vector`, so the same compiled code serves the python-control
+blocks and the batch engine. Where each piece enters the plant:
+
+==========================  =====================================  ==========
+signal                      enters                                 unit
+==========================  =====================================  ==========
+x_1d and derivatives        controller only (reference)            m, m/s, ..
+F(t)                        force balance eq. (1): ``-F``          N
+Delta d~_1(t)               force balance eq. (1): ``-d1``         N
+Delta d~_2(t) (+ shock)     load-pressure rate: ``x_3' += d2``     N/s
+==========================  =====================================  ==========
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+from .params import ScenarioParams
+
+#: Layout of the scenario parameter vector (index -> field).
+SCENARIO_FIELDS = (
+    ("trajectory", "x_start"), ("trajectory", "x_end"), ("trajectory", "t_extend"),
+    ("trajectory", "T_extend"), ("trajectory", "t_retract"), ("trajectory", "T_retract"),
+    ("load", "amplitude"), ("load", "rate"), ("load", "t_on"), ("load", "t_switch"),
+    ("d1", "amplitude"), ("d1", "omega"), ("d1", "t0"),
+    ("d2", "offset"), ("d2", "amplitude"), ("d2", "decay"), ("d2", "t0"), ("d2", "omega"),
+    ("shock", "enabled"), ("shock", "time"), ("shock", "amplitude"), ("shock", "duration"),
+)
+
+
+def scenario_vector(scn: ScenarioParams) -> np.ndarray:
+    """Flatten a :class:`~eha_analysis.params.ScenarioParams` into the compiled layout."""
+    return np.array([float(getattr(getattr(scn, table), key)) for table, key in SCENARIO_FIELDS])
+
+
+@njit
+def _septic(tau):
+    """Rest-to-rest blend s(tau) and its first three derivatives (zero v, a, jerk at ends)."""
+    if tau <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    if tau >= 1.0:
+        return 1.0, 0.0, 0.0, 0.0
+    t2 = tau * tau
+    t3 = t2 * tau
+    t4 = t3 * tau
+    s = t4 * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3)
+    s1 = t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3)
+    s2 = t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3)
+    s3 = tau * (840.0 - 5040.0 * tau + 8400.0 * t2 - 4200.0 * t3)
+    return s, s1, s2, s3
+
+
+@njit
+def reference(t, sv):
+    """Desired position x_1d [m] and its derivatives [m/s, m/s^2, m/s^3] at time t [s]."""
+    x0, x1 = sv[0], sv[1]
+    if t < sv[4]:
+        T = sv[3]
+        s, s1, s2, s3 = _septic((t - sv[2]) / T)
+        d = x1 - x0
+        return x0 + d * s, d * s1 / T, d * s2 / (T * T), d * s3 / (T * T * T)
+    T = sv[5]
+    s, s1, s2, s3 = _septic((t - sv[4]) / T)
+    d = x0 - x1
+    return x1 + d * s, d * s1 / T, d * s2 / (T * T), d * s3 / (T * T * T)
+
+
+@njit
+def load_force(t, sv):
+    """External load F(t) [N] of section 3.1 (resisting extension when positive)."""
+    t0 = sv[8] if t < sv[9] else sv[9]
+    u = t - t0
+    return sv[6] * (1.0 - math.exp(-sv[7] * u * u * u))
+
+
+@njit
+def load_force_rate(t, sv):
+    """dF/dt [N/s] away from the jump at t_switch (Assumption 1's g_1 times m_L)."""
+    t0 = sv[8] if t < sv[9] else sv[9]
+    u = t - t0
+    return sv[6] * 3.0 * sv[7] * u * u * math.exp(-sv[7] * u * u * u)
+
+
+@njit
+def d1(t, sv):
+    """Model-mismatch force Delta d~_1(t) [N]."""
+    return sv[10] * math.sin(sv[11] * (t - sv[12]))
+
+
+@njit
+def d2(t, sv):
+    """Model-mismatch load-force rate Delta d~_2(t) plus the optional shock [N/s]."""
+    v = sv[13] + sv[14] * math.exp(-sv[15] * (t - sv[16])) * math.sin(sv[17] * t)
+    if sv[18] > 0.5 and sv[19] <= t < sv[19] + sv[21]:
+        v += sv[20] * math.sin(math.pi * (t - sv[19]) / sv[21])
+    return v
+
+
+def reference_array(timepts, sv):
+    """Vectorised :func:`reference` over an array of times: shape (4, n)."""
+    out = np.empty((4, len(timepts)))
+    for k, t in enumerate(timepts):
+        out[:, k] = reference(float(t), sv)
+    return out
+
+
+def disturbance_arrays(timepts, sv):
+    """F(t), Delta d~_1(t), Delta d~_2(t) over an array of times: shape (3, n)."""
+    out = np.empty((3, len(timepts)))
+    for k, t in enumerate(timepts):
+        t = float(t)
+        out[0, k] = load_force(t, sv)
+        out[1, k] = d1(t, sv)
+        out[2, k] = d2(t, sv)
+    return out

@@ -1,0 +1,82 @@
+"""Parameters: Table 1 values, documentation metadata, TOML overrides, validation."""
+
+import dataclasses
+import json
+
+import pytest
+
+from eha_analysis.errors import ParameterError
+from eha_analysis.params import Config, PlantParams, load_config
+
+TABLE1_SI = {"m_L": 100.0, "B_m": 2000.0, "A_1": 2.3758e-3, "A_2": 1.76e-3, "A_e": 14.314e-3,
+             "beta_e": 7e8, "P_s0": 4.5e6, "V_c0": 0.0716, "K_x": 3100.0}
+
+
+def test_paper_preset_is_table1_exactly():
+    pp = PlantParams()
+    for key, value in TABLE1_SI.items():
+        assert getattr(pp, key) == value, key
+
+
+def test_inferred_volumes_reproduce_the_paper_interval():
+    # section 2.1.3: beta_e*A/V in [2e9, 14e9] Pa/m over the stroke (rel. tol 1e-4)
+    pp = PlantParams()
+    b1 = [pp.beta_e * pp.A_1 / pp.V1(x) for x in (0.0, pp.stroke)]
+    b2 = [pp.beta_e * pp.A_2 / pp.V2(x) for x in (0.0, pp.stroke)]
+    assert b1[0] == pytest.approx(14e9, rel=1e-4) and b1[1] == pytest.approx(2e9, rel=1e-4)
+    assert b2[0] == pytest.approx(2e9, rel=1e-4) and b2[1] == pytest.approx(14e9, rel=1e-4)
+
+
+def test_leakage_defaults_inside_paper_range():
+    pp = PlantParams()
+    for key in ("C_i", "C_e", "C_p"):
+        assert 0.0 <= getattr(pp, key) <= 2.4e-11
+
+
+def test_every_field_has_unit_source_and_docstring():
+    for cls in (PlantParams,):
+        for f in dataclasses.fields(cls):
+            assert f.metadata["unit"] and f.metadata["source"], f.name
+            assert f"{f.name} :" in cls.__doc__
+
+
+def test_controller_model_is_scaled_copy():
+    cm = Config().controller_model
+    assert cm.beta_e == pytest.approx(0.95 * 7e8, rel=1e-15)
+    assert cm.B_m == pytest.approx(0.95 * 2000.0, rel=1e-15)
+    assert cm.A_1 == PlantParams().A_1
+
+
+def test_toml_overrides_keep_other_keys(toml_file):
+    path = toml_file("[plant]\nK_x = 6200\n[scenario.trajectory]\nx_end = 0.2\n")
+    cfg, _ = load_config(path)
+    assert cfg.plant.K_x == 6200.0 and cfg.plant.A_1 == 2.3758e-3
+    assert cfg.scenario.trajectory.x_end == 0.2 and cfg.scenario.trajectory.x_start == 0.05
+
+
+def test_json_keys_round_trip_through_toml(toml_file):
+    d = Config().to_dict()["plant"]
+    lines = "\n".join(f"{k} = {json.dumps(v)}" for k, v in d.items())
+    cfg, _ = load_config(toml_file("[plant]\n" + lines + "\n"))
+    assert dataclasses.asdict(cfg.plant) == d
+
+
+@pytest.mark.parametrize("text, words", [
+    ("[plant]\nA1 = 1e-3\n", ["plant.A1", "unknown key", "did you mean 'A_1'"]),
+    ("[plant]\nA_2 = -1e-3\n", ["plant.A_2", "-0.001", "> 0"]),
+    ("[plant]\nV_01 = 0\n", ["plant.V_01", "> 0"]),
+    ("[plant]\nm_L = \"heavy\"\n", ["plant.m_L", "'heavy'", "expected a number"]),
+    ("[plant]\nvalve_mode = \"open\"\n", ["plant.valve_mode", "'open'", "one of"]),
+    ("[scenario.trajectory]\nx_end = 0.35\n", ["scenario.trajectory.x_end", "0.35", "stroke"]),
+    ("[plnt]\nm_L = 1\n", ["[plnt]", "did you mean '[plant]'"]),
+])
+def test_invalid_files_name_the_field(toml_file, text, words):
+    with pytest.raises(ParameterError) as exc:
+        load_config(toml_file(text))
+    for w in words:
+        assert w in str(exc.value)
+
+
+def test_rod_volume_must_stay_positive():
+    with pytest.raises(ParameterError, match="plant.V_02"):
+        PlantParams(V_02=4e-4)

@@ -1,0 +1,172 @@
+r"""Controllers C1 (ESO-based robust backstepping), C2 (classic backstepping), C4 (PID), C5 (ADRC).
+
+Backstepping, eqs. (12)-(18), with the typos corrected as NOTES.md explains:
+
+.. math::
+
+   z_1 &= x_1 - x_{1d},\quad x_{2d} = \dot x_{1d} - k_1 z_1,\quad z_2 = x_2 - x_{2d} && (12)\\
+   F_{Ld} &= \hat B_m x_2 + m_L(\dot x_{2d} + \hat x_4) - m_L k_2 z_2 - \frac{z_2}{4\varepsilon_2}
+                                                                                   && (14)\\
+   z_3 &= x_3 - F_{Ld},\quad
+   w = \frac{1}{\hat\beta D_p}\Big(\hat\alpha x_2 + \dot F_{Ld} + \hat x_5 - k_3 z_3
+        - \frac{z_3}{4\varepsilon_3}\Big)                                          && (17)
+
+The robust terms keep the paper's literal form (``-z2/(4 eps2)`` in newtons,
+``-z3/(4 eps3)`` in N/s); k1, k2, k3 are rates in 1/s. C2 is the same law
+without observer compensation (x4-hat = x5-hat = 0) and without robust terms.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._jit import njit
+from .errors import ParameterError
+from .observers import ESOGains
+
+
+def _positive(prefix, obj, names):
+    for name in names:
+        v = getattr(obj, name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise ParameterError(f"{prefix}.{name} = {v!r}: must be a number > 0 "
+                                 "(a non-positive gain makes the loop unstable)")
+
+
+@dataclass(frozen=True)
+class BacksteppingGains:
+    """Gains of C1/C2: k1, k2, k3 [1/s]; eps2 [N m/s], eps3 [N^2/s]; observer gains."""
+
+    k1: float = 30.0
+    k2: float = 80.0
+    k3: float = 200.0
+    eps2: float = 0.001
+    eps3: float = 0.001
+    observer: ESOGains = field(default_factory=ESOGains)
+    use_observers: bool = True
+    robust: bool = True
+
+    def __post_init__(self):
+        _positive("controller", self, ("k1", "k2", "k3", "eps2", "eps3"))
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """C4: w = kP e + ki int(e) + kd de/dt with e = x_1d - x_1 [m] -> w [rad/s]."""
+
+    kP: float = 10000.0
+    ki: float = 100.0
+    kd: float = 0.0
+
+    def __post_init__(self):
+        _positive("controller", self, ("kP",))
+        for name in ("ki", "kd"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ParameterError(f"controller.{name} = {v!r}: must be a number >= 0")
+
+
+@dataclass(frozen=True)
+class ADRCGains:
+    r"""C5, Han's ADRC (Han 2009, ref. [35]) for the first-order approximation x1' = b0 w + f.
+
+    The pump-driven cylinder's velocity follows the pump flow (x1' ~ D_p w/A_1)
+    below the hydraulic resonance, so a first-order ADRC is used: a tracking
+    differentiator ``fhan`` on the reference (speed factor r, filter factor
+    h0), a second-order nonlinear ESO with ``fal`` (gains beta1, beta2,
+    exponents 0.5 and 0.25, linear zone delta), and a nonlinear state-error
+    feedback u0 = kp fal(e, 0.5, delta) plus the TD's derivative.
+
+    Interpretation of the paper's ``delta = 0.5, h = 0.1``: the sample time of
+    a 1 kHz loop cannot be 0.1 s, so h is the fhan filter factor h0 and delta
+    the linear-zone width of fal. delta is in metres here (0.5 m is larger than
+    the stroke, so fal is linear over every reachable error); both are kept as
+    separate parameters from the sample time.
+    """
+
+    r: float = 50.0
+    h0: float = 0.1
+    delta: float = 0.5
+    beta1: float = 200.0
+    beta2: float = 1.0e4
+    kp: float = 30.0
+
+    def __post_init__(self):
+        _positive("controller", self, ("r", "h0", "delta", "beta1", "beta2", "kp"))
+
+
+# ----------------------------------------------------------------------------- laws
+@njit
+def backstepping_law(y1, y2, y3, x4h, x5h, ref, k1, k2, k3, eps2, eps3, robust,
+                     m, Bm, alpha_, beta_, Dp):
+    """Control input w [rad/s] of eqs. (12)-(17) (corrected); also returns z1, z2, z3."""
+    x1d, v1d, a1d, j1d = ref
+    z1 = y1 - x1d
+    x2d = v1d - k1 * z1
+    z2 = y2 - x2d
+    x2d_dot = a1d - k1 * (y2 - v1d)
+    rob2 = 1.0 / (4.0 * eps2) if robust else 0.0
+    rob3 = 1.0 / (4.0 * eps3) if robust else 0.0
+    FLd = Bm * y2 + m * (x2d_dot + x4h) - m * k2 * z2 - rob2 * z2
+    # F_Ld' by the chain rule through x2' (model estimate), paper eq. (16)
+    x2_dot = (y3 - Bm * y2) / m - x4h
+    x2d_ddot = j1d - k1 * (x2_dot - a1d)
+    z2_dot = x2_dot - x2d_dot
+    FLd_dot = Bm * x2_dot + m * x2d_ddot - (m * k2 + rob2) * z2_dot
+    z3 = y3 - FLd
+    w = (alpha_ * y2 + FLd_dot + x5h - k3 * z3 - rob3 * z3) / (beta_ * Dp)
+    return w, z1, z2, z3
+
+
+@njit
+def fal(e, a, delta):
+    """Han's fal(e, a, delta): |e|^a sign(e) outside the linear zone |e| <= delta."""
+    if abs(e) <= delta:
+        return e / delta ** (1.0 - a)
+    return abs(e) ** a * (1.0 if e > 0 else -1.0)
+
+
+@njit
+def fhan(x1, x2, r, h):
+    """Han's time-optimal synthesis function fhan(x1, x2, r, h) (Han 2009, eq. 22)."""
+    d = r * h
+    d0 = h * d
+    y = x1 + h * x2
+    a0 = math.sqrt(d * d + 8.0 * r * abs(y))
+    if abs(y) > d0:
+        a = x2 + (a0 - d) / 2.0 * (1.0 if y > 0 else -1.0)
+    else:
+        a = x2 + y / h
+    if abs(a) > d:
+        return -r * (1.0 if a > 0 else -1.0)
+    return -r * a / d
+
+
+CONTROLLERS = ("C1-high", "C1-low", "C2", "C4", "C5")
+
+#: The paper's Table 2 values: (||e||_max [m], ||e||_1 as printed [see metrics], ||e||_s [m]).
+PAPER_TABLE2 = {
+    "C1-high": (5e-5, 0.538, 9.5e-7),
+    "C1-low": (1.5e-3, 19.172, 3.5e-5),
+    "C2": (1.8e-3, 25.164, 0.001),
+    "C4": (7.1e-3, 125.0, 8.2e-4),
+    "C5": (2.4e-3, 39.54, 3e-4),
+}
+
+
+def paper_gains(name):
+    """The paper's gains for a controller name of :data:`CONTROLLERS`."""
+    if name == "C1-high":
+        return BacksteppingGains()
+    if name == "C1-low":
+        return BacksteppingGains(k1=6.0, k2=16.0, k3=40.0)
+    if name == "C2":
+        return BacksteppingGains(use_observers=False, robust=False)
+    if name == "C4":
+        return PIDGains()
+    if name == "C5":
+        return ADRCGains()
+    raise ParameterError(f"--controller {name!r}: unknown (allowed: {', '.join(CONTROLLERS)})")

@@ -21,6 +21,7 @@ from .errors import EHAError
 #: Modules that contribute subcommands (each has ``add_commands(subparsers)``).
 COMMAND_MODULES = [
     "eha_analysis.commands",
+    "eha_analysis.commands_closedloop",
 ]
 
 

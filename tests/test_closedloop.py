@@ -1,0 +1,69 @@
+"""Closed loop: observers in the loop, determinism, regression values, divergence."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from eha_analysis.closedloop import SensorParams, simulate
+from eha_analysis.controllers import BacksteppingGains, PIDGains
+from eha_analysis.errors import ParameterError, SimulationDiverged
+from eha_analysis.params import Config
+
+REFERENCE = Path(__file__).with_name("reference_closedloop.json")
+
+
+def exact_static_config(force=150.0, d1=20.0):
+    """Exact controller model, piston held still, constant load and mismatch force."""
+    return Config().with_overrides({
+        "mismatch": {"beta_e_factor": 1.0, "B_m_factor": 1.0},
+        "plant": {"C_i": 0.0, "C_e": 0.0, "C_p": 0.0},
+        "scenario": {"trajectory": {"x_end": 0.05},
+                     "load": {"amplitude": force, "rate": 1e3, "t_on": -10.0},
+                     "d1": {"amplitude": d1, "omega": 0.0, "t0": -1e9},
+                     "d2": {"offset": 0.0, "amplitude": 0.0},
+                     "shock": {"enabled": False}}})
+
+
+def test_load_observer_converges_to_constant_disturbance():
+    cfg = exact_static_config()
+    # d1 = amplitude * sin(omega (t - t0)) with omega = 0 is 0; use the load for the constant
+    res = simulate(cfg, "C1-high", duration=0.4)
+    x4 = 150.0 / cfg.plant.m_L
+    x4h = res.outputs["x4h"]
+    assert abs(x4h[-1] - x4) < 1e-6 * x4  # N/kg
+    assert abs(res.z1[-1]) < 1e-9  # m
+
+
+def test_same_seed_same_run_and_noise_matters():
+    cfg = Config()
+    s = SensorParams(noise_x1=1e-6, noise_x2=1e-4, noise_P=500.0, seed=7)
+    a = simulate(cfg, "C1-high", sensor=s, duration=0.3)
+    b = simulate(cfg, "C1-high", sensor=s, duration=0.3)
+    c = simulate(cfg, "C1-high", sensor=SensorParams(noise_x1=1e-6, noise_x2=1e-4,
+                                                     noise_P=500.0, seed=8), duration=0.3)
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.outputs["w"], b.outputs["w"])
+    assert not np.array_equal(a.states, c.states)
+
+
+def test_short_scenario_regression():
+    # values written by tests/regenerate_reference.py (run it after an intended change)
+    ref = json.loads(REFERENCE.read_text())
+    cfg = Config()
+    for name, expected in ref["runs"].items():
+        m = simulate(cfg, name, duration=ref["duration_s"]).metrics()
+        for key, value in expected.items():
+            assert m[key] == pytest.approx(value, rel=1e-6, abs=1e-12), (name, key)
+
+
+def test_negative_gain_is_rejected_with_field_name():
+    with pytest.raises(ParameterError, match=r"controller.k1 = -1.0"):
+        BacksteppingGains(k1=-1.0)
+
+
+def test_diverging_run_names_controller_time_and_state():
+    with pytest.raises(SimulationDiverged) as exc:
+        simulate(Config(), "C4", gains=PIDGains(kP=1e12), duration=0.5)
+    msg = str(exc.value)
+    assert "controller C4 diverged at t =" in msg and "x1=" in msg and "P1=" in msg

@@ -25,15 +25,8 @@ import numpy as np
 
 from ._jit import njit
 from .errors import ParameterError
+from .errors import require_positive as _positive
 from .observers import ESOGains
-
-
-def _positive(prefix, obj, names):
-    for name in names:
-        v = getattr(obj, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise ParameterError(f"{prefix}.{name} = {v!r}: must be a number > 0 "
-                                 "(a non-positive gain makes the loop unstable)")
 
 
 @dataclass(frozen=True)

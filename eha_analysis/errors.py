@@ -7,6 +7,8 @@ exit code instead of a traceback.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -43,3 +45,12 @@ class SimulationDiverged(EHAError, RuntimeError):
         self.where = where
         shown = ", ".join(f"{n}={v:.6g}" for n, v in zip(self.names, self.state))
         super().__init__(f"{where} diverged at t = {self.time:.4f} s ({reason}); state: {shown}")
+
+
+def require_positive(prefix, obj, names):
+    """Raise :class:`ParameterError` unless each named attribute of ``obj`` is a finite number > 0."""
+    for name in names:
+        v = getattr(obj, name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise ParameterError(f"{prefix}.{name} = {v!r}: must be a number > 0 "
+                                 "(a non-positive gain makes the loop unstable)")

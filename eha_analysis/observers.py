@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import njit
-from .errors import ParameterError
+from .errors import require_positive
 
 
 @dataclass(frozen=True)
@@ -40,11 +40,8 @@ class ESOGains:
     eps1: float = 0.005
 
     def __post_init__(self):
-        for name in ("alpha1", "alpha2", "eps1"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise ParameterError(f"observer.{name} = {v!r}: must be a number > 0 "
-                                     "(the error dynamics are Hurwitz only for positive gains)")
+        # the error dynamics are Hurwitz only for positive gains
+        require_positive("observer", self, ("alpha1", "alpha2", "eps1"))
 
     @property
     def l1(self):

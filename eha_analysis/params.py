@@ -392,14 +392,6 @@ class Config:
 # --------------------------------------------------------------------------- loading
 PRESETS = {"paper": Config}
 
-_TABLES = {
-    "plant": ("plant",),
-    "mismatch": ("mismatch",),
-    "simulation": ("simulation",),
-    "scenario": ("scenario",),
-}
-
-
 def _merge(obj, overrides, prefix):
     if not isinstance(overrides, dict):
         raise ParameterError(f"{prefix} = {overrides!r}: expected a table of keys")

@@ -44,7 +44,7 @@ from .errors import SimulationDiverged
 from .params import Config, PlantParams
 from .scenario import d1 as d1_fn
 from .scenario import d2 as d2_fn
-from .scenario import load_force, scenario_vector
+from .scenario import load_force, reference, scenario_vector
 
 OUTPUT_NAMES = ("x1", "x2", "x3", "P1", "P2", "xc", "xc_dot")
 
@@ -145,8 +145,8 @@ class PlantModel:
 
     def aux(self, t, x, w, extra=(0.0, 0.0, 0.0)):
         """Auxiliary outputs (:data:`eha_analysis.model.AUX_NAMES`) at one instant."""
-        u = np.array([w, load_force(t, self.svec) + extra[0], _d1(t, self.svec) + extra[1],
-                      _d2(t, self.svec) + extra[2]])
+        u = np.array([w, load_force(t, self.svec) + extra[0], d1_fn(t, self.svec) + extra[1],
+                      d2_fn(t, self.svec) + extra[2]])
         return np.array(model.compiled().plant_aux(np.asarray(x, float), u, self.pvec))
 
     def outputs(self, t, x, w, extra=(0.0, 0.0, 0.0)):
@@ -168,14 +168,6 @@ class PlantModel:
             raise SimulationDiverged(t, x, model.STATE_NAMES, reason, where)
 
 
-def _d1(t, sv):
-    return d1_fn(t, sv)
-
-
-def _d2(t, sv):
-    return d2_fn(t, sv)
-
-
 def equilibrium_state(plant: PlantParams, x1: float, force: float) -> np.ndarray:
     """Rest state at position x1 [m] holding the force ``force`` [N] (load plus d1).
 
@@ -194,9 +186,8 @@ def initial_state(cfg: Config) -> np.ndarray:
     """Scenario start: at rest at x_1d(0), balancing F(0) + Delta d~_1(0)."""
     pm = PlantModel.from_config(cfg)
     t0 = 0.0
-    from .scenario import reference
     x0 = reference(t0, pm.svec)[0]
-    return equilibrium_state(cfg.plant, x0, load_force(t0, pm.svec) + _d1(t0, pm.svec))
+    return equilibrium_state(cfg.plant, x0, load_force(t0, pm.svec) + d1_fn(t0, pm.svec))
 
 
 # ----------------------------------------------------------------------------- blocks

@@ -15,93 +15,84 @@ same held input.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as _time
-from dataclasses import dataclass, field
 
 import control as ct
 import numpy as np
 
 from . import model
-from .controllers import (ADRCGains, BacksteppingGains, PIDGains, backstepping_law, fal, fhan,
-                          paper_gains)
+from .controllers import (ADRCGains, BacksteppingGains, PIDGains, adrc_b0, adrc_output,
+                          adrc_update, backstepping_law, paper_gains, pid_law, saturate)
 from .errors import ParameterError, SimulationDiverged
 from .observers import eso_step
 from .params import Config
 from .plant import discrete_block, initial_state
-from .scenario import reference, scenario_vector
-
-
-@dataclass(frozen=True)
-class SensorParams:
-    """Sensor model: noise standard deviations and quantization steps (0 = off), seed."""
-
-    noise_x1: float = 0.0  # m
-    noise_x2: float = 0.0  # m/s
-    noise_P: float = 0.0  # Pa
-    quant_x1: float = 0.0  # m
-    quant_P: float = 0.0  # Pa
-    seed: int = 0
+from .results import REFERENCE_NAMES, RunResult, library_versions, tracking_metrics  # noqa: F401
+from .scenario import reference, reference_array, scenario_vector
+from .truth import lumped_disturbances
+from .sensors import MEASURED, SensorParams, measure, noise_table
+from .interconnect import ordered
 
 
 def sensor_block(cfg: Config, sensor: SensorParams, n_steps: int):
-    """Static block: plant outputs -> measured y1 [m], y2 [m/s], y3 [N], P1m, P2m [Pa]."""
-    rng = np.random.default_rng(sensor.seed)
-    noise = rng.standard_normal((n_steps + 2, 4)) * np.array(
-        [sensor.noise_x1, sensor.noise_x2, sensor.noise_P, sensor.noise_P])
-    dt, pp = cfg.simulation.dt, cfg.plant
+    """Static block: plant outputs -> measured y1 [m], y2 [m/s], y3 [N], P1m, P2m [Pa].
 
-    def q(v, step):
-        return step * round(v / step) if step > 0 else v
+    See :mod:`eha_analysis.sensors`; sample k uses row k of the seeded noise table.
+    """
+    noise = noise_table(sensor, n_steps + 2)
+    dt, pp = cfg.simulation.dt, cfg.plant
+    qx, qP, Ps, A1, A2 = sensor.quant_x1, sensor.quant_P, pp.P_s0, pp.A_1, pp.A_2
 
     def out(t, x, u, params):
         k = min(int(round(t / dt)), n_steps + 1)
-        y1 = q(u[0] + noise[k, 0], sensor.quant_x1)
-        y2 = u[1] + noise[k, 1]
-        P1 = q(u[2] + noise[k, 2], sensor.quant_P)
-        P2 = q(u[3] + noise[k, 3], sensor.quant_P)
-        y3 = (P1 - pp.P_s0) * pp.A_1 - (P2 - pp.P_s0) * pp.A_2
-        return np.array([y1, y2, y3, P1, P2])
+        return np.array(measure(u[0], u[1], u[2], u[3], noise[k], qx, qP, Ps, A1, A2))
 
-    return ct.nlsys(None, out, inputs=["x1", "x2", "P1", "P2"],
-                    outputs=["y1", "y2", "y3", "P1m", "P2m"], name="sensor", dt=None)
+    return ct.nlsys(None, out, inputs=["x1", "x2", "P1", "P2"], outputs=list(MEASURED),
+                    name="sensor", dt=None)
 
 
 def eso_blocks(cfg: Config, gains):
-    """The two LESOs of eqs. (8)-(9) as discrete python-control blocks."""
+    """The two LESOs of eqs. (8)-(9) as discrete python-control blocks (outputs = states)."""
     cm = cfg.controller_model
     p = model.param_vector(cm)
     fn = model.compiled()
     dt = cfg.simulation.dt
     l1, l2 = gains.l1, gains.l2
+    m, Bm, Dp = cm.m_L, cm.B_m, cm.D_p
 
     def upd_load(t, x, u, params):
         y2, y3 = u
-        R1 = (y3 - cm.B_m * y2) / cm.m_L
-        return np.array(eso_step(x[0], x[1], y2, R1, l1, l2, dt))
+        return np.array(eso_step(x[0], x[1], y2, (y3 - Bm * y2) / m, l1, l2, dt))
 
     def upd_comp(t, x, u, params):
         y1, y2, y3, w = u
-        R2 = -fn.cm_alpha(y1, p)[0] * y2 + fn.cm_beta(y1, p)[0] * cm.D_p * w
+        R2 = -fn.cm_alpha(y1, p)[0] * y2 + fn.cm_beta(y1, p)[0] * Dp * w
         return np.array(eso_step(x[0], x[1], y3, R2, l1, l2, dt))
 
-    load = ct.nlsys(upd_load, lambda t, x, u, params: x, inputs=["y2", "y3"],
+    load = ct.nlsys(upd_load, None, inputs=["y2", "y3"],
                     states=["x2h", "x4h"], outputs=["x2h", "x4h"], name="eso_load", dt=dt)
-    comp = ct.nlsys(upd_comp, lambda t, x, u, params: x, inputs=["y1", "y2", "y3", "w"],
+    comp = ct.nlsys(upd_comp, None, inputs=["y1", "y2", "y3", "w"],
                     states=["x3h", "x5h"], outputs=["x3h", "x5h"], name="eso_comp", dt=dt)
+    load.direct_feedthrough = comp.direct_feedthrough = False
     return load, comp
 
 
 def controller_block(cfg: Config, gains, w_max=None):
-    """The control law as a python-control block with output ``w`` [rad/s]."""
+    """The control law as a python-control block with output ``w`` [rad/s].
+
+    Backstepping (C1/C2) is static (it reads the ESO states through the
+    interconnection), PID keeps its integrator as a state, ADRC keeps the TD and
+    ESO states (v1, v2, z1, z2). ``w_max`` [rad/s] saturates the output.
+    """
     cm = cfg.controller_model
     p = model.param_vector(cm)
     fn = model.compiled()
     sv = scenario_vector(cfg.scenario)
     dt = cfg.simulation.dt
-
-    def sat(w):
-        return w if w_max is None else min(max(w, -w_max), w_max)
+    wm = math.inf if w_max is None else float(w_max)
+    m, Bm, Dp = cm.m_L, cm.B_m, cm.D_p
 
     if isinstance(gains, BacksteppingGains):
         g = gains
@@ -109,11 +100,10 @@ def controller_block(cfg: Config, gains, w_max=None):
 
         def out(t, x, u, params):
             y1, y2, y3, x4h, x5h = u
-            ref = reference(t, sv)
-            w = backstepping_law(y1, y2, y3, x4h if use else 0.0, x5h if use else 0.0, ref,
-                                 g.k1, g.k2, g.k3, g.eps2, g.eps3, g.robust, cm.m_L, cm.B_m,
-                                 fn.cm_alpha(y1, p)[0], fn.cm_beta(y1, p)[0], cm.D_p)[0]
-            return np.array([sat(w)])
+            w = backstepping_law(y1, y2, y3, x4h if use else 0.0, x5h if use else 0.0,
+                                 reference(t, sv), g.k1, g.k2, g.k3, g.eps2, g.eps3, g.robust,
+                                 m, Bm, fn.cm_alpha(y1, p)[0], fn.cm_beta(y1, p)[0], Dp)[0]
+            return np.array([saturate(w, wm)])
 
         return ct.nlsys(None, out, inputs=["y1", "y2", "y3", "x4h", "x5h"], outputs=["w"],
                         name="ctrl", dt=None)
@@ -122,85 +112,43 @@ def controller_block(cfg: Config, gains, w_max=None):
         g = gains
 
         def upd(t, x, u, params):
-            e = reference(t, sv)[0] - u[0]
-            return np.array([x[0] + dt * e, e])
+            return np.array([x[0] + dt * pid_law(u[0], u[1], x[0], reference(t, sv),
+                                                 g.kP, g.ki, g.kd)[1]])
 
         def out(t, x, u, params):
-            x1d, v1d = reference(t, sv)[:2]
-            e = x1d - u[0]
-            de = v1d - u[1]  # derivative on the measured velocity (no filter needed)
-            return np.array([sat(g.kP * e + g.ki * x[0] + g.kd * de)])
+            w = pid_law(u[0], u[1], x[0], reference(t, sv), g.kP, g.ki, g.kd)[0]
+            return np.array([saturate(w, wm)])
 
-        return ct.nlsys(upd, out, inputs=["y1", "y2"], outputs=["w"], states=["ie", "e"],
+        return ct.nlsys(upd, out, inputs=["y1", "y2"], outputs=["w"], states=["ie"],
                         name="ctrl", dt=dt)
 
     if isinstance(gains, ADRCGains):
         g = gains
-        b0 = cm.D_p / cm.A_1
-
-        def law(t, x, u):
-            v1, v2, z1, z2 = x
-            u0 = g.kp * fal(v1 - z1, 0.5, g.delta) + v2
-            return sat((u0 - z2) / b0)
+        b0 = adrc_b0(cm)
 
         def upd(t, x, u, params):
-            v1, v2, z1, z2 = x
-            w = law(t, x, u)
-            r = reference(t, sv)[0]
-            fh = fhan(v1 - r, v2, g.r, g.h0)
-            e = z1 - u[0]
-            return np.array([v1 + dt * v2, v2 + dt * fh,
-                             z1 + dt * (z2 - g.beta1 * e + b0 * w),
-                             z2 - dt * g.beta2 * fal(e, 0.25, g.delta)])
+            w = saturate(adrc_output(x, b0, g.kp, g.delta), wm)
+            return adrc_update(x, u[0], reference(t, sv)[0], w, b0, g.r, g.h0, g.delta,
+                               g.beta1, g.beta2, dt)
 
         def out(t, x, u, params):
-            return np.array([law(t, x, u)])
+            return np.array([saturate(adrc_output(x, b0, g.kp, g.delta), wm)])
 
-        return ct.nlsys(upd, out, inputs=["y1"], outputs=["w"],
-                        states=["v1", "v2", "z1", "z2"], name="ctrl", dt=dt)
+        sys = ct.nlsys(upd, out, inputs=["y1"], outputs=["w"],
+                       states=["v1", "v2", "z1", "z2"], name="ctrl", dt=dt)
+        sys.direct_feedthrough = False  # w is a function of the ADRC state
+        return sys
     raise ParameterError(f"controller gains of type {type(gains).__name__}: not supported")
 
 
-@dataclass
-class RunResult:
-    """One closed-loop run. Arrays are indexed by sample; units in ``units``."""
-
-    controller: str
-    time: np.ndarray
-    states: np.ndarray  # plant states (x1, x2, P1, P2, xc)
-    outputs: dict
-    reference: np.ndarray  # (4, n): x1d and derivatives
-    config: Config
-    gains: object
-    seed: int
-    wall_time_s: float
-    units: dict = field(default_factory=dict)
-
-    @property
-    def z1(self):
-        """Tracking error x1 - x1d [m]."""
-        return self.states[0] - self.reference[0]
-
-    def metrics(self) -> dict:
-        """Section 3.2 metrics of z1 (see :func:`tracking_metrics`)."""
-        return tracking_metrics(self.time, self.z1)
-
-
-def tracking_metrics(time, z1) -> dict:
-    """||e||_max [m], ||e||_1 = int |z1| dt [m s] (and [mm s]), ||e||_s = |z1(t_f)| [m].
-
-    The paper's ||e||_1 column (0.538 ... 125) is too large to be m*s for
-    errors of 1e-5 to 1e-2 m over 30 s; it is most likely mm*s, so both are given.
-    """
-    a = np.abs(z1)
-    e1 = float(np.sum(0.5 * (a[1:] + a[:-1]) * np.diff(time)))
-    return {"e_max_m": float(a.max()), "e_1_m_s": e1, "e_1_mm_s": 1e3 * e1,
-            "e_s_m": float(a[-1])}
-
-
 def build_loop(cfg: Config, gains, sensor: SensorParams = SensorParams(), w_max=None,
-               name="C"):
-    """Interconnect plant, sensor, observers (C1/C2 only) and controller."""
+               name="C", one_pass=True):
+    """Interconnect plant, sensor, observers (C1/C2 only) and controller.
+
+    With ``one_pass`` (default) the interconnection resolves its static signals
+    in one ordered pass (:mod:`eha_analysis.interconnect`); the signals are the
+    same as with python-control's stock iteration, about 8x faster.
+    """
     n_steps = int(round(cfg.simulation.duration / cfg.simulation.dt))
     plant = discrete_block(cfg, where=f"controller {name}")
     blocks = [plant, sensor_block(cfg, sensor, n_steps), controller_block(cfg, gains, w_max)]
@@ -226,7 +174,7 @@ def build_loop(cfg: Config, gains, sensor: SensorParams = SensorParams(), w_max=
                            inplist=["plant.F", "plant.d1", "plant.d2"], inputs=["F", "d1", "d2"],
                            outlist=outputs, outputs=[o.split(".")[1] for o in outputs],
                            name=f"loop_{name.replace('-', '_')}", dt=cfg.simulation.dt)
-    return loop
+    return ordered(loop) if one_pass else loop
 
 
 def initial_loop_state(cfg: Config, loop, gains):
@@ -248,8 +196,29 @@ def initial_loop_state(cfg: Config, loop, gains):
 
 
 def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(), w_max=None,
-             duration=None) -> RunResult:
-    """Run one closed-loop simulation through python-control.
+             duration=None, one_pass=True) -> RunResult:
+    """Run one closed-loop simulation of the paper scenario through python-control.
+
+    Parameters
+    ----------
+    cfg : Config
+        Plant, controller model copy, scenario and sample time / sub-steps.
+    controller : str
+        Name in :data:`~eha_analysis.controllers.CONTROLLERS`; also labels errors.
+    gains : BacksteppingGains | PIDGains | ADRCGains, optional
+        Default: the paper's gains for ``controller``.
+    sensor : SensorParams
+        Noise, quantization and seed (default: ideal sensors).
+    w_max : float, optional
+        Motor speed limit [rad/s] (default: none, as in the paper).
+    duration : float, optional
+        Simulate only the first ``duration`` seconds (default: ``cfg.simulation.duration``).
+
+    Returns
+    -------
+    RunResult
+        Every loop signal, the reference, the true x4/x5 (:mod:`eha_analysis.truth`)
+        and the metadata.
 
     Raises
     ------
@@ -265,15 +234,29 @@ def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(
     dt = cfg.simulation.dt
     n = int(round(dur / dt))
     T = np.arange(n + 1) * dt
-    loop = build_loop(cfg, gains, sensor, w_max, controller)
+    loop = build_loop(cfg, gains, sensor, w_max, controller, one_pass=one_pass)
     X0 = initial_loop_state(cfg, loop, gains)
     t0 = _time.perf_counter()
     resp = ct.input_output_response(loop, T, np.zeros((3, n + 1)), X0, t_eval=T)
     wall = _time.perf_counter() - t0
+    return _result(cfg, controller, gains, sensor, w_max, T, loop, resp, wall)
+
+
+def _result(cfg, controller, gains, sensor, w_max, T, loop, resp, wall):
     states = np.asarray(resp.states)
-    labels = loop.state_labels
-    plant_states = np.array([states[labels.index(f"plant_{nm}")] for nm in model.STATE_NAMES])
-    outs = {lab: np.asarray(resp.outputs[k]) for k, lab in enumerate(loop.output_labels)}
+    signals = {lab: np.asarray(resp.outputs[k]) for k, lab in enumerate(loop.output_labels)}
+    for k, lab in enumerate(loop.state_labels):
+        if lab.startswith("ctrl_"):
+            nm = lab[len("ctrl_"):]
+            signals[nm if nm == "ie" else f"adrc_{nm}"] = states[k]
     sv = scenario_vector(cfg.scenario)
-    ref = np.array([reference(float(t), sv) for t in T]).T
-    return RunResult(controller, T, plant_states, outs, ref, cfg, gains, sensor.seed, wall)
+    ref = reference_array(T, sv)
+    signals.update(zip(REFERENCE_NAMES, ref))
+    plant_states = np.array([signals[nm] for nm in model.STATE_NAMES])
+    truth = lumped_disturbances(cfg, T, plant_states, signals["w"])
+    signals["x4"], signals["x5"] = truth["x4"], truth["x5"]
+    meta = {"sensor": dataclasses.asdict(sensor), "w_max_rad_s": w_max,
+            "dt_s": cfg.simulation.dt, "substeps": cfg.simulation.substeps,
+            "versions": library_versions()}
+    return RunResult(controller, T, signals, cfg, gains, seed=sensor.seed, wall_time_s=wall,
+                     engine="python-control", meta=meta)

@@ -138,6 +138,45 @@ def fhan(x1, x2, r, h):
     return -r * a / d
 
 
+@njit
+def saturate(w, w_max):
+    """Motor speed limit: w clipped to [-w_max, w_max] (w_max = inf: off)."""
+    return min(max(w, -w_max), w_max)
+
+
+@njit
+def pid_law(y1, y2, ie, ref, kP, ki, kd):
+    """C4 output w [rad/s] and the error e = x_1d - y1 [m] that the integrator ie [m s] adds.
+
+    The derivative acts on the measured velocity error (x_1d' - y2), so no
+    derivative filter is needed. The integrator advances as ie += dt e.
+    """
+    e = ref[0] - y1
+    return kP * e + ki * ie + kd * (ref[1] - y2), e
+
+
+def adrc_b0(cm) -> float:
+    """C5's input gain b0 = D_p / A_1 [m/rad] of x1' = b0 w + f (controller model ``cm``)."""
+    return cm.D_p / cm.A_1
+
+
+@njit
+def adrc_output(z, b0, kp, delta):
+    """C5 output w [rad/s] from the ADRC state z = (v1, v2, z1, z2) (NLSEF, eq. of Han 2009)."""
+    u0 = kp * fal(z[0] - z[2], 0.5, delta) + z[1]
+    return (u0 - z[3]) / b0
+
+
+@njit
+def adrc_update(z, y1, x1d, w, b0, r, h0, delta, beta1, beta2, dt):
+    """One 1 kHz step of the TD (fhan) and the fal-ESO of C5; w is the held output."""
+    v1, v2, z1, z2 = z[0], z[1], z[2], z[3]
+    fh = fhan(v1 - x1d, v2, r, h0)
+    e = z1 - y1
+    return np.array([v1 + dt * v2, v2 + dt * fh, z1 + dt * (z2 - beta1 * e + b0 * w),
+                     z2 - dt * beta2 * fal(e, 0.25, delta)])
+
+
 CONTROLLERS = ("C1-high", "C1-low", "C2", "C4", "C5")
 
 #: The paper's Table 2 values: (||e||_max [m], ||e||_1 as printed [see metrics], ||e||_s [m]).

@@ -262,7 +262,8 @@ def control_model_equations():
 def compiled():
     """The generated and compiled numeric functions (module), built once per process.
 
-    Functions: ``plant_rhs(x, u, p)``, ``plant_aux(x, u, p)``,
+    Functions: ``plant_rhs(x, u, p)``, ``plant_aux(x, u, p)``, ``plant_out(x, p)``
+    (x3, xc_dot),
     ``cm_alpha(x1, p)``, ``cm_beta(x1, p)``, ``cm_gamma(x1, xc, xcd, rod, p)``,
     ``cm_phi(x1, P1, P2, p)``, each returning a tuple.
     """
@@ -276,6 +277,8 @@ def _generated_sources():
     return [
         function_source("plant_rhs", [("x", X), ("u", U), ("p", P)], list(rhs)),
         function_source("plant_aux", [("x", X), ("u", U), ("p", P)], list(aux)),
+        # x3 and xc' depend on the state only: the plant block has no direct feedthrough
+        function_source("plant_out", [("x", X), ("p", P)], [aux[0], aux[1]]),
         function_source("cm_alpha", [sc("x1"), ("p", P)], [alpha(x1)]),
         function_source("cm_beta", [sc("x1"), ("p", P)], [beta(x1)]),
         function_source("cm_gamma", [sc("x1"), sc("xc"), sc("xcd"), sc("rod"), ("p", P)],

@@ -392,7 +392,12 @@ class Config:
 # --------------------------------------------------------------------------- loading
 PRESETS = {"paper": Config}
 
-def _merge(obj, overrides, prefix):
+def merge_overrides(obj, overrides, prefix):
+    """Copy of dataclass ``obj`` with a (nested) ``{field: value}`` mapping applied.
+
+    Unknown keys raise :class:`ParameterError` naming ``prefix.key`` with a suggestion;
+    the dataclass's own validation checks the values.
+    """
     if not isinstance(overrides, dict):
         raise ParameterError(f"{prefix} = {overrides!r}: expected a table of keys")
     names = [f.name for f in dataclasses.fields(obj)]
@@ -404,7 +409,7 @@ def _merge(obj, overrides, prefix):
             raise ParameterError(f"{prefix}.{key}: unknown key{tip} (allowed: {', '.join(names)})")
         current = getattr(obj, key)
         if dataclasses.is_dataclass(current):
-            changes[key] = _merge(current, value, f"{prefix}.{key}")
+            changes[key] = merge_overrides(current, value, f"{prefix}.{key}")
         else:
             changes[key] = value
     return dataclasses.replace(obj, **changes)
@@ -423,7 +428,7 @@ def _apply(cfg: Config, overrides: dict) -> Config:
             hint = difflib.get_close_matches(table, tables, n=1, cutoff=0.5)
             tip = f"; did you mean '[{hint[0]}]'?" if hint else ""
             raise ParameterError(f"[{table}]: unknown table{tip} (allowed: {', '.join(tables)})")
-        changes[table] = _merge(getattr(cfg, table), value, table)
+        changes[table] = merge_overrides(getattr(cfg, table), value, table)
     return dataclasses.replace(cfg, **changes)
 
 

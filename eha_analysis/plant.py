@@ -62,12 +62,21 @@ def _inputs(t, w, extra, sv, out):
 
 
 @njit
+def sane(x):
+    """True if the plant state is finite and within :data:`MAX_PRESSURE`, :data:`MAX_SPEED`."""
+    for v in x:
+        if not math.isfinite(v):
+            return False
+    return abs(x[2]) < MAX_PRESSURE and abs(x[3]) < MAX_PRESSURE and abs(x[1]) < MAX_SPEED
+
+
+@njit
 def _add(a, k, b, out):
     for i in range(a.shape[0]):
         out[i] = a[i] + k * b[i]
 
 
-def _make_kernels(rhs):
+def _make_kernels(rhs, plant_out):
     @njit
     def deriv(t, x, w, extra, p, sv, u, out):
         _inputs(t, w, extra, sv, u)
@@ -100,22 +109,29 @@ def _make_kernels(rhs):
         return y
 
     @njit
+    def outputs(x, p):
+        """Block outputs (x1, x2, x3, P1, P2, xc, xc_dot): functions of the state only."""
+        x3, xcd = plant_out(x, p)
+        return np.array([x[0], x[1], x3, x[2], x[3], x[4], xcd])
+
+    @njit
     def rate(t, x, w, extra, p, sv):
         u = np.empty(4)
         out = np.empty(5)
         deriv(t, x, w, extra, p, sv, u, out)
         return out
 
-    return step, rate
+    return step, rate, outputs
 
 
 _KERNELS = {}
 
 
 def kernels():
-    """(step, rate) compiled for the generated plant right-hand side."""
+    """(step, rate, outputs) compiled for the generated plant right-hand side."""
     if "k" not in _KERNELS:
-        _KERNELS["k"] = _make_kernels(model.compiled().plant_rhs)
+        fn = model.compiled()
+        _KERNELS["k"] = _make_kernels(fn.plant_rhs, fn.plant_out)
     return _KERNELS["k"]
 
 
@@ -149,10 +165,9 @@ class PlantModel:
                       d2_fn(t, self.svec) + extra[2]])
         return np.array(model.compiled().plant_aux(np.asarray(x, float), u, self.pvec))
 
-    def outputs(self, t, x, w, extra=(0.0, 0.0, 0.0)):
-        """Block outputs :data:`OUTPUT_NAMES` at one instant."""
-        a = self.aux(t, x, w, extra)
-        return np.array([x[0], x[1], a[0], x[2], x[3], x[4], a[1]])
+    def outputs(self, x):
+        """Block outputs :data:`OUTPUT_NAMES` of state ``x`` (they depend on the state only)."""
+        return kernels()[2](np.asarray(x, float), self.pvec)
 
     def check(self, t, x, where="plant"):
         """Raise :class:`SimulationDiverged` if the state is non-finite or absurd."""
@@ -221,11 +236,14 @@ def continuous_block(cfg: Config, plant: PlantParams | None = None, name="plant"
         return rate(float(t), np.asarray(x, float), float(u[0]), np.asarray(u[1:4], float),
                     pm.pvec, pm.svec)
 
+    outputs = kernels()[2]
+
     def out(t, x, u, params):
-        return pm.outputs(float(t), x, float(u[0]), u[1:4])
+        return outputs(np.asarray(x, float), pm.pvec)
 
     sys = ct.nlsys(upd, out, name=name, dt=0, **_signal_docs())
     sys.plant_model = pm
+    sys.direct_feedthrough = False  # outputs are functions of the state
     return sys
 
 
@@ -247,18 +265,19 @@ def discrete_block(cfg: Config, plant: PlantParams | None = None, name="plant", 
     dt, nsub = cfg.simulation.dt, cfg.simulation.substeps
 
     def upd(t, x, u, params):
-        xn = step(np.asarray(x, float), float(u[0]), np.asarray(u[1:4], float), float(t),
-                  dt, nsub, pm.pvec, pm.svec)
-        if not (np.all(np.isfinite(xn)) and abs(xn[2]) < MAX_PRESSURE
-                and abs(xn[3]) < MAX_PRESSURE and abs(xn[1]) < MAX_SPEED):
+        xn = step(x, u[0], u[1:4], t, dt, nsub, pm.pvec, pm.svec)
+        if not sane(xn):
             pm.check(t + dt, xn, where)
         return xn
 
+    outputs = kernels()[2]
+
     def out(t, x, u, params):
-        return pm.outputs(float(t), x, float(u[0]), u[1:4])
+        return outputs(x, pm.pvec)
 
     sys = ct.nlsys(upd, out, name=name, dt=dt, **_signal_docs())
     sys.plant_model = pm
+    sys.direct_feedthrough = False  # outputs are functions of the state
     return sys
 
 
@@ -339,8 +358,7 @@ def open_loop(cfg: Config, speed: float, duration: float, x0=None, with_scenario
         # recompute up to the failure with the kernel to return what was valid
         time, states = _run_kernel(sys.plant_model, x0, speed, dt, cfg.simulation.substeps,
                                    exc.time)
-        outputs = np.array([sys.plant_model.outputs(t, x, speed) for t, x in
-                            zip(time, states.T)]).T
+        outputs = np.array([sys.plant_model.outputs(x) for x in states.T]).T
     contact = first_contact(time, states[0], cfg.plant.stroke)
     return OpenLoopResult(time, states, outputs, speed, contact, diverged)
 

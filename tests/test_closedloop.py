@@ -67,3 +67,23 @@ def test_diverging_run_names_controller_time_and_state():
         simulate(Config(), "C4", gains=PIDGains(kP=1e12), duration=0.5)
     msg = str(exc.value)
     assert "controller C4 diverged at t =" in msg and "x1=" in msg and "P1=" in msg
+
+
+@pytest.mark.parametrize("name", ["C1-high", "C4", "C5"])
+def test_one_pass_interconnect_equals_python_control_iteration(name):
+    # eha_analysis.interconnect resolves the static signals in one ordered pass;
+    # python-control's own fixed-point iteration must give the same run
+    cfg = Config()
+    a = simulate(cfg, name, duration=0.3)
+    b = simulate(cfg, name, duration=0.3, one_pass=False)
+    for key in ("x1", "P1", "w"):
+        np.testing.assert_array_equal(a.signals[key], b.signals[key])
+
+
+def test_true_x4_is_load_over_mass_in_exact_static_case():
+    # exact model, no motion: x4 = (F + d1)/m_L exactly, and the ESO converges to it
+    cfg = exact_static_config(force=150.0)
+    res = simulate(cfg, "C1-high", duration=0.4)
+    assert res.signals["x4"][-1] == pytest.approx(150.0 / cfg.plant.m_L, rel=1e-6)
+    e = res.estimation_errors()
+    assert abs(e["e4"][-1]) < 1e-6 * 1.5  # N/kg

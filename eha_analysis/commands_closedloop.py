@@ -1,82 +1,192 @@
-"""Closed-loop commands: ``simulate`` and ``table2``."""
+"""Closed-loop commands: ``simulate``, ``table2`` and ``figures``."""
 
 from __future__ import annotations
 
+import json
 import sys
+from pathlib import Path
 
 from .cli import add_params_option, print_json
-from .closedloop import simulate
-from .controllers import CONTROLLERS, PAPER_TABLE2
+from .controllers import CONTROLLERS, controller_gains
+from .errors import ParameterError
 from .params import load_config
 
 KEYS = ("e_max_m", "e_1_m_s", "e_s_m")
+
+GAINS_HELP = ("override one gain of the chosen controller, e.g. --gain k1=20 or "
+              "--gain observer.alpha1=12 (repeatable; fields: C1/C2 k1 k2 k3 eps2 eps3 "
+              "observer.alpha1 observer.alpha2 observer.eps1; C4 kP ki kd; C5 r h0 delta beta1 "
+              "beta2 kp). A [controller] table in --params does the same.")
+
+
+def _parse_gain(text):
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise ParameterError(f"--gain {text!r}: expected NAME=VALUE, e.g. k1=30")
+    try:
+        v = float(value)
+    except ValueError:
+        raise ParameterError(f"--gain {text!r}: {value!r} is not a number") from None
+    d = out = {}
+    *path, last = key.split(".")
+    for part in path:
+        d = d.setdefault(part, {})
+    d[last] = v
+    return out
+
+
+def _merge(a, b):
+    for k, v in b.items():
+        a[k] = _merge(a.get(k, {}), v) if isinstance(v, dict) else v
+    return a
+
+
+def _setup(args):
+    """Config, gains and sensor from --params ([controller], [sensor] tables) and --gain."""
+    from .sensors import SensorParams
+
+    cfg, extra = load_config(args.params, extra_tables=("controller", "sensor"))
+    overrides = dict(extra.get("controller", {}))
+    for g in getattr(args, "gain", None) or ():
+        overrides = _merge(overrides, _parse_gain(g))
+    gains = controller_gains(args.controller, overrides)
+    try:
+        sensor = SensorParams(**extra.get("sensor", {}))
+    except TypeError as exc:
+        raise ParameterError(f"[sensor]: {exc} (allowed: noise_x1, noise_x2, noise_P, "
+                             "quant_x1, quant_P, seed)") from None
+    return cfg, gains, sensor
 
 
 def add_commands(sub):
     p = sub.add_parser("simulate", help="run one closed-loop simulation",
                        description="Run the paper scenario (30 s, 1 kHz sampled data) with one "
                                    "controller through python-control and print the section "
-                                   "3.2 metrics of the tracking error z1 = x1 - x1d.")
+                                   "3.2 metrics of the tracking error z1 = x1 - x1d: ||e||_max "
+                                   "[m], ||e||_1 [m s] (and mm s), ||e||_s = |z1(t_f)| [m], and "
+                                   "e_F = max |z1| over the last 2 s [m].")
     p.add_argument("--controller", choices=CONTROLLERS, default="C1-high",
                    help="controller (paper gains; default C1-high)")
     add_params_option(p)
+    p.add_argument("--gain", action="append", metavar="NAME=VALUE", help=GAINS_HELP)
+    p.add_argument("--w-max", type=float, default=None, metavar="W",
+                   help="motor speed limit [rad/s] (default: none, as in the paper)")
     p.add_argument("--duration", type=float, default=None, metavar="T",
                    help="simulate only the first T seconds [s]")
+    p.add_argument("--out", metavar="FILE.nc", default=None,
+                   help="save the run (all signals, truth, estimates, metadata) as netCDF-4")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("table2", help="all five controllers beside the paper's Table 2",
                        description="Run C1-high, C1-low, C2, C4 and C5 on the paper scenario "
                                    "and print our metrics beside Table 2 with the ratio "
-                                   "ours/paper. The paper's ||e||_1 column is read as mm*s.")
+                                   "ours/paper. The paper's ||e||_1 column is read as mm*s. "
+                                   "--explain adds the reasons for values more than 3x off "
+                                   "(runs two diagnostic simulations).")
     add_params_option(p)
+    p.add_argument("--duration", type=float, default=None, metavar="T",
+                   help="simulate only the first T seconds [s] (for quick checks)")
+    p.add_argument("--explain", action="store_true",
+                   help="explain every value more than 3x from the paper's")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="also write table2.json and each run as DIR/run_<controller>.nc")
     p.add_argument("--json", action="store_true", help="print {'rows': [...]} as JSON")
     p.set_defaults(func=cmd_table2)
 
+    p = sub.add_parser("figures", help="replicas of the paper's Figures 3-8",
+                       description="Run the five controllers on the paper scenario and write "
+                                   "Figures 3-8 (reference; tracking errors; pump speeds with "
+                                   "the shock at 20 s; x4, x5 and their estimation errors; "
+                                   "diaphragm position and velocity; V1 and V2) as SVG and PNG.")
+    add_params_option(p)
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    p.add_argument("--duration", type=float, default=None, metavar="T",
+                   help="simulate only the first T seconds [s]")
+    p.set_defaults(func=cmd_figures)
 
-def _row(name, m):
-    pe = PAPER_TABLE2[name]
-    paper = {"e_max_m": pe[0], "e_1_m_s": pe[1] * 1e-3, "e_s_m": pe[2]}
-    row = {"controller": name, **{k: m[k] for k in KEYS}, "e_1_mm_s": m["e_1_mm_s"],
-           "paper": {**paper, "e_1_as_printed": pe[1]},
-           "ratio": {k: m[k] / paper[k] for k in KEYS}}
-    return row
+
+def _metrics_out(name, m, extra=()):
+    return {"controller": name, **{k: m[k] for k in KEYS}, "e_1_mm_s": m["e_1_mm_s"],
+            "e_F_m": m["e_F_m"], **dict(extra)}
 
 
 def cmd_simulate(args):
-    cfg, _ = load_config(args.params)
-    res = simulate(cfg, args.controller, duration=args.duration)
+    from .closedloop import simulate
+
+    cfg, gains, sensor = _setup(args)
+    if args.out and not args.out.endswith(".nc"):
+        raise ParameterError(f"--out {args.out}: the run file must end in .nc (netCDF-4)")
+    res = simulate(cfg, args.controller, gains=gains, sensor=sensor, w_max=args.w_max,
+                   duration=args.duration)
     m = res.metrics()
-    out = {"controller": args.controller, **{k: m[k] for k in KEYS}, "e_1_mm_s": m["e_1_mm_s"],
-           "wall_time_s": res.wall_time_s, "parameter_digest": cfg.digest()}
+    if args.out:
+        res.save(args.out)
+    out = _metrics_out(args.controller, m, {"wall_time_s": res.wall_time_s,
+                                            "parameter_digest": cfg.digest(),
+                                            "out": args.out})
     if args.json:
         print_json(out)
     else:
         print(f"{args.controller}: ||e||_max = {m['e_max_m']:.3e} m, ||e||_1 = "
-              f"{m['e_1_m_s']:.3e} m*s ({m['e_1_mm_s']:.4g} mm*s), ||e||_s = {m['e_s_m']:.3e} m"
-              f"  [{res.wall_time_s:.1f} s wall]")
+              f"{m['e_1_m_s']:.3e} m*s ({m['e_1_mm_s']:.4g} mm*s), ||e||_s = {m['e_s_m']:.3e} m, "
+              f"e_F = {m['e_F_m']:.3e} m  [{res.wall_time_s:.1f} s wall]"
+              + (f"; saved {args.out}" if args.out else ""))
     return 0
 
 
 def cmd_table2(args):
-    from tqdm import tqdm
+    from . import comparison
 
     cfg, _ = load_config(args.params)
-    rows = []
-    for name in tqdm(CONTROLLERS, desc="table2", unit="run", file=sys.stderr,
-                     disable=None):
-        rows.append(_row(name, simulate(cfg, name).metrics()))
+    runs = comparison.run_all(cfg, duration=args.duration)
+    rows = comparison.table2(runs)
+    rank = comparison.ranking(rows)
+    notes = comparison.explain(cfg, rows) if args.explain else None
+    doc = {"rows": rows, "ranking": rank, "parameter_digest": cfg.digest(),
+           "note": "paper e_1 read as mm*s; e_1_m_s = printed value * 1e-3"}
+    if notes is not None:
+        doc["explanations"] = [vars(n) for n in notes]
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for name, r in runs.items():
+            r.save(out / f"run_{name}.nc")
+        from .cli import to_jsonable
+        (out / "table2.json").write_text(json.dumps(to_jsonable(doc), indent=2))
     if args.json:
-        print_json({"rows": rows, "parameter_digest": cfg.digest(),
-                    "note": "paper e_1 read as mm*s; e_1_m_s = printed value * 1e-3"})
+        print_json(doc)
         return 0
     print(f"{'controller':<9} {'e_max [m]':>10} {'paper':>9} {'ratio':>6}   "
           f"{'e_1 [mm s]':>10} {'paper':>8} {'ratio':>6}   {'e_s [m]':>9} {'paper':>9} "
-          f"{'ratio':>7}")
+          f"{'ratio':>9}   {'e_F [m]':>9}")
     for r in rows:
         p = r["paper"]
         print(f"{r['controller']:<9} {r['e_max_m']:>10.2e} {p['e_max_m']:>9.1e} "
               f"{r['ratio']['e_max_m']:>6.2f}   {r['e_1_mm_s']:>10.3f} {p['e_1_as_printed']:>8.3f} "
               f"{r['ratio']['e_1_m_s']:>6.2f}   {r['e_s_m']:>9.2e} {p['e_s_m']:>9.1e} "
-              f"{r['ratio']['e_s_m']:>7.2f}")
+              f"{r['ratio']['e_s_m']:>9.2g}   {r['e_F_m']:>9.2e}")
+    print()
+    for key in KEYS + ("e_F_m",):
+        rk = rank[key]
+        print(f"ranking {key:<8}: {' < '.join(rk['order'])}"
+              f"  (C1-high best: {'yes' if rk['C1_high_best'] else 'NO'}, "
+              f"C1-low second: {'yes' if rk['C1_low_second'] else 'NO'})")
+    print(f"C4 worst on e_max: {'yes' if rank['C4_worst_e_max'] else 'NO'}")
+    if notes:
+        print("\nValues more than 3x from the paper's:")
+        for n in notes:
+            print(f"- {n.text}")
+    return 0
+
+
+def cmd_figures(args):
+    from . import comparison
+    from .figures import write_figures
+
+    cfg, _ = load_config(args.params)
+    runs = comparison.run_all(cfg, duration=args.duration)
+    paths = write_figures(runs, args.out)
+    for stem, ps in paths.items():
+        print(f"{stem}: {', '.join(str(p) for p in ps)}")
     return 0

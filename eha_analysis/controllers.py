@@ -189,6 +189,23 @@ PAPER_TABLE2 = {
 }
 
 
+def controller_gains(name, overrides=None):
+    """The paper's gains for ``name`` with a (nested) ``{field: value}`` mapping applied.
+
+    Errors name the controller, the field, the value and what is allowed, e.g.
+    ``C1-high: controller.k1 = -1.0: must be a number > 0``.
+    """
+    from .params import merge_overrides
+
+    gains = paper_gains(name)
+    if not overrides:
+        return gains
+    try:
+        return merge_overrides(gains, overrides, "controller")
+    except ParameterError as exc:
+        raise ParameterError(f"{name}: {exc}") from None
+
+
 def paper_gains(name):
     """The paper's gains for a controller name of :data:`CONTROLLERS`."""
     if name == "C1-high":

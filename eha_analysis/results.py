@@ -75,18 +75,33 @@ def gains_from_dict(d: dict):
     return merge_overrides(cls(), d, "gains")
 
 
-def tracking_metrics(time, z1) -> dict:
-    """||e||_max [m], ||e||_1 = int |z1| dt [m s] (and [mm s]), ||e||_s = |z1(t_f)| [m].
+#: Window of the alternative final-error index e_F [s] (see :func:`tracking_metrics`).
+FINAL_WINDOW_S = 2.0
 
-    Section 3.2 of the paper. ||e||_1 is integrated with the trapezoidal rule.
-    The paper's ||e||_1 column (0.538 ... 125) is too large to be m*s for
-    errors of 1e-5 to 1e-2 m over 30 s; it is most likely mm*s, so both are given.
+
+def tracking_metrics(time, z1) -> dict:
+    """Section 3.2 metrics of the tracking error z1 [m].
+
+    ``e_max_m``
+        ||e||_max = max |z1| [m].
+    ``e_1_m_s``, ``e_1_mm_s``
+        ||e||_1 = integral of |z1| dt (trapezoidal rule) [m s] and [mm s]. The
+        paper's column (0.538 ... 125) is too large to be m*s for errors of
+        1e-5 to 1e-2 m over 30 s; it is most likely mm*s, so both are given.
+    ``e_s_m``
+        ||e||_s = |z1(t_f)|, the literal "final error" of section 3.2 [m].
+    ``e_F_m``
+        max |z1| over the last :data:`FINAL_WINDOW_S` seconds [m]: the
+        final-error index Yao's group (the authors of the paper's ref. [27])
+        usually reports. Less sensitive to where an oscillating error happens
+        to be at t_f; reported beside e_s, not instead of it.
     """
     a = np.abs(np.asarray(z1, float))
     t = np.asarray(time, float)
     e1 = float(np.sum(0.5 * (a[1:] + a[:-1]) * np.diff(t)))
+    final = a[t >= t[-1] - FINAL_WINDOW_S - 1e-12]
     return {"e_max_m": float(a.max()), "e_1_m_s": e1, "e_1_mm_s": 1e3 * e1,
-            "e_s_m": float(a[-1])}
+            "e_s_m": float(a[-1]), "e_F_m": float(final.max())}
 
 
 @dataclass

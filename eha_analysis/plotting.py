@@ -1,0 +1,33 @@
+"""Matplotlib setup shared by every study: headless backend, one style, SVG + PNG output."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: Resolution of the PNG copies [dots per inch]; SVG is the vector original.
+PNG_DPI = 110
+
+
+def pyplot():
+    """``matplotlib.pyplot`` on the non-interactive Agg backend (safe without a display)."""
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "svg", "pdf", "module://matplotlib_inline.backend_inline"):
+        matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"figure.dpi": 100, "axes.grid": True, "grid.alpha": 0.3,
+                         "font.size": 9, "legend.fontsize": 8, "svg.fonttype": "none"})
+    return plt
+
+
+def save_figure(fig, outdir, stem: str) -> list[Path]:
+    """Write ``fig`` as ``outdir/stem.svg`` and ``outdir/stem.png``; close it; return the paths."""
+    plt = pyplot()
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    paths = [outdir / f"{stem}.svg", outdir / f"{stem}.png"]
+    fig.savefig(paths[0])
+    fig.savefig(paths[1], dpi=PNG_DPI)
+    plt.close(fig)
+    return paths

@@ -9,11 +9,12 @@ measured diagnostics (including a confirming run where one is needed).
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from dataclasses import dataclass
 
 from .closedloop import simulate
-from .controllers import CONTROLLERS, PAPER_TABLE2
+from .controllers import CONTROLLERS, PAPER_TABLE2, ADRCGains
 from .params import Config
 
 KEYS = ("e_max_m", "e_1_m_s", "e_s_m")
@@ -91,7 +92,7 @@ def _flatness(r, paper_duration):
             r["paper"]["e_1_m_s"] / (paper_duration * r["paper"]["e_max_m"]))
 
 
-def explain(cfg: Config, rows, run=simulate, progress=True) -> list[Explanation]:
+def explain(cfg: Config, rows, run=simulate) -> list[Explanation]:
     """Report-ready explanations for values more than :data:`FACTOR` off the paper.
 
     Diagnostics are measured, not asserted: the "flatness" of the error
@@ -101,6 +102,7 @@ def explain(cfg: Config, rows, run=simulate, progress=True) -> list[Explanation]
     parameters the paper does not give.
     """
     T = cfg.simulation.duration
+    cache = {}  # diagnostic runs, shared by the explanations of one call
     out = []
     by = {r["controller"]: r for r in rows}
     for r in rows:
@@ -108,42 +110,49 @@ def explain(cfg: Config, rows, run=simulate, progress=True) -> list[Explanation]
         off = {k: v for k, v in r["ratio"].items() if not (1 / FACTOR <= v <= FACTOR)}
         for key, ratio in off.items():
             out.append(Explanation(name, key, ratio, _text(cfg, name, key, ratio, r, by, T,
-                                                           run, progress)))
+                                                           run, cache)))
     return out
 
 
-_PID_CHECK: dict = {}
 
 
-def _pid_dp_check(cfg, r, run):
+def _pid_dp_check(cfg, r, run, cache):
     """D_p implied by the paper's C4 ||e||_max (error ~ 1/D_p) and a run at that D_p."""
     key = cfg.digest()
-    if key not in _PID_CHECK:
+    if key not in cache:
         dp = cfg.plant.D_p * r["e_max_m"] / r["paper"]["e_max_m"]
         m = run(cfg.with_overrides({"plant": {"D_p": dp}}), "C4").metrics()
-        _PID_CHECK[key] = (dp, m)
-    return _PID_CHECK[key]
+        cache[key] = (dp, m)
+    return cache[key]
 
 
 #: Sensor noise of the check that noise does not explain the C1 ||e||_1 gap (1 um, 0.1 mm/s, 2 kPa).
 NOISE_CHECK = {"noise_x1": 1e-6, "noise_x2": 1e-4, "noise_P": 2e3, "seed": 1}
 
 
-def _noise_check(cfg, name, run):
+def _noise_check(cfg, name, run, cache):
     from .sensors import SensorParams
 
     key = (cfg.digest(), name)
-    if key not in _PID_CHECK:
-        _PID_CHECK[key] = run(cfg, name, sensor=SensorParams(**NOISE_CHECK)).metrics()
-    return _PID_CHECK[key]
+    if key not in cache:
+        cache[key] = run(cfg, name, sensor=SensorParams(**NOISE_CHECK)).metrics()
+    return cache[key]
 
 
-def _text(cfg, name, key, ratio, r, by, T, run, progress):
+def _adrc_kp_check(cfg, run, cache):
+    key = (cfg.digest(), "C5-kp")
+    if key not in cache:
+        g = dataclasses.replace(ADRCGains(), kp=2 * ADRCGains().kp)
+        cache[key] = run(cfg, "C5", gains=g).metrics()
+    return cache[key]
+
+
+def _text(cfg, name, key, ratio, r, by, T, run, cache):
     pp = cfg.plant
     ours, paper = r[key], r["paper"][key]
     head = (f"{name} {key}: ours {ours:.3g}, paper {paper:.3g} (ratio {ratio:.3g}). ")
     if name == "C4" and key in ("e_max_m", "e_1_m_s"):
-        dp, m = _pid_dp_check(cfg, r, run)
+        dp, m = _pid_dp_check(cfg, r, run, cache)
         from .controllers import paper_gains
         g = paper_gains("C4")
         return head + (
@@ -163,10 +172,13 @@ def _text(cfg, name, key, ratio, r, by, T, run, progress):
             f"for C1-high. The paper does not give the ADRC's ESO and NLSEF gains (only "
             f"delta and h), so its C5 error at rest is not reproducible from the paper.")
     if name == "C5":
+        m2 = _adrc_kp_check(cfg, run, cache)
         return head + (
             "The paper gives only delta = 0.5 and h = 0.1 for C5; the ESO gains (beta1, "
             "beta2), the NLSEF gain kp, the TD speed factor r and the model gain b0 = D_p/A_1 "
-            "are our choices (controllers.ADRCGains), and its error scales with them.")
+            f"are our choices (controllers.ADRCGains), and its error depends on them: with "
+            f"kp doubled ({2 * ADRCGains().kp:g}) the same run gives ||e||_max = "
+            f"{m2['e_max_m']:.3g} m and ||e||_1 = {m2['e_1_mm_s']:.3g} mm s.")
     if key == "e_1_m_s" and name.startswith("C1"):
         f_ours, f_paper = _flatness(r, T)
         return head + (
@@ -178,8 +190,8 @@ def _text(cfg, name, key, ratio, r, by, T, run, progress):
             f"simulation that ours lacks or compensates (the ESOs cancel the slowly varying "
             f"mismatch terms almost completely here). Sensor noise does not explain it: with "
             f"noise of 1 um, 0.1 mm/s and 2 kPa the same run gives ||e||_1 = "
-            f"{_noise_check(cfg, name, run)['e_1_mm_s']:.3g} mm s. The trajectory is only described in the paper (Figure 3), and "
-            f"the error's integral depends on it.")
+            f"{_noise_check(cfg, name, run, cache)['e_1_mm_s']:.3g} mm s. The trajectory is "
+            f"only described in the paper (Figure 3), and the error's integral depends on it.")
     if name == "C1-low":
         hi = by.get("C1-high")
         rel = f"{r[key] / hi[key]:.3g}" if hi else "n/a"

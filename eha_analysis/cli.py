@@ -22,6 +22,7 @@ from .errors import EHAError
 COMMAND_MODULES = [
     "eha_analysis.commands",
     "eha_analysis.commands_closedloop",
+    "eha_analysis.commands_linear",
 ]
 
 

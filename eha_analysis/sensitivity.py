@@ -135,7 +135,7 @@ def gamma_quantities(plant: PlantParams, position, v_peak) -> dict:
     p = model.param_vector(plant)
     c_ext = float(fn.cm_gamma(position, 0.0, 1.0, 1.0, p)[0])
     c_ret = float(fn.cm_gamma(position, 0.0, 1.0, 0.0, p)[0])
-    factor = plant.A_e - plant.V_c0 * plant.K_x / (plant.beta_e * plant.A_e)
+    factor = float(model.compensator_factor(0.0, dataclasses.asdict(plant)))  # x_c = 0
     xcd = (plant.A_1 - plant.A_2) * v_peak / factor
     return {"gamma_coef_extend_N_m": c_ext, "gamma_coef_retract_N_m": c_ret,
             "compensator_factor_m2": factor, "xc_dot_peak_m_s": xcd,

@@ -22,7 +22,9 @@ from .errors import EHAError
 COMMAND_MODULES = [
     "eha_analysis.commands",
     "eha_analysis.commands_closedloop",
+    "eha_analysis.commands_batch",
     "eha_analysis.commands_linear",
+    "eha_analysis.commands_theorems",
 ]
 
 

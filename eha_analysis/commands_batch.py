@@ -1,0 +1,104 @@
+"""Batch commands: ``montecarlo`` (robustness study on the fast engine)."""
+
+from __future__ import annotations
+
+import signal
+
+from .cli import add_params_option, print_json
+from .controllers import CONTROLLERS
+from .errors import ParameterError
+from .params import load_config
+
+
+def add_commands(sub):
+    p = sub.add_parser(
+        "montecarlo", help="Monte Carlo robustness study of one controller",
+        description="Run N seeded simulations of the paper scenario on the fast engine with "
+                    "uncertain beta_e, B_m, leakage coefficients C_i, C_e, C_p in [0, 2.4e-11], "
+                    "load amplitude, sea pressure and sensor noise (defaults in "
+                    "eha_analysis.montecarlo.DEFAULT_DISTRIBUTIONS; override them in a "
+                    "[montecarlo] table of --params, e.g. beta_e = {dist = \"uniform\", "
+                    "low = 5.6e8, high = 8.4e8}; dists uniform, normal, loguniform, fixed). "
+                    "Writes DIR/runs.jsonl (one row per run, as runs finish), DIR/summary.json "
+                    "(distribution of ||e||_max, ||e||_1, ||e||_s with 95% confidence "
+                    "intervals, worst cases) and figures (SVG and PNG). --resume continues an "
+                    "interrupted study with identical results.")
+    p.add_argument("--controller", choices=CONTROLLERS, required=True,
+                   help="controller (paper gains, or a [controller] table in --params)")
+    p.add_argument("--n", type=int, required=True, metavar="N", help="number of runs (>= 1)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="study seed: run i draws from default_rng([S, i]) (default 0)")
+    p.add_argument("--workers", type=int, default=None, metavar="K",
+                   help="local worker processes (default: all cores)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the runs already in DIR and run only the missing ones")
+    p.add_argument("--dask-scheduler", default=None, metavar="ADDRESS",
+                   help="run the tasks on a dask.distributed cluster, e.g. tcp://host:8786")
+    add_params_option(p)
+    p.add_argument("--duration", type=float, default=None, metavar="T",
+                   help="simulate only the first T seconds of each run [s]")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=cmd_montecarlo)
+
+
+def _spec(args):
+    from .controllers import controller_gains
+    from .montecarlo import StudySpec, parse_distributions
+    from .sensors import SensorParams
+
+    if args.n <= 0:
+        raise ParameterError(f"--n {args.n}: the number of runs must be a whole number >= 1")
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers {args.workers}: must be a whole number >= 1")
+    cfg, extra = load_config(args.params, extra_tables=("montecarlo", "controller", "sensor"))
+    dists, cm = parse_distributions(extra.get("montecarlo"), cfg)
+    gains = controller_gains(args.controller, extra.get("controller") or None)
+    sensor_table = extra.get("sensor", {})
+    if not isinstance(sensor_table, dict) or "seed" in sensor_table:
+        raise ParameterError("[sensor]: expected noise_x1, noise_x2, noise_P, quant_x1, quant_P "
+                             "(each run draws its own noise seed from --seed)")
+    try:
+        sensor = SensorParams(**sensor_table)
+    except TypeError as exc:
+        raise ParameterError(f"[sensor]: {exc} (allowed: noise_x1, noise_x2, noise_P, "
+                             "quant_x1, quant_P)") from None
+    return StudySpec(controller=args.controller, n=args.n, seed=args.seed, base=cfg, gains=gains,
+                     dists=dists, controller_model=cm, sensor=sensor, duration=args.duration)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _sigterm_as_interrupt():
+    """Treat SIGTERM like Ctrl-C (rows on disk stay, workers stop); returns the old handler."""
+    try:
+        return signal.signal(signal.SIGTERM, _interrupt)
+    except ValueError:  # not the main thread
+        return None
+
+
+def cmd_montecarlo(args):
+    from .montecarlo import format_summary, make_executor, run_study
+
+    spec = _spec(args)
+    executor = make_executor(args.workers, args.dask_scheduler)
+    old = _sigterm_as_interrupt()
+    try:
+        summary = run_study(spec, args.out, executor=executor, resume=args.resume,
+                            progress=True, figures=not args.no_figures)
+    finally:
+        executor.close()
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+    if args.json:
+        print_json(summary)
+    else:
+        print(format_summary(summary))
+        t = summary["timing"]
+        if t["runs_this_call"]:
+            print(f"{t['runs_this_call']} runs in {t['wall_s']:.1f} s "
+                  f"({t['runs_per_s']:.2f} runs/s); results in {args.out}")
+    return 0

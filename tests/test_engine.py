@@ -1,0 +1,102 @@
+"""Fast engine: agreement with the python-control path, divergence, batches, numba cache."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import FULL
+
+from eha_analysis import _jit, closedloop, engine
+from eha_analysis.controllers import CONTROLLERS, PIDGains
+from eha_analysis.errors import ParameterError, SimulationDiverged
+from eha_analysis.params import Config
+from eha_analysis.sensors import SensorParams
+
+DURATION = 30.0 if FULL else 2.0
+NOISY = SensorParams(noise_x1=1e-6, noise_x2=1e-4, noise_P=500.0, seed=7)
+
+
+def assert_agree(a, b):
+    """Issue 7: max |x1 difference| <= 1e-9 m, every metric <= 1e-6 relative."""
+    assert b.engine == "fast" and a.engine == "python-control"
+    assert list(b.signals) == list(a.signals)
+    np.testing.assert_array_equal(b.time, a.time)
+    assert np.max(np.abs(a.signals["x1"] - b.signals["x1"])) <= 1e-9
+    for key, va in a.signals.items():  # every signal, relative to its own size
+        scale = 1.0 + np.max(np.abs(va))
+        assert np.max(np.abs(b.signals[key] - va)) <= 1e-9 * scale, key
+    ma, mb = a.metrics(), b.metrics()
+    assert set(ma) == set(mb)
+    for key in ma:
+        assert mb[key] == pytest.approx(ma[key], rel=1e-6, abs=0.0), key
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_fast_engine_agrees_with_python_control(name):
+    cfg = Config()
+    a = closedloop.simulate(cfg, name, duration=DURATION)
+    b = engine.simulate(cfg, name, duration=DURATION)
+    assert_agree(a, b)
+
+
+@pytest.mark.parametrize("name", ["C1-high", "C4", "C5"])
+def test_fast_engine_agrees_with_sensor_noise(name):
+    cfg = Config()
+    a = closedloop.simulate(cfg, name, sensor=NOISY, duration=1.0)
+    b = engine.simulate(cfg, name, sensor=NOISY, duration=1.0)
+    assert_agree(a, b)
+    c = engine.simulate(cfg, name, sensor=SensorParams(noise_x1=1e-6, seed=8), duration=1.0)
+    assert not np.array_equal(b.signals["x1"], c.signals["x1"])
+
+
+def test_fast_engine_agrees_with_speed_limit_and_modified_plant():
+    cfg = Config().with_overrides({"plant": {"beta_e": 5.0e8, "C_i": 2.0e-11}})
+    a = closedloop.simulate(cfg, "C1-low", w_max=150.0, duration=1.5)
+    b = engine.simulate(cfg, "C1-low", w_max=150.0, duration=1.5)
+    assert np.max(np.abs(b.signals["w"])) <= 150.0
+    assert_agree(a, b)
+
+
+def test_divergence_raises_like_the_plant_block():
+    gains = PIDGains(kP=1e12)
+    with pytest.raises(SimulationDiverged) as ref:
+        closedloop.simulate(Config(), "C4", gains=gains, duration=0.5)
+    with pytest.raises(SimulationDiverged) as exc:
+        engine.simulate(Config(), "C4", gains=gains, duration=0.5)
+    assert str(exc.value).startswith("controller C4 diverged at t =")
+    assert exc.value.time == ref.value.time and exc.value.reason == ref.value.reason
+    assert exc.value.where == "controller C4"
+    np.testing.assert_array_equal(exc.value.state, ref.value.state)
+
+
+def test_bad_duration_is_a_parameter_error():
+    with pytest.raises(ParameterError, match="duration = 40"):
+        engine.simulate(Config(), "C4", duration=40)
+
+
+def test_batch_metrics_equal_single_runs_and_do_not_depend_on_workers():
+    cfg = Config()
+    plants = [cfg, cfg.with_overrides({"plant": {"beta_e": 6.0e8, "C_p": 2.4e-11}})]
+    cases = [engine.prepare(p, name, sensor=SensorParams(noise_x1=1e-6, seed=s), duration=0.5)
+             for p in plants for name in ("C1-high", "C5") for s in (1, 2)]
+    cases.append(engine.prepare(cfg, "C4", gains=PIDGains(kP=1e12), duration=0.5))
+    one = engine.batch_metrics(cases, workers=1)
+    two = engine.batch_metrics(cases, workers=2, chunk=2)
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_s"} for r in rs]  # noqa: E731
+    assert strip(one) == strip(two)
+    assert one[-1]["status"] == "diverged" and "controller C4 diverged" in one[-1]["reason"]
+    ref = engine.simulate(plants[1], "C5", sensor=SensorParams(noise_x1=1e-6, seed=2),
+                          duration=0.5).metrics()
+    assert {k: one[7][k] for k in ref} == ref  # same function on the same z1: equal
+
+
+@pytest.mark.skipif(not _jit.enabled(), reason="numba compilation is off (EHA_NO_JIT)")
+def test_compiled_loop_is_loaded_from_cache_in_a_fresh_process():
+    engine.warmup()  # make sure the cache is filled
+    code = ("from eha_analysis import engine; engine.warmup(); k = engine.kernel(); "
+            "print(sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    hits, misses = int(out[0]), int(out[1])
+    assert hits >= 1 and misses == 0

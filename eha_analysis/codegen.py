@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import inspect
 import os
 import sys
 import tempfile
@@ -115,7 +116,11 @@ def compile_module(tag, build, sources=()):
     mod = importlib.util.module_from_spec(spec)
     sys.modules[modname] = mod
     spec.loader.exec_module(mod)
-    for fname in [n for n in vars(mod) if not n.startswith("_") and n != "math"]:
+    # compile every function defined in the generated file (not the imported ones);
+    # they call each other through module globals, so all must be dispatchers
+    own = [n for n, f in vars(mod).items()
+           if inspect.isfunction(f) and f.__module__ == modname]
+    for fname in own:
         setattr(mod, fname, njit(getattr(mod, fname)))
     _loaded[modname] = mod
     return mod

@@ -265,9 +265,94 @@ def compiled():
     Functions: ``plant_rhs(x, u, p)``, ``plant_aux(x, u, p)``, ``plant_out(x, p)``
     (x3, xc_dot),
     ``cm_alpha(x1, p)``, ``cm_beta(x1, p)``, ``cm_gamma(x1, xc, xcd, rod, p)``,
-    ``cm_phi(x1, P1, P2, p)``, each returning a tuple.
+    ``cm_phi(x1, P1, P2, p)``, each returning a tuple; and the kernels of
+    :data:`KERNELS_SOURCE`: ``plant_step(x, w, extra, t, dt, nsub, p, sv)`` (one
+    sample, RK4 sub-steps), ``plant_rate(t, x, w, extra, p, sv)``,
+    ``plant_outputs(x, p)`` and ``plant_rates_series(time, states, w, p, sv)``.
     """
-    return compile_module("model", _generated_sources, sources=[__file__])
+    from . import scenario
+
+    return compile_module("model", _generated_sources, sources=[__file__, scenario.__file__])
+
+
+#: Numeric kernels compiled into the generated module beside the equations, so that
+#: numba's on-disk cache works for them (closures over dispatchers are recompiled in
+#: every process) and so that a change of this file or of scenario.py (whose load and
+#: mismatch functions they call) regenerates the module under a new name instead of
+#: loading stale machine code. Fixed-step RK4 over one sample with the pump speed held;
+#: the scenario's inputs are evaluated at the stage times (once for the two mid stages).
+KERNELS_SOURCE = """
+import numpy as _np
+from eha_analysis.scenario import load_force as _load_force, d1 as _d1, d2 as _d2
+
+
+def _inputs(t, w, extra, sv, u):
+    u[0] = w
+    u[1] = _load_force(t, sv) + extra[0]
+    u[2] = _d1(t, sv) + extra[1]
+    u[3] = _d2(t, sv) + extra[2]
+
+
+def _deriv(x, u, p, out):
+    r = plant_rhs(x, u, p)
+    for i in range(5):
+        out[i] = r[i]
+
+
+def _add(a, k, b, out):
+    for i in range(a.shape[0]):
+        out[i] = a[i] + k * b[i]
+
+
+def plant_step(x, w, extra, t, dt, nsub, p, sv):
+    h = dt / nsub
+    y = x.copy()
+    u = _np.empty(4)
+    k1 = _np.empty(5)
+    k2 = _np.empty(5)
+    k3 = _np.empty(5)
+    k4 = _np.empty(5)
+    tmp = _np.empty(5)
+    for j in range(nsub):
+        tj = t + j * h
+        _inputs(tj, w, extra, sv, u)
+        _deriv(y, u, p, k1)
+        _inputs(tj + 0.5 * h, w, extra, sv, u)
+        _add(y, 0.5 * h, k1, tmp)
+        _deriv(tmp, u, p, k2)
+        _add(y, 0.5 * h, k2, tmp)
+        _deriv(tmp, u, p, k3)
+        _inputs(tj + h, w, extra, sv, u)
+        _add(y, h, k3, tmp)
+        _deriv(tmp, u, p, k4)
+        for i in range(5):
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return y
+
+
+def plant_rate(t, x, w, extra, p, sv):
+    u = _np.empty(4)
+    out = _np.empty(5)
+    _inputs(t, w, extra, sv, u)
+    _deriv(x, u, p, out)
+    return out
+
+
+def plant_outputs(x, p):
+    x3, xcd = plant_out(x, p)
+    return _np.array([x[0], x[1], x3, x[2], x[3], x[4], xcd])
+
+
+def plant_rates_series(time, states, w, p, sv):
+    n = time.shape[0]
+    out = _np.empty((5, n))
+    extra = _np.zeros(3)
+    for k in range(n):
+        r = plant_rate(time[k], states[:, k].copy(), w[k], extra, p, sv)
+        for i in range(5):
+            out[i, k] = r[i]
+    return out
+"""
 
 
 def _generated_sources():
@@ -284,4 +369,5 @@ def _generated_sources():
         function_source("cm_gamma", [sc("x1"), sc("xc"), sc("xcd"), sc("rod"), ("p", P)],
                         [gamma(x1, xc, xcd, rod)]),
         function_source("cm_phi", [sc("x1"), sc("P1"), sc("P2"), ("p", P)], [phi(x1, P1, P2)]),
+        KERNELS_SOURCE,
     ]

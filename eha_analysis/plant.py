@@ -54,14 +54,6 @@ MAX_SPEED = 100.0  # m/s
 
 
 @njit
-def _inputs(t, w, extra, sv, out):
-    out[0] = w
-    out[1] = load_force(t, sv) + extra[0]
-    out[2] = d1_fn(t, sv) + extra[1]
-    out[3] = d2_fn(t, sv) + extra[2]
-
-
-@njit
 def sane(x):
     """True if the plant state is finite and within :data:`MAX_PRESSURE`, :data:`MAX_SPEED`."""
     for v in x:
@@ -70,69 +62,16 @@ def sane(x):
     return abs(x[2]) < MAX_PRESSURE and abs(x[3]) < MAX_PRESSURE and abs(x[1]) < MAX_SPEED
 
 
-@njit
-def _add(a, k, b, out):
-    for i in range(a.shape[0]):
-        out[i] = a[i] + k * b[i]
-
-
-def _make_kernels(rhs, plant_out):
-    @njit
-    def deriv(t, x, w, extra, p, sv, u, out):
-        _inputs(t, w, extra, sv, u)
-        r = rhs(x, u, p)
-        for i in range(5):
-            out[i] = r[i]
-
-    @njit
-    def step(x, w, extra, t, dt, nsub, p, sv):
-        """Advance the plant from t to t + dt with nsub RK4 sub-steps, w held."""
-        h = dt / nsub
-        y = x.copy()
-        u = np.empty(4)
-        k1 = np.empty(5)
-        k2 = np.empty(5)
-        k3 = np.empty(5)
-        k4 = np.empty(5)
-        tmp = np.empty(5)
-        for j in range(nsub):
-            tj = t + j * h
-            deriv(tj, y, w, extra, p, sv, u, k1)
-            _add(y, 0.5 * h, k1, tmp)
-            deriv(tj + 0.5 * h, tmp, w, extra, p, sv, u, k2)
-            _add(y, 0.5 * h, k2, tmp)
-            deriv(tj + 0.5 * h, tmp, w, extra, p, sv, u, k3)
-            _add(y, h, k3, tmp)
-            deriv(tj + h, tmp, w, extra, p, sv, u, k4)
-            for i in range(5):
-                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        return y
-
-    @njit
-    def outputs(x, p):
-        """Block outputs (x1, x2, x3, P1, P2, xc, xc_dot): functions of the state only."""
-        x3, xcd = plant_out(x, p)
-        return np.array([x[0], x[1], x3, x[2], x[3], x[4], xcd])
-
-    @njit
-    def rate(t, x, w, extra, p, sv):
-        u = np.empty(4)
-        out = np.empty(5)
-        deriv(t, x, w, extra, p, sv, u, out)
-        return out
-
-    return step, rate, outputs
-
-
-_KERNELS = {}
-
-
 def kernels():
-    """(step, rate, outputs) compiled for the generated plant right-hand side."""
-    if "k" not in _KERNELS:
-        fn = model.compiled()
-        _KERNELS["k"] = _make_kernels(fn.plant_rhs, fn.plant_out)
-    return _KERNELS["k"]
+    """(step, rate, outputs): the compiled plant kernels of the generated model module.
+
+    ``step(x, w, extra, t, dt, nsub, p, sv)`` advances one sample with ``nsub``
+    RK4 sub-steps and the pump speed held; ``rate(t, x, w, extra, p, sv)`` is
+    dx/dt; ``outputs(x, p)`` the block outputs (functions of the state only).
+    See :data:`eha_analysis.model.KERNELS_SOURCE`.
+    """
+    fn = model.compiled()
+    return fn.plant_step, fn.plant_rate, fn.plant_outputs
 
 
 @dataclass(frozen=True)

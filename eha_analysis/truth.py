@@ -28,38 +28,15 @@ from __future__ import annotations
 import numpy as np
 
 from . import model
-from ._jit import njit
 from .params import Config
-from .plant import PlantModel, kernels
+from .plant import PlantModel
 from .scenario import scenario_vector
-
-
-def _rates_kernel():
-    rate = kernels()[1]
-
-    @njit
-    def rates(time, states, w, p, sv):
-        n = time.shape[0]
-        out = np.empty((5, n))
-        extra = np.zeros(3)
-        for k in range(n):
-            r = rate(time[k], states[:, k].copy(), w[k], extra, p, sv)
-            for i in range(5):
-                out[i, k] = r[i]
-        return out
-
-    return rates
-
-
-_RATES = {}
 
 
 def plant_rates(cfg: Config, time, states, w) -> np.ndarray:
     """True state derivatives (5, n) of the plant at each sample (t_k, x_k, w_k)."""
-    if "k" not in _RATES:
-        _RATES["k"] = _rates_kernel()
     pm = PlantModel.from_config(cfg)
-    return _RATES["k"](np.ascontiguousarray(time, float), np.ascontiguousarray(states, float),
+    return model.compiled().plant_rates_series(np.ascontiguousarray(time, float), np.ascontiguousarray(states, float),
                        np.ascontiguousarray(w, float), pm.pvec, scenario_vector(cfg.scenario))
 
 

@@ -260,3 +260,22 @@ def _result(cfg, controller, gains, sensor, w_max, T, loop, resp, wall):
             "versions": library_versions()}
     return RunResult(controller, T, signals, cfg, gains, seed=sensor.seed, wall_time_s=wall,
                      engine="python-control", meta=meta)
+
+
+#: Simulation engines: the python-control reference and the compiled loop of engine.py.
+ENGINES = ("python-control", "fast")
+
+
+def simulator(engine="python-control"):
+    """The ``simulate`` function of an engine (same arguments, same RunResult).
+
+    ``python-control`` is the reference (this module); ``fast`` is
+    :func:`eha_analysis.engine.simulate`, one compiled loop over the same
+    functions (bitwise equal results, tested).
+    """
+    if engine == "python-control":
+        return simulate
+    if engine == "fast":
+        from .engine import simulate as fast
+        return fast
+    raise ParameterError(f"--engine {engine!r}: unknown (allowed: {', '.join(ENGINES)})")

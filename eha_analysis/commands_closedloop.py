@@ -58,6 +58,12 @@ def _setup(args):
     return cfg, gains, sensor
 
 
+def _engine_option(p):
+    p.add_argument("--engine", choices=("python-control", "fast"), default="python-control",
+                   help="python-control (reference, ~5 s per 30 s run) or fast (compiled loop of "
+                        "the same functions, bitwise equal results, ~0.5 s)")
+
+
 def add_commands(sub):
     p = sub.add_parser("simulate", help="run one closed-loop simulation",
                        description="Run the paper scenario (30 s, 1 kHz sampled data) with one "
@@ -75,6 +81,7 @@ def add_commands(sub):
                    help="simulate only the first T seconds [s]")
     p.add_argument("--out", metavar="FILE.nc", default=None,
                    help="save the run (all signals, truth, estimates, metadata) as netCDF-4")
+    _engine_option(p)
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.set_defaults(func=cmd_simulate)
 
@@ -91,6 +98,7 @@ def add_commands(sub):
                    help="explain every value more than 3x from the paper's")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="also write table2.json and each run as DIR/run_<controller>.nc")
+    _engine_option(p)
     p.add_argument("--json", action="store_true", help="print {'rows': [...]} as JSON")
     p.set_defaults(func=cmd_table2)
 
@@ -103,6 +111,7 @@ def add_commands(sub):
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
     p.add_argument("--duration", type=float, default=None, metavar="T",
                    help="simulate only the first T seconds [s]")
+    _engine_option(p)
     p.set_defaults(func=cmd_figures)
 
 
@@ -112,8 +121,9 @@ def _metrics_out(name, m, extra=()):
 
 
 def cmd_simulate(args):
-    from .closedloop import simulate
+    from .closedloop import simulator
 
+    simulate = simulator(args.engine)
     cfg, gains, sensor = _setup(args)
     if args.out and not args.out.endswith(".nc"):
         raise ParameterError(f"--out {args.out}: the run file must end in .nc (netCDF-4)")
@@ -122,7 +132,8 @@ def cmd_simulate(args):
     m = res.metrics()
     if args.out:
         res.save(args.out)
-    out = _metrics_out(args.controller, m, {"wall_time_s": res.wall_time_s,
+    out = _metrics_out(args.controller, m, {"engine": res.engine,
+                                            "wall_time_s": res.wall_time_s,
                                             "parameter_digest": cfg.digest(),
                                             "out": args.out})
     if args.json:
@@ -138,11 +149,14 @@ def cmd_simulate(args):
 def cmd_table2(args):
     from . import comparison
 
+    from .closedloop import simulator
+
     cfg, _ = load_config(args.params)
-    runs = comparison.run_all(cfg, duration=args.duration)
+    run = simulator(args.engine)
+    runs = comparison.run_all(cfg, duration=args.duration, run=run)
     rows = comparison.table2(runs)
     rank = comparison.ranking(rows)
-    notes = comparison.explain(cfg, rows) if args.explain else None
+    notes = comparison.explain(cfg, rows, run=run) if args.explain else None
     doc = {"rows": rows, "ranking": rank, "parameter_digest": cfg.digest(),
            "note": "paper e_1 read as mm*s; e_1_m_s = printed value * 1e-3"}
     if notes is not None:
@@ -184,8 +198,10 @@ def cmd_figures(args):
     from . import comparison
     from .figures import write_figures
 
+    from .closedloop import simulator
+
     cfg, _ = load_config(args.params)
-    runs = comparison.run_all(cfg, duration=args.duration)
+    runs = comparison.run_all(cfg, duration=args.duration, run=simulator(args.engine))
     paths = write_figures(runs, args.out)
     for stem, ps in paths.items():
         print(f"{stem}: {', '.join(str(p) for p in ps)}")

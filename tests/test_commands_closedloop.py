@@ -79,3 +79,13 @@ def test_chamber_volumes_follow_the_piston(cfg):
     pp = cfg.plant
     np.testing.assert_allclose(V1, pp.V_01 + pp.A_1 * r.signals["x1"], rtol=1e-14)
     np.testing.assert_allclose(V2, pp.V_02 - pp.A_2 * r.signals["x1"], rtol=1e-14)
+
+
+def test_engine_option_gives_the_same_metrics(run_cli):
+    ref = json.loads(run_cli("simulate", "--controller", "C2", "--duration", "1.0", "--json")[1])
+    code, out, _ = run_cli("simulate", "--controller", "C2", "--duration", "1.0", "--engine",
+                           "fast", "--json")
+    fast = json.loads(out)
+    assert code == 0 and fast["engine"] == "fast" and ref["engine"] == "python-control"
+    for k in ("e_max_m", "e_1_m_s", "e_s_m"):
+        assert fast[k] == pytest.approx(ref[k], rel=1e-12)

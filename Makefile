@@ -17,11 +17,14 @@ $(STAMP): pyproject.toml
 test: setup
 	$(BIN)/python -m pytest -q
 
+# REPORT_FLAGS=--notebooks also executes the notebooks (reports/notebooks/*.html)
+REPORT_FLAGS ?=
 report: setup
-	$(BIN)/eha-analysis report --out reports
+	$(BIN)/eha-analysis report --out reports $(REPORT_FLAGS)
 
+# the notebooks' kernel is the venv's python3 (ipykernel's spec under .venv/share/jupyter)
 lab: setup
-	$(BIN)/jupyter lab notebooks
+	$(BIN)/jupyter lab --notebook-dir=notebooks
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache

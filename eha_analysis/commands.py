@@ -1,10 +1,10 @@
-"""Foundation commands: ``params``, ``open-loop`` and the interim ``report``."""
+"""Foundation commands: ``params``, ``open-loop`` and ``report``."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import time
+import sys
 from pathlib import Path
 
 from .cli import add_params_option, print_json
@@ -34,12 +34,20 @@ def add_commands(sub):
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_open_loop)
 
-    p = sub.add_parser("report", help="run the analysis and write the reports",
-                       description="Run the analyses that exist and write their results "
-                                   "under --out (default reports/).")
+    p = sub.add_parser("report", help="run the analysis and write the HTML and PDF reports",
+                       description="Run every study on the parameter set and write "
+                                   "eha_report.html (self-contained), eha_report.pdf and "
+                                   "results/ (numbers as CSV/JSON, figures as SVG/PNG) under "
+                                   "--out. The previous report is replaced only when the new "
+                                   "one is complete. Exit code 1 if a section failed (it is "
+                                   "shown as failed in the report).")
     add_params_option(p)
     p.add_argument("--out", default="reports", help="output directory (default reports/)")
-    p.add_argument("--quick", action="store_true", help="shorter runs (for tests)")
+    p.add_argument("--quick", action="store_true",
+                   help="closed-loop runs of 3 s instead of the whole scenario (for tests)")
+    p.add_argument("--notebooks", action="store_true",
+                   help="also execute the notebooks headless and export them to "
+                        "OUT/notebooks/*.html")
     p.set_defaults(func=cmd_report)
 
 
@@ -107,11 +115,20 @@ def cmd_open_loop(args):
 
 
 def cmd_report(args):
-    """Interim report: parameters and open-loop responses (the report issue extends it)."""
-    from .reporting_interim import write_interim_report
+    """Build the report (:func:`eha_analysis.report.build_report`); 1 if a section failed."""
+    from .report import build_report
 
     cfg, _ = load_config(args.params)
-    t0 = time.time()
-    path = write_interim_report(cfg, Path(args.out), quick=args.quick)
-    print(f"wrote {path} in {time.time() - t0:.1f} s")
+    res = build_report(cfg, Path(args.out), params_path=args.params, quick=args.quick,
+                       notebooks=args.notebooks)
+    for s in res.sections:
+        extra = f": {s.error.splitlines()[-1]}" if s.status == "failed" and s.error else ""
+        print(f"  {s.status:<11} {s.id} ({s.elapsed_s:.1f} s){extra}")
+    for key in ("html", "pdf"):
+        print(f"wrote {res.files[key]}")
+    print(f"wrote {res.files['results']}/ ; total {res.elapsed_s:.1f} s")
+    if not res.ok:
+        print(f"error: {len(res.failed)} section(s) failed: "
+              f"{', '.join(s.id for s in res.failed)}", file=sys.stderr)
+        return 1
     return 0

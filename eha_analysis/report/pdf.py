@@ -1,0 +1,137 @@
+"""PDF renderer through Typst (the ``typst`` package from PyPI, no system TeX).
+
+The document is written as Typst markup (``eha_report.typ``, kept beside the
+PDF) and compiled in-process. Headings and equations are numbered by Typst,
+figures are the SVG files of ``results/`` (vector), tables are real tables
+(their text can be searched and copied), pages carry "n / N" numbers.
+
+Text goes into Typst as string literals (``#"..."``), so no character of a
+parameter name or error message can be taken for Typst markup; math goes
+through :func:`~.latex.to_typst`. Matplotlib writes SVG text as text
+(``svg.fonttype = none``, DejaVu Sans); Typst is given matplotlib's own font
+directory so it finds that font.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .blocks import (Equation, Figure, Items, Pre, Section, Table, Text, cell_align, cell_text,
+                     inline_tokens)
+from .latex import to_typst
+
+PREAMBLE = r"""
+#set document(title: TITLE)
+#set page(paper: "a4", margin: (x: 1.8cm, y: 2cm), numbering: "1 / 1", number-align: center)
+#set text(font: ("Libertinus Serif", "New Computer Modern"), size: 10pt, lang: "en")
+#set par(justify: true)
+#set heading(numbering: "1.1")
+#set math.equation(numbering: "(1)")
+#show math.equation.where(block: true): set text(size: 9pt)
+#show raw: set text(font: "DejaVu Sans Mono", size: 0.85em)
+#show figure.where(kind: table): set figure.caption(position: top)
+#show figure.where(kind: table): set block(breakable: true)
+#set table(stroke: (x, y) => if y == 0 { (bottom: 0.7pt) } else { (bottom: 0.3pt + luma(200)) },
+           inset: (x: 4pt, y: 3pt))
+#show table: set text(size: 7.5pt)
+#show table: set par(justify: false)
+"""
+
+
+def string(text: str) -> str:
+    """A Typst string literal."""
+    text = str(text).replace("\\", "\\\\").replace('"', '\\"')
+    text = text.replace("\n", "\\n").replace("\r", "").replace("\t", " ")
+    return f'"{text}"'
+
+
+def inline(text: str) -> str:
+    """The report's inline markup as Typst markup."""
+    out = []
+    for kind, val in inline_tokens(str(text)):
+        if kind == "text":
+            out.append("#" + string(val))
+        elif kind == "math":
+            out.append(f"${to_typst(val)}$")
+        elif kind == "code":
+            out.append(f"#raw({string(val)})")
+        else:
+            out.append(f"#strong({string(val)})")
+    return "".join(out)
+
+
+def _content(text):
+    return "[" + inline(text) + "]"
+
+
+def _table(t: Table) -> str:
+    first = t.rows[0] if t.rows else [None] * len(t.columns)
+    aligns = ", ".join(cell_align(v, c) for c, v in zip(t.columns, first))
+    head = []
+    for c in t.columns:
+        unit = f" #linebreak() #{string('[' + c.unit + ']')}" if c.unit else ""
+        head.append(f"[#strong[{inline(c.name)}]{unit}]")
+    cells = []
+    for r in t.rows:
+        cells += [_content(cell_text(v, c)) for c, v in zip(t.columns, r)]
+    ncol = len(t.columns)
+    body = ",\n    ".join(cells)
+    note = f"\n{inline(t.note)}\n" if t.note else ""
+    return (f"#figure(\n  table(columns: {ncol}, align: ({aligns},),\n    table.header("
+            f"{', '.join(head)}),\n    {body}\n  ),\n  caption: {_content(t.caption)},\n"
+            f"  kind: table,\n) <tab-{t.id}>\n{note}")
+
+
+def _block(b, results_rel: str) -> str:
+    if isinstance(b, Text):
+        return inline(b.text) + "\n"
+    if isinstance(b, Items):
+        return "".join(f"- {inline(i)}\n" for i in b.items)
+    if isinstance(b, Equation):
+        label = f" <eq-{b.label}>" if b.label else ""
+        eq = f"$ {to_typst(b.latex)} ${label}\n"
+        if not b.note:
+            return eq
+        return (f"#block(breakable: false, width: 100%)[\n{eq}#v(-0.8em)\n"
+                f"#align(right, text(size: 7pt, fill: luma(100))[{inline(b.note)}])\n]\n")
+    if isinstance(b, Table):
+        return _table(b)
+    if isinstance(b, Figure):
+        path = f"{results_rel}/{b.stem}.svg"
+        return (f"#figure(image({string(path)}, width: {100 * b.width:g}%), "
+                f"caption: {_content(b.caption)}) <fig-{b.stem}>\n")
+    if isinstance(b, Pre):
+        return f"#block(fill: luma(245), inset: 6pt, width: 100%)[#raw({string(b.text)})]\n"
+    raise TypeError(f"unknown block {type(b).__name__}")
+
+
+def _section(s: Section, results_rel: str) -> str:
+    parts = [f"= {inline(s.title)} <sec-{s.id}>\n"]
+    if s.status == "failed":
+        parts.append(f"#block(fill: rgb(\"#fff1f0\"), stroke: rgb(\"#e8a6a1\"), inset: 8pt, "
+                     f"width: 100%)[#strong[This section failed.] The error:\n\n"
+                     f"#raw({string(s.error)}, block: true)]\n")
+    elif s.status == "unavailable":
+        parts.append(f"#block(fill: luma(245), stroke: (dash: \"dashed\", paint: luma(170)), "
+                     f"inset: 8pt, width: 100%)[#strong[Not available.] {inline(s.note)}]\n")
+    parts += [_block(b, results_rel) for b in s.blocks]
+    return "\n".join(parts)
+
+
+def source(sections: list[Section], title: str, subtitle: str, results_rel="results") -> str:
+    """The Typst document."""
+    head = PREAMBLE.replace("TITLE", string(title))
+    front = (f"#align(center)[#text(size: 17pt, weight: \"bold\")[#{string(title)}]\n\n"
+             f"#text(size: 10pt)[{inline(subtitle)}]]\n\n"
+             f"#outline(depth: 1)\n\n")
+    return head + front + "\n".join(_section(s, results_rel) for s in sections)
+
+
+def compile_pdf(typ_path: Path) -> bytes:
+    """Compile a Typst file to PDF bytes (fonts: Typst's own plus matplotlib's DejaVu)."""
+    import matplotlib
+    import typst
+
+    fonts = Path(matplotlib.get_data_path()) / "fonts" / "ttf"
+    return typst.compile(str(typ_path), format="pdf", root=str(typ_path.parent),
+                         font_paths=[str(fonts)])

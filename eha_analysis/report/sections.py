@@ -1,0 +1,341 @@
+"""The report's sections, in order. Each is ``build(ctx) -> Section | list of blocks``.
+
+To add a section, write a function here (or in any module imported by
+:mod:`eha_analysis.report.builder`) and decorate it with
+``@section(id, title)``; it receives the :class:`~.context.Context` and
+returns blocks (:mod:`~.blocks`). Every table is also written to
+``results/<table id>.csv`` by the builder; write any further numbers the
+section shows with ``ctx.save_json``. Raising an exception marks the section
+as failed (the build goes on and the command exits non-zero); raising
+:class:`~.context.Unavailable` (e.g. from ``require_module``) marks it as not
+available yet.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+from .blocks import Column, Equation, Figure, Items, Section, Table, Text
+from .context import Unavailable, require_module, section
+
+
+# ============================================================================ provenance
+@section("provenance", "Provenance", last=True)
+def build_provenance(ctx):
+    from . import provenance
+
+    prov = provenance.collect(ctx)
+    ctx.save_json("provenance", prov)
+    commit = prov["commit"]
+    if prov["dirty"]:
+        commit += " (working tree has uncommitted changes)"
+    mode = ("full: closed-loop runs of the whole scenario" if not ctx.quick else
+            f"quick: closed-loop runs of {ctx.duration:g} s only (for tests; not comparable "
+            f"with the paper)")
+    rows = [["package", f"`eha_analysis` {prov['version']}"],
+            ["git commit", f"`{commit}`"],
+            ["parameter set", "paper preset" + (f" with overrides from `{prov['parameter_file']}`"
+                                                if prov["parameter_file"] else "")],
+            ["parameter hash (SHA-256, first 16 hex digits)", f"`{prov['parameter_digest']}`"],
+            ["mode", mode],
+            ["date (UTC)", prov["date_utc"]],
+            ["analysis run time", f"{prov['analysis_time_s']:.1f} s"],
+            ["platform", prov["platform"]],
+            ["reproduces", prov["paper"]]]
+    libs = [[k, v] for k, v in prov["libraries"].items()]
+    log = [[s.id, s.status, s.elapsed_s] for s in ctx.sections]
+    return [
+        Table("provenance", "Provenance of this report (also in results/provenance.json).",
+              [Column("item"), Column("value")], rows),
+        Table("library_versions", "Library versions.", [Column("library"), Column("version")],
+              libs),
+        Table("build_log", "Sections of this build: status and build time.",
+              [Column("section"), Column("status"), Column("time", "s", 3)], log),
+        Text("The complete parameter set is in `results/params.json` (the keys of "
+             "`eha-analysis params --json`); every number the report shows is in "
+             "`results/*.csv` or `results/*.json`, the figures as SVG and PNG in `results/`."),
+    ]
+
+
+# ============================================================================ model
+@section("model", "The model and its parameters")
+def build_model(ctx):
+    from .. import model
+    from . import equations
+    from .assumptions import parameter_rows
+
+    ctx.save_json("params", ctx.cfg.to_dict())
+    sym = equations.latex
+    import sympy as sp
+
+    def symbol(name):
+        return "$" + sym(sp.Symbol(name, real=True)) + "$"
+
+    signals = ([[symbol(n), "state", u, d] for n, u, d in
+                zip(model.STATE_NAMES, model.STATE_UNITS, model.STATE_DOCS)] +
+               [[symbol(n), "input", u, d] for n, u, d in
+                zip(model.INPUT_NAMES, model.INPUT_UNITS, model.INPUT_DOCS)])
+    blocks = [
+        Text("The simulation plant has five states and four inputs (paper section 2.1). "
+             "Every equation below is printed by `sympy.latex` from the one symbolic "
+             "definition in `eha_analysis.model`, from which the simulation code is also "
+             "generated; recurring sub-expressions are shown by name and listed after."),
+        Table("signals", "States and inputs of the simulation plant.",
+              [Column("symbol"), Column("kind"), Column("unit"), Column("meaning")], signals),
+    ]
+    for label, tex, note in equations.equations(equations.plant_listing()):
+        blocks.append(Equation(tex, label, note))
+    blocks.append(Text("Here $s = 1$ when the compensator is tied to the rod side. The "
+                       "control-oriented model of paper eq. (6) is written in the load force "
+                       "$x_{3} = (P_{1} - P_{s0}) A_{1} - (P_{2} - P_{s0}) A_{2}$; the "
+                       "controllers and observers use it with the controller's model copy."))
+    for label, tex, note in equations.equations(equations.control_listing()):
+        blocks.append(Equation(tex, label, note))
+    rows = [[f"`{k}`", v, unit, src, doc] for k, v, unit, src, doc in parameter_rows(ctx.cfg)]
+    blocks.append(Table("parameters", "The parameter set: value, unit and source of each "
+                        "entry (Table 1 = the paper's Table 1).",
+                        [Column("key"), Column("value", "", 6), Column("unit"),
+                         Column("source"), Column("meaning")], rows))
+    blocks.append(Text("The scenario of paper section 3.1 drives every closed-loop run: the "
+                       "reference trajectory, the external load $F(t)$ and the mismatch terms "
+                       r"$\tilde{d}_{1}(t)$, $\tilde{d}_{2}(t)$ with the shock at 20 s."))
+    blocks.append(Figure(_scenario_figure(ctx), "The paper scenario: reference trajectory, load "
+                         "F(t), mismatch force Delta d~_1(t) and load-force rate Delta d~_2(t) "
+                         "(with the shock)."))
+    cm = ctx.cfg.controller_model
+    mm = ctx.cfg.mismatch
+    blocks.append(Table("controller_model", "The controllers' and observers' model copy "
+                        "differs from the plant in two values (paper section 3.1).",
+                        [Column("key"), Column("plant", "", 6), Column("model copy", "", 6),
+                         Column("factor", "", 3)],
+                        [["`beta_e` [Pa]", ctx.cfg.plant.beta_e, cm.beta_e, mm.beta_e_factor],
+                         ["`B_m` [N s/m]", ctx.cfg.plant.B_m, cm.B_m, mm.B_m_factor]]))
+    return blocks
+
+
+def _scenario_figure(ctx) -> str:
+    """Reference, load and mismatch terms over the whole run (from ``scenario``)."""
+    import numpy as np
+
+    from .. import scenario
+    from ..plotting import pyplot
+
+    plt = pyplot()
+    sv = scenario.scenario_vector(ctx.cfg.scenario)
+    T = np.arange(0.0, ctx.cfg.simulation.duration + 1e-9, 0.01)
+    ref = scenario.reference_array(T, sv)
+    dist = scenario.disturbance_arrays(T, sv)
+    fig, ax = plt.subplots(2, 2, figsize=(9, 5), sharex=True)
+    ax[0, 0].plot(T, ref[0] * 1e3)
+    ax[0, 0].set_ylabel("x_1d [mm]")
+    ax[0, 1].plot(T, ref[1] * 1e3)
+    ax[0, 1].set_ylabel("x_1d' [mm/s]")
+    ax[1, 0].plot(T, dist[0], label="F(t)")
+    ax[1, 0].plot(T, dist[1], label="Delta d~_1(t)")
+    ax[1, 0].set_ylabel("force [N]")
+    ax[1, 0].legend()
+    ax[1, 1].plot(T, dist[2])
+    ax[1, 1].set_ylabel("Delta d~_2(t) + shock [N/s]")
+    for a in ax[1]:
+        a.set_xlabel("time [s]")
+    fig.tight_layout()
+    return ctx.save_figure(fig, "scenario")
+
+
+# ============================================================================ assumptions
+@section("assumptions", "Assumptions and deviations from the paper")
+def build_assumptions(ctx):
+    from . import assumptions
+
+    items = assumptions.items()
+    ctx.save_json("assumptions", [{"topic": t, "text": x, "where": w} for t, x, w in items])
+    chosen = assumptions.chosen_parameters(ctx.cfg)
+    return [
+        Text("Where the paper is silent, inconsistent or has a typo (see the reading notes "
+             "NOTES.md), the code makes one documented choice. The texts below are read from "
+             "the docstring or comment at the place in the code that makes each choice."),
+        Items([f"**{t}.** {x} (code: {w})" for t, x, w in items]),
+        Table("chosen_parameters", "Parameters the paper does not give (or gives doubtfully), "
+              "with the reason for our value.",
+              [Column("key"), Column("value", "", 6), Column("unit"), Column("source")],
+              [[f"`{k}`", v, u, s] for k, v, u, s in chosen]),
+    ]
+
+
+# ============================================================================ Table 2
+def _gains_text(gains) -> str:
+    from ..results import gains_to_dict
+
+    d = gains_to_dict(gains)
+    parts = []
+    for k, v in d.items():
+        if k == "type":
+            continue
+        if isinstance(v, dict):
+            parts.append(k + " (" + ", ".join(f"{a} = {b:g}" for a, b in v.items()) + ")")
+        elif isinstance(v, bool):
+            parts.append(f"{k} = {'yes' if v else 'no'}")
+        else:
+            parts.append(f"{k} = {v:g}")
+    return f"{d['type']}: " + ", ".join(parts)
+
+
+@section("table2", "Table 2: tracking errors, ours beside the paper's")
+def build_table2(ctx):
+    from .. import comparison
+
+    runs = ctx.runs()
+    rows = comparison.table2(runs)
+    rank = comparison.ranking(rows)
+    expl = ctx.cached("explanations", lambda: comparison.explain(ctx.cfg, rows, run=ctx.simulate))
+    ctx.save_json("table2", {"rows": rows, "ranking": rank,
+                             "explanations": [dataclasses.asdict(e) for e in expl]})
+    T = rows[0]["duration_s"] if rows else float("nan")
+    table = []
+    for r in rows:
+        p, q = r["paper"], r["ratio"]
+        table.append([r["controller"], r["e_max_m"], p["e_max_m"], q["e_max_m"],
+                      r["e_1_mm_s"], p["e_1_as_printed"], q["e_1_m_s"],
+                      r["e_s_m"], p["e_s_m"], q["e_s_m"], r["e_F_m"]])
+    cols = [Column("controller"),
+            Column(r"$\|e\|_{\max}$", "m", 3), Column("paper", "m", 3), Column("ratio", "", 3),
+            Column(r"$\|e\|_{1}$", "mm s", 3), Column("paper", "mm s", 4),
+            Column("ratio", "", 3),
+            Column(r"$\|e\|_{s}$", "m", 3), Column("paper", "m", 3), Column("ratio", "", 3),
+            Column("$e_{F}$", "m", 3)]
+    blocks = []
+    if ctx.quick:
+        blocks.append(Text(f"**Quick build:** the runs are {T:g} s long, so these values are "
+                           f"not comparable with the paper's 30 s runs."))
+    blocks += [
+        Text(f"All five controllers on the paper scenario ({T:g} s, paper gains, ideal "
+             f"sensors). Ratios are ours / paper's; the paper's $\\|e\\|_{{1}}$ column is read "
+             f"as mm s (see the assumptions). $e_{{F}}$ is the maximum $|z_{{1}}|$ over the last "
+             f"2 s, the final-error index of the paper's ref. [27], given beside the literal "
+             f"final error $\\|e\\|_{{s}} = |z_{{1}}(t_{{f}})|$."),
+        Table("table2", "Table 2 of the paper beside ours: maximum, integral and final "
+              "tracking error.", cols, table),
+    ]
+    order = []
+    for key, label in (("e_max_m", r"$\|e\|_{\max}$"), ("e_1_m_s", r"$\|e\|_{1}$"),
+                       ("e_s_m", r"$\|e\|_{s}$")):
+        o = rank[key]
+        order.append([label, " < ".join(o["order"]), " < ".join(rank["paper_order"][key]),
+                      o["C1_high_best"], o["C1_low_second"]])
+    o = rank["e_F_m"]
+    order.append(["$e_{F}$", " < ".join(o["order"]), "–", o["C1_high_best"], o["C1_low_second"]])
+    blocks.append(Table("ranking", "Ranking, best to worst, ours and the paper's; the paper's "
+                        "claims checked on ours.",
+                        [Column("metric"), Column("ours"), Column("paper"),
+                         Column("C1-high best"), Column("C1-low second")], order))
+    verdict = "holds" if rank["C4_worst_e_max"] else "does not hold"
+    blocks.append(Text(f"The paper's claim that the PID (C4) has the largest "
+                       f"$\\|e\\|_{{\\max}}$: {verdict} for our runs."))
+    if expl:
+        blocks.append(Text(f"Values more than {comparison.FACTOR:g}x from the paper's, "
+                           f"explained from measured diagnostics:"))
+        # the text repeats the values of the table before "(ratio ...). ": keep what follows
+        blocks.append(Items([f"**{e.controller}, {e.metric}** (ratio {e.ratio:.3g}): "
+                             + re.sub(r"^.*?\(ratio [^)]*\)\. ", "", e.text) for e in expl]))
+    else:
+        blocks.append(Text(f"No value is more than {comparison.FACTOR:g}x from the paper's."))
+    blocks.append(Table("gains", "Gains of each run and its wall-clock time.",
+                        [Column("controller"), Column("gains"), Column("run time", "s", 3)],
+                        [[n, _gains_text(r.gains), r.wall_time_s] for n, r in runs.items()]))
+    return blocks
+
+
+# ============================================================================ Figures
+def replica_caption(caption: str) -> str:
+    """'Figure 3 (replica). Text' -> 'Replica of the paper's Figure 3. Text'."""
+    return re.sub(r"^Figure (\d+) \(replica\)\.", r"Replica of the paper's Figure \1.", caption)
+
+
+@section("figures", "Figures 3-8 of the paper, replicated")
+def build_figures(ctx):
+    from ..figures import CAPTIONS, write_figures
+
+    runs = ctx.runs()
+    stems = write_figures(runs, ctx.results)
+    blocks = [Text("The paper's Figures 3-8 from the runs of Table 2; which run a figure "
+                   "shows is stated in its caption. SVG and PNG files are in `results/`.")]
+    blocks += [Figure(stem, replica_caption(CAPTIONS[stem])) for stem in sorted(stems)]
+    return blocks
+
+
+# ============================================================================ studies to come
+# These wait for their modules; each is to become a ~20-line builder calling the study's
+# API, saving its numbers with ctx.save_json and returning Text/Equation/Table/Figure blocks,
+# for example (shape only; use the study's real API):
+#
+#     @section("linear", "Linear analysis: ...")
+#     def build_linear(ctx):
+#         linear = require_module("eha_analysis.linear")
+#         study = linear.stroke_study(ctx.cfg)
+#         rows = [[r["position"], r["omega_h"], r["zeta_h"]] for r in study.rows]
+#         ctx.save_json("linear_stroke", study.rows)
+#         return [Text("Natural frequency of $w \\to x_{1}$ along the stroke."),
+#                 Equation(sympy.latex(...), "tf-w-x1", "from eq. (6)"),
+#                 Table("linear_stroke", "omega_h and zeta_h versus position.",
+#                       [Column("$x_{1}$", "m", 3), Column("$\\omega_{h}$", "rad/s"),
+#                        Column("$\\zeta_{h}$", "")], rows),
+#                 Figure(ctx.save_figure(linear.plot_stroke(study), "linear_stroke"),
+#                        "Natural frequency and damping versus stroke.")]
+#
+# Long studies should use ctx.duration (3 s runs under --quick) and ctx.cached(...) for
+# anything another section needs too.
+def _pending(module: str, what: str):
+    require_module(module)
+    raise Unavailable(f"`{module}` exists, but {what} is not wired into the report yet.")
+
+
+@section("linear", "Linear analysis: transfer functions, Bode, margins, natural frequency "
+                   "versus stroke")
+def build_linear(ctx):
+    _pending("eha_analysis.linear", "the linear analysis")
+
+
+@section("observer_poles", "Observer-pole study")
+def build_observer_poles(ctx):
+    _pending("eha_analysis.studies_observer", "the observer-pole study")
+
+
+@section("theorems", "Theorem 1 and Theorem 2 checks")
+def build_theorems(ctx):
+    _pending("eha_analysis.theorems", "the theorem checks")
+
+
+@section("sensitivity", "Compensator and depth sensitivity")
+def build_sensitivity(ctx):
+    _pending("eha_analysis.sensitivity", "the K_x and depth sensitivity")
+
+
+@section("montecarlo", "Monte Carlo summary")
+def build_montecarlo(ctx):
+    _pending("eha_analysis.montecarlo", "the Monte Carlo summary")
+
+
+# ============================================================================ notebooks
+@section("notebooks", "Notebooks")
+def build_notebooks(ctx):
+    from . import notebooks
+
+    if not ctx.notebooks:
+        raise Unavailable("Not executed in this build (`eha-analysis report --notebooks` "
+                          "executes them and exports each to HTML under `notebooks/`).")
+    runs = notebooks.run_all(ctx.out / "notebooks", quick=ctx.quick,
+                             params_path=ctx.params_path, progress=ctx.progress)
+    ctx.save_json("notebooks", [dataclasses.asdict(r) for r in runs])
+    table = Table("notebooks", "The notebooks executed headless in this build and exported "
+                  "to HTML (offline, equations as MathML).",
+                  [Column("notebook"), Column("status"), Column("run time", "s", 3),
+                   Column("HTML")],
+                  [[f"`{r.name}`", r.status, r.elapsed_s, f"`notebooks/{r.html}`"]
+                   for r in runs])
+    failed = [r for r in runs if r.status != "ok"]
+    if failed:
+        return Section("notebooks", "Notebooks", [table], status="failed",
+                       error="\n\n".join(f"{r.name}: {r.error}" for r in failed))
+    return [Text("Thin notebooks over the package, for JupyterLab (`make lab`); each has a "
+                 "cell tagged `parameters` (papermill convention)."), table]

@@ -1,0 +1,241 @@
+"""The report: a --quick build into a temporary directory, its files, sections and numbers;
+atomic replacement; failed and unavailable sections; the LaTeX and SVG converters."""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from eha_analysis.params import Config
+from eha_analysis.report import (Section, Table, Text, Unavailable, build_report, builder,
+                                 require_module)
+from eha_analysis.report.blocks import fmt_number
+from eha_analysis.report.context import SectionSpec
+from eha_analysis.report.html import inline_svg
+from eha_analysis.report.latex import LatexError, to_mathml, to_typst
+
+EXPECTED_SECTIONS = ["provenance", "model", "assumptions", "table2", "figures", "linear",
+                     "observer_poles", "theorems", "sensitivity", "montecarlo", "notebooks"]
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """One --quick build of the whole report (about 15 s)."""
+    out = tmp_path_factory.mktemp("report")
+    return build_report(Config(), out, quick=True, progress=False)
+
+
+def _html(built):
+    return (built.out / "eha_report.html").read_text(encoding="utf-8")
+
+
+def _row_cells(page, first_cell):
+    """Text of the cells of the HTML table row whose first cell is ``first_cell``."""
+    m = re.search(r"<tr><td[^>]*>" + re.escape(first_cell) + r"</td>(.*?)</tr>", page)
+    assert m, f"no table row for {first_cell}"
+    return re.findall(r"<td[^>]*>(.*?)</td>", m.group(1))
+
+
+# ----------------------------------------------------------------------------- quick build
+def test_build_writes_files_and_sections(built):
+    out = built.out
+    for name in ("eha_report.html", "eha_report.pdf", "eha_report.typ"):
+        assert (out / name).stat().st_size > 1000, name
+    res = out / "results"
+    for name in ("table2.json", "table2.csv", "params.json", "parameters.csv",
+                 "provenance.json", "sections.json", "ranking.csv"):
+        assert (res / name).exists(), name
+    for stem in ("fig3_reference", "fig4_tracking_error", "fig5_pump_speed", "fig6_observers",
+                 "fig7_diaphragm", "fig8_volumes", "scenario"):
+        assert (res / f"{stem}.svg").exists() and (res / f"{stem}.png").exists(), stem
+    assert [s.id for s in built.sections] == EXPECTED_SECTIONS
+    status = {s.id: s.status for s in built.sections}
+    for sid in ("provenance", "model", "assumptions", "table2", "figures"):
+        assert status[sid] == "ok", next(s.error for s in built.sections if s.id == sid)
+    assert built.ok
+    assert not list(out.glob(".build-*")), "temporary build directory left behind"
+    assert json.loads((res / "sections.json").read_text())[3]["id"] == "table2"
+
+
+def test_html_is_self_contained_with_mathml_and_contents(built):
+    page = _html(built)
+    # no remote reference of any kind: not even the SVG/MathML namespace URLs are left
+    assert "http://" not in page and "https://" not in page
+    assert "<script" not in page and "<link" not in page and "@import" not in page
+    assert page.count("<math") > 20 and "<mfrac>" in page
+    assert page.count("<svg") >= 7
+    for s in built.sections:  # contents list with an anchor per section
+        assert f'href="#sec-{s.id}"' in page and f'id="sec-{s.id}"' in page
+    ids = re.findall(r'\bid="([^"]+)"', page)
+    assert len(ids) == len(set(ids)), "duplicate ids (figure ids must be prefixed)"
+
+
+def test_table2_numbers_in_html_are_the_runs_metrics(built):
+    """The Table 2 cells equal the RunResult metrics (formatted with the table's digits)."""
+    page = _html(built)
+    runs = built.context.runs()
+    assert set(runs) == {"C1-high", "C1-low", "C2", "C4", "C5"}
+    for name, run in runs.items():
+        m = run.metrics()
+        cells = _row_cells(page, name)
+        assert cells[0] == fmt_number(m["e_max_m"], 3)
+        assert cells[3] == fmt_number(m["e_1_mm_s"], 3)
+        assert cells[6] == fmt_number(m["e_s_m"], 3)
+        assert cells[9] == fmt_number(m["e_F_m"], 3)
+    rows = json.loads((built.out / "results" / "table2.json").read_text())["rows"]
+    assert rows[0]["e_max_m"] == runs["C1-high"].metrics()["e_max_m"]
+    assert rows[0]["duration_s"] == pytest.approx(3.0)
+
+
+def test_provenance_in_html_and_json(built):
+    page = _html(built)
+    prov = json.loads((built.out / "results" / "provenance.json").read_text())
+    assert prov["parameter_digest"] == Config().digest()
+    assert prov["mode"] == "quick"
+    assert re.fullmatch(r"[0-9a-f]{40}|unknown", prov["commit"])
+    for key in ("numpy", "sympy", "typst", "latex2mathml"):
+        assert key in prov["libraries"]
+    assert Config().digest() in page and prov["commit"] in page
+
+
+def test_pdf_has_numbered_pages_and_table2_as_text(built):
+    pypdf = pytest.importorskip("pypdf")
+    data = (built.out / "eha_report.pdf").read_bytes()
+    assert data.startswith(b"%PDF")
+    reader = pypdf.PdfReader(built.out / "eha_report.pdf")
+    n = len(reader.pages)
+    assert n >= 5
+    text = "\n".join(p.extract_text() for p in reader.pages)
+    assert f"1 / {n}" in text and f"{n} / {n}" in text
+    assert "Table 2" in text and "C1-high" in text
+    e_max = built.context.runs()["C1-high"].metrics()["e_max_m"]
+    assert fmt_number(e_max, 3) in text
+
+
+# ----------------------------------------------------------------------------- robustness
+def _spec(sid, fn):
+    return SectionSpec(sid, sid.title(), fn)
+
+
+def _ok(ctx):
+    return [Text("fine"), Table("t_ok", "A table.", ["a", "b"], [[1, 2.5]])]
+
+
+def _previous_report(out: Path):
+    (out / "results").mkdir(parents=True)
+    (out / "eha_report.html").write_text("OLD HTML")
+    (out / "eha_report.pdf").write_bytes(b"%PDF old")
+    (out / "results" / "old.csv").write_text("old")
+
+
+def _assert_previous_intact(out: Path):
+    assert (out / "eha_report.html").read_text() == "OLD HTML"
+    assert (out / "eha_report.pdf").read_bytes() == b"%PDF old"
+    assert (out / "results" / "old.csv").read_text() == "old"
+    assert not list(out.glob(".build-*")) and not list(out.glob(".old-*"))
+
+
+def test_interrupted_build_leaves_previous_report(tmp_path):
+    _previous_report(tmp_path)
+
+    def interrupt(ctx):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        build_report(Config(), tmp_path, progress=False,
+                     specs=[_spec("a", _ok), _spec("b", interrupt)])
+    _assert_previous_intact(tmp_path)
+
+
+def test_render_failure_leaves_previous_report(tmp_path, monkeypatch):
+    from eha_analysis.report import pdf
+
+    _previous_report(tmp_path)
+
+    def broken(path):
+        raise RuntimeError("typst failed")
+
+    monkeypatch.setattr(pdf, "compile_pdf", broken)
+    with pytest.raises(RuntimeError, match="typst failed"):
+        build_report(Config(), tmp_path, progress=False, specs=[_spec("a", _ok)])
+    _assert_previous_intact(tmp_path)
+
+
+def test_failed_section_is_shown_and_command_exits_nonzero(tmp_path, monkeypatch, run_cli):
+    def broken(ctx):
+        raise ValueError("study exploded: 42")
+
+    def missing(ctx):
+        require_module("eha_analysis.no_such_study")
+
+    monkeypatch.setattr(builder, "SECTIONS",
+                        [_spec("a", _ok), _spec("b", broken), _spec("c", missing)])
+    _previous_report(tmp_path)
+    code, out, err = run_cli("report", "--quick", "--out", tmp_path)
+    assert code == 1
+    assert "failed" in out and "b" in err
+    page = (tmp_path / "eha_report.html").read_text()
+    assert "This section failed" in page and "study exploded: 42" in page
+    assert "no_such_study" in page and 'class="badge unavailable"' in page
+    assert (tmp_path / "results" / "t_ok.csv").read_text().splitlines() == ["a,b", "1,2.5"]
+    assert (tmp_path / "eha_report.pdf").read_bytes().startswith(b"%PDF-")
+    assert not (tmp_path / "results" / "old.csv").exists()  # a complete build replaces all
+
+
+def test_unavailable_is_not_a_failure(tmp_path):
+    def pending(ctx):
+        raise Unavailable("later")
+
+    res = build_report(Config(), tmp_path, progress=False, specs=[_spec("x", pending)])
+    assert res.ok and res.sections[0].status == "unavailable"
+    assert res.sections[0].note == "later"
+
+
+def test_section_builder_may_return_a_section(tmp_path):
+    def custom(ctx):
+        return Section("y", "Y", [Text("partial")], status="failed", error="two of five failed")
+
+    res = build_report(Config(), tmp_path, progress=False, specs=[_spec("y", custom)])
+    assert not res.ok and "two of five failed" in (tmp_path / "eha_report.html").read_text()
+
+
+# ----------------------------------------------------------------------------- converters
+@pytest.mark.parametrize("tex, typ", [
+    (r"\frac{a}{b}", "frac(a, b)"),
+    (r"x_{1}^{2}", "x_(1)^(2)"),
+    (r"\dot{x}_{c} + \ddot{x}", "dot(x)_(c) + dot.double(x)"),
+    (r"\beta_{e} \geq 0", "β_(e) ≥ 0"),
+    (r"\left(a, b\right)", r"lr(( a \, b ))"),
+    (r"\|e\|_{\max} + |z|", 'norm(e)_(op("max")) + abs(z)'),
+    (r"\begin{cases} 1 & \text{for}\: s = 1 \\ 0 & \text{otherwise} \end{cases}",
+     'cases(1 & "for" med s = 1, 0 & "otherwise")'),
+    (r"ab", "a b"),
+    (r"a/b", r"a \/ b"),
+])
+def test_latex_to_typst(tex, typ):
+    assert to_typst(tex) == typ
+
+
+@pytest.mark.parametrize("tex", [r"\unknowncommand{x}", r"\frac{a}", r"\begin{align} a \end{align}",
+                                 r"x^", "a { b"])
+def test_latex_outside_the_subset_is_rejected(tex):
+    with pytest.raises(LatexError):
+        to_typst(tex)
+
+
+def test_mathml_has_no_namespace_url():
+    mml = to_mathml(r"\frac{a}{b}", display=True)
+    assert mml.startswith("<math") and "http" not in mml and "<mfrac>" in mml
+
+
+def test_inline_svg_prefixes_ids_and_drops_namespaces():
+    svg = ('<?xml version="1.0"?><svg xmlns="http://www.w3.org/2000/svg" '
+           'xmlns:xlink="http://www.w3.org/1999/xlink" width="10pt" height="5pt" '
+           'viewBox="0 0 10 5"><metadata><rdf:RDF>x</rdf:RDF></metadata><defs>'
+           '<clipPath id="p1"><rect/></clipPath><path id="m2"/></defs>'
+           '<g clip-path="url(#p1)"><use xlink:href="#m2" style="fill: #ff0000"/></g></svg>')
+    out = inline_svg(svg, "f3")
+    assert "http" not in out and "metadata" not in out and "<?xml" not in out
+    assert 'id="f3-p1"' in out and "url(#f3-p1)" in out and 'href="#f3-m2"' in out
+    assert "#ff0000" in out and 'width="10pt"' not in out

@@ -16,7 +16,7 @@ from eha_analysis.report.html import inline_svg
 from eha_analysis.report.latex import LatexError, to_mathml, to_typst
 
 EXPECTED_SECTIONS = ["provenance", "model", "assumptions", "table2", "figures", "linear",
-                     "observer_poles", "theorems", "sensitivity", "montecarlo", "notebooks"]
+                     "observer_poles", "sensitivity", "theorems", "montecarlo", "notebooks"]
 
 
 @pytest.fixture(scope="module")

@@ -285,35 +285,9 @@ def build_figures(ctx):
 #
 # Long studies should use ctx.duration (3 s runs under --quick) and ctx.cached(...) for
 # anything another section needs too.
-def _pending(module: str, what: str):
-    require_module(module)
-    raise Unavailable(f"`{module}` exists, but {what} is not wired into the report yet.")
-
-
-@section("linear", "Linear analysis: transfer functions, Bode, margins, natural frequency "
-                   "versus stroke")
-def build_linear(ctx):
-    _pending("eha_analysis.linear", "the linear analysis")
-
-
-@section("observer_poles", "Observer-pole study")
-def build_observer_poles(ctx):
-    _pending("eha_analysis.studies_observer", "the observer-pole study")
-
-
-@section("theorems", "Theorem 1 and Theorem 2 checks")
-def build_theorems(ctx):
-    _pending("eha_analysis.theorems", "the theorem checks")
-
-
-@section("sensitivity", "Compensator and depth sensitivity")
-def build_sensitivity(ctx):
-    _pending("eha_analysis.sensitivity", "the K_x and depth sensitivity")
-
-
-@section("montecarlo", "Monte Carlo summary")
-def build_montecarlo(ctx):
-    _pending("eha_analysis.montecarlo", "the Monte Carlo summary")
+# The studies' sections live in their own modules (registered in this order):
+from . import sections_linear  # noqa: E402,F401  linear analysis, observer poles, sensitivity
+from . import sections_checks  # noqa: E402,F401  Theorem 1/2, Monte Carlo
 
 
 # ============================================================================ notebooks

@@ -12,7 +12,9 @@ def pyplot():
     """``matplotlib.pyplot`` on the non-interactive Agg backend (safe without a display)."""
     import matplotlib
 
-    if matplotlib.get_backend().lower() not in ("agg", "svg", "pdf", "module://matplotlib_inline.backend_inline"):
+    keep = ("agg", "svg", "pdf", "inline", "module://matplotlib_inline.backend_inline",
+            "widget", "ipympl", "module://ipympl.backend_nbagg")
+    if matplotlib.get_backend().lower() not in keep:  # notebooks keep their backend
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

@@ -280,7 +280,7 @@ def compiled():
 #: every process) and so that a change of this file or of scenario.py (whose load and
 #: mismatch functions they call) regenerates the module under a new name instead of
 #: loading stale machine code. Fixed-step RK4 over one sample with the pump speed held;
-#: the scenario's inputs are evaluated at the stage times (once for the two mid stages).
+#: the scenario's inputs are evaluated at the stage times, once per distinct time.
 KERNELS_SOURCE = """
 import numpy as _np
 from eha_analysis.scenario import load_force as _load_force, d1 as _d1, d2 as _d2
@@ -307,26 +307,30 @@ def _add(a, k, b, out):
 def plant_step(x, w, extra, t, dt, nsub, p, sv):
     h = dt / nsub
     y = x.copy()
-    u = _np.empty(4)
+    ua = _np.empty(4)
+    ub = _np.empty(4)
+    um = _np.empty(4)
     k1 = _np.empty(5)
     k2 = _np.empty(5)
     k3 = _np.empty(5)
     k4 = _np.empty(5)
     tmp = _np.empty(5)
+    _inputs(t, w, extra, sv, ua)
     for j in range(nsub):
-        tj = t + j * h
-        _inputs(tj, w, extra, sv, u)
-        _deriv(y, u, p, k1)
-        _inputs(tj + 0.5 * h, w, extra, sv, u)
+        # stage times t + j h, t + (j + 1/2) h, t + (j + 1) h; the end of one
+        # sub-step is the start of the next (same expression, same inputs)
+        _deriv(y, ua, p, k1)
+        _inputs(t + (j + 0.5) * h, w, extra, sv, um)
         _add(y, 0.5 * h, k1, tmp)
-        _deriv(tmp, u, p, k2)
+        _deriv(tmp, um, p, k2)
         _add(y, 0.5 * h, k2, tmp)
-        _deriv(tmp, u, p, k3)
-        _inputs(tj + h, w, extra, sv, u)
+        _deriv(tmp, um, p, k3)
+        _inputs(t + (j + 1) * h, w, extra, sv, ub)
         _add(y, h, k3, tmp)
-        _deriv(tmp, u, p, k4)
+        _deriv(tmp, ub, p, k4)
         for i in range(5):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        ua, ub = ub, ua
     return y
 
 

@@ -15,7 +15,6 @@ same held input.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time as _time
 
@@ -25,13 +24,12 @@ import numpy as np
 from . import model
 from .controllers import (ADRCGains, BacksteppingGains, PIDGains, adrc_b0, adrc_output,
                           adrc_update, backstepping_law, paper_gains, pid_law, saturate)
-from .errors import ParameterError, SimulationDiverged
+from .errors import ParameterError
 from .observers import eso_step
 from .params import Config
 from .plant import discrete_block, initial_state
-from .results import REFERENCE_NAMES, RunResult, library_versions, tracking_metrics  # noqa: F401
+from .results import REFERENCE_NAMES, RunResult, assemble, tracking_metrics  # noqa: F401
 from .scenario import reference, reference_array, scenario_vector
-from .truth import lumped_disturbances
 from .sensors import MEASURED, SensorParams, measure, noise_table
 from .interconnect import ordered
 
@@ -252,14 +250,7 @@ def _result(cfg, controller, gains, sensor, w_max, T, loop, resp, wall):
     sv = scenario_vector(cfg.scenario)
     ref = reference_array(T, sv)
     signals.update(zip(REFERENCE_NAMES, ref))
-    plant_states = np.array([signals[nm] for nm in model.STATE_NAMES])
-    truth = lumped_disturbances(cfg, T, plant_states, signals["w"])
-    signals["x4"], signals["x5"] = truth["x4"], truth["x5"]
-    meta = {"sensor": dataclasses.asdict(sensor), "w_max_rad_s": w_max,
-            "dt_s": cfg.simulation.dt, "substeps": cfg.simulation.substeps,
-            "versions": library_versions()}
-    return RunResult(controller, T, signals, cfg, gains, seed=sensor.seed, wall_time_s=wall,
-                     engine="python-control", meta=meta)
+    return assemble(cfg, controller, gains, sensor, w_max, T, signals, wall, "python-control")
 
 
 #: Simulation engines: the python-control reference and the compiled loop of engine.py.

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .cli import add_params_option, print_json
 from .errors import ParameterError
-from .params import Config, load_config
+from .params import load_config
 
 
 def add_commands(sub):

@@ -53,7 +53,6 @@ changes the digest and forces a recompilation instead of a stale load.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import math
 import time as _time
@@ -70,7 +69,7 @@ from .errors import ParameterError, SimulationDiverged
 from .observers import eso_step
 from .params import Config
 from .plant import PlantModel, sane
-from .results import REFERENCE_NAMES, RunResult, library_versions, tracking_metrics
+from .results import REFERENCE_NAMES, RunResult, assemble, tracking_metrics
 from .scenario import reference
 from .sensors import SensorParams, measure, noise_table
 
@@ -355,8 +354,6 @@ def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(
     SimulationDiverged
         As the plant block does: ``controller NAME diverged at t = ...``.
     """
-    from .truth import lumped_disturbances
-
     if gains is None:
         gains = paper_gains(controller)
     case = prepare(cfg, controller, gains, sensor, w_max, duration)
@@ -366,14 +363,7 @@ def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(
     T = case.time
     names = _PLANT_SIGNALS + _KIND_SIGNALS[case.kind] + REFERENCE_NAMES
     signals = {nm: rec[_ROW[nm]].copy() for nm in names}
-    plant_states = np.array([signals[nm] for nm in model.STATE_NAMES])
-    truth = lumped_disturbances(cfg, T, plant_states, signals["w"])
-    signals["x4"], signals["x5"] = truth["x4"], truth["x5"]
-    meta = {"sensor": dataclasses.asdict(sensor), "w_max_rad_s": w_max,
-            "dt_s": cfg.simulation.dt, "substeps": cfg.simulation.substeps,
-            "versions": library_versions()}
-    return RunResult(controller, T, signals, cfg, gains, seed=sensor.seed, wall_time_s=wall,
-                     engine="fast", meta=meta)
+    return assemble(cfg, controller, gains, sensor, w_max, T, signals, wall, "fast")
 
 
 # ----------------------------------------------------------------------------- batches

@@ -104,6 +104,25 @@ def tracking_metrics(time, z1) -> dict:
             "e_s_m": float(a[-1]), "e_F_m": float(final.max())}
 
 
+def assemble(cfg: Config, controller, gains, sensor, w_max, time, signals, wall_time_s,
+             engine) -> "RunResult":
+    """A :class:`RunResult` from an engine's recorded signals (both engines use this).
+
+    Adds the true lumped disturbances x4, x5 (:mod:`eha_analysis.truth`) and the
+    metadata (sensor, speed limit, sample time, sub-steps, library versions).
+    """
+    from .truth import lumped_disturbances
+
+    plant_states = np.array([signals[nm] for nm in STATE_NAMES])
+    truth = lumped_disturbances(cfg, time, plant_states, signals["w"])
+    signals["x4"], signals["x5"] = truth["x4"], truth["x5"]
+    meta = {"sensor": dataclasses.asdict(sensor), "w_max_rad_s": w_max,
+            "dt_s": cfg.simulation.dt, "substeps": cfg.simulation.substeps,
+            "versions": library_versions()}
+    return RunResult(controller, time, signals, cfg, gains, seed=sensor.seed,
+                     wall_time_s=wall_time_s, engine=engine, meta=meta)
+
+
 @dataclass
 class RunResult:
     """One closed-loop run. ``signals[name]`` is an (n,) array over ``time`` [s]."""

@@ -1200,7 +1200,8 @@ def loop_study(cfg, controllers=("C1-high", "C2", "C4"), positions=(0.05, 0.15, 
 
     jobs = [(c, p) for c in controllers for p in positions]
     res = [loop_analysis(cfg, c, p, force) for c, p in
-           tqdm(jobs, desc="margins", unit="loop", file=sys.stderr, disable=progress)]
+           tqdm(jobs, desc="margins", unit="loop", file=sys.stderr,
+                disable=None if progress is None else not progress)]
     return LoopStudy(res)
 
 

@@ -63,6 +63,11 @@ def pressure_to_depth(P):
     return (float(P) - P_ATM) / (RHO_SEA * G_ACC)
 
 
+def _disable(progress):
+    """tqdm's ``disable`` for ``progress``: None = a bar on a terminal, True = on, False = off."""
+    return None if progress is None else not progress
+
+
 def sweepable() -> tuple:
     """Names accepted by :func:`sweep`: the numeric PlantParams fields and 'depth'."""
     names = [f.name for f in dataclasses.fields(PlantParams)
@@ -208,10 +213,16 @@ def _unit(param):
 
 
 def evaluate(cfg: Config, controllers=("C1-high",), duration=None, position=0.15,
-             v_peak=None, run=True) -> dict:
-    """All sweep quantities for one parameter set (one row of a :class:`SweepResult`)."""
-    from .closedloop import simulate
+             v_peak=None, run=True, simulate=None) -> dict:
+    """All sweep quantities for one parameter set (one row of a :class:`SweepResult`).
+
+    ``simulate``: the closed-loop engine (default :func:`eha_analysis.closedloop.simulate`;
+    e.g. ``closedloop.simulator("fast")``).
+    """
+    from .closedloop import simulate as reference_simulate
     from .linear import linearize
+
+    simulate = simulate or reference_simulate
 
     pp = cfg.plant
     if v_peak is None:
@@ -240,7 +251,7 @@ def evaluate(cfg: Config, controllers=("C1-high",), duration=None, position=0.15
 
 
 def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, position=0.15,
-          progress=None, run=True) -> SweepResult:
+          progress=None, run=True, simulate=None) -> SweepResult:
     """Sweep one plant parameter (or 'depth' [m]) over ``values``; tqdm bar on stderr.
 
     Parameters
@@ -276,9 +287,9 @@ def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, p
     v_peak = peak_reference_speed(cfg)
     rows = []
     for v, c in tqdm(list(zip(values, cfgs)), desc=f"sweep {param}", unit="value",
-                     file=sys.stderr, disable=progress):
+                     file=sys.stderr, disable=_disable(progress)):
         row = {"value": v}
-        row.update(evaluate(c, controllers, duration, position, v_peak, run))
+        row.update(evaluate(c, controllers, duration, position, v_peak, run, simulate))
         rows.append(row)
     return SweepResult(param, values, tuple(controllers), duration, float(position), rows,
                        _unit(param))
@@ -329,7 +340,7 @@ def _elasticity(m_lo, m_hi, p_lo, p_hi):
 
 
 def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", duration=None,
-            position=0.15, progress=None) -> TornadoResult:
+            position=0.15, progress=None, simulate=None) -> TornadoResult:
     """One-at-a-time low/high variation of each parameter; relative effects and elasticities.
 
     ``params``: {name: (low, high)}, default :data:`TORNADO_RANGES` (factors of
@@ -350,15 +361,17 @@ def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", du
         jobs.append((name, vals, [apply_value(cfg, name, v) for v in vals]))
     v_peak = peak_reference_speed(cfg)
     total = 1 + 2 * len(jobs)
-    bar = tqdm(total=total, desc="tornado", unit="run", file=sys.stderr, disable=progress)
-    nominal = evaluate(cfg, (controller,), duration, position, v_peak)
+    bar = tqdm(total=total, desc="tornado", unit="run", file=sys.stderr,
+               disable=_disable(progress))
+    nominal = evaluate(cfg, (controller,), duration, position, v_peak, simulate=simulate)
     bar.update(1)
     keys = (metric, "gamma_peak_estimate_N_s", "wn_full_rad_s")
     entries = []
     for name, vals, cfgs in jobs:
         rows = []
         for c in cfgs:
-            rows.append(evaluate(c, (controller,), duration, position, v_peak))
+            rows.append(evaluate(c, (controller,), duration, position, v_peak,
+                                 simulate=simulate))
             bar.update(1)
         if name == "depth":
             p_lo, p_hi = depth_to_pressure(vals[0]), depth_to_pressure(vals[1])

@@ -249,14 +249,18 @@ class TrackingTradeoff:
 
 
 def tracking_tradeoff(cfg, eps_values, controller="C1-high", duration=None, sensor=None,
-                      dt=None, progress=None) -> TrackingTradeoff:
-    """Run ``closedloop.simulate`` with C1's observer eps1 varied; collect metrics per eps1 [s].
+                      dt=None, progress=None, simulate=None) -> TrackingTradeoff:
+    """Run closed loops with C1's observer eps1 varied; collect metrics per eps1 [s].
 
+    ``simulate``: the engine (default :func:`eha_analysis.closedloop.simulate`).
+    ``progress``: None = a bar on a terminal, True = always, False = never.
     Diverging runs are recorded with their error message, not raised.
     """
     from tqdm import tqdm
 
-    from .closedloop import simulate
+    from .closedloop import simulate as reference_simulate
+
+    simulate = simulate or reference_simulate
     from .controllers import BacksteppingGains, paper_gains
 
     base = paper_gains(controller)
@@ -267,7 +271,7 @@ def tracking_tradeoff(cfg, eps_values, controller="C1-high", duration=None, sens
     rows = []
     kw = {} if sensor is None else {"sensor": sensor}
     for eps in tqdm(list(eps_values), desc="observer eps1", unit="run", file=sys.stderr,
-                    disable=progress):
+                    disable=None if progress is None else not progress):
         ob = observer_poles(base.observer.alpha1, base.observer.alpha2, float(eps), dt)
         row = {"eps1": float(eps), "bandwidth_discrete_rad_s": ob.bandwidth_discrete_rad_s,
                "bandwidth_rad_s": ob.bandwidth_rad_s, "noise_gain_ext": ob.noise_gain_ext,

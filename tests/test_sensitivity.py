@@ -32,7 +32,7 @@ def test_gamma_quantities_against_hand_formulas(cfg):
 
 
 def test_sweep_without_runs_over_a_decade_of_K_x(cfg):
-    res = sv.sweep(cfg, "K_x", [1550.0, 3100.0, 31000.0], run=False, progress=True)
+    res = sv.sweep(cfg, "K_x", [1550.0, 3100.0, 31000.0], run=False, progress=False)
     coef = res.series("gamma_coef_extend_N_m")
     assert np.all(np.diff(coef) < 0)  # the spring term reduces gamma's coefficient
     pp = cfg.plant
@@ -47,7 +47,7 @@ def test_sweep_without_runs_over_a_decade_of_K_x(cfg):
 
 def test_depth_does_not_change_the_dynamics(cfg):
     # every pressure enters as a difference to P_s0: 0 m and 6000 m give the same run
-    res = sv.sweep(cfg, "depth", [0.0, 6000.0], ("C1-high",), duration=1.5, progress=True)
+    res = sv.sweep(cfg, "depth", [0.0, 6000.0], ("C1-high",), duration=1.5, progress=False)
     a, b = (r["runs"]["C1-high"] for r in res.rows)
     for key in ("e_max_m", "e_1_m_s", "e_s_m", "gamma_max_N_s"):
         assert a[key] == pytest.approx(b[key], rel=1e-5), key
@@ -82,7 +82,7 @@ def test_gamma_series_matches_the_model_gamma_along_a_run(cfg):
 ])
 def test_sweep_rejects_bad_input(cfg, param, values, match):
     with pytest.raises(ParameterError, match=match):
-        sv.sweep(cfg, param, values, run=False, progress=True)
+        sv.sweep(cfg, param, values, run=False, progress=False)
 
 
 def test_parse_values():
@@ -95,7 +95,7 @@ def test_parse_values():
 def test_tornado_reduced(cfg):
     # reduced: K_x and depth only, 1.2 s runs; the full tornado runs with EHA_FULL
     res = sv.tornado(cfg, {"K_x": (0.5, 2.0), "depth": (0.0, 6000.0)}, duration=1.2,
-                     progress=True)
+                     progress=False)
     by = {e["param"]: e for e in res.entries}
     assert by["K_x"]["low"] == pytest.approx(1550.0) and by["K_x"]["high"] == 6200.0
     # depth: no effect on the metric; K_x: gamma's static estimate does not depend on it
@@ -106,7 +106,7 @@ def test_tornado_reduced(cfg):
 
 @pytest.mark.skipif(not FULL, reason="full tornado (9 runs of 30 s); set EHA_FULL=1")
 def test_tornado_full(cfg):
-    res = sv.tornado(cfg, progress=True)
+    res = sv.tornado(cfg, progress=False)
     assert {e["param"] for e in res.entries} == {"K_x", "A_e", "V_c0", "depth"}
     for e in res.entries:
         assert e["e_max_m_low"] is not None and e["e_max_m_high"] is not None

@@ -48,7 +48,8 @@ pre { background: #f5f7f9; border: 1px solid var(--line); padding: .6rem; overfl
 code { font-family: ui-monospace, "DejaVu Sans Mono", Menlo, Consolas, monospace;
   font-size: .88em; background: #f1f3f5; padding: 0 .2em; border-radius: 3px; }
 .eq { display: flex; align-items: center; gap: 1rem; margin: .7rem 0; }
-.eq .math { flex: 1 1 auto; min-width: 0; overflow-x: auto; text-align: center; }
+.eq .math { flex: 1 1 auto; min-width: 0; overflow-x: auto; overflow-y: hidden;
+         padding: .15rem 0; text-align: center; }
 .eq .eqno { flex: 0 0 3rem; text-align: right; }
 .eq .note { flex: 0 0 9rem; color: var(--muted); font-size: .75rem; }
 math { font-size: 1.08em; }

@@ -30,7 +30,11 @@ Conventions we chose where the paper is silent or inconsistent (NOTES.md):
   With this sign the paper's eq. (5) is exact continuity and its gamma follows.
 * The compensator is massless: the static relation ``P_c A_e = P_s0 A_e +
   K_x x_c`` of the paper holds at all times, so eq. (5) gives
-  ``x_c' = Q_c / (A_e - V_c K_x / (beta_e A_e))``.
+  ``x_c' = Q_c / (A_e - V_c K_x / (beta_e A_e))``. With ``x_c`` expelling oil
+  this relation makes P_c rise as the compensator empties; with leakage, the
+  linearized plant then has a very slow, slightly unstable compensator-level
+  mode (1e-7 to 1e-5 rad/s, time constants of hours, see ``linear.py``). We
+  keep the paper's relation, from which its gamma is derived.
 * The pressure-operated valve of Figure 2 ties the compensator to the
   chamber of lower pressure (``s = 1``: rod side, when ``P_1 >= P_2``); with
   ``valve_mode = 'direction'`` it follows the paper's eqs. (3)-(4) literally

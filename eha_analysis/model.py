@@ -290,60 +290,44 @@ import numpy as _np
 from eha_analysis.scenario import load_force as _load_force, d1 as _d1, d2 as _d2
 
 
-def _inputs(t, w, extra, sv, u):
-    u[0] = w
-    u[1] = _load_force(t, sv) + extra[0]
-    u[2] = _d1(t, sv) + extra[1]
-    u[3] = _d2(t, sv) + extra[2]
-
-
-def _deriv(x, u, p, out):
-    r = plant_rhs(x, u, p)
-    for i in range(5):
-        out[i] = r[i]
-
-
-def _add(a, k, b, out):
-    for i in range(a.shape[0]):
-        out[i] = a[i] + k * b[i]
+def _inputs(t, w, extra, sv):
+    return (w, _load_force(t, sv) + extra[0], _d1(t, sv) + extra[1], _d2(t, sv) + extra[2])
 
 
 def plant_step(x, w, extra, t, dt, nsub, p, sv):
     h = dt / nsub
-    y = x.copy()
-    ua = _np.empty(4)
-    ub = _np.empty(4)
+    y0, y1, y2, y3, y4 = x[0], x[1], x[2], x[3], x[4]
+    ua = _np.array(_inputs(t, w, extra, sv))
     um = _np.empty(4)
-    k1 = _np.empty(5)
-    k2 = _np.empty(5)
-    k3 = _np.empty(5)
-    k4 = _np.empty(5)
+    ub = _np.empty(4)
     tmp = _np.empty(5)
-    _inputs(t, w, extra, sv, ua)
     for j in range(nsub):
         # stage times t + j h, t + (j + 1/2) h, t + (j + 1) h; the end of one
         # sub-step is the start of the next (same expression, same inputs)
-        _deriv(y, ua, p, k1)
-        _inputs(t + (j + 0.5) * h, w, extra, sv, um)
-        _add(y, 0.5 * h, k1, tmp)
-        _deriv(tmp, um, p, k2)
-        _add(y, 0.5 * h, k2, tmp)
-        _deriv(tmp, um, p, k3)
-        _inputs(t + (j + 1) * h, w, extra, sv, ub)
-        _add(y, h, k3, tmp)
-        _deriv(tmp, ub, p, k4)
+        y = _np.array((y0, y1, y2, y3, y4))
+        k1 = plant_rhs(y, ua, p)
+        um[:] = _inputs(t + (j + 0.5) * h, w, extra, sv)
         for i in range(5):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            tmp[i] = y[i] + 0.5 * h * k1[i]
+        k2 = plant_rhs(tmp, um, p)
+        for i in range(5):
+            tmp[i] = y[i] + 0.5 * h * k2[i]
+        k3 = plant_rhs(tmp, um, p)
+        ub[:] = _inputs(t + (j + 1) * h, w, extra, sv)
+        for i in range(5):
+            tmp[i] = y[i] + h * k3[i]
+        k4 = plant_rhs(tmp, ub, p)
+        y0 += h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        y1 += h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        y2 += h / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        y3 += h / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        y4 += h / 6.0 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
         ua, ub = ub, ua
-    return y
+    return _np.array((y0, y1, y2, y3, y4))
 
 
 def plant_rate(t, x, w, extra, p, sv):
-    u = _np.empty(4)
-    out = _np.empty(5)
-    _inputs(t, w, extra, sv, u)
-    _deriv(x, u, p, out)
-    return out
+    return _np.array(plant_rhs(x, _np.array(_inputs(t, w, extra, sv)), p))
 
 
 def plant_outputs(x, p):

@@ -59,6 +59,22 @@ def add_params_option(parser):
                              "[scenario.*], [simulation]; keys as printed by 'params --json')")
 
 
+SUBSTEPS_HELP = ("RK4 sub-steps of the plant per 1 ms sample (default 20, the reference "
+                 "accuracy; 4 is about 4x faster and moves the Table 2 metrics by up to "
+                 "1.6e-3 relative for C1, 3e-2 for C2)")
+
+
+def add_substeps_option(parser):
+    """The common ``--substeps N`` option (overrides ``[simulation] substeps``)."""
+    parser.add_argument("--substeps", type=int, default=None, metavar="N", help=SUBSTEPS_HELP)
+
+
+def with_substeps(cfg, args):
+    """``cfg`` with ``--substeps`` applied (validated like the TOML key)."""
+    n = getattr(args, "substeps", None)
+    return cfg if n is None else cfg.with_overrides({"simulation": {"substeps": n}})
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="eha-analysis",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import signal
 
-from .cli import add_params_option, print_json
+from .cli import add_params_option, add_substeps_option, print_json, with_substeps
 from .controllers import CONTROLLERS
 from .errors import ParameterError
 from .params import load_config
@@ -36,6 +36,7 @@ def add_commands(sub):
     p.add_argument("--dask-scheduler", default=None, metavar="ADDRESS",
                    help="run the tasks on a dask.distributed cluster, e.g. tcp://host:8786")
     add_params_option(p)
+    add_substeps_option(p)
     p.add_argument("--duration", type=float, default=None, metavar="T",
                    help="simulate only the first T seconds of each run [s]")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -53,6 +54,7 @@ def _spec(args):
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers {args.workers}: must be a whole number >= 1")
     cfg, extra = load_config(args.params, extra_tables=("montecarlo", "controller", "sensor"))
+    cfg = with_substeps(cfg, args)
     dists, cm = parse_distributions(extra.get("montecarlo"), cfg)
     gains = controller_gains(args.controller, extra.get("controller") or None)
     sensor_table = extra.get("sensor", {})

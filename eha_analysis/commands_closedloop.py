@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .cli import add_params_option, print_json
+from .cli import add_params_option, add_substeps_option, print_json, with_substeps
 from .controllers import CONTROLLERS, controller_gains
 from .errors import ParameterError
 from .params import load_config
@@ -45,6 +45,7 @@ def _setup(args):
     from .sensors import SensorParams
 
     cfg, extra = load_config(args.params, extra_tables=("controller", "sensor"))
+    cfg = with_substeps(cfg, args)
     overrides = dict(extra.get("controller", {}))
     for g in getattr(args, "gain", None) or ():
         overrides = _merge(overrides, _parse_gain(g))
@@ -74,6 +75,7 @@ def add_commands(sub):
                    help="controller (paper gains; default C1-high)")
     add_params_option(p)
     p.add_argument("--gain", action="append", metavar="NAME=VALUE", help=GAINS_HELP)
+    add_substeps_option(p)
     p.add_argument("--w-max", type=float, default=None, metavar="W",
                    help="motor speed limit [rad/s] (default: none, as in the paper)")
     p.add_argument("--duration", type=float, default=None, metavar="T",

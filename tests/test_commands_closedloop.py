@@ -89,3 +89,14 @@ def test_engine_option_gives_the_same_metrics(run_cli):
     assert code == 0 and fast["engine"] == "fast" and ref["engine"] == "python-control"
     for k in ("e_max_m", "e_1_m_s", "e_s_m"):
         assert fast[k] == pytest.approx(ref[k], rel=1e-12)
+
+
+def test_substeps_option_changes_the_integration_and_is_validated(run_cli):
+    a = json.loads(run_cli("simulate", "--controller", "C2", "--duration", "1.0", "--engine",
+                           "fast", "--json")[1])
+    b = json.loads(run_cli("simulate", "--controller", "C2", "--duration", "1.0", "--engine",
+                           "fast", "--substeps", "4", "--json")[1])
+    assert b["e_max_m"] != a["e_max_m"]
+    assert b["e_max_m"] == pytest.approx(a["e_max_m"], rel=0.05)  # 3 % measured over 30 s
+    code, _, err = run_cli("simulate", "--substeps", "0")
+    assert code == 2 and "simulation.substeps" in err

@@ -157,7 +157,7 @@ def cmd_table2(args):
     runs = comparison.run_all(cfg, duration=args.duration, run=run)
     rows = comparison.table2(runs)
     rank = comparison.ranking(rows)
-    notes = comparison.explain(cfg, rows, run=run) if args.explain else None
+    notes = comparison.explain(cfg, rows, run=run, runs=runs) if args.explain else None
     doc = {"rows": rows, "ranking": rank, "parameter_digest": cfg.digest(),
            "note": "paper e_1 read as mm*s; e_1_m_s = printed value * 1e-3"}
     if notes is not None:

@@ -13,6 +13,8 @@ import dataclasses
 import sys
 from dataclasses import dataclass
 
+import numpy as np
+
 from .closedloop import simulate
 from .controllers import CONTROLLERS, PAPER_TABLE2, ADRCGains
 from .params import Config
@@ -92,17 +94,37 @@ def _flatness(r, paper_duration):
             r["paper"]["e_1_m_s"] / (paper_duration * r["paper"]["e_max_m"]))
 
 
-def explain(cfg: Config, rows, run=simulate) -> list[Explanation]:
+def event_windows(cfg: Config, width=1.0):
+    """Time windows [s] after the scenario's events: load onset, load jump, shock."""
+    scn = cfg.scenario
+    ev = [scn.load.t_on, scn.load.t_switch] + ([scn.shock.time] if scn.shock.enabled else [])
+    return [(t, t + width) for t in ev]
+
+
+def error_by_window(cfg: Config, run_result) -> dict:
+    """max |z1| [m] within the event windows and away from them (the "smooth" parts)."""
+    t, a = run_result.time, np.abs(run_result.z1)
+    inside = np.zeros(len(t), bool)
+    for lo, hi in event_windows(cfg):
+        inside |= (t >= lo) & (t < hi)
+    inside |= t < event_windows(cfg)[0][0]  # before the load onset: start-up
+    return {"events_m": float(a[inside].max()) if inside.any() else 0.0,
+            "smooth_m": float(a[~inside].max()) if (~inside).any() else 0.0}
+
+
+def explain(cfg: Config, rows, run=simulate, runs=None) -> list[Explanation]:
     """Report-ready explanations for values more than :data:`FACTOR` off the paper.
 
     Diagnostics are measured, not asserted: the "flatness" of the error
     (||e||_1 / (T ||e||_max)) ours and the paper's; for the PID, whose loop gain
     is proportional to the unknown pump displacement D_p, the D_p the paper's
     ||e||_max implies and a confirming run at that D_p; for the ADRC, the
-    parameters the paper does not give.
+    parameters the paper does not give; for C1-low, the C1-low/C1-high ratio
+    of the error at the scenario's events and away from them (``runs``: the
+    Table 2 runs, rerun with ``run`` if not given).
     """
     T = cfg.simulation.duration
-    cache = {}  # diagnostic runs, shared by the explanations of one call
+    cache = {"runs": dict(runs or {})}  # diagnostic runs, shared by one call
     out = []
     by = {r["controller"]: r for r in rows}
     for r in rows:
@@ -137,6 +159,13 @@ def _noise_check(cfg, name, run, cache):
     if key not in cache:
         cache[key] = run(cfg, name, sensor=SensorParams(**NOISE_CHECK)).metrics()
     return cache[key]
+
+
+def _table_run(cfg, name, run, cache):
+    """The Table 2 run of ``name`` (given to :func:`explain`, or run once here)."""
+    if name not in cache["runs"]:
+        cache["runs"][name] = run(cfg, name)
+    return cache["runs"][name]
 
 
 def _adrc_kp_check(cfg, run, cache):
@@ -196,11 +225,18 @@ def _text(cfg, name, key, ratio, r, by, T, run, cache):
         hi = by.get("C1-high")
         rel = f"{r[key] / hi[key]:.3g}" if hi else "n/a"
         rel_p = f"{r['paper'][key] / hi['paper'][key]:.3g}" if hi else "n/a"
+        w_lo = error_by_window(cfg, _table_run(cfg, "C1-low", run, cache))
+        w_hi = error_by_window(cfg, _table_run(cfg, "C1-high", run, cache))
         return head + (
-            f"Our C1-low is {rel}x C1-high on this metric, the paper's {rel_p}x. Our "
-            f"ESOs remove most of the disturbance even with the low feedback gains, so the "
-            f"gain reduction costs less than in the paper; the residual depends on the "
-            f"mismatch terms Delta d~_1, Delta d~_2, whose placement in the plant the paper "
-            f"does not state (NOTES.md).")
+            f"Our C1-low is {rel}x C1-high on this metric, the paper's {rel_p}x. Away from "
+            f"the scenario's events (load onset, load jump at 15 s, shock; 1 s after each) "
+            f"our C1-low/C1-high ratio of max |z1| is "
+            f"{w_lo['smooth_m'] / w_hi['smooth_m']:.3g}x ({w_lo['smooth_m']:.3g} m against "
+            f"{w_hi['smooth_m']:.3g} m), close to the paper's e_max ratio "
+            f"{r['paper']['e_max_m'] / hi['paper']['e_max_m']:.3g}x; at the events it is "
+            f"{w_lo['events_m'] / w_hi['events_m']:.3g}x, and our maxima are set there (the "
+            f"load jump). So the gain reduction costs what the paper reports where the error "
+            f"is smooth; the paper's maxima are not set by the jump, and its error level "
+            f"between events is higher than ours (see the ||e||_1 explanation).")
     return head + ("No specific diagnostic; the unknown D_p, trajectory and disturbance "
                    "placement (NOTES.md) all enter.")

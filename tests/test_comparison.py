@@ -45,3 +45,17 @@ def test_explanations_exactly_for_values_beyond_3x():
     # the PID diagnostic reruns C4 at the D_p that the paper's e_max implies (error ~ 1/D_p)
     assert calls[0][0] == "C4" and calls[0][1] == pytest.approx(7.0 * cfg.plant.D_p)
     assert "1.12e-06 m^3/rad" in notes[0].text
+
+
+def test_error_by_window_separates_the_events():
+    import numpy as np
+
+    cfg = Config()  # events: load onset 1 s, load jump 15 s, shock 20 s; windows of 1 s
+
+    class Run:
+        time = np.arange(0, 30.001, 0.001)
+        z1 = np.where((time >= 15.0) & (time < 15.2), 3e-4, 2e-6)
+
+    w = comparison.error_by_window(cfg, Run())
+    assert w == {"events_m": 3e-4, "smooth_m": 2e-6}
+    assert comparison.event_windows(cfg) == [(1.0, 2.0), (15.0, 16.0), (20.0, 21.0)]

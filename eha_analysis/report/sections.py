@@ -188,7 +188,8 @@ def build_table2(ctx):
     runs = ctx.runs()
     rows = comparison.table2(runs)
     rank = comparison.ranking(rows)
-    expl = ctx.cached("explanations", lambda: comparison.explain(ctx.cfg, rows, run=ctx.simulate))
+    expl = ctx.cached("explanations", lambda: comparison.explain(ctx.cfg, rows, run=ctx.simulate,
+                                                                 runs=runs))
     ctx.save_json("table2", {"rows": rows, "ranking": rank,
                              "explanations": [dataclasses.asdict(e) for e in expl]})
     T = rows[0]["duration_s"] if rows else float("nan")

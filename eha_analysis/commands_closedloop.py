@@ -8,7 +8,7 @@ from pathlib import Path
 from .cli import add_params_option, add_substeps_option, print_json, with_substeps
 from .controllers import CONTROLLERS, controller_gains
 from .errors import ParameterError
-from .params import load_config
+from .params import load_config, merge_overrides
 
 KEYS = ("e_max_m", "e_1_m_s", "e_s_m")
 
@@ -50,11 +50,7 @@ def _setup(args):
     for g in getattr(args, "gain", None) or ():
         overrides = _merge(overrides, _parse_gain(g))
     gains = controller_gains(args.controller, overrides)
-    try:
-        sensor = SensorParams(**extra.get("sensor", {}))
-    except TypeError as exc:
-        raise ParameterError(f"[sensor]: {exc} (allowed: noise_x1, noise_x2, noise_P, "
-                             "quant_x1, quant_P, seed)") from None
+    sensor = merge_overrides(SensorParams(), extra.get("sensor", {}), "sensor")
     return cfg, gains, sensor
 
 
@@ -142,7 +138,7 @@ def cmd_simulate(args):
     else:
         print(f"{args.controller}: ||e||_max = {m['e_max_m']:.3e} m, ||e||_1 = "
               f"{m['e_1_m_s']:.3e} m*s ({m['e_1_mm_s']:.4g} mm*s), ||e||_s = {m['e_s_m']:.3e} m, "
-              f"e_F = {m['e_F_m']:.3e} m  [{res.wall_time_s:.1f} s wall]"
+              f"e_F = {m['e_F_m']:.3e} m  [{res.wall_time_s:.3g} s wall, {res.engine}]"
               + (f"; saved {args.out}" if args.out else ""))
     return 0
 

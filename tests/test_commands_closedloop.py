@@ -100,3 +100,18 @@ def test_substeps_option_changes_the_integration_and_is_validated(run_cli):
     assert b["e_max_m"] == pytest.approx(a["e_max_m"], rel=0.05)  # 3 % measured over 30 s
     code, _, err = run_cli("simulate", "--substeps", "0")
     assert code == 2 and "simulation.substeps" in err
+
+
+def test_sensor_table_is_validated_and_used(run_cli, toml_file):
+    bad = toml_file("[sensor]\nnoise_xl = 1e-6\n", name="bad.toml")
+    code, _, err = run_cli("simulate", "--params", bad)
+    assert code == 2 and "sensor.noise_xl: unknown key" in err
+    neg = toml_file("[sensor]\nnoise_x1 = -1e-6\n", name="neg.toml")
+    code, _, err = run_cli("simulate", "--params", neg)
+    assert code == 2 and "sensor.noise_x1 = -1e-06: must be a number >= 0" in err
+    noisy = toml_file("[sensor]\nnoise_x1 = 1e-6\nseed = 3\n", name="noisy.toml")
+    a = json.loads(run_cli("simulate", "--params", noisy, "--duration", "0.5", "--engine",
+                           "fast", "--json")[1])
+    b = json.loads(run_cli("simulate", "--duration", "0.5", "--engine", "fast", "--json")[1])
+    assert a["e_1_m_s"] != b["e_1_m_s"]  # the noise reaches the loop
+    assert a["e_1_m_s"] == pytest.approx(b["e_1_m_s"], rel=0.5)  # and stays small (1 um)

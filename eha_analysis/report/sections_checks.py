@@ -296,8 +296,8 @@ def _stem(paths) -> str:
 
 
 # ============================================================================ Monte Carlo
-#: Controllers of the report's study (all five would exceed the time budget).
-MC_CONTROLLERS = ("C1-high", "C2")
+#: Controllers of the report's study: all five (about 30 s of runs on 2 workers).
+MC_CONTROLLERS = ("C1-high", "C1-low", "C2", "C4", "C5")
 #: Runs per controller: full build, --quick.
 MC_N = {False: 48, True: 6}
 MC_SEED = 0
@@ -360,7 +360,7 @@ def build_montecarlo(ctx):
              f"{MC_WORKERS} local worker processes) of {', '.join(MC_CONTROLLERS)}: N = {n} "
              f"runs per controller of the paper scenario ({T:g} s) with the paper gains on "
              f"uncertain plants. Run i draws its parameters from "
-             f"`numpy.random.default_rng([seed, i])` with seed {MC_SEED}, so both controllers "
+             f"`numpy.random.default_rng([seed, i])` with seed {MC_SEED}, so all controllers "
              f"meet the same plants and sensor noise (paired studies). The controllers' model "
              f"copy is `{cm}`"
              + (f": it keeps the preset's values (beta_e = {fmt_number(mcm.beta_e, 4)} Pa, "
@@ -441,7 +441,7 @@ def build_montecarlo(ctx):
                          "functions of the three metrics per controller over the Monte Carlo "
                          "runs (dashed: median, dotted: 95th percentile)."))
     blocks.append(Figure(_mc_scatter(ctx, mc, rows, dists), "||e||_max of each run against "
-                         "each uncertain parameter, both controllers (same plants)."))
+                         "each uncertain parameter, every controller (same plants)."))
     return blocks
 
 

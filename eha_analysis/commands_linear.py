@@ -15,6 +15,7 @@ import numpy as np
 from .cli import add_params_option, print_json, to_jsonable
 from .errors import ParameterError
 from .params import load_config
+from .plotting import save_figure
 
 
 def _num(text, option, positive=False, allow_none=False):
@@ -246,16 +247,16 @@ def _linearize_figures(cfg, lm, out_dir, force):
     plant = cfg.plant
     curves = [linear.bode_curve(plant, lm.position, m, lm.op.direction, force)
               for m in linear.MODELS]
-    files += linear.save_figure(linear.plot_bode_family(
+    files += save_figure(linear.plot_bode_family(
         curves, f"w -> x1 at x1 = {lm.position:g} m ({lm.op.direction})"), out_dir,
         "bode_w_x1")
     positions = np.linspace(0.0, plant.stroke, 7)
     fam = [linear.bode_curve(plant, float(x), m, lm.op.direction, force)
            for m in linear.MODELS for x in positions[1:-1]]
-    files += linear.save_figure(linear.plot_bode_family(fam, "w -> x1 along the stroke"),
+    files += save_figure(linear.plot_bode_family(fam, "w -> x1 along the stroke"),
                                 out_dir, "bode_w_x1_stroke")
     st = linear.stroke_study(plant, force=force)
-    files += linear.save_figure(linear.plot_stroke(st), out_dir, "hydraulic_mode_vs_position")
+    files += save_figure(linear.plot_stroke(st), out_dir, "hydraulic_mode_vs_position")
     cf = linear.closed_form()
     files.append(_write_json(out_dir, "stroke_study.json",
                              {"rows": _finite(st.rows), "closed_form_latex": cf.latex()}))
@@ -278,7 +279,7 @@ def cmd_margins(args):
     rows = [_finite(r) for r in st.rows]
     files = []
     if args.out:
-        files = linear.save_figure(linear.plot_loops(st), args.out, "loop_gain_S_T")
+        files = save_figure(linear.plot_loops(st), args.out, "loop_gain_S_T")
         files.append(_write_json(args.out, "margins.json", {"rows": rows}))
     if args.json:
         print_json({"rows": rows, "files": files, "parameter_digest": cfg.digest()})
@@ -321,10 +322,10 @@ def cmd_observer_poles(args):
     if args.out:
         g = ESOGains(a1, a2, eps)
         sweeps = [so.pole_sweep(p, base=g, dt=dt) for p in ("alpha1", "alpha2", "eps1")]
-        files += linear_save(so.plot_pole_sweeps(sweeps, g), args.out, "observer_pole_sweeps")
-        files += linear_save(so.plot_stability_region(dt, g), args.out,
+        files += save_figure(so.plot_pole_sweeps(sweeps, g), args.out, "observer_pole_sweeps")
+        files += save_figure(so.plot_stability_region(dt, g), args.out,
                              "observer_stability_region")
-        files += linear_save(so.plot_tradeoff(sweeps[2], tracking, g), args.out,
+        files += save_figure(so.plot_tradeoff(sweeps[2], tracking, g), args.out,
                              "observer_bandwidth_noise")
         files.append(_write_json(args.out, "observer_poles.json",
                                  {"gains": out, "eps1_sweep": _finite(sweeps[2].rows)}))
@@ -351,12 +352,6 @@ def cmd_observer_poles(args):
     return 0
 
 
-def linear_save(fig, out_dir, stem):
-    from .linear import save_figure
-
-    return save_figure(fig, out_dir, stem)
-
-
 # ----------------------------------------------------------------------------- sensitivity
 
 
@@ -380,7 +375,7 @@ def cmd_sensitivity(args):
         d = _finite(res.to_dict())
         files = []
         if args.out:
-            files = linear_save(sv.plot_tornado(res), args.out, "tornado")
+            files = save_figure(sv.plot_tornado(res), args.out, "tornado")
             files.append(_write_json(args.out, "tornado.json", d))
         if args.json:
             print_json({**d, "files": files})
@@ -404,7 +399,7 @@ def cmd_sensitivity(args):
     d = _finite(res.to_dict())
     files = []
     if args.out:
-        files = linear_save(sv.plot_sweep(res), args.out, f"sensitivity_{res.param}")
+        files = save_figure(sv.plot_sweep(res), args.out, f"sensitivity_{res.param}")
         files.append(_write_json(args.out, f"sensitivity_{res.param}.json", d))
     if args.json:
         print_json({**d, "files": files, "parameter_digest": cfg.digest()})

@@ -10,7 +10,6 @@ measured diagnostics (including a confirming run where one is needed).
 from __future__ import annotations
 
 import dataclasses
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,19 +17,21 @@ import numpy as np
 from .closedloop import simulate
 from .controllers import CONTROLLERS, PAPER_TABLE2, ADRCGains
 from .params import Config
+from .plotting import progress_bar
 
 KEYS = ("e_max_m", "e_1_m_s", "e_s_m")
 #: A value further than this factor from the paper's needs an explanation.
 FACTOR = 3.0
 
 
-def run_all(cfg: Config, controllers=CONTROLLERS, duration=None, progress=True, run=simulate):
-    """Run each controller (paper gains) on ``cfg``; returns {name: RunResult}."""
-    from tqdm import tqdm
+def run_all(cfg: Config, controllers=CONTROLLERS, duration=None, progress=None, run=simulate):
+    """Run each controller (paper gains) on ``cfg``; returns {name: RunResult}.
 
+    ``progress``: None = a bar on a terminal, True = always, False = never.
+    """
     out = {}
-    for name in tqdm(controllers, desc="closed-loop runs", unit="run", file=sys.stderr,
-                     disable=None if progress else True):
+    for name in progress_bar(controllers, desc="closed-loop runs", unit="run",
+                             progress=progress):
         out[name] = run(cfg, name, duration=duration)
     return out
 

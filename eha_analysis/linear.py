@@ -1193,45 +1193,22 @@ class LoopStudy:
 
 def loop_study(cfg, controllers=("C1-high", "C2", "C4"), positions=(0.05, 0.15, 0.25),
                force=None, progress=None) -> LoopStudy:
-    """:func:`loop_analysis` for every controller and position (tqdm bar on stderr)."""
-    import sys
-
-    from tqdm import tqdm
+    """:func:`loop_analysis` for every controller and position (progress bar on stderr)."""
+    from .plotting import progress_bar
 
     jobs = [(c, p) for c in controllers for p in positions]
     res = [loop_analysis(cfg, c, p, force) for c, p in
-           tqdm(jobs, desc="margins", unit="loop", file=sys.stderr,
-                disable=None if progress is None else not progress)]
+           progress_bar(jobs, desc="margins", unit="loop", progress=progress)]
     return LoopStudy(res)
 
 
 # ----------------------------------------------------------------------------- figures
 
 
-def save_figure(fig, out_dir, stem):
-    """Write ``fig`` as ``stem.svg`` and ``stem.png`` in ``out_dir``; return the two paths."""
-    from pathlib import Path
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for ext in ("svg", "png"):
-        p = out / f"{stem}.{ext}"
-        fig.savefig(p, dpi=120 if ext == "png" else None, bbox_inches="tight")
-        paths.append(str(p))
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return paths
-
-
 def _plt():
-    import matplotlib
+    from .plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot()
 
 
 def plot_bode_family(curves, title="w -> x1"):

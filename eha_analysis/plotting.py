@@ -1,7 +1,9 @@
-"""Matplotlib setup shared by every study: headless backend, one style, SVG + PNG output."""
+"""Matplotlib setup shared by every study: headless backend, one style, SVG + PNG output;
+and the one progress-bar convention of the long studies."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 #: Resolution of the PNG copies [dots per inch]; SVG is the vector original.
@@ -23,13 +25,21 @@ def pyplot():
     return plt
 
 
-def save_figure(fig, outdir, stem: str) -> list[Path]:
+def save_figure(fig, outdir, stem: str) -> list[str]:
     """Write ``fig`` as ``outdir/stem.svg`` and ``outdir/stem.png``; close it; return the paths."""
     plt = pyplot()
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     paths = [outdir / f"{stem}.svg", outdir / f"{stem}.png"]
-    fig.savefig(paths[0])
-    fig.savefig(paths[1], dpi=PNG_DPI)
+    fig.savefig(paths[0], bbox_inches="tight")
+    fig.savefig(paths[1], dpi=PNG_DPI, bbox_inches="tight")
     plt.close(fig)
-    return paths
+    return [str(p) for p in paths]
+
+
+def progress_bar(iterable=None, *, desc=None, unit="it", total=None, progress=None, **kw):
+    """tqdm bar on stderr. ``progress``: None = on a terminal only, True = always, False = never."""
+    from tqdm import tqdm
+
+    return tqdm(iterable, total=total, desc=desc, unit=unit, file=sys.stderr,
+                disable=None if progress is None else not progress, **kw)

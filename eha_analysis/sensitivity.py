@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,11 +60,6 @@ def depth_to_pressure(depth):
 def pressure_to_depth(P):
     """Depth [m] of the absolute sea pressure ``P`` [Pa]."""
     return (float(P) - P_ATM) / (RHO_SEA * G_ACC)
-
-
-def _disable(progress):
-    """tqdm's ``disable`` for ``progress``: None = a bar on a terminal, True = on, False = off."""
-    return None if progress is None else not progress
 
 
 def sweepable() -> tuple:
@@ -271,7 +265,7 @@ def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, p
     run : bool
         False skips the closed-loop runs (gamma and linear quantities only).
     """
-    from tqdm import tqdm
+    from .plotting import progress_bar
 
     from .controllers import paper_gains
     from .linear import check_position
@@ -286,8 +280,8 @@ def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, p
     cfgs = [apply_value(cfg, param, v) for v in values]  # validate all before running
     v_peak = peak_reference_speed(cfg)
     rows = []
-    for v, c in tqdm(list(zip(values, cfgs)), desc=f"sweep {param}", unit="value",
-                     file=sys.stderr, disable=_disable(progress)):
+    for v, c in progress_bar(list(zip(values, cfgs)), desc=f"sweep {param}", unit="value",
+                             progress=progress):
         row = {"value": v}
         row.update(evaluate(c, controllers, duration, position, v_peak, run, simulate))
         rows.append(row)
@@ -346,7 +340,7 @@ def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", du
     ``params``: {name: (low, high)}, default :data:`TORNADO_RANGES` (factors of
     the nominal value for plant fields, metres for depth).
     """
-    from tqdm import tqdm
+    from .plotting import progress_bar
 
     ranges = dict(TORNADO_RANGES if params is None else params)
     for name in ranges:
@@ -361,8 +355,7 @@ def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", du
         jobs.append((name, vals, [apply_value(cfg, name, v) for v in vals]))
     v_peak = peak_reference_speed(cfg)
     total = 1 + 2 * len(jobs)
-    bar = tqdm(total=total, desc="tornado", unit="run", file=sys.stderr,
-               disable=_disable(progress))
+    bar = progress_bar(total=total, desc="tornado", unit="run", progress=progress)
     nominal = evaluate(cfg, (controller,), duration, position, v_peak, simulate=simulate)
     bar.update(1)
     keys = (metric, "gamma_peak_estimate_N_s", "wn_full_rad_s")

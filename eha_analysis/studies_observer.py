@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -256,7 +255,7 @@ def tracking_tradeoff(cfg, eps_values, controller="C1-high", duration=None, sens
     ``progress``: None = a bar on a terminal, True = always, False = never.
     Diverging runs are recorded with their error message, not raised.
     """
-    from tqdm import tqdm
+    from .plotting import progress_bar
 
     from .closedloop import simulate as reference_simulate
 
@@ -270,8 +269,8 @@ def tracking_tradeoff(cfg, eps_values, controller="C1-high", duration=None, sens
     dt = cfg.simulation.dt if dt is None else dt
     rows = []
     kw = {} if sensor is None else {"sensor": sensor}
-    for eps in tqdm(list(eps_values), desc="observer eps1", unit="run", file=sys.stderr,
-                    disable=None if progress is None else not progress):
+    for eps in progress_bar(list(eps_values), desc="observer eps1", unit="run",
+                            progress=progress):
         ob = observer_poles(base.observer.alpha1, base.observer.alpha2, float(eps), dt)
         row = {"eps1": float(eps), "bandwidth_discrete_rad_s": ob.bandwidth_discrete_rad_s,
                "bandwidth_rad_s": ob.bandwidth_rad_s, "noise_gain_ext": ob.noise_gain_ext,

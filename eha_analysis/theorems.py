@@ -115,7 +115,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -1146,7 +1145,7 @@ class GainStudy:
 
 
 def gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0), alpha2s=(10.0, 20.8, 50.0),
-               eps1s=(0.005, 0.01, 0.02), duration=3.0, runner=None, progress=True,
+               eps1s=(0.005, 0.01, 0.02), duration=3.0, runner=None, progress=None,
                settle=0.1, z1_limit=1e-3) -> GainStudy:
     """Run the grid (skipping unstable Euler observers) and compare measured errors to the bounds.
 
@@ -1158,7 +1157,7 @@ def gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0), alpha2s=(10
     exceeds ``z1_limit`` [m] gets ``loop_ok = False`` (the closed loop is
     unstable or far off: its M is huge and the ratios say little).
     """
-    from tqdm import tqdm
+    from .plotting import progress_bar
 
     from .controllers import BacksteppingGains, paper_gains
 
@@ -1169,8 +1168,8 @@ def gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0), alpha2s=(10
     dt = cfg.simulation.dt
     grid = [(e, b, a) for e in eps1s for b in alpha2s for a in alpha1s]
     pts = []
-    for e, b, a in tqdm(grid, desc="theorem1 gain study", unit="run", file=sys.stderr,
-                        disable=not progress):
+    for e, b, a in progress_bar(grid, desc="theorem1 gain study", unit="run",
+                                progress=progress):
         v = formula_validity(a, b, e, dt)
         pt = {"alpha1": a, "alpha2": b, "eps1": e, **{k: v[k] for k in (
             "continuous_valid", "discrete_valid", "discrete_stable", "l1_over_dc_continuous",
@@ -1200,24 +1199,15 @@ def gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0), alpha2s=(10
 
 # ============================================================================ figures
 def _plt():
-    import matplotlib
+    from .plotting import pyplot
 
-    if matplotlib.get_backend().lower() not in ("agg", "svg", "pdf"):
-        matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+    return pyplot()
 
 
 def _save(fig, outdir, stem):
-    from pathlib import Path
+    from .plotting import save_figure
 
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    paths = [outdir / f"{stem}.svg", outdir / f"{stem}.png"]
-    fig.savefig(paths[0])
-    fig.savefig(paths[1], dpi=110)
-    _plt().close(fig)
-    return [str(p) for p in paths]
+    return save_figure(fig, outdir, stem)
 
 
 def _peaks(t, y, n_bins=3000):

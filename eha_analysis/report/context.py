@@ -134,12 +134,16 @@ class Context:
         kw.setdefault("duration", self.duration)
         return simulate(cfg, controller, **kw)
 
+    def bars(self):
+        """The studies' ``progress`` argument: None (a bar on a terminal) or False (none)."""
+        return None if self.progress else False
+
     def runs(self) -> dict:
         """The five controllers on the paper scenario, ``{name: RunResult}`` (run once)."""
         from ..comparison import run_all
 
         return self.cached("runs", lambda: run_all(self.cfg, duration=self.duration,
-                                                   progress=self.progress))
+                                                   progress=self.bars()))
 
     # ------------------------------------------------------------- outputs
     def save_json(self, name: str, obj) -> Path:

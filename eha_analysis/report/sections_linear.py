@@ -36,11 +36,6 @@ SWEEPS = (("K_x", (0.5, 1.0, 2.0, 10.0), ("C1-high", "C2")),
 
 
 # ============================================================================ helpers
-def _bars(ctx):
-    """The ``progress`` argument of the studies: None = a bar on a terminal, False = none."""
-    return None if ctx.progress else False
-
-
 def _fast():
     """The compiled engine for the studies' closed-loop runs (same results as the reference)."""
     from ..closedloop import simulator
@@ -232,7 +227,7 @@ def build_linear(ctx):
 
     # --- loop margins of the sampled-data loop as implemented
     mpos = (mid,) if ctx.quick else MARGIN_POSITIONS
-    ls = linear.loop_study(cfg, MARGIN_CONTROLLERS, mpos, progress=_bars(ctx))
+    ls = linear.loop_study(cfg, MARGIN_CONTROLLERS, mpos, progress=ctx.bars())
     nyq = math.pi / cfg.simulation.dt
     lrows = ls.rows
     for r, res in zip(lrows, ls.results):
@@ -434,7 +429,7 @@ def build_observer_poles(ctx):
     eps_min = _stability_limit(so, g, dt)
     sweeps = [so.pole_sweep(p, base=g, dt=dt) for p in ("alpha1", "alpha2", "eps1")]
     tracking = so.tracking_tradeoff(cfg, EPS_VALUES, "C1-high", ctx.duration, dt=dt,
-                                    progress=_bars(ctx), simulate=_fast())
+                                    progress=ctx.bars(), simulate=_fast())
     T = ctx.duration if ctx.duration is not None else cfg.simulation.duration
     ctx.save_json("observer_poles", {
         "paper_gains": res.to_dict(), "eps1_min_stable_s": eps_min, "latex": sym,
@@ -562,9 +557,9 @@ def build_sensitivity(ctx):
         else:
             values = [getattr(p0, param) * v for v in vals]
         results[param] = sv.sweep(cfg, param, values, ctrls, ctx.duration, position,
-                                  progress=_bars(ctx), simulate=_fast())
+                                  progress=ctx.bars(), simulate=_fast())
     tor = sv.tornado(cfg, None, "C1-high", "e_max_m", ctx.duration, position,
-                     progress=_bars(ctx), simulate=_fast())
+                     progress=ctx.bars(), simulate=_fast())
     ctx.save_json("sensitivity_sweeps", {k: r.to_dict() for k, r in results.items()})
     ctx.save_json("sensitivity_tornado", tor.to_dict())
 

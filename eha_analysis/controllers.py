@@ -25,6 +25,7 @@ import numpy as np
 
 from ._jit import njit
 from .errors import ParameterError
+from .errors import require_nonnegative
 from .errors import require_positive as _positive
 from .observers import ESOGains
 
@@ -56,10 +57,7 @@ class PIDGains:
 
     def __post_init__(self):
         _positive("controller", self, ("kP",))
-        for name in ("ki", "kd"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ParameterError(f"controller.{name} = {v!r}: must be a number >= 0")
+        require_nonnegative("controller", self, ("ki", "kd"))
 
 
 @dataclass(frozen=True)

@@ -54,3 +54,11 @@ def require_positive(prefix, obj, names):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
             raise ParameterError(f"{prefix}.{name} = {v!r}: must be a number > 0 "
                                  "(a non-positive gain makes the loop unstable)")
+
+
+def require_nonnegative(prefix, obj, names):
+    """Raise :class:`ParameterError` unless each named attribute of ``obj`` is a finite number >= 0."""
+    for name in names:
+        v = getattr(obj, name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ParameterError(f"{prefix}.{name} = {v!r}: must be a number >= 0")

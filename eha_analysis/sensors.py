@@ -9,13 +9,12 @@ and two runs with one seed are identical.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ._jit import njit
-from .errors import ParameterError
+from .errors import ParameterError, require_nonnegative
 
 #: Measured signals, in the order :func:`measure` returns them.
 MEASURED = ("y1", "y2", "y3", "P1m", "P2m")
@@ -33,10 +32,8 @@ class SensorParams:
     seed: int = 0
 
     def __post_init__(self):
-        for name in ("noise_x1", "noise_x2", "noise_P", "quant_x1", "quant_P"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ParameterError(f"sensor.{name} = {v!r}: must be a number >= 0")
+        require_nonnegative("sensor", self, ("noise_x1", "noise_x2", "noise_P", "quant_x1",
+                                             "quant_P"))
         if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ParameterError(f"sensor.seed = {self.seed!r}: must be an integer >= 0")
 

@@ -64,6 +64,13 @@ SUBSTEPS_HELP = ("RK4 sub-steps of the plant per 1 ms sample (default 20, the re
                  "1.6e-3 relative for C1, 3e-2 for C2)")
 
 
+def add_duration_option(parser, what="the run"):
+    """The common ``--duration T`` option: simulate only the first T seconds."""
+    parser.add_argument("--duration", type=float, default=None, metavar="T",
+                        help=f"simulate only the first T seconds of {what} [s] (default: the "
+                             "whole scenario, simulation.duration)")
+
+
 def add_substeps_option(parser):
     """The common ``--substeps N`` option (overrides ``[simulation] substeps``)."""
     parser.add_argument("--substeps", type=int, default=None, metavar="N", help=SUBSTEPS_HELP)

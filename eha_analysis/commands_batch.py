@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import signal
 
-from .cli import add_params_option, add_substeps_option, print_json, with_substeps
+from .cli import (add_duration_option, add_params_option, add_substeps_option, print_json,
+                  with_substeps)
 from .controllers import CONTROLLERS
 from .errors import ParameterError
 from .params import load_config
@@ -37,8 +38,7 @@ def add_commands(sub):
                    help="run the tasks on a dask.distributed cluster, e.g. tcp://host:8786")
     add_params_option(p)
     add_substeps_option(p)
-    p.add_argument("--duration", type=float, default=None, metavar="T",
-                   help="simulate only the first T seconds of each run [s]")
+    add_duration_option(p, "each run")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_montecarlo)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .cli import add_params_option, add_substeps_option, print_json, with_substeps
+from .cli import (add_duration_option, add_params_option, add_substeps_option, print_json,
+                  with_substeps)
 from .controllers import CONTROLLERS, controller_gains
 from .errors import ParameterError
 from .params import load_config, merge_overrides
@@ -74,8 +75,7 @@ def add_commands(sub):
     add_substeps_option(p)
     p.add_argument("--w-max", type=float, default=None, metavar="W",
                    help="motor speed limit [rad/s] (default: none, as in the paper)")
-    p.add_argument("--duration", type=float, default=None, metavar="T",
-                   help="simulate only the first T seconds [s]")
+    add_duration_option(p, "each run")
     p.add_argument("--out", metavar="FILE.nc", default=None,
                    help="save the run (all signals, truth, estimates, metadata) as netCDF-4")
     _engine_option(p)
@@ -89,8 +89,7 @@ def add_commands(sub):
                                    "--explain adds the reasons for values more than 3x off "
                                    "(runs two diagnostic simulations).")
     add_params_option(p)
-    p.add_argument("--duration", type=float, default=None, metavar="T",
-                   help="simulate only the first T seconds [s] (for quick checks)")
+    add_duration_option(p, "each run")
     p.add_argument("--explain", action="store_true",
                    help="explain every value more than 3x from the paper's")
     p.add_argument("--out", metavar="DIR", default=None,
@@ -106,8 +105,7 @@ def add_commands(sub):
                                    "diaphragm position and velocity; V1 and V2) as SVG and PNG.")
     add_params_option(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
-    p.add_argument("--duration", type=float, default=None, metavar="T",
-                   help="simulate only the first T seconds [s]")
+    add_duration_option(p, "each run")
     _engine_option(p)
     p.set_defaults(func=cmd_figures)
 

@@ -12,7 +12,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from .cli import add_params_option, print_json, to_jsonable
+from .cli import add_duration_option, add_params_option, print_json, to_jsonable
 from .params import load_config
 
 #: Controllers with the two ESOs (C2 runs them without using the estimates).
@@ -71,8 +71,7 @@ def add_commands(sub):
     p.add_argument("--eps", type=float, default=None, metavar="E",
                    help="observer parameter eps1 [s] (default 0.005)")
     add_params_option(p)
-    p.add_argument("--duration", type=float, default=None, metavar="T",
-                   help="simulate only the first T seconds [s] (default: the whole run)")
+    add_duration_option(p, "the run")
     _add_engine_option(p)
     p.add_argument("--settle", type=float, default=0.1, metavar="S",
                    help="restart the check S seconds after the load jump [s] (default 0.1)")
@@ -100,8 +99,7 @@ def add_commands(sub):
     p.add_argument("--controller", choices=ESO_CONTROLLERS, default="C1-high",
                    help="backstepping controller (paper gains; default C1-high)")
     add_params_option(p)
-    p.add_argument("--duration", type=float, default=None, metavar="T",
-                   help="simulate only the first T seconds [s]")
+    add_duration_option(p, "the run")
     _add_engine_option(p)
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write the figure (SVG + PNG) and theorem2.json to DIR")

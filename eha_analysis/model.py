@@ -272,7 +272,8 @@ def compiled():
     ``cm_phi(x1, P1, P2, p)``, each returning a tuple; and the kernels of
     :data:`KERNELS_SOURCE`: ``plant_step(x, w, extra, t, dt, nsub, p, sv)`` (one
     sample, RK4 sub-steps), ``plant_rate(t, x, w, extra, p, sv)``,
-    ``plant_outputs(x, p)`` and ``plant_rates_series(time, states, w, p, sv)``.
+    ``plant_outputs(x, p)``, ``plant_rates_series(time, states, w, p, sv)`` and
+    ``plant_inputs(t, w, extra, sv)`` (the input vector w, F, d1, d2 at time t).
     """
     from . import scenario
 
@@ -290,14 +291,14 @@ import numpy as _np
 from eha_analysis.scenario import load_force as _load_force, d1 as _d1, d2 as _d2
 
 
-def _inputs(t, w, extra, sv):
+def plant_inputs(t, w, extra, sv):
     return (w, _load_force(t, sv) + extra[0], _d1(t, sv) + extra[1], _d2(t, sv) + extra[2])
 
 
 def plant_step(x, w, extra, t, dt, nsub, p, sv):
     h = dt / nsub
     y0, y1, y2, y3, y4 = x[0], x[1], x[2], x[3], x[4]
-    ua = _np.array(_inputs(t, w, extra, sv))
+    ua = _np.array(plant_inputs(t, w, extra, sv))
     um = _np.empty(4)
     ub = _np.empty(4)
     tmp = _np.empty(5)
@@ -306,14 +307,14 @@ def plant_step(x, w, extra, t, dt, nsub, p, sv):
         # sub-step is the start of the next (same expression, same inputs)
         y = _np.array((y0, y1, y2, y3, y4))
         k1 = plant_rhs(y, ua, p)
-        um[:] = _inputs(t + (j + 0.5) * h, w, extra, sv)
+        um[:] = plant_inputs(t + (j + 0.5) * h, w, extra, sv)
         for i in range(5):
             tmp[i] = y[i] + 0.5 * h * k1[i]
         k2 = plant_rhs(tmp, um, p)
         for i in range(5):
             tmp[i] = y[i] + 0.5 * h * k2[i]
         k3 = plant_rhs(tmp, um, p)
-        ub[:] = _inputs(t + (j + 1) * h, w, extra, sv)
+        ub[:] = plant_inputs(t + (j + 1) * h, w, extra, sv)
         for i in range(5):
             tmp[i] = y[i] + h * k3[i]
         k4 = plant_rhs(tmp, ub, p)
@@ -327,7 +328,7 @@ def plant_step(x, w, extra, t, dt, nsub, p, sv):
 
 
 def plant_rate(t, x, w, extra, p, sv):
-    return _np.array(plant_rhs(x, _np.array(_inputs(t, w, extra, sv)), p))
+    return _np.array(plant_rhs(x, _np.array(plant_inputs(t, w, extra, sv)), p))
 
 
 def plant_outputs(x, p):

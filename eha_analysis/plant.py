@@ -43,7 +43,6 @@ from ._jit import njit
 from .errors import SimulationDiverged
 from .params import Config, PlantParams
 from .scenario import d1 as d1_fn
-from .scenario import d2 as d2_fn
 from .scenario import load_force, reference, scenario_vector
 
 OUTPUT_NAMES = ("x1", "x2", "x3", "P1", "P2", "xc", "xc_dot")
@@ -100,9 +99,9 @@ class PlantModel:
 
     def aux(self, t, x, w, extra=(0.0, 0.0, 0.0)):
         """Auxiliary outputs (:data:`eha_analysis.model.AUX_NAMES`) at one instant."""
-        u = np.array([w, load_force(t, self.svec) + extra[0], d1_fn(t, self.svec) + extra[1],
-                      d2_fn(t, self.svec) + extra[2]])
-        return np.array(model.compiled().plant_aux(np.asarray(x, float), u, self.pvec))
+        fn = model.compiled()
+        u = np.array(fn.plant_inputs(float(t), float(w), np.asarray(extra, float), self.svec))
+        return np.array(fn.plant_aux(np.asarray(x, float), u, self.pvec))
 
     def outputs(self, x):
         """Block outputs :data:`OUTPUT_NAMES` of state ``x`` (they depend on the state only)."""

@@ -9,7 +9,7 @@ and two runs with one seed are identical.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -24,12 +24,12 @@ MEASURED = ("y1", "y2", "y3", "P1m", "P2m")
 class SensorParams:
     """Noise standard deviations and quantization steps (0 = off), and the seed."""
 
-    noise_x1: float = 0.0  # m
-    noise_x2: float = 0.0  # m/s
-    noise_P: float = 0.0  # Pa
-    quant_x1: float = 0.0  # m
-    quant_P: float = 0.0  # Pa
-    seed: int = 0
+    noise_x1: float = field(default=0.0, metadata={"unit": "m"})
+    noise_x2: float = field(default=0.0, metadata={"unit": "m/s"})
+    noise_P: float = field(default=0.0, metadata={"unit": "Pa"})
+    quant_x1: float = field(default=0.0, metadata={"unit": "m"})
+    quant_P: float = field(default=0.0, metadata={"unit": "Pa"})
+    seed: int = field(default=0, metadata={"unit": "-"})
 
     def __post_init__(self):
         require_nonnegative("sensor", self, ("noise_x1", "noise_x2", "noise_P", "quant_x1",

@@ -302,16 +302,17 @@ MC_CONTROLLERS = ("C1-high", "C1-low", "C2", "C4", "C5")
 MC_N = {False: 48, True: 6}
 MC_SEED = 0
 MC_WORKERS = 2
-#: Units of the sensor.* entries (see eha_analysis.sensors.SensorParams).
-_SENSOR_UNITS = {"noise_x1": "m", "noise_x2": "m/s", "noise_P": "Pa", "quant_x1": "m",
-                 "quant_P": "Pa"}
 
 
 def _param_unit(cfg, path):
     from .assumptions import parameter_rows
 
     if path.startswith("sensor."):
-        return _SENSOR_UNITS.get(path.split(".", 1)[1], "")
+        import dataclasses
+
+        from ..sensors import SensorParams
+        units = {f.name: f.metadata.get("unit", "") for f in dataclasses.fields(SensorParams)}
+        return units.get(path.split(".", 1)[1], "")
     return {k: u for k, _, u, _, _ in parameter_rows(cfg)}.get(path, "")
 
 

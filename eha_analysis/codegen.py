@@ -120,7 +120,9 @@ def compile_module(tag, build, sources=()):
     # they call each other through module globals, so all must be dispatchers
     own = [n for n, f in vars(mod).items()
            if inspect.isfunction(f) and f.__module__ == modname]
+    inline = set(getattr(mod, "INLINE", ()))  # names the generated source asks to inline
     for fname in own:
-        setattr(mod, fname, njit(getattr(mod, fname)))
+        opts = {"inline": "always"} if fname in inline else {}
+        setattr(mod, fname, njit(getattr(mod, fname), **opts))
     _loaded[modname] = mod
     return mod

@@ -70,7 +70,7 @@ from .observers import eso_step
 from .params import Config
 from .plant import PlantModel, sane
 from .results import REFERENCE_NAMES, RunResult, assemble, tracking_metrics
-from .scenario import reference
+from .scenario import input_key, reference
 from .sensors import SensorParams, measure, noise_table
 
 #: Controller families of the compiled loop.
@@ -100,7 +100,7 @@ def _make_loop(salt):
     """The closed loop as one compiled function (a closure over ``salt`` only; see module doc)."""
 
     @_jit.njit
-    def closed_loop(x0, c0, p, sv, cmp, noise, sens, dt, nsub, n, kind, g, wm, rec, z1):
+    def closed_loop(x0, c0, p, sv, cmp, noise, sens, dt, nsub, n, kind, g, wm, rec, z1, tab):
         """Run samples 0..n; return (k_fail, state): k_fail = -1 if the run completed.
 
         x0 (5,) plant state; c0 (4,) observer/controller state (C1/C2: x2h, x4h,
@@ -108,10 +108,11 @@ def _make_loop(salt):
         parameter vectors; sv scenario vector; noise (>= n+1, 4); sens = (q_x1,
         q_P, P_s0, A_1, A_2); g gains (see _gain_vector); wm speed limit;
         rec (len(RECORDED), n+1) or (len(RECORDED), 0) to skip recording;
-        z1 (n+1,) receives x1 - x1d.
+        z1 (n+1,) receives x1 - x1d; tab the scenario's inputs at the plant's stage
+        times (model.plant_input_table, n+1 samples).
         """
         _salt = salt  # noqa: F841  part of numba's cache key
-        x = x0.copy()
+        x = (x0[0], x0[1], x0[2], x0[3], x0[4])
         c = c0.copy()
         extra = np.zeros(3)
         record = rec.shape[1] > 0
@@ -119,7 +120,7 @@ def _make_loop(salt):
         robust = g[5] > 0.5
         for k in range(n + 1):
             t = k * dt
-            yp = _PLANT_OUT(x, p)
+            yp = _PLANT_OUT(x, p)  # a tuple
             y1, y2, y3, P1m, P2m = measure(yp[0], yp[1], yp[3], yp[4], noise[k], sens[0],
                                            sens[1], sens[2], sens[3], sens[4])
             ref = reference(t, sv)
@@ -149,9 +150,9 @@ def _make_loop(salt):
                     rec[22 + i, k] = ref[i]
                 rec[17, k] = c[0]
             # ---- updates, all from the signals of sample k
-            xn = _STEP(x, w, extra, t, dt, nsub, p, sv)
+            xn = _STEP(x, w, extra, t, dt, nsub, p, sv, tab, k)
             if not sane(xn):
-                return k, xn
+                return k, np.array(xn)
             if kind == 0:
                 m, Bm, Dp = g[9], g[10], g[11]
                 l1, l2 = g[7], g[8]
@@ -167,7 +168,7 @@ def _make_loop(salt):
             else:
                 c = adrc_update(c, y1, ref[0], w, g[0], g[3], g[4], g[2], g[5], g[6], dt)
             x = xn
-        return -1, x
+        return -1, np.array(x)
 
     return closed_loop
 
@@ -192,10 +193,9 @@ def _salt(fn) -> int:
 
 def _bind():
     global _STEP, _PLANT_OUT, _CM_ALPHA, _CM_BETA
-    from .plant import kernels
-
     fn = model.compiled()
-    _STEP, _, _PLANT_OUT = kernels()
+    # the tuple versions of the plant block's kernels (same arithmetic, no arrays)
+    _STEP, _PLANT_OUT = fn.plant_step_table, fn.plant_output_values
     _CM_ALPHA, _CM_BETA = fn.cm_alpha, fn.cm_beta
     return fn
 
@@ -314,16 +314,40 @@ def prepare(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams()
                 n_noise=int(round(cfg.simulation.duration / dt)) + 2)
 
 
+_TABLES: dict = {}
+
+
+def input_table(case: Case) -> np.ndarray:
+    """The scenario's inputs at every stage time of the plant's integrator for ``case``.
+
+    ``model.plant_input_table``: the load shape (F / amplitude), Delta d~_1 and
+    Delta d~_2 at the times where the plant block evaluates them, computed by
+    the same functions, so the runs are bitwise those of the python-control path.
+    They do not depend on the state, the controller or the load amplitude, so one
+    table serves every run of a study (kept per process, the last four).
+    """
+    key = (case.dt, case.substeps, case.n, input_key(case.svec))
+    tab = _TABLES.get(key)
+    if tab is None:
+        if len(_TABLES) >= 4:
+            _TABLES.pop(next(iter(_TABLES)))
+        kernel()
+        tab = _TABLES[key] = model.compiled().plant_input_table(case.n + 1, case.dt,
+                                                                case.substeps, case.svec)
+    return tab
+
+
 def _run(case: Case, record: bool):
     """Run a case; returns (k_fail, state, rec, z1, wall seconds of the compiled loop)."""
     loop = kernel()
     noise = case.noise()
+    tab = input_table(case)
     rec = np.empty((len(RECORDED), case.n + 1 if record else 0))
     z1 = np.empty(case.n + 1)
     t0 = _time.perf_counter()
     k_fail, state = loop(case.x0, case.c0, case.pvec, case.svec, case.cmvec, noise, case.sens,
                          case.dt, case.substeps, case.n, case.kind, case.gvec, case.w_max, rec,
-                         z1)
+                         z1, tab)
     return int(k_fail), state, rec, z1, _time.perf_counter() - t0
 
 

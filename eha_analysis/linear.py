@@ -40,10 +40,10 @@ anyway (a frozen-time linearization).
 
 The ``Piecewise`` expressions are resolved as follows:
 
-* **Valve** (which chamber the compensator is tied to): the valve condition
-  of :func:`eha_analysis.model.valve_rod_side` is replaced by ``True``
-  (``direction='extend'``: rod side tied, the paper's eq. (3), s = 1) or
-  ``False`` (``'retract'``: head side tied, eq. (4), s = 0) *before*
+* **Valve** (which chamber the compensator is tied to): the plant equations
+  are built with the valve state held (``plant_equations(rod=1)``:
+  ``direction='extend'``, rod side tied, the paper's eq. (3), s = 1; or
+  ``rod=0``: ``'retract'``, head side tied, eq. (4), s = 0) *before*
   differentiating, so the Jacobian is that of one branch. Whether the
   plant's own valve rule picks the same branch at the operating point is
   reported (:attr:`OperatingPoint.valve_rule`: ``agrees``, ``boundary`` or
@@ -183,11 +183,8 @@ def full_jacobians(rod_side: bool):
         y = (x1, x2, x3, P1, P2, xc, xc_dot). End-stop and relief terms remain
         as Piecewise/Heaviside of the state.
     """
-    rhs, aux = model.plant_equations()
+    rhs, aux = model.plant_equations(rod=sp.Integer(1 if rod_side else 0))
     X, U = sp.Matrix(model.X), sp.Matrix(model.U)
-    cond = model.valve_rod_side(model.X[1], model.X[2], model.X[3])
-    rep = {cond: sp.true if rod_side else sp.false}
-    rhs, aux = rhs.xreplace(rep), aux.xreplace(rep)
     vbp = model.SYM["valve_by_pressure"]
     if rhs.has(vbp) or aux[:2, :].has(vbp):  # pragma: no cover - guards a model change
         raise RuntimeError("valve condition not found in plant_equations(); the branch "

@@ -39,6 +39,16 @@ Conventions we chose where the paper is silent or inconsistent (NOTES.md):
   chamber of lower pressure (``s = 1``: rod side, when ``P_1 >= P_2``); with
   ``valve_mode = 'direction'`` it follows the paper's eqs. (3)-(4) literally
   (rod side when ``x_L' >= 0``). Its flow is laminar with conductance ``G_v``.
+* The valve switches instantly. Where both of its positions push
+  ``P_1 - P_2`` back to zero (tied to the lower chamber, the compensator
+  raises it above the other), a real valve chatters; we take the limit of
+  infinitely fast chattering, sliding (Filippov): ``P_1 = P_2`` is held and the
+  compensator flow is shared between the chambers so that it stays held. The
+  plant's integrator locates each switch of the valve, and the load jump at
+  ``t_switch``, inside its RK4 sub-step (:data:`KERNELS_SOURCE`), so the
+  solution converges at fourth order in the step instead of first
+  (``tests/test_integrator.py``; the accuracy of the default sub-steps is
+  measured by ``benchmarks/accuracy.py``).
 * External leakage leaves the circuit (to the sea); internal and pump
   leakage flow from chamber 1 to chamber 2.
 * End stops at ``x_L = 0`` and ``x_L = stroke`` are a compression-only
@@ -160,14 +170,41 @@ def compensator_factor(xc, s=SYM):
     return s["A_e"] - compensator_volume(xc, s) * s["K_x"] / (s["beta_e"] * s["A_e"])
 
 
+def valve_switch(x2, P1, P2, s=SYM):
+    """Switching function g of the compensator valve: rod side (s = 1) while g >= 0.
+
+    g = P_1 - P_2 [Pa] for the pressure-operated valve, g = x_L' [m/s] for
+    ``valve_mode = 'direction'``. The integrator locates the zero crossings
+    of g (see :data:`KERNELS_SOURCE`).
+    """
+    return sp.Piecewise((P1 - P2, s["valve_by_pressure"] > sp.Rational(1, 2)), (x2, True))
+
+
 def valve_rod_side(x2, P1, P2, s=SYM):
-    """Condition 'compensator tied to the rod side (s = 1)' as a sympy boolean."""
-    by_pressure = s["valve_by_pressure"] > sp.Rational(1, 2)
-    return sp.Or(sp.And(by_pressure, P1 >= P2), sp.And(sp.Not(by_pressure), x2 >= 0))
+    """Condition 'compensator tied to the rod side (s = 1)' as a sympy boolean: g >= 0.
+
+    Written branch by branch (``ITE(pressure-operated, P1 - P2 >= 0, x2 >= 0)``),
+    the form sympy gives ``valve_switch(...) >= 0`` inside a Piecewise, so that
+    the report can find it in the plant equations.
+    """
+    (g_pressure, by_pressure), (g_direction, _) = valve_switch(x2, P1, P2, s).args
+    return sp.ITE(by_pressure, g_pressure >= 0, g_direction >= 0)
 
 
-def plant_equations():
+#: Symbol of the valve state (1: rod side, 0: head side) in the mode-frozen plant.
+ROD = sp.Symbol("rod", real=True)
+
+
+def plant_equations(rod=None):
     """Symbolic right-hand side of the simulation plant and its auxiliary outputs.
+
+    Parameters
+    ----------
+    rod : sympy expression, optional
+        The valve state s (1: compensator tied to the rod side, 0: head side).
+        By default it is the valve's own condition on the state
+        (:func:`valve_rod_side`); the integrator passes the symbol :data:`ROD`
+        to hold it over a sub-step while it locates the switching instant.
 
     Returns
     -------
@@ -182,7 +219,7 @@ def plant_equations():
     V1, V2 = volumes(x1)
     L1, L2, Lp, Lext = leakages(P1, P2)
     Pc = compensator_pressure(xc)
-    rod = valve_rod_side(x2, P1, P2)
+    rod = valve_rod_side(x2, P1, P2) if rod is None else rod > sp.Rational(1, 2)
     Qc = sp.Piecewise((s["G_v"] * (Pc - P2), rod), (s["G_v"] * (Pc - P1), True))
     Qc1 = sp.Piecewise((0, rod), (Qc, True))
     Qc2 = sp.Piecewise((Qc, rod), (0, True))
@@ -266,14 +303,18 @@ def control_model_equations():
 def compiled():
     """The generated and compiled numeric functions (module), built once per process.
 
-    Functions: ``plant_rhs(x, u, p)``, ``plant_aux(x, u, p)``, ``plant_out(x, p)``
-    (x3, xc_dot),
+    Functions: ``plant_rhs(x, u, p)``, ``plant_rhs_mode(x, u, p, rod)`` (valve
+    state held), ``valve_switch(x, p)`` (g), ``plant_aux(x, u, p)``,
+    ``plant_out(x, p)`` (x3, xc_dot),
     ``cm_alpha(x1, p)``, ``cm_beta(x1, p)``, ``cm_gamma(x1, xc, xcd, rod, p)``,
     ``cm_phi(x1, P1, P2, p)``, each returning a tuple; and the kernels of
     :data:`KERNELS_SOURCE`: ``plant_step(x, w, extra, t, dt, nsub, p, sv)`` (one
-    sample, RK4 sub-steps), ``plant_rate(t, x, w, extra, p, sv)``,
-    ``plant_outputs(x, p)``, ``plant_rates_series(time, states, w, p, sv)`` and
-    ``plant_inputs(t, w, extra, sv)`` (the input vector w, F, d1, d2 at time t).
+    sample, RK4 sub-steps), ``plant_step_table(..., tab, k)`` (the same with the
+    inputs from ``plant_input_table(n, dt, nsub, sv)``; returns a tuple),
+    ``plant_rate(t, x, w, extra, p, sv)``, ``plant_outputs(x, p)``
+    (``plant_output_values``: as a tuple), ``plant_rates_series(time, states, w,
+    p, sv)`` and ``plant_inputs(t, w, extra, sv)`` (the input vector w, F, d1, d2
+    at time t).
     """
     from . import scenario
 
@@ -284,56 +325,208 @@ def compiled():
 #: numba's on-disk cache works for them (closures over dispatchers are recompiled in
 #: every process) and so that a change of this file or of scenario.py (whose load and
 #: mismatch functions they call) regenerates the module under a new name instead of
-#: loading stale machine code. Fixed-step RK4 over one sample with the pump speed held;
-#: the scenario's inputs are evaluated at the stage times, once per distinct time.
+#: loading stale machine code. RK4 sub-steps over one sample with the pump speed held;
+#: the scenario's inputs are evaluated at the stage times, once per distinct time; valve
+#: switches and the load jump are located inside the sub-steps (plant_step_table).
 KERNELS_SOURCE = """
 import numpy as _np
-from eha_analysis.scenario import load_force as _load_force, d1 as _d1, d2 as _d2
+from eha_analysis.scenario import (load_force as _load_force, d1 as _d1, d2 as _d2,
+                                   load_force_before as _load_force_before,
+                                   input_jump_time as _input_jump_time,
+                                   load_shape as _load_shape)
 
 
 def plant_inputs(t, w, extra, sv):
     return (w, _load_force(t, sv) + extra[0], _d1(t, sv) + extra[1], _d2(t, sv) + extra[2])
 
 
-def plant_step(x, w, extra, t, dt, nsub, p, sv):
+#: Functions numba inlines into their callers (the hot path of a sub-step); the rest,
+#: the rare valve-switch handling among them, stays out of line to keep the loop small.
+INLINE = ("plant_rhs_mode", "_rk4", "_substep", "_stage_inputs")
+
+
+def _rk4(y, u0, um, u1, h, p, rod):
+    # one classic RK4 step of length h with the valve state rod (1 or 0) held; inputs at
+    # the start, middle and end; returns the new state and the rate at the start
+    k1 = plant_rhs_mode(y, u0, p, rod)
+    a = 0.5 * h
+    k2 = plant_rhs_mode((y[0] + a * k1[0], y[1] + a * k1[1], y[2] + a * k1[2],
+                         y[3] + a * k1[3], y[4] + a * k1[4]), um, p, rod)
+    k3 = plant_rhs_mode((y[0] + a * k2[0], y[1] + a * k2[1], y[2] + a * k2[2],
+                         y[3] + a * k2[3], y[4] + a * k2[4]), um, p, rod)
+    k4 = plant_rhs_mode((y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
+                         y[3] + h * k3[3], y[4] + h * k3[4]), u1, p, rod)
+    b = h / 6.0
+    return ((y[0] + b * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+             y[1] + b * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+             y[2] + b * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+             y[3] + b * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+             y[4] + b * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])), k1)
+
+
+def sliding_rate(y, u, p):
+    # rate while sliding on g = 0 (Filippov): the convex combination of the rates of
+    # both valve states with dg/dt = 0, the limit of a valve chattering infinitely
+    # fast; a pure state where that one alone keeps g on the surface or leaves it
+    f1 = plant_rhs_mode(y, u, p, 1.0)
+    f0 = plant_rhs_mode(y, u, p, 0.0)
+    a1 = valve_switch(f1, p)[0]
+    a0 = valve_switch(f0, p)[0]
+    if a0 <= 0.0:
+        lam = 0.0
+    elif a1 >= 0.0:
+        lam = 1.0
+    else:
+        lam = a0 / (a0 - a1)
+    m = 1.0 - lam
+    return (lam * f1[0] + m * f0[0], lam * f1[1] + m * f0[1], lam * f1[2] + m * f0[2],
+            lam * f1[3] + m * f0[3], lam * f1[4] + m * f0[4])
+
+
+def _rk4_sliding(y, u0, um, u1, h, p):
+    # _rk4 with sliding_rate
+    k1 = sliding_rate(y, u0, p)
+    a = 0.5 * h
+    k2 = sliding_rate((y[0] + a * k1[0], y[1] + a * k1[1], y[2] + a * k1[2],
+                       y[3] + a * k1[3], y[4] + a * k1[4]), um, p)
+    k3 = sliding_rate((y[0] + a * k2[0], y[1] + a * k2[1], y[2] + a * k2[2],
+                       y[3] + a * k2[3], y[4] + a * k2[4]), um, p)
+    k4 = sliding_rate((y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
+                       y[3] + h * k3[3], y[4] + h * k3[4]), u1, p)
+    b = h / 6.0
+    return (y[0] + b * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+            y[1] + b * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+            y[2] + b * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+            y[3] + b * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+            y[4] + b * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]))
+
+
+def _switch_fraction(g0, g1, d0, d1):
+    # zero of the cubic Hermite interpolant of g over the sub-step (values g0, g1,
+    # derivatives d0, d1 per unit fraction), bracketed by the sign change: bisection
+    lo, hi = 0.0, 1.0
+    up = g0 >= 0.0
+    for _ in range(48):
+        th = 0.5 * (lo + hi)
+        t2 = th * th
+        t3 = t2 * th
+        g = ((2.0 * t3 - 3.0 * t2 + 1.0) * g0 + (t3 - 2.0 * t2 + th) * d0
+             + (3.0 * t2 - 2.0 * t3) * g1 + (t3 - t2) * d1)
+        if (g >= 0.0) == up:
+            lo = th
+        else:
+            hi = th
+    return 0.5 * (lo + hi)
+
+
+def valve_switch_substep(y, yn, k1, g0, g1, ta, tb, ua, ub, rod, w, extra, p, sv):
+    # the valve switched over the sub-step ta..tb (g0, g1 of opposite sign): locate the
+    # instant on the cubic Hermite interpolant of g (g is linear in the state, so dg/dt
+    # = g(dx/dt)); RK4 up to it with the old state, the rest with the new state, or
+    # sliding if both states push g back to 0. Returns the state at tb.
+    h = tb - ta
+    d0 = h * valve_switch(k1, p)[0]
+    d1 = h * valve_switch(plant_rhs_mode(yn, ub, p, rod), p)[0]
+    th = _switch_fraction(g0, g1, d0, d1) * h
+    ue = plant_inputs(ta + th, w, extra, sv)
+    ye, _k = _rk4(y, ua, plant_inputs(ta + 0.5 * th, w, extra, sv), ue, th, p, rod)
+    um = plant_inputs(ta + th + 0.5 * (h - th), w, extra, sv)
+    a1 = valve_switch(plant_rhs_mode(ye, ue, p, 1.0), p)[0]
+    a0 = valve_switch(plant_rhs_mode(ye, ue, p, 0.0), p)[0]
+    if a0 > 0.0 > a1:
+        return _rk4_sliding(ye, ue, um, ub, h - th, p)
+    return _rk4(ye, ue, um, ub, h - th, p, 1.0 - rod)[0]
+
+
+def _substep(y, g0, ta, tb, ua, um, ub, w, extra, p, sv):
+    # RK4 from ta to tb (inputs ua, um, ub at the start, middle, end) with the valve
+    # state held, or split at the valve's switch (valve_switch_substep). Returns the
+    # state at tb and the switching function g there.
+    rod = 1.0 if g0 >= 0.0 else 0.0
+    yn, k1 = _rk4(y, ua, um, ub, tb - ta, p, rod)
+    g1 = valve_switch(yn, p)[0]
+    if (g1 >= 0.0) == (g0 >= 0.0):
+        return yn, g1
+    yn = valve_switch_substep(y, yn, k1, g0, g1, ta, tb, ua, ub, rod, w, extra, p, sv)
+    return yn, valve_switch(yn, p)[0]
+
+
+def plant_inputs_before(t, w, extra, sv):
+    return (w, _load_force_before(t, sv) + extra[0], _d1(t, sv) + extra[1],
+            _d2(t, sv) + extra[2])
+
+
+def _stage_inputs(i, t, h, w, extra, sv, tab, k):
+    # inputs at stage i (time t + (i/2) h) of sample k, which starts at t: from the
+    # batch engine's table if there is one (plant_input_table: the same numbers)
+    if tab.shape[0] > 0:
+        return (w, sv[6] * tab[k, i, 0] + extra[0], tab[k, i, 1] + extra[1],
+                tab[k, i, 2] + extra[2])
+    return plant_inputs(t + (0.5 * i) * h, w, extra, sv)
+
+
+def plant_input_table(n, dt, nsub, sv):
+    # the scenario's inputs at every stage time of samples 0..n-1 (t = k dt, the time
+    # of sample k in both engines): load shape (F / amplitude), d1, d2
     h = dt / nsub
-    y0, y1, y2, y3, y4 = x[0], x[1], x[2], x[3], x[4]
-    ua = _np.array(plant_inputs(t, w, extra, sv))
-    um = _np.empty(4)
-    ub = _np.empty(4)
-    tmp = _np.empty(5)
+    tab = _np.empty((n, 2 * nsub + 1, 3))
+    for k in range(n):
+        t = k * dt
+        for i in range(2 * nsub + 1):
+            ts = t + (0.5 * i) * h
+            tab[k, i, 0] = _load_shape(ts, sv)
+            tab[k, i, 1] = _d1(ts, sv)
+            tab[k, i, 2] = _d2(ts, sv)
+    return tab
+
+
+NO_TABLE = _np.empty((0, 1, 3))
+
+
+def plant_step_table(x, w, extra, t, dt, nsub, p, sv, tab, k):
+    # (returns a tuple) nsub RK4 sub-steps over sample k (which starts at t), pump speed held
+    # (_substep: valve switching located, sliding on P1 = P2). A sub-step that
+    # contains the load jump ends there (with the value before the jump) and the
+    # rest starts after it. Without these, each switch or jump costs an O(h) error.
+    h = dt / nsub
+    y = (x[0], x[1], x[2], x[3], x[4])
+    ua = _stage_inputs(0, t, h, w, extra, sv, tab, k)
+    g = valve_switch(y, p)[0]
+    tj = _input_jump_time(sv)
     for j in range(nsub):
-        # stage times t + j h, t + (j + 1/2) h, t + (j + 1) h; the end of one
-        # sub-step is the start of the next (same expression, same inputs)
-        y = _np.array((y0, y1, y2, y3, y4))
-        k1 = plant_rhs(y, ua, p)
-        um[:] = plant_inputs(t + (j + 0.5) * h, w, extra, sv)
-        for i in range(5):
-            tmp[i] = y[i] + 0.5 * h * k1[i]
-        k2 = plant_rhs(tmp, um, p)
-        for i in range(5):
-            tmp[i] = y[i] + 0.5 * h * k2[i]
-        k3 = plant_rhs(tmp, um, p)
-        ub[:] = plant_inputs(t + (j + 1) * h, w, extra, sv)
-        for i in range(5):
-            tmp[i] = y[i] + h * k3[i]
-        k4 = plant_rhs(tmp, ub, p)
-        y0 += h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-        y1 += h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-        y2 += h / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-        y3 += h / 6.0 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
-        y4 += h / 6.0 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
-        ua, ub = ub, ua
-    return _np.array((y0, y1, y2, y3, y4))
+        ta = t + j * h
+        tb = t + (j + 1) * h
+        um = _stage_inputs(2 * j + 1, t, h, w, extra, sv, tab, k)
+        ub = _stage_inputs(2 * j + 2, t, h, w, extra, sv, tab, k)
+        if ta < tj <= tb:
+            uj = plant_inputs_before(tj, w, extra, sv)
+            y, g = _substep(y, g, ta, tj, ua, plant_inputs(ta + 0.5 * (tj - ta), w, extra, sv),
+                            uj, w, extra, p, sv)
+            if tb > tj:
+                y, g = _substep(y, g, tj, tb, plant_inputs(tj, w, extra, sv),
+                                plant_inputs(tj + 0.5 * (tb - tj), w, extra, sv), ub, w, extra,
+                                p, sv)
+        else:
+            y, g = _substep(y, g, ta, tb, ua, um, ub, w, extra, p, sv)
+        ua = ub
+    return y
+
+
+def plant_step(x, w, extra, t, dt, nsub, p, sv):
+    return _np.array(plant_step_table(x, w, extra, t, dt, nsub, p, sv, NO_TABLE, 0))
 
 
 def plant_rate(t, x, w, extra, p, sv):
     return _np.array(plant_rhs(x, _np.array(plant_inputs(t, w, extra, sv)), p))
 
 
-def plant_outputs(x, p):
+def plant_output_values(x, p):
     x3, xcd = plant_out(x, p)
-    return _np.array([x[0], x[1], x3, x[2], x[3], x[4], xcd])
+    return (x[0], x[1], x3, x[2], x[3], x[4], xcd)
+
+
+def plant_outputs(x, p):
+    return _np.array(plant_output_values(x, p))
 
 
 def plant_rates_series(time, states, w, p, sv):
@@ -354,6 +547,9 @@ def _generated_sources():
     sc = lambda n: (n, [])  # noqa: E731  scalar argument
     return [
         function_source("plant_rhs", [("x", X), ("u", U), ("p", P)], list(rhs)),
+        function_source("plant_rhs_mode", [("x", X), ("u", U), ("p", P), sc("rod")],
+                        list(plant_equations(rod=ROD)[0])),
+        function_source("valve_switch", [("x", X), ("p", P)], [valve_switch(X[1], X[2], X[3])]),
         function_source("plant_aux", [("x", X), ("u", U), ("p", P)], list(aux)),
         # x3 and xc' depend on the state only: the plant block has no direct feedthrough
         function_source("plant_out", [("x", X), ("p", P)], [aux[0], aux[1]]),

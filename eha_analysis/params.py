@@ -325,8 +325,9 @@ class SimulationParams:
     """Sampled-data simulation settings (section 3.1: fixed step 1 ms)."""
 
     dt: float = p(1.0e-3, "s", "section 3.1", "Controller/observer sample time (zero-order hold).")
-    substeps: float = p(20, "-", CH, "Fixed-step RK4 sub-steps of the plant per sample.",
-                        between(1, 10000))
+    substeps: float = p(2, "-", CH + ": metrics within 2.2e-4 of 160 sub-steps (README)",
+                        "RK4 sub-steps of the plant per sample (valve switches and the load "
+                        "jump are located inside them).", between(1, 10000))
     duration: float = p(30.0, "s", "section 3.1", "Length of a run.")
 
     def __post_init__(self):

@@ -72,11 +72,48 @@ def reference(t, sv):
 
 
 @njit
+def _rise(u, sv):
+    """1 - exp(-rate u^3): the load's rise, u [s] after the start of its segment."""
+    return 1.0 - math.exp(-sv[7] * u * u * u)
+
+
+@njit
+def load_shape(t, sv):
+    """F(t) / amplitude [-]: the load without its amplitude (right-continuous at t_switch).
+
+    :func:`load_force` is ``amplitude * load_shape``, the same operations, so a
+    table of shapes times the amplitude reproduces it exactly (the batch
+    engine shares one table between runs that differ in the amplitude only).
+    """
+    return _rise(t - (sv[8] if t < sv[9] else sv[9]), sv)
+
+
+@njit
 def load_force(t, sv):
-    """External load F(t) [N] of section 3.1 (resisting extension when positive)."""
-    t0 = sv[8] if t < sv[9] else sv[9]
-    u = t - t0
-    return sv[6] * (1.0 - math.exp(-sv[7] * u * u * u))
+    """External load F(t) [N] of section 3.1 (resisting extension when positive).
+
+    Right-continuous: at t = t_switch it is the value after the jump.
+    """
+    return sv[6] * load_shape(t, sv)
+
+
+@njit
+def load_force_before(t, sv):
+    """Left limit F(t-) [N]: as :func:`load_force` except at t = t_switch (value before the jump)."""
+    return sv[6] * _rise(t - (sv[8] if t <= sv[9] else sv[9]), sv)
+
+
+def input_key(sv) -> bytes:
+    """What the plant's inputs F/amplitude, Delta d~_1, Delta d~_2 depend on: the
+    scenario vector without the trajectory and the load amplitude (a cache key)."""
+    return np.ascontiguousarray(sv[7:], dtype=float).tobytes()
+
+
+@njit
+def input_jump_time(sv):
+    """The one instant [s] where a plant input jumps (the load at t_switch); the plant's
+    integrator ends a sub-step there (the other inputs are continuous)."""
+    return sv[9]
 
 
 @njit

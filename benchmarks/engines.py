@@ -9,7 +9,7 @@ fast engine with numba's on-disk cache and without it (empty cache dir).
 Goals (issue 7, 2-core machine): ratio >= 100x; fast engine <= 30 ms per 30 s
 run; >= 60 runs/s on 2 cores in batch; compilation cached between processes.
 
-    .venv/bin/python benchmarks/engines.py [--duration 30] [--batch 12] [--workers K]
+    .venv/bin/python benchmarks/engines.py [--duration 30] [--batch 48] [--workers K]
 """
 
 import argparse
@@ -48,7 +48,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=30.0, help="simulated time per run [s]")
     ap.add_argument("--batch", type=int, default=None,
-                    help="runs in the throughput batch (default 6 per worker)")
+                    help="runs in the throughput batch (default 24 per worker: 48 on 2 cores, "
+                         "the report's Monte Carlo size per controller)")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     args = ap.parse_args()
     cfg = Config()
@@ -56,11 +57,13 @@ def main():
     print(f"machine: {os.cpu_count()} cores, load average "
           f"{', '.join(f'{v:.2f}' for v in os.getloadavg())} (shared: times are noisy)")
 
+    _, first = fresh_process()  # fills numba's cache if the code changed since the last run
     imp, warm = fresh_process()
     with tempfile.TemporaryDirectory() as tmp:
         imp2, cold = fresh_process(tmp)
     print(f"fast engine in a fresh process: import {imp:.2f} s; warm-up with numba cache "
-          f"{warm:.2f} s, without cache (compilation) {cold:.2f} s")
+          f"{warm:.2f} s (the first process: {first:.2f} s), without cache (compilation) "
+          f"{cold:.2f} s")
 
     t0 = time.perf_counter()
     for name in CONTROLLERS:  # python-control path: compile its kernels
@@ -68,6 +71,10 @@ def main():
     w_pc = time.perf_counter() - t0
     print(f"warm-up in this process: python-control path {w_pc:.2f} s, fast engine "
           f"{engine.warmup():.2f} s")
+    t0 = time.perf_counter()
+    engine.input_table(engine.prepare(cfg, "C1-high", duration=args.duration))
+    print(f"scenario input table (built once per scenario, shared by every run of it): "
+          f"{1e3 * (time.perf_counter() - t0):.1f} ms")
 
     print(f"\none {args.duration:g} s run per controller (wall time of the simulation loop)")
     print("(CPU columns: process CPU time of the same loop, less affected by other users)")
@@ -95,7 +102,7 @@ def main():
               f"{c1 - c0:>11.3f} {c3 - c2:>12.4f} {(c1 - c0) / (c3 - c2):>6.1f}x   "
               f"{dx1:>13.2e} {rel:>15.2e}")
 
-    n = args.batch or 6 * workers
+    n = args.batch or 24 * workers
     cases = [engine.prepare(cfg, CONTROLLERS[k % len(CONTROLLERS)],
                             sensor=SensorParams(noise_x1=1e-6, noise_x2=1e-4, noise_P=500.0,
                                                 seed=k), duration=args.duration)

@@ -126,8 +126,8 @@ def controller_block(cfg: Config, gains, w_max=None):
 
         def upd(t, x, u, params):
             w = saturate(adrc_output(x, b0, g.kp, g.delta), wm)
-            return adrc_update(x, u[0], reference(t, sv)[0], w, b0, g.r, g.h0, g.delta,
-                               g.beta1, g.beta2, dt)
+            return np.array(adrc_update(x, u[0], reference(t, sv)[0], w, b0, g.r, g.h0,
+                                        g.delta, g.beta1, g.beta2, dt))
 
         def out(t, x, u, params):
             return np.array([saturate(adrc_output(x, b0, g.kp, g.delta), wm)])

@@ -172,12 +172,15 @@ def adrc_output(z, b0, kp, delta):
 
 @njit
 def adrc_update(z, y1, x1d, w, b0, r, h0, delta, beta1, beta2, dt):
-    """One 1 kHz step of the TD (fhan) and the fal-ESO of C5; w is the held output."""
+    """One 1 kHz step of the TD (fhan) and the fal-ESO of C5; w is the held output.
+
+    Returns the next (v1, v2, z1, z2) as a tuple.
+    """
     v1, v2, z1, z2 = z[0], z[1], z[2], z[3]
     fh = fhan(v1 - x1d, v2, r, h0)
     e = z1 - y1
-    return np.array([v1 + dt * v2, v2 + dt * fh, z1 + dt * (z2 - beta1 * e + b0 * w),
-                     z2 - dt * beta2 * fal(e, 0.25, delta)])
+    return (v1 + dt * v2, v2 + dt * fh, z1 + dt * (z2 - beta1 * e + b0 * w),
+            z2 - dt * beta2 * fal(e, 0.25, delta))
 
 
 CONTROLLERS = ("C1-high", "C1-low", "C2", "C4", "C5")

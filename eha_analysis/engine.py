@@ -23,9 +23,14 @@ same operations on the same doubles give bitwise identical signals (measured:
 difference 0 for every signal of every controller over the 30 s scenario;
 ``tests/test_engine.py`` checks the issue's tolerances, 1e-9 m and 1e-6).
 
-Speed: the loop's own cost is negligible; a run costs what ``plant.step``
-costs (20 RK4 sub-steps per sample, the scenario's load and mismatch
-functions evaluated at every stage), about 0.6 s CPU per 30 s run here.
+Speed: a run costs what the plant's sample integrator costs (the default 2
+RK4 sub-steps per sample, each a valve-switch check; see
+:data:`eha_analysis.model.KERNELS_SOURCE`), about 22 ms per 30 s run here
+(``benchmarks/engines.py``). The scenario's inputs at the integrator's stage
+times do not depend on the run, so this engine reads them from a table
+(:func:`input_table`, built once per scenario and process by the same
+functions the python-control block calls, so the numbers are the same) instead
+of evaluating four transcendental functions at every stage.
 
 Two entry points:
 
@@ -166,7 +171,8 @@ def _make_loop(salt):
             elif kind == 1:
                 c[0] = c[0] + dt * pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])[1]
             else:
-                c = adrc_update(c, y1, ref[0], w, g[0], g[3], g[4], g[2], g[5], g[6], dt)
+                c[0], c[1], c[2], c[3] = adrc_update(c, y1, ref[0], w, g[0], g[3], g[4], g[2],
+                                                     g[5], g[6], dt)
             x = xn
         return -1, np.array(x)
 

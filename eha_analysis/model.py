@@ -342,7 +342,7 @@ def plant_inputs(t, w, extra, sv):
 
 #: Functions numba inlines into their callers (the hot path of a sub-step); the rest,
 #: the rare valve-switch handling among them, stays out of line to keep the loop small.
-INLINE = ("plant_rhs_mode", "_rk4", "_substep", "_stage_inputs")
+INLINE = ("plant_rhs_mode", "_rk4", "_stage_inputs")
 
 
 def _rk4(y, u0, um, u1, h, p, rod):
@@ -480,40 +480,44 @@ def plant_input_table(n, dt, nsub, sv):
     return tab
 
 
-NO_TABLE = _np.empty((0, 1, 3))
+def _jump_substep(y, g, ta, tj, tb, ua, ub, w, extra, p, sv):
+    # a sub-step ta..tb that contains the load jump at tj: up to tj with the value
+    # before the jump, then on from tj with the value after it
+    y, g = _substep(y, g, ta, tj, ua, plant_inputs(ta + 0.5 * (tj - ta), w, extra, sv),
+                    plant_inputs_before(tj, w, extra, sv), w, extra, p, sv)
+    if tb > tj:
+        y, g = _substep(y, g, tj, tb, plant_inputs(tj, w, extra, sv),
+                        plant_inputs(tj + 0.5 * (tb - tj), w, extra, sv), ub, w, extra, p, sv)
+    return y, g
 
 
 def plant_step_table(x, w, extra, t, dt, nsub, p, sv, tab, k):
-    # (returns a tuple) nsub RK4 sub-steps over sample k (which starts at t), pump speed held
-    # (_substep: valve switching located, sliding on P1 = P2). A sub-step that
-    # contains the load jump ends there (with the value before the jump) and the
-    # rest starts after it. Without these, each switch or jump costs an O(h) error.
+    # (x and the result are tuples) nsub RK4 sub-steps over sample k, which starts at
+    # t, pump speed held (_substep: valve switching located, sliding on P1 = P2). A
+    # sub-step that contains the load jump ends there (with the value before the
+    # jump) and the rest starts after it. Without these, each switch or jump costs an
+    # O(h) error. tab: plant_input_table or an empty (0, 1, 3) array (direct inputs).
     h = dt / nsub
-    y = (x[0], x[1], x[2], x[3], x[4])
+    y = x
     ua = _stage_inputs(0, t, h, w, extra, sv, tab, k)
     g = valve_switch(y, p)[0]
     tj = _input_jump_time(sv)
     for j in range(nsub):
         ta = t + j * h
         tb = t + (j + 1) * h
-        um = _stage_inputs(2 * j + 1, t, h, w, extra, sv, tab, k)
         ub = _stage_inputs(2 * j + 2, t, h, w, extra, sv, tab, k)
         if ta < tj <= tb:
-            uj = plant_inputs_before(tj, w, extra, sv)
-            y, g = _substep(y, g, ta, tj, ua, plant_inputs(ta + 0.5 * (tj - ta), w, extra, sv),
-                            uj, w, extra, p, sv)
-            if tb > tj:
-                y, g = _substep(y, g, tj, tb, plant_inputs(tj, w, extra, sv),
-                                plant_inputs(tj + 0.5 * (tb - tj), w, extra, sv), ub, w, extra,
-                                p, sv)
+            y, g = _jump_substep(y, g, ta, tj, tb, ua, ub, w, extra, p, sv)
         else:
-            y, g = _substep(y, g, ta, tb, ua, um, ub, w, extra, p, sv)
+            y, g = _substep(y, g, ta, tb, ua, _stage_inputs(2 * j + 1, t, h, w, extra, sv, tab,
+                                                            k), ub, w, extra, p, sv)
         ua = ub
     return y
 
 
 def plant_step(x, w, extra, t, dt, nsub, p, sv):
-    return _np.array(plant_step_table(x, w, extra, t, dt, nsub, p, sv, NO_TABLE, 0))
+    return _np.array(plant_step_table((x[0], x[1], x[2], x[3], x[4]), w, extra, t, dt, nsub,
+                                      p, sv, _np.empty((0, 1, 3)), 0))
 
 
 def plant_rate(t, x, w, extra, p, sv):

@@ -78,6 +78,7 @@ def test_input_table_reproduces_direct_evaluation_bitwise():
     x, extra = engine.prepare(cfg, "C4").x0, np.array([1.0, -2.0, 3.0])
     for k in range(n):
         a = fn.plant_step(x, 40.0, extra, k * dt, dt, nsub, pm.pvec, sv)
-        b = np.array(fn.plant_step_table(x, 40.0, extra, k * dt, dt, nsub, pm.pvec, sv, tab, k))
+        b = np.array(fn.plant_step_table(tuple(x), 40.0, extra, k * dt, dt, nsub, pm.pvec, sv,
+                                         tab, k))
         assert np.array_equal(a, b), k
         x = a

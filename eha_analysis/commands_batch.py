@@ -101,6 +101,7 @@ def cmd_montecarlo(args):
         print(format_summary(summary))
         t = summary["timing"]
         if t["runs_this_call"]:
-            print(f"{t['runs_this_call']} runs in {t['wall_s']:.1f} s "
-                  f"({t['runs_per_s']:.2f} runs/s); results in {args.out}")
+            print(f"{t['runs_this_call']} runs in {t['wall_s']:.1f} s, of which "
+                  f"{t['setup_s']:.1f} s starting the workers ({t['runs_per_s']:.1f} runs/s "
+                  f"after that); results in {args.out}")
     return 0

@@ -385,6 +385,14 @@ class LocalExecutor:
         self._pool = None
         self._abort = False
 
+    def start(self):
+        """Start the worker processes now (the fast engine compiled or loaded first)."""
+        if self.workers == 1:
+            from . import engine
+
+            engine.warmup()
+        self._ensure()
+
     def _ensure(self):
         if self._pool is None and self.workers > 1:
             import multiprocessing as mp
@@ -583,9 +591,13 @@ def run_study(spec: StudySpec, out, executor=None, workers=None, resume=False, p
                              "files": {"runs": RUNS_FILE, "summary": SUMMARY_FILE}})
     own = executor is None
     t0 = _time.perf_counter()
+    setup = 0.0
     if todo:
         if own:
             executor = LocalExecutor(workers)
+        if hasattr(executor, "start"):  # processes, imports and compiled code ready
+            executor.start()
+            setup = _time.perf_counter() - t0
         if chunk is None:
             chunk = max(1, min(8, len(todo) // (4 * executor.workers) or 1))
         tasks = {j: (spec, todo[j:j + chunk]) for j in range(0, len(todo), chunk)}
@@ -617,8 +629,9 @@ def run_study(spec: StudySpec, out, executor=None, workers=None, resume=False, p
     wall = _time.perf_counter() - t0
     ordered = [rows[i] for i in range(spec.n) if i in rows]
     summary = summarize(ordered, spec)
-    summary["timing"] = {"runs_this_call": len(todo), "wall_s": wall,
-                         "runs_per_s": len(todo) / wall if todo and wall > 0 else None}
+    runs_wall = wall - setup
+    summary["timing"] = {"runs_this_call": len(todo), "wall_s": wall, "setup_s": setup,
+                         "runs_per_s": len(todo) / runs_wall if todo and runs_wall > 0 else None}
     if figures:
         summary["figures"] = [str(p) for p in write_figures(ordered, spec, out)]
     _write_json(out / SUMMARY_FILE, summary)

@@ -2,9 +2,11 @@
 
 Both blocks evaluate the one right-hand side generated from
 :func:`eha_analysis.model.plant_equations`. The discrete block advances the
-plant over one sample ``dt`` with ``substeps`` fixed-step RK4 sub-steps while
-the pump speed is held (zero-order hold); the scenario's load and mismatch
-terms are evaluated at the sub-step times, not held.
+plant over one sample ``dt`` with ``substeps`` RK4 sub-steps while the pump
+speed is held (zero-order hold); the scenario's load and mismatch terms are
+evaluated at the sub-step times, not held. Valve switches (with sliding on
+P1 = P2) and the load jump are located inside the sub-steps
+(:data:`eha_analysis.model.KERNELS_SOURCE`).
 
 Signals (``ct.nlsys`` names)
 ----------------------------

@@ -97,7 +97,8 @@ def test_substeps_option_changes_the_integration_and_is_validated(run_cli):
     b = json.loads(run_cli("simulate", "--controller", "C2", "--duration", "1.0", "--engine",
                            "fast", "--substeps", "4", "--json")[1])
     assert b["e_max_m"] != a["e_max_m"]
-    assert b["e_max_m"] == pytest.approx(a["e_max_m"], rel=0.05)  # 3 % measured over 30 s
+    # 2.05e-4 measured (C2 has the largest deviation at the default 2 sub-steps)
+    assert b["e_max_m"] == pytest.approx(a["e_max_m"], rel=1e-3)
     code, _, err = run_cli("simulate", "--substeps", "0")
     assert code == 2 and "simulation.substeps" in err
 

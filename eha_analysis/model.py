@@ -345,17 +345,18 @@ def plant_inputs(t, w, extra, sv):
 INLINE = ("plant_rhs_mode", "_rk4", "_stage_inputs")
 
 
-def _rk4(y, u0, um, u1, h, p, rod):
-    # one classic RK4 step of length h with the valve state rod (1 or 0) held; inputs at
-    # the start, middle and end; returns the new state and the rate at the start
-    k1 = plant_rhs_mode(y, u0, p, rod)
+def _rk4(rate, y, u0, um, u1, h, p, rod):
+    # one classic RK4 step of length h of rate (plant_rhs_mode with the valve state rod,
+    # 1 or 0, held; or sliding_rate); inputs at the start, middle and end; returns the
+    # new state and the rate at the start
+    k1 = rate(y, u0, p, rod)
     a = 0.5 * h
-    k2 = plant_rhs_mode((y[0] + a * k1[0], y[1] + a * k1[1], y[2] + a * k1[2],
-                         y[3] + a * k1[3], y[4] + a * k1[4]), um, p, rod)
-    k3 = plant_rhs_mode((y[0] + a * k2[0], y[1] + a * k2[1], y[2] + a * k2[2],
-                         y[3] + a * k2[3], y[4] + a * k2[4]), um, p, rod)
-    k4 = plant_rhs_mode((y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
-                         y[3] + h * k3[3], y[4] + h * k3[4]), u1, p, rod)
+    k2 = rate((y[0] + a * k1[0], y[1] + a * k1[1], y[2] + a * k1[2], y[3] + a * k1[3],
+               y[4] + a * k1[4]), um, p, rod)
+    k3 = rate((y[0] + a * k2[0], y[1] + a * k2[1], y[2] + a * k2[2], y[3] + a * k2[3],
+               y[4] + a * k2[4]), um, p, rod)
+    k4 = rate((y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2], y[3] + h * k3[3],
+               y[4] + h * k3[4]), u1, p, rod)
     b = h / 6.0
     return ((y[0] + b * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
              y[1] + b * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
@@ -364,10 +365,10 @@ def _rk4(y, u0, um, u1, h, p, rod):
              y[4] + b * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])), k1)
 
 
-def sliding_rate(y, u, p):
-    # rate while sliding on g = 0 (Filippov): the convex combination of the rates of
-    # both valve states with dg/dt = 0, the limit of a valve chattering infinitely
-    # fast; a pure state where that one alone keeps g on the surface or leaves it
+def sliding_rate(y, u, p, rod):
+    # rate while sliding on g = 0 (Filippov; rod is not used): the convex combination of
+    # the rates of both valve states with dg/dt = 0, the limit of a valve chattering
+    # infinitely fast; a pure state where that one alone keeps g on the surface or leaves it
     f1 = plant_rhs_mode(y, u, p, 1.0)
     f0 = plant_rhs_mode(y, u, p, 0.0)
     a1 = valve_switch(f1, p)[0]
@@ -381,24 +382,6 @@ def sliding_rate(y, u, p):
     m = 1.0 - lam
     return (lam * f1[0] + m * f0[0], lam * f1[1] + m * f0[1], lam * f1[2] + m * f0[2],
             lam * f1[3] + m * f0[3], lam * f1[4] + m * f0[4])
-
-
-def _rk4_sliding(y, u0, um, u1, h, p):
-    # _rk4 with sliding_rate
-    k1 = sliding_rate(y, u0, p)
-    a = 0.5 * h
-    k2 = sliding_rate((y[0] + a * k1[0], y[1] + a * k1[1], y[2] + a * k1[2],
-                       y[3] + a * k1[3], y[4] + a * k1[4]), um, p)
-    k3 = sliding_rate((y[0] + a * k2[0], y[1] + a * k2[1], y[2] + a * k2[2],
-                       y[3] + a * k2[3], y[4] + a * k2[4]), um, p)
-    k4 = sliding_rate((y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
-                       y[3] + h * k3[3], y[4] + h * k3[4]), u1, p)
-    b = h / 6.0
-    return (y[0] + b * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-            y[1] + b * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-            y[2] + b * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-            y[3] + b * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
-            y[4] + b * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]))
 
 
 def _switch_fraction(g0, g1, d0, d1):
@@ -429,13 +412,14 @@ def valve_switch_substep(y, yn, k1, g0, g1, ta, tb, ua, ub, rod, w, extra, p, sv
     d1 = h * valve_switch(plant_rhs_mode(yn, ub, p, rod), p)[0]
     th = _switch_fraction(g0, g1, d0, d1) * h
     ue = plant_inputs(ta + th, w, extra, sv)
-    ye, _k = _rk4(y, ua, plant_inputs(ta + 0.5 * th, w, extra, sv), ue, th, p, rod)
+    ye, _k = _rk4(plant_rhs_mode, y, ua, plant_inputs(ta + 0.5 * th, w, extra, sv), ue, th,
+                  p, rod)
     um = plant_inputs(ta + th + 0.5 * (h - th), w, extra, sv)
     a1 = valve_switch(plant_rhs_mode(ye, ue, p, 1.0), p)[0]
     a0 = valve_switch(plant_rhs_mode(ye, ue, p, 0.0), p)[0]
     if a0 > 0.0 > a1:
-        return _rk4_sliding(ye, ue, um, ub, h - th, p)
-    return _rk4(ye, ue, um, ub, h - th, p, 1.0 - rod)[0]
+        return _rk4(sliding_rate, ye, ue, um, ub, h - th, p, rod)[0]
+    return _rk4(plant_rhs_mode, ye, ue, um, ub, h - th, p, 1.0 - rod)[0]
 
 
 def _substep(y, g0, ta, tb, ua, um, ub, w, extra, p, sv):
@@ -443,7 +427,7 @@ def _substep(y, g0, ta, tb, ua, um, ub, w, extra, p, sv):
     # state held, or split at the valve's switch (valve_switch_substep). Returns the
     # state at tb and the switching function g there.
     rod = 1.0 if g0 >= 0.0 else 0.0
-    yn, k1 = _rk4(y, ua, um, ub, tb - ta, p, rod)
+    yn, k1 = _rk4(plant_rhs_mode, y, ua, um, ub, tb - ta, p, rod)
     g1 = valve_switch(yn, p)[0]
     if (g1 >= 0.0) == (g0 >= 0.0):
         return yn, g1

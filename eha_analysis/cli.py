@@ -59,9 +59,34 @@ def add_params_option(parser):
                              "[scenario.*], [simulation]; keys as printed by 'params --json')")
 
 
-SUBSTEPS_HELP = ("RK4 sub-steps of the plant per 1 ms sample (default 20, the reference "
-                 "accuracy; 4 is about 4x faster and moves the Table 2 metrics by up to "
-                 "1.6e-3 relative for C1, 3e-2 for C2)")
+SUBSTEPS_HELP = ("RK4 sub-steps of the plant per 1 ms sample (default 2: Table 2 metrics "
+                 "within 2.1e-4 of 160 sub-steps; 4: within 1e-5; see benchmarks/accuracy.py)")
+
+
+def add_engine_option(parser):
+    """The common ``--engine python-control|fast`` option (:func:`closedloop.simulator`)."""
+    parser.add_argument("--engine", choices=("python-control", "fast"), default="python-control",
+                        help="python-control (the reference, about 4 s per 30 s run) or fast "
+                             "(one compiled loop of the same functions, bitwise equal "
+                             "results, about 25 ms per run)")
+
+
+def add_executor_options(parser):
+    """The common ``--workers K`` and ``--dask-scheduler ADDRESS`` options."""
+    parser.add_argument("--workers", type=int, default=None, metavar="K",
+                        help="local worker processes (default: all cores; 1: this process)")
+    parser.add_argument("--dask-scheduler", default=None, metavar="ADDRESS",
+                        help="run the tasks on a dask.distributed cluster, e.g. tcp://host:8786")
+
+
+def executor_from(args):
+    """The executor of ``--workers`` / ``--dask-scheduler`` (validated)."""
+    from .errors import ParameterError
+    from .montecarlo import make_executor
+
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers {args.workers}: must be a whole number >= 1")
+    return make_executor(args.workers, args.dask_scheduler)
 
 
 def add_duration_option(parser, what="the run"):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import signal
 
-from .cli import (add_duration_option, add_params_option, add_substeps_option, print_json,
-                  with_substeps)
+from .cli import (add_duration_option, add_executor_options, add_params_option,
+                  add_substeps_option, executor_from, print_json, with_substeps)
 from .controllers import CONTROLLERS
 from .errors import ParameterError
 from .params import load_config
@@ -30,12 +30,9 @@ def add_commands(sub):
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--seed", type=int, default=0, metavar="S",
                    help="study seed: run i draws from default_rng([S, i]) (default 0)")
-    p.add_argument("--workers", type=int, default=None, metavar="K",
-                   help="local worker processes (default: all cores)")
+    add_executor_options(p)
     p.add_argument("--resume", action="store_true",
                    help="keep the runs already in DIR and run only the missing ones")
-    p.add_argument("--dask-scheduler", default=None, metavar="ADDRESS",
-                   help="run the tasks on a dask.distributed cluster, e.g. tcp://host:8786")
     add_params_option(p)
     add_substeps_option(p)
     add_duration_option(p, "each run")
@@ -51,8 +48,6 @@ def _spec(args):
 
     if args.n <= 0:
         raise ParameterError(f"--n {args.n}: the number of runs must be a whole number >= 1")
-    if args.workers is not None and args.workers < 1:
-        raise ParameterError(f"--workers {args.workers}: must be a whole number >= 1")
     cfg, extra = load_config(args.params, extra_tables=("montecarlo", "controller", "sensor"))
     cfg = with_substeps(cfg, args)
     dists, cm = parse_distributions(extra.get("montecarlo"), cfg)
@@ -83,10 +78,10 @@ def _sigterm_as_interrupt():
 
 
 def cmd_montecarlo(args):
-    from .montecarlo import format_summary, make_executor, run_study
+    from .montecarlo import format_summary, run_study
 
     spec = _spec(args)
-    executor = make_executor(args.workers, args.dask_scheduler)
+    executor = executor_from(args)
     old = _sigterm_as_interrupt()
     try:
         summary = run_study(spec, args.out, executor=executor, resume=args.resume,

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .cli import (add_duration_option, add_params_option, add_substeps_option, print_json,
-                  with_substeps)
+from .cli import (add_duration_option, add_engine_option, add_params_option,
+                  add_substeps_option, print_json, with_substeps)
 from .controllers import CONTROLLERS, controller_gains
 from .errors import ParameterError
 from .params import load_config, merge_overrides
@@ -55,12 +55,6 @@ def _setup(args):
     return cfg, gains, sensor
 
 
-def _engine_option(p):
-    p.add_argument("--engine", choices=("python-control", "fast"), default="python-control",
-                   help="python-control (reference, ~5 s per 30 s run) or fast (compiled loop of "
-                        "the same functions, bitwise equal results, ~0.5 s)")
-
-
 def add_commands(sub):
     p = sub.add_parser("simulate", help="run one closed-loop simulation",
                        description="Run the paper scenario (30 s, 1 kHz sampled data) with one "
@@ -78,7 +72,7 @@ def add_commands(sub):
     add_duration_option(p, "each run")
     p.add_argument("--out", metavar="FILE.nc", default=None,
                    help="save the run (all signals, truth, estimates, metadata) as netCDF-4")
-    _engine_option(p)
+    add_engine_option(p)
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.set_defaults(func=cmd_simulate)
 
@@ -94,7 +88,7 @@ def add_commands(sub):
                    help="explain every value more than 3x from the paper's")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="also write table2.json and each run as DIR/run_<controller>.nc")
-    _engine_option(p)
+    add_engine_option(p)
     p.add_argument("--json", action="store_true", help="print {'rows': [...]} as JSON")
     p.set_defaults(func=cmd_table2)
 
@@ -106,7 +100,7 @@ def add_commands(sub):
     add_params_option(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
     add_duration_option(p, "each run")
-    _engine_option(p)
+    add_engine_option(p)
     p.set_defaults(func=cmd_figures)
 
 

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import add_params_option, print_json, to_jsonable
+from .cli import (add_engine_option, add_executor_options, add_params_option, executor_from,
+                  print_json, to_jsonable)
 from .errors import ParameterError
 from .params import load_config
 from .plotting import save_figure
@@ -161,6 +162,8 @@ def add_commands(sub):
     p.add_argument("--tornado", action="store_true", help="one-at-a-time tornado summary")
     p.add_argument("--metric", default="e_max_m", metavar="KEY",
                    help="tornado metric: e_max_m, e_1_m_s, e_1_mm_s, e_s_m, gamma_max_N_s")
+    add_engine_option(p)
+    add_executor_options(p)
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.add_argument("--out", metavar="DIR", default=None, help="write the figure and JSON here")
     p.set_defaults(func=cmd_sensitivity)
@@ -356,7 +359,17 @@ def cmd_observer_poles(args):
 
 
 def cmd_sensitivity(args):
+    """The sweep's closed-loop runs go to local processes (or a Dask cluster)."""
+    executor = executor_from(args)
+    try:
+        return _sensitivity(args, executor)
+    finally:
+        executor.close()
+
+
+def _sensitivity(args, executor):
     from . import sensitivity as sv
+    from .closedloop import simulator
     from .controllers import CONTROLLERS
     from .linear import check_position
 
@@ -371,7 +384,8 @@ def cmd_sensitivity(args):
         if args.metric not in ("e_max_m", "e_1_m_s", "e_1_mm_s", "e_s_m", "gamma_max_N_s"):
             raise ParameterError(f"--metric {args.metric!r}: unknown (allowed: e_max_m, "
                                  f"e_1_m_s, e_1_mm_s, e_s_m, gamma_max_N_s)")
-        res = sv.tornado(cfg, None, ctrls[0], args.metric, duration, position)
+        res = sv.tornado(cfg, None, ctrls[0], args.metric, duration, position,
+                         simulate=simulator(args.engine), executor=executor)
         d = _finite(res.to_dict())
         files = []
         if args.out:
@@ -395,7 +409,8 @@ def cmd_sensitivity(args):
         raise ParameterError("--param: required (a [plant] key or 'depth'), or use --tornado")
     sv.check_param(args.param)
     values = sv.parse_values(args.values, "--values")
-    res = sv.sweep(cfg, args.param, values, ctrls, duration, position, run=not args.no_runs)
+    res = sv.sweep(cfg, args.param, values, ctrls, duration, position, run=not args.no_runs,
+                   simulate=simulator(args.engine), executor=executor)
     d = _finite(res.to_dict())
     files = []
     if args.out:

@@ -12,7 +12,8 @@ import dataclasses
 import json
 from pathlib import Path
 
-from .cli import add_duration_option, add_params_option, print_json, to_jsonable
+from .cli import (add_duration_option, add_engine_option, add_params_option, print_json,
+                  to_jsonable)
 from .params import load_config
 
 #: Controllers with the two ESOs (C2 runs them without using the estimates).
@@ -29,29 +30,6 @@ def _float_list(text):
     if not vals:
         raise argparse.ArgumentTypeError(f"{text!r}: expected at least one number")
     return vals
-
-
-ENGINES = ("python-control", "fast")
-
-
-def _add_engine_option(p):
-    p.add_argument("--engine", choices=ENGINES, default="python-control",
-                   help="simulation engine: the python-control reference (default) or the "
-                        "compiled fast engine (eha_analysis.engine, same signals)")
-
-
-def runner_for(name):
-    """The ``simulate``-like callable of an engine name (see :data:`ENGINES`)."""
-    if name == "fast":
-        try:
-            from .engine import simulate
-        except ImportError as exc:
-            from .errors import ParameterError
-
-            raise ParameterError(f"--engine fast: not available ({exc})") from None
-        return simulate
-    from .closedloop import simulate
-    return simulate
 
 
 def add_commands(sub):
@@ -72,7 +50,7 @@ def add_commands(sub):
                    help="observer parameter eps1 [s] (default 0.005)")
     add_params_option(p)
     add_duration_option(p, "the run")
-    _add_engine_option(p)
+    add_engine_option(p)
     p.add_argument("--settle", type=float, default=0.1, metavar="S",
                    help="restart the check S seconds after the load jump [s] (default 0.1)")
     p.add_argument("--study", action="store_true",
@@ -100,7 +78,7 @@ def add_commands(sub):
                    help="backstepping controller (paper gains; default C1-high)")
     add_params_option(p)
     add_duration_option(p, "the run")
-    _add_engine_option(p)
+    add_engine_option(p)
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write the figure (SVG + PNG) and theorem2.json to DIR")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -133,7 +111,9 @@ def cmd_theorem1(args):
         raise ParameterError(f"observer gains alpha1={obs.alpha1:g}, alpha2={obs.alpha2:g}, "
                              f"eps1={obs.eps1:g}: the forward-Euler observer at dt = "
                              f"{cfg.simulation.dt:g} s is unstable (|1 + dt p| >= 1)")
-    simulate = runner_for(args.engine)
+    from .closedloop import simulator
+
+    simulate = simulator(args.engine)
     run = simulate(cfg, args.controller, gains=gains, duration=args.duration)
     res = theorems.theorem1_check(run, settle=args.settle)
     out = res.to_dict()
@@ -192,7 +172,9 @@ def cmd_theorem2(args):
     from . import theorems
 
     cfg, _ = load_config(args.params)
-    run = runner_for(args.engine)(cfg, args.controller, duration=args.duration)
+    from .closedloop import simulator
+
+    run = simulator(args.engine)(cfg, args.controller, duration=args.duration)
     res = theorems.theorem2_check(run)
     out = res.to_dict()
     out["engine"] = run.engine

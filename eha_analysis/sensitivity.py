@@ -206,17 +206,67 @@ def _unit(param):
     return f.metadata.get("unit", "")
 
 
+def closed_loop_row(cfg: Config, controller, duration=None, simulate=None) -> dict:
+    """The closed-loop part of a sweep row: one run's Table 2 metrics and peak |gamma(t)|.
+
+    A diverging run gives ``{"error": message}``. ``simulate`` is the engine's
+    module-level function (:func:`eha_analysis.closedloop.simulator`), so the
+    call can be shipped to another process or a Dask worker.
+    """
+    from .closedloop import simulate as reference_simulate
+
+    simulate = simulate or reference_simulate
+    try:
+        res = simulate(cfg, controller, duration=duration)
+    except SimulationDiverged as exc:
+        return {"error": str(exc)}
+    m = res.metrics()
+    row = {k: m[k] for k in ("e_max_m", "e_1_m_s", "e_1_mm_s", "e_s_m")}
+    row["gamma_max_N_s"] = float(np.max(np.abs(gamma_series(cfg.plant, res.states))))
+    return row
+
+
+def _rows_chunk(jobs):
+    return [closed_loop_row(*job) for job in jobs]
+
+
+def run_closed_loop(jobs, executor=None, bar=None) -> list:
+    """:func:`closed_loop_row` for every ``(cfg, controller, duration, simulate)`` job.
+
+    Serially in this process without an ``executor``; else on it
+    (:class:`~eha_analysis.montecarlo.LocalExecutor` processes or a
+    :class:`~eha_analysis.montecarlo.DaskExecutor` cluster), one job per task.
+    Results in the order of ``jobs``; ``bar`` (tqdm) advances per finished run.
+    """
+    jobs = list(jobs)
+    out = [None] * len(jobs)
+    if executor is None:
+        for i, job in enumerate(jobs):
+            out[i] = closed_loop_row(*job)
+            if bar is not None:
+                bar.update(1)
+        return out
+    it = executor.map_unordered(_rows_chunk, {i: ([job],) for i, job in enumerate(jobs)})
+    try:
+        for i, rows in it:
+            out[i] = rows[0]
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if hasattr(it, "close"):
+            it.close()
+    return out
+
+
 def evaluate(cfg: Config, controllers=("C1-high",), duration=None, position=0.15,
-             v_peak=None, run=True, simulate=None) -> dict:
+             v_peak=None, run=True, simulate=None, runs=None) -> dict:
     """All sweep quantities for one parameter set (one row of a :class:`SweepResult`).
 
     ``simulate``: the closed-loop engine (default :func:`eha_analysis.closedloop.simulate`;
-    e.g. ``closedloop.simulator("fast")``).
+    e.g. ``closedloop.simulator("fast")``). ``runs``: the closed-loop rows
+    ``{controller: closed_loop_row(...)}`` if already computed (by an executor).
     """
-    from .closedloop import simulate as reference_simulate
     from .linear import linearize
-
-    simulate = simulate or reference_simulate
 
     pp = cfg.plant
     if v_peak is None:
@@ -229,23 +279,15 @@ def evaluate(cfg: Config, controllers=("C1-high",), duration=None, position=0.15
     row.update({"wn_full_rad_s": full.natural_frequency_rad_s, "zeta_full": full.damping,
                 "wn_control_rad_s": ctl.natural_frequency_rad_s, "zeta_control": ctl.damping,
                 "velocity_gain_full_m_rad": full.velocity_gain})
-    runs = {}
-    if run:
-        for c in controllers:
-            try:
-                res = simulate(cfg, c, duration=duration)
-                m = res.metrics()
-                g = gamma_series(pp, res.states)
-                runs[c] = {k: m[k] for k in ("e_max_m", "e_1_m_s", "e_1_mm_s", "e_s_m")}
-                runs[c]["gamma_max_N_s"] = float(np.max(np.abs(g)))
-            except SimulationDiverged as exc:
-                runs[c] = {"error": str(exc)}
-    row["runs"] = runs
+    if runs is None:
+        runs = {c: closed_loop_row(cfg, c, duration, simulate) for c in controllers} if run \
+            else {}
+    row["runs"] = dict(runs)
     return row
 
 
 def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, position=0.15,
-          progress=None, run=True, simulate=None) -> SweepResult:
+          progress=None, run=True, simulate=None, executor=None) -> SweepResult:
     """Sweep one plant parameter (or 'depth' [m]) over ``values``; tqdm bar on stderr.
 
     Parameters
@@ -264,6 +306,11 @@ def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, p
         Position [m] of the gamma coefficients and the linear model.
     run : bool
         False skips the closed-loop runs (gamma and linear quantities only).
+    simulate : callable, optional
+        The engine's simulate function (default python-control's).
+    executor : optional
+        Runs the closed-loop runs in parallel (:func:`run_closed_loop`); the
+        rows are the same as without one.
     """
     from .plotting import progress_bar
 
@@ -280,11 +327,21 @@ def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, p
     cfgs = [apply_value(cfg, param, v) for v in values]  # validate all before running
     v_peak = peak_reference_speed(cfg)
     rows = []
-    for v, c in progress_bar(list(zip(values, cfgs)), desc=f"sweep {param}", unit="value",
-                             progress=progress):
-        row = {"value": v}
-        row.update(evaluate(c, controllers, duration, position, v_peak, run, simulate))
-        rows.append(row)
+    if run and executor is not None:
+        jobs = [(c, name, duration, simulate) for c in cfgs for name in controllers]
+        bar = progress_bar(total=len(jobs), desc=f"sweep {param}", unit="run",
+                           progress=progress)
+        done = iter(run_closed_loop(jobs, executor, bar))
+        bar.close()
+        for v, c in zip(values, cfgs):
+            runs = {name: next(done) for name in controllers}
+            rows.append({"value": v, **evaluate(c, controllers, duration, position, v_peak,
+                                                runs=runs)})
+    else:
+        for v, c in progress_bar(list(zip(values, cfgs)), desc=f"sweep {param}", unit="value",
+                                 progress=progress):
+            rows.append({"value": v, **evaluate(c, controllers, duration, position, v_peak, run,
+                                                simulate)})
     return SweepResult(param, values, tuple(controllers), duration, float(position), rows,
                        _unit(param))
 
@@ -334,11 +391,12 @@ def _elasticity(m_lo, m_hi, p_lo, p_hi):
 
 
 def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", duration=None,
-            position=0.15, progress=None, simulate=None) -> TornadoResult:
+            position=0.15, progress=None, simulate=None, executor=None) -> TornadoResult:
     """One-at-a-time low/high variation of each parameter; relative effects and elasticities.
 
     ``params``: {name: (low, high)}, default :data:`TORNADO_RANGES` (factors of
-    the nominal value for plant fields, metres for depth).
+    the nominal value for plant fields, metres for depth). ``executor``: run
+    the closed-loop runs in parallel (as :func:`sweep`).
     """
     from .plotting import progress_bar
 
@@ -354,18 +412,18 @@ def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", du
             vals = (v0 * lo, v0 * hi)
         jobs.append((name, vals, [apply_value(cfg, name, v) for v in vals]))
     v_peak = peak_reference_speed(cfg)
-    total = 1 + 2 * len(jobs)
-    bar = progress_bar(total=total, desc="tornado", unit="run", progress=progress)
-    nominal = evaluate(cfg, (controller,), duration, position, v_peak, simulate=simulate)
-    bar.update(1)
+    all_cfgs = [cfg] + [c for _, _, cfgs in jobs for c in cfgs]
+    bar = progress_bar(total=len(all_cfgs), desc="tornado", unit="run", progress=progress)
+    done = iter(run_closed_loop([(c, controller, duration, simulate) for c in all_cfgs],
+                                executor, bar))
+    bar.close()
+    nominal = evaluate(cfg, (controller,), duration, position, v_peak,
+                       runs={controller: next(done)})
     keys = (metric, "gamma_peak_estimate_N_s", "wn_full_rad_s")
     entries = []
     for name, vals, cfgs in jobs:
-        rows = []
-        for c in cfgs:
-            rows.append(evaluate(c, (controller,), duration, position, v_peak,
-                                 simulate=simulate))
-            bar.update(1)
+        rows = [evaluate(c, (controller,), duration, position, v_peak,
+                         runs={controller: next(done)}) for c in cfgs]
         if name == "depth":
             p_lo, p_hi = depth_to_pressure(vals[0]), depth_to_pressure(vals[1])
         else:
@@ -379,7 +437,6 @@ def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", du
             e[f"{key}_rel_high"] = (mhi - m0) / m0 if ok else None
             e[f"{key}_elasticity"] = _elasticity(mlo, mhi, p_lo, p_hi)
         entries.append(e)
-    bar.close()
     return TornadoResult(controller, metric, duration, nominal, entries)
 
 

@@ -104,6 +104,27 @@ def test_tornado_reduced(cfg):
     json.dumps(res.to_dict())
 
 
+def test_sweep_and_tornado_on_processes_and_dask_equal_serial(cfg):
+    distributed = pytest.importorskip("distributed")
+    from eha_analysis import engine
+    from eha_analysis.montecarlo import DaskExecutor, LocalExecutor
+
+    args = (cfg, "K_x", (1550.0, 31000.0), ("C1-high", "C4"), 1.0)
+    kw = dict(progress=False, simulate=engine.simulate)
+    serial = sv.sweep(*args, **kw).rows
+    with LocalExecutor(2) as ex:
+        local = sv.sweep(*args, executor=ex, **kw).rows
+        tor_local = sv.tornado(cfg, {"K_x": (0.5, 2.0)}, duration=1.0, executor=ex, **kw)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=":0") as cluster:
+        with DaskExecutor(cluster.scheduler_address) as ex:
+            dask = sv.sweep(*args, executor=ex, **kw).rows
+    assert local == serial and dask == serial
+    assert serial[0]["runs"]["C4"]["e_max_m"] > 0
+    tor = sv.tornado(cfg, {"K_x": (0.5, 2.0)}, duration=1.0, **kw)
+    assert tor_local.to_dict() == tor.to_dict()
+
+
 @pytest.mark.skipif(not FULL, reason="full tornado (9 runs of 30 s); set EHA_FULL=1")
 def test_tornado_full(cfg):
     res = sv.tornado(cfg, progress=False)
@@ -139,6 +160,9 @@ def test_cli_sensitivity_sweep_of_K_x_over_a_decade(run_cli, tmp_path, cfg):
     (("sensitivity", "--param", "K_x", "--values", "1", "--duration", "0"), "--duration"),
     (("sensitivity", "--param", "K_x", "--values", "1", "--position", "0.31"), "--position"),
     (("sensitivity", "--values", "1"), "--param"),
+    (("sensitivity", "--param", "K_x", "--values", "1", "--workers", "0"), "--workers"),
+    (("sensitivity", "--param", "K_x", "--values", "1", "--dask-scheduler",
+      "tcp://127.0.0.1:9"), "--dask-scheduler"),
 ])
 def test_cli_sensitivity_bad_input(run_cli, argv, option):
     code, out, err = run_cli(*argv)

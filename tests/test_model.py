@@ -1,7 +1,5 @@
 """Model equations: the simulation plant agrees with the control-oriented model eq. (6)."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 import sympy as sp

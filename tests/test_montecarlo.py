@@ -85,7 +85,7 @@ def test_same_seed_same_study_and_paired_plants(tmp_path):
     b = mc.run_study(spec(), tmp_path / "b", workers=1, progress=False, figures=False)
     assert rows(tmp_path / "a") == rows(tmp_path / "b") and stats(a) == stats(b)
     assert a["n_ok"] == N and set(a["metrics"]) == set(mc.METRICS)
-    c = mc.run_study(spec("C5"), tmp_path / "c", workers=1, progress=False, figures=False)
+    mc.run_study(spec("C5"), tmp_path / "c", workers=1, progress=False, figures=False)
     # same seed: every controller sees the same plants and noise seeds
     assert [r["params"] for r in rows(tmp_path / "c")] == [r["params"] for r in rows(tmp_path / "a")]
     d = mc.run_study(spec(seed=4), tmp_path / "d", workers=1, progress=False, figures=False)

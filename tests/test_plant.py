@@ -1,7 +1,5 @@
 """Plant physics invariants and the python-control blocks."""
 
-import dataclasses
-
 import control as ct
 import numpy as np
 import pytest

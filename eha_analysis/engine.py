@@ -337,7 +337,6 @@ def input_table(case: Case) -> np.ndarray:
     if tab is None:
         if len(_TABLES) >= 4:
             _TABLES.pop(next(iter(_TABLES)))
-        kernel()
         tab = _TABLES[key] = model.compiled().plant_input_table(case.n + 1, case.dt,
                                                                 case.substeps, case.svec)
     return tab

@@ -365,14 +365,18 @@ def _rk4(rate, y, u0, um, u1, h, p, rod):
              y[4] + b * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])), k1)
 
 
+def _both_states(y, u, p):
+    # the rates with the valve tied to the rod side and to the head side, and dg/dt of each
+    f1 = plant_rhs_mode(y, u, p, 1.0)
+    f0 = plant_rhs_mode(y, u, p, 0.0)
+    return f1, f0, valve_switch(f1, p)[0], valve_switch(f0, p)[0]
+
+
 def sliding_rate(y, u, p, rod):
     # rate while sliding on g = 0 (Filippov; rod is not used): the convex combination of
     # the rates of both valve states with dg/dt = 0, the limit of a valve chattering
     # infinitely fast; a pure state where that one alone keeps g on the surface or leaves it
-    f1 = plant_rhs_mode(y, u, p, 1.0)
-    f0 = plant_rhs_mode(y, u, p, 0.0)
-    a1 = valve_switch(f1, p)[0]
-    a0 = valve_switch(f0, p)[0]
+    f1, f0, a1, a0 = _both_states(y, u, p)
     if a0 <= 0.0:
         lam = 0.0
     elif a1 >= 0.0:
@@ -415,9 +419,8 @@ def valve_switch_substep(y, yn, k1, g0, g1, ta, tb, ua, ub, rod, w, extra, p, sv
     ye, _k = _rk4(plant_rhs_mode, y, ua, plant_inputs(ta + 0.5 * th, w, extra, sv), ue, th,
                   p, rod)
     um = plant_inputs(ta + th + 0.5 * (h - th), w, extra, sv)
-    a1 = valve_switch(plant_rhs_mode(ye, ue, p, 1.0), p)[0]
-    a0 = valve_switch(plant_rhs_mode(ye, ue, p, 0.0), p)[0]
-    if a0 > 0.0 > a1:
+    _f1, _f0, a1, a0 = _both_states(ye, ue, p)
+    if a0 > 0.0 > a1:  # both states push g back to 0: slide
         return _rk4(sliding_rate, ye, ue, um, ub, h - th, p, rod)[0]
     return _rk4(plant_rhs_mode, ye, ue, um, ub, h - th, p, 1.0 - rod)[0]
 

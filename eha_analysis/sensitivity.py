@@ -238,14 +238,12 @@ def run_closed_loop(jobs, executor=None, bar=None) -> list:
     :class:`~eha_analysis.montecarlo.DaskExecutor` cluster), one job per task.
     Results in the order of ``jobs``; ``bar`` (tqdm) advances per finished run.
     """
+    from .montecarlo import LocalExecutor
+
     jobs = list(jobs)
     out = [None] * len(jobs)
     if executor is None:
-        for i, job in enumerate(jobs):
-            out[i] = closed_loop_row(*job)
-            if bar is not None:
-                bar.update(1)
-        return out
+        executor = LocalExecutor(1)  # in this process, in order
     it = executor.map_unordered(_rows_chunk, {i: ([job],) for i, job in enumerate(jobs)})
     try:
         for i, rows in it:
@@ -326,22 +324,18 @@ def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, p
         paper_gains(c)  # validates the name
     cfgs = [apply_value(cfg, param, v) for v in values]  # validate all before running
     v_peak = peak_reference_speed(cfg)
-    rows = []
-    if run and executor is not None:
+    done = iter(())
+    if run:
         jobs = [(c, name, duration, simulate) for c in cfgs for name in controllers]
         bar = progress_bar(total=len(jobs), desc=f"sweep {param}", unit="run",
                            progress=progress)
         done = iter(run_closed_loop(jobs, executor, bar))
         bar.close()
-        for v, c in zip(values, cfgs):
-            runs = {name: next(done) for name in controllers}
-            rows.append({"value": v, **evaluate(c, controllers, duration, position, v_peak,
-                                                runs=runs)})
-    else:
-        for v, c in progress_bar(list(zip(values, cfgs)), desc=f"sweep {param}", unit="value",
-                                 progress=progress):
-            rows.append({"value": v, **evaluate(c, controllers, duration, position, v_peak, run,
-                                                simulate)})
+    rows = []
+    for v, c in zip(values, cfgs):
+        runs = {name: next(done) for name in controllers} if run else {}
+        rows.append({"value": v, **evaluate(c, controllers, duration, position, v_peak,
+                                            runs=runs)})
     return SweepResult(param, values, tuple(controllers), duration, float(position), rows,
                        _unit(param))
 

@@ -24,6 +24,8 @@ theorem checks            :func:`theorem1`, :func:`theorem2`, :func:`theorem1_ga
 studies                   :func:`observer_poles`, :func:`pole_sweep`, :func:`adrc_study`,
                           :func:`sensitivity_sweep`, :func:`sensitivity_at`, :func:`tornado`,
                           :func:`montecarlo` (a :class:`MonteCarloStudy`), :func:`calibrate`
+the deep sea              :func:`depth_study`, :func:`design_point`, :func:`compensator_budget`,
+                          :func:`beta_boundary`, :func:`chamber_pressures`
 figures                   :func:`paper_figures` and the ``plot_*`` functions
 notebook helpers          :func:`model_equations`, :func:`parameter_rows`, :func:`sliders`,
                           :func:`show`, :func:`table`, :func:`sweep_table`,
@@ -81,6 +83,12 @@ _API = {
     "montecarlo": ("eha_analysis.analysis.montecarlo", "run_study"),
     "MonteCarloStudy": ("eha_analysis.analysis.montecarlo", "StudySpec"),
     "calibrate": ("eha_analysis.analysis.calibration", "fit"),
+    # the deep sea
+    "depth_study": ("eha_analysis.analysis.depth", "depth_study"),
+    "design_point": ("eha_analysis.analysis.depth", "design_point"),
+    "compensator_budget": ("eha_analysis.analysis.compensator", "compensator_budget"),
+    "beta_boundary": ("eha_analysis.analysis.beta_ratio", "beta_boundary"),
+    "chamber_pressures": ("eha_analysis.analysis.ingress", "chamber_pressures"),
     # figures
     "paper_figures": ("eha_analysis.figures.paper", "paper_figures"),
     "plot_bode_family": ("eha_analysis.figures.linear", "plot_bode_family"),
@@ -93,6 +101,8 @@ _API = {
     "plot_adrc_study": ("eha_analysis.figures.studies", "plot_adrc_study"),
     "plot_theorem1": ("eha_analysis.figures.theorems", "plot_theorem1"),
     "plot_theorem2": ("eha_analysis.figures.theorems", "plot_theorem2"),
+    "plot_depth": ("eha_analysis.figures.depth", "plot_depth"),
+    "plot_beta_boundary": ("eha_analysis.figures.depth", "plot_beta_boundary"),
     # notebook helpers
     "model_equations": ("eha_analysis.report.equations", "model_equations"),
     "parameter_rows": ("eha_analysis.report.assumptions", "parameter_rows"),

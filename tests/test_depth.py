@@ -1,4 +1,5 @@
-"""The deep-sea property models in the plant and the depth study (issue 16, items 3, 5, 6)."""
+"""The deep-sea property models in the plant and the depth study: the design point, two
+controller policies, the run classes, the chamber pressures and the compensator's margins."""
 
 import dataclasses
 import json
@@ -8,15 +9,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from eha_analysis.analysis import beta_ratio
 from eha_analysis.analysis import depth as dmod
 from eha_analysis.analysis import linear, linear_checks
-from eha_analysis.analysis.energy import run_energy
+from eha_analysis.simulation.energy import run_energy
 from eha_analysis.core import environment as envmod
 from eha_analysis.core import generated, model, variables
 from eha_analysis.core import oil as oilmod
 from eha_analysis.core.environment import EnvironmentParams
 from eha_analysis.core.oil import OilParams
 from eha_analysis.core.params import Config
+from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation import engine
 from eha_analysis.simulation.plant import PlantModel
 
@@ -38,6 +41,13 @@ def test_plant_bulk_modulus_is_the_oil_model(T_C, P):
     assert sym == pytest.approx(ref, rel=1e-12)
     assert num == pytest.approx(ref, rel=1e-12)
     assert model.P_OIL_FLOOR == oilmod.P_OIL_FLOOR
+    # with the circuit's walls in series: the same three routes
+    walls = dataclasses.replace(pp, c_mech=1.0 / 1.11e9)
+    ref = oilmod.circuit_bulk_modulus(oil, T, P, None, walls.c_mech)
+    assert ref == pytest.approx(1.0 / (1.0 / oilmod.effective_bulk_modulus(oil, T, P)
+                                       + walls.c_mech), rel=1e-14)
+    assert float(model.bulk_modulus(P, dataclasses.asdict(walls))) == pytest.approx(ref, rel=1e-12)
+    assert float(oilmod.plant_bulk_modulus(walls, P)) == pytest.approx(ref, rel=1e-12)
 
 
 def test_property_models_off_are_exactly_the_constants():
@@ -89,20 +99,56 @@ def test_symbolic_linearization_with_pressure_dependent_beta(depth, direction, f
     pp = cfg.plant
     b1 = float(oilmod.plant_bulk_modulus(pp, lm.op.state[2]))
     assert lm.A[2, 1] == pytest.approx(-b1 * pp.A_1 / pp.V1(x1), rel=1e-12)
-    assert abs(b1 / pp.beta_e - 1.0) > 0.2  # not Table 1's constant
+    assert abs(b1 / pp.beta_e - 1.0) > 0.05  # not Table 1's constant
 
 
-def test_config_at_depth_and_the_controllers_surface_copy():
-    cfg = dmod.config_at_depth(Config(), 6000.0)
-    pp, cm = cfg.plant, cfg.controller_model
+def test_the_oil_is_anchored_to_table_1_at_the_design_point():
+    # Table 1's P_s0 = 4.5 MPa absolute is the sea at 436.4 m, 9.33 C (TEOS-10, the default
+    # profile); there the circuit's modulus is Table 1's 0.70 GPa (within 1 %)
+    d = dmod.design_point()
+    assert d.pressure_abs_Pa == 4.5e6
+    assert envmod.sea_pressure(EnvironmentParams(), d.depth_m) == pytest.approx(4.5e6, rel=1e-9)
+    assert d.depth_m == pytest.approx(436.41, abs=0.05)
+    assert d.temperature_K - 273.15 == pytest.approx(9.33, abs=0.01)
+    assert d.anchor.beta_Pa == pytest.approx(7e8, rel=1e-12)
+    assert d.anchor.beta_fluid_Pa == pytest.approx(1.892e9, rel=1e-3)  # the oil, 0.1 % air
+    assert d.anchor.beta_mech_Pa == pytest.approx(1.111e9, rel=1e-3)   # the walls in series
+    cfg = dmod.config_at_depth(Config(), d.depth_m, design=d)
+    pp = cfg.plant
+    for P in (pp.P_s0, pp.P_s0 + pp.dp_c0, pp.P_s0 + 2e5):  # the chambers' range in a run
+        assert float(oilmod.plant_bulk_modulus(pp, P)) == pytest.approx(7e8, rel=0.01)
+    assert pp.mu_ratio == pytest.approx(1.0, rel=1e-12)     # Table 1's viscous terms hold
+    # the alternative anchor, free air, needs 15 % of it
+    air = oilmod.anchor_oil(OilParams(anchor="air"), 7e8, 4.5e6, d.temperature_K)
+    assert air.beta_Pa == pytest.approx(7e8, rel=1e-9) and 0.15 < air.air_fraction < 0.16
+    # an oil already softer than the target cannot be anchored by walls: a one-line error
+    soft = OilParams(air_fraction=0.2)
+    with pytest.raises(ParameterError, match=r"oil\.anchor = 'compliance': cannot reproduce "
+                                             r"plant\.beta_e = 7e\+08 Pa"):
+        dmod.design_point(oil=soft)
+
+
+def test_config_at_depth_under_both_policies():
     env = EnvironmentParams()
+    fixed = dmod.config_at_depth(Config(), 6000.0, policy="fixed")
+    sched = dmod.config_at_depth(Config(), 6000.0, policy="scheduled")
+    pp, cm = fixed.plant, fixed.controller_model
+    assert pp == sched.plant
     assert pp.P_s0 == envmod.sea_pressure(env, 6000.0)
     assert pp.oil_model == 1.0 and cm.oil_model == 0.0
+    assert pp.spring_sign == -1.0 and 3.8e4 < pp.dp_c0 < 4.0e4  # the overpressure after the dive
+    # fixed: Table 1's model; scheduled: 0.95 of the circuit's modulus and friction there
     assert cm.beta_e == pytest.approx(0.95 * 7e8) and cm.B_m == pytest.approx(0.95 * 2000.0)
+    beta = float(oilmod.plant_bulk_modulus(pp, pp.P_s0 + pp.dp_c0))
+    assert sched.controller_model.beta_e == pytest.approx(0.95 * beta, rel=1e-12)
+    assert sched.controller_model.B_m == pytest.approx(
+        0.95 * 2000.0 * (1 + 0.5 * (pp.mu_ratio - 1)), rel=1e-12)
     assert cm.P_s0 == pp.P_s0  # the controllers read pressures against the ambient
-    # 1.59 C and 61 MPa: the VG 32 oil is 8 to 15 times as viscous as at 20 C, 1 atm
-    assert 8.0 < pp.mu_ratio < 15.0
+    # 1.59 C and 61 MPa against the design point's 9.33 C and 4.5 MPa: 5.5 times as viscous
+    assert 5.0 < pp.mu_ratio < 6.0
     assert pp.K_oil == pytest.approx(float(oilmod.K0(OilParams(), 1.59 + 273.15)))
+    with pytest.raises(ParameterError, match=r"policy scheduld: expected fixed or scheduled"):
+        dmod.config_at_depth(Config(), 6000.0, policy="scheduld")
 
 
 def test_sea_pressure_alone_changes_nothing():
@@ -142,34 +188,98 @@ def test_energy_balance_closes_at_depth():
 @pytest.fixture(scope="module")
 def study():
     return dmod.depth_study(depths=[0.0, 3000.0, 11000.0], controllers=["C2"], duration=4.0,
-                            progress=False)
+                            progress=False, boundary=False)
 
 
 def test_depth_study_rows(study):
     rows = {r["depth_m"]: r for r in study.depth_rows}
-    # the oil stiffens with depth (free air squeezed out, Hayward's modulus rising) and the
-    # hydraulic mode with it; the cold thick oil raises friction
-    assert rows[0.0]["beta_sea_Pa"] < 2e8 < 2e9 < rows[3000.0]["beta_sea_Pa"] \
-        < rows[11000.0]["beta_sea_Pa"] < 4e9
+    z_star = study.design.depth_m
+    assert sorted(rows) == [0.0, z_star, 3000.0, 11000.0] and rows[z_star]["design_point"]
+    # the circuit stiffens with depth (free air squeezed out, Hayward's modulus rising, the
+    # walls' compliance the same) and the hydraulic mode with it; the cold oil's viscosity
+    # rises against the design point's
+    assert rows[0.0]["beta_rest_Pa"] < 2e8 < rows[3000.0]["beta_rest_Pa"] \
+        < rows[11000.0]["beta_rest_Pa"] < 9e8
+    assert rows[z_star]["beta_rest_Pa"] == pytest.approx(7e8, rel=0.01)
+    assert rows[z_star]["beta_ratio_fixed"] == pytest.approx(1 / 0.95, rel=0.01)
     assert rows[0.0]["wn_rad_s"] < rows[3000.0]["wn_rad_s"] < rows[11000.0]["wn_rad_s"]
-    assert rows[11000.0]["mu_ratio"] > 20 and rows[0.0]["mu_ratio"] == 1.0
-    assert rows[0.0]["verdict"] == "holds" and rows[11000.0]["verdict"] == "runs out of travel"
-    # the paper's compensator: mission to 247 m, dive to 431 m (test_compensator pins them)
-    assert study.deepest_holding_m["mission"] == pytest.approx(247.0, abs=1.0)
-    assert study.deepest_holding_m["dive"] == pytest.approx(431.3, abs=1.0)
-    r = study.run("C2", 0.0)
-    assert r["status"] == "ok" and r["energy_J"] > 0 and r["torque_rms_Nm"] > 0
-    assert abs(r["balance_relative_residual"]) < 0.01
+    assert rows[11000.0]["mu_ratio"] > 10 and rows[0.0]["mu_ratio"] < 1.0
+    assert all(r["verdict"] == "holds" for r in rows.values())
+    for pol in dmod.POLICIES:
+        r = study.run("C2", 0.0, pol)
+        assert r["status"] == "stable" and r["energy_J"] > 0 and r["torque_rms_Nm"] > 0
+        assert abs(r["balance_relative_residual"]) < 0.01
+        assert r["pressures"]["sea_pressure_Pa"] == rows[0.0]["pressure_abs_Pa"]
     s = dmod.summary(study)
-    assert s["first_failing_depth_m"] == 3000.0 and s["deepest_m"] == 11000.0
+    assert s["policies"]["scheduled"]["C2"]["all_stable"]
+    assert s["compensator"]["11000"]["verdict"] == "holds"
     json.dumps(study.to_dict())  # JSON-able
+    json.dumps(s)
 
 
-def test_depth_figure_passes_the_style_check(study):
-    from eha_analysis.figures.depth import plot_depth
-    from eha_analysis.infra.plotting import check_figure
+def test_the_design_depth_row_is_the_paper_presets_table_2():
+    # the continuity between the two studies: C1-high and C2 at the paper's own depth
+    # reproduce the paper preset's Table 2 cells within 2 % (measured: 0.41 % at most)
+    d = dmod.design_point()
+    for c in ("C1-high", "C2"):
+        ref = engine.simulate(Config(), c).metrics()
+        for pol in dmod.POLICIES:
+            r = dmod.run_row(Config(), c, d.depth_m, EnvironmentParams(), OilParams(),
+                             policy=pol, design=d)
+            assert r["status"] == "stable", (c, pol)
+            for key in ("e_max_m", "e_1_mm_s", "e_s_m"):
+                assert r[key] == pytest.approx(ref[key], rel=0.02), (c, pol, key)
 
-    assert check_figure(plot_depth(study)) == []
+
+def test_the_plant_and_the_budget_read_x_c_alike():
+    # one sign for x_c (expelling oil): over the extension the plant's compensator gives the
+    # rod volume the budget counts, and its pressure is the budget's overpressure at the
+    # same displacement from the surface fill
+    from eha_analysis.analysis import compensator as compmod
+    from eha_analysis.core.variables import AUX_NAMES
+
+    params = compmod.CompensatorParams()
+    cfg = dmod.config_at_depth(Config(), 1000.0, policy="scheduled", params=params)
+    pp = cfg.plant
+    run = engine.simulate(cfg, "C2", duration=13.5)
+    k = int(round(13.0 / cfg.simulation.dt))  # the extension ends at 13 s
+    xc, x1 = run.signals["xc"], run.signals["x1"]
+    rod = (pp.A_1 - pp.A_2) * (x1[k] - x1[0]) / pp.A_e
+    assert xc[k] - xc[0] > 0
+    assert xc[k] - xc[0] == pytest.approx(rod, rel=0.03)  # leakage and compression aside
+    row = compmod.compensator_budget(pp, OilParams(), EnvironmentParams(), [1000.0],
+                                     params).rows[0]
+    fn = generated.compiled()
+    aux = dict(zip(AUX_NAMES, fn.plant_aux(run.states[:, k], np.zeros(4),
+                                           variables.param_vector(pp))))
+    budget = float(compmod.overpressure(Config().plant, params, row.xc_dive_m + xc[k]))
+    assert aux["Pc"] - pp.P_s0 == pytest.approx(budget, rel=1e-9)
+    assert aux["Pc"] - pp.P_s0 < pp.dp_c0  # drawing oil relaxed the spring
+
+
+def test_a_limit_cycle_gives_no_motor_figures_and_names_its_cure():
+    # C1-high at the surface: the air-softened circuit (0.15 GPa) is too soft for its gains
+    # even with the model scheduled; Table 1's stiffness makes it stable (measured)
+    r = dmod.run_row(Config(), "C1-high", 0.0, EnvironmentParams(), OilParams(),
+                     duration=10.0, policy="scheduled")
+    assert r["status"] == "limit cycle"
+    assert all(r[k] is None for k in dmod.MOTOR_KEYS)
+    assert r["run_class"]["reasons"]
+    cures = {d["change"]: d["class"] for d in r["diagnosis"]}
+    assert cures["Table 1's modulus, 0.7 GPa, constant, the model matched"] == "stable"
+    assert "Table 1's modulus" in r["cause"]
+
+
+def test_fixed_policy_boundary_maps_to_depths():
+    # the fixed model meets 0.23 (surface) to 1.25 (11,000 m); C1-high's runs work between
+    # 0.42 and 1.53 (measured), so the surface layer is beyond its lower limit
+    b = beta_ratio.beta_boundary(Config(), "C1-high", duration=None, linear=False).to_dict()
+    z = dmod.fixed_ratio_depths(Config(), EnvironmentParams(), OilParams(), dmod.design_point(),
+                                dmod.compmod.CompensatorParams(), b)
+    assert z["ratio_range"][0] == pytest.approx(0.230, abs=0.005)
+    assert z["ratio_range"][1] == pytest.approx(1.246, abs=0.005)
+    assert len(z["sim_lower"]) == 1 and 0.0 < z["sim_lower"][0] < 50.0
+    assert z["sim_upper"] == []
 
 
 # ----------------------------------------------------------------------------- the command
@@ -177,13 +287,18 @@ def test_depth_figure_passes_the_style_check(study):
 
 def test_cli_depth_json_and_files(run_cli, tmp_path):
     code, out, err = run_cli("depth", "--depths", "0,6000", "--controllers", "C2",
-                             "--duration", "2", "--workers", "1", "--json", "--out", tmp_path)
+                             "--duration", "2", "--workers", "2", "--json", "--out", tmp_path)
     assert code == 0, err
     doc = json.loads(out)
-    assert doc["depths_m"] == [0.0, 6000.0] and doc["controllers"] == ["C2"]
-    assert {r["depth_m"] for r in doc["runs"]} == {0.0, 6000.0}
-    assert doc["summary"]["deepest_holding_mission_m"] == pytest.approx(247.0, abs=1.0)
-    assert (tmp_path / "depth.json").is_file() and (tmp_path / "depth_study.svg").is_file()
+    z_star = doc["design_point"]["depth_m"]
+    assert doc["depths_m"] == [0.0, z_star, 6000.0] and doc["controllers"] == ["C2"]
+    assert {(r["policy"], r["depth_m"]) for r in doc["runs"]} == {
+        (p, z) for p in ("fixed", "scheduled") for z in (0.0, z_star, 6000.0)}
+    assert doc["summary"]["compensator"]["6000"]["verdict"] == "holds"
+    assert doc["design_point"]["pressure_reading"] == "absolute"
+    assert doc["beta_ratio_boundaries"]["C2"]["sim_upper"][0] == pytest.approx(3.8, rel=0.05)
+    for name in ("depth.json", "depth_study.svg", "depth_beta_boundary.svg"):
+        assert (tmp_path / name).is_file(), name
 
 
 def test_cli_depth_temperature_profile(run_cli, tmp_path):
@@ -204,6 +319,7 @@ def test_cli_depth_temperature_profile(run_cli, tmp_path):
     (("--air-fraction", "0.3"), "oil.air_fraction = 0.3"),
     (("--air-fraction=-0.01",), "oil.air_fraction = -0.01"),
     (("--controllers", "C9"), "--controllers: 'C9'"),
+    (("--policy", "surface"), "--policy surface: expected fixed or scheduled"),
 ])
 def test_cli_depth_bad_input(run_cli, argv, needle):
     code, out, err = run_cli("depth", "--workers", "1", *argv)
@@ -222,6 +338,14 @@ def test_cli_depth_bad_profile_and_oil_key(run_cli, tmp_path):
     code, out, err = run_cli("depth", "--params", p)
     assert code == 2 and "oil.nu_41: unknown key; did you mean 'nu_40'?" in err, err
     assert len(err.strip().splitlines()) == 1
+    # the compensator's fill never exceeds A_e x travel; a spring that would pull is named
+    for table, needle in (("fill_fraction = 1.2", "compensator.fill_fraction = 1.2: must be a "
+                                                   "number in (0, 1]"),
+                          ("travel = -0.1", "compensator.travel = -0.1: must be a number > 0"),
+                          ("dp_fill = 5000.0", "compensator.dp_fill = 5000.0: must be >= ")):
+        p.write_text(f"[compensator]\n{table}\n")
+        code, out, err = run_cli("depth", "--params", p)
+        assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
 
 
 # ----------------------------------------------------------------------------- beside Table 2
@@ -251,16 +375,21 @@ def test_report_depth_section_quick(tmp_path):
     ctx = Context(Config(), tmp_path, quick=True, progress=False)
     blocks = section.build_depth(ctx)
     tables = {b.id: b for b in blocks if isinstance(b, Table)}
-    assert set(tables) == {"depth_plant", "depth_runs"}
-    assert [r[0] for r in tables["depth_plant"].rows] == list(section.QUICK_DEPTHS)
-    assert {r[0] for r in tables["depth_runs"].rows} == set(section.QUICK_CONTROLLERS)
-    assert "Sea pressure alone changes nothing" in blocks[0].text
-    assert isinstance(blocks[0], Text)
-    items = " ".join(next(b for b in blocks if isinstance(b, Items)).items)
-    assert "holds the mission down to 247 m" in items
-    assert ctx.verdict == "fails"  # the paper's compensator does not reach 11,000 m
-    (fig,) = [b for b in blocks if isinstance(b, Figure)]
-    assert (ctx.results / f"{fig.stem}.svg").is_file()
+    assert set(tables) == {"depth_assumptions", "depth_plant", "depth_runs"}
+    z_star = dmod.design_point().depth_m
+    assert [r[0] for r in tables["depth_plant"].rows] == sorted(section.QUICK_DEPTHS + (z_star,))
+    assert {r[1] for r in tables["depth_runs"].rows} == set(section.QUICK_CONTROLLERS)
+    assert {r[0] for r in tables["depth_runs"].rows} == set(dmod.POLICIES)
+    depth_col = tables["depth_plant"].columns[0]
+    from eha_analysis.report.blocks import column_unit
+    assert column_unit(depth_col) == "m"  # depths in metres, not read as positions in mm
+    assert isinstance(blocks[0], Items)   # the conclusions first
+    items = " ".join(blocks[0].items)
+    assert "**Design point.**" in items and "**Compensator.**" in items
+    assert "Continuity with Table 2." in items
+    assert isinstance(blocks[1], Text) and "Sea pressure alone changes nothing" in blocks[1].text
+    figs = [b for b in blocks if isinstance(b, Figure)]
+    assert len(figs) == 2 and all((ctx.results / f"{f.stem}.svg").is_file() for f in figs)
     assert (ctx.results / "depth_study.json").is_file()
 
 
@@ -271,11 +400,11 @@ def test_cli_depth_takes_a_user_controller(run_cli):
     code, out, err = run_cli("depth", "--depths", "0,6000", "--controllers", f"C2,{spec}",
                              "--duration", "3", "--workers", "1", "--json")
     assert code == 0, err
-    runs = {(r["controller"], r["depth_m"]): r for r in json.loads(out)["runs"]}
-    lqr = [r for (c, _), r in runs.items() if c.endswith(":LQR")]
-    assert len(lqr) == 2 and all(r["status"] == "ok" for r in lqr)
+    runs = {(r["controller"], r["policy"], r["depth_m"]): r for r in json.loads(out)["runs"]}
+    lqr = [r for (c, _, _), r in runs.items() if c.endswith(":LQR")]
+    assert len(lqr) == 6 and all(r["status"] == "stable" for r in lqr)  # 3 depths x 2
     for r in lqr:  # the LQR tracks better than C2 at both depths
-        assert r["e_max_m"] < 0.1 * runs[("C2", r["depth_m"])]["e_max_m"]
+        assert r["e_max_m"] < 0.1 * runs[("C2", r["policy"], r["depth_m"])]["e_max_m"]
 
 
 def test_cli_depth_broken_user_controller_is_one_line(run_cli):
@@ -286,26 +415,26 @@ def test_cli_depth_broken_user_controller_is_one_line(run_cli):
 def test_cli_depth_estimates_its_work_before_the_runs(run_cli, tmp_path):
     path = tmp_path / "fine.toml"
     path.write_text("[simulation]\ndt = 1e-7\n", encoding="utf-8")
-    code, out, err = run_cli("depth", "--params", path)  # 5 depths x 2 controllers
+    # 2 policies x 2 controllers x 6 depths (the design depth added) + 2 x 40 boundary runs
+    code, out, err = run_cli("depth", "--params", path)
     assert code == 2 and out == "" and err.count("\n") == 1, err
-    assert err.startswith("error: depth: 10 runs of 3e+08 samples") and "--yes-large" in err
+    assert err.startswith("error: depth: 104 runs of 3e+08 samples") and "--yes-large" in err
 
 
 def test_motor_limits_act_in_the_depth_runs():
-    # C1-high at 6000 m (3 s) chatters: unlimited, the rotor's inertia asks 3.75e4 N m and
-    # 1.2e10 W (measured); with the motor's speed and torque limits in the loop its torque
-    # stays at the 9.55 N m peak (9.63 N m measured by analysis.energy, whose central
-    # differences of w differ from the loop's backward ones by < 2 %)
-    from eha_analysis.analysis.energy import MotorParams
-
-    args = (Config(), "C1-high", 6000.0, EnvironmentParams(), OilParams())
-    lim = dmod.run_row(*args, duration=3.0, speed_limit=True)
-    free = dmod.run_row(*args, duration=3.0, speed_limit=False)
-    peak = MotorParams().T_peak
-    assert lim["status"] == free["status"] == "ok"
-    assert lim["torque_peak_Nm"] == pytest.approx(peak, rel=0.02)
-    assert free["torque_peak_Nm"] > 100 * peak
-    assert lim["peak_electrical_W"] < 1e-4 * free["peak_electrical_W"]
+    # C1-high at the surface with Table 1's model chatters: with the motor's speed and torque
+    # limits in the loop its speed sits at the torque limit in most samples (measured 81 %);
+    # without them it is never at one, and the limit cycle has no motor figures either way
+    args = (Config(), "C1-high", 0.0, EnvironmentParams(), OilParams())
+    lim = dmod.run_row(*args, duration=3.0, speed_limit=True, policy="fixed", diagnose=False)
+    free = dmod.run_row(*args, duration=3.0, speed_limit=False, policy="fixed", diagnose=False)
+    assert lim["status"] == "limit cycle" and lim["run_class"]["torque_limit_share"] > 0.3
+    assert free["run_class"]["torque_limit_share"] == 0.0
+    assert lim["energy_J"] is None and lim["torque_rms_Nm"] is None
+    # a stable run at depth keeps its peak torque within the sampled limit's tolerance
+    ok = dmod.run_row(Config(), "C1-high", 6000.0, EnvironmentParams(), OilParams())
+    assert ok["status"] == "stable"
+    assert ok["torque_peak_Nm"] <= 9.55 * 1.02 and ok["motor_verdict"] == "within ratings"
 
 
 def test_paper_equations_do_not_evaluate_the_oil_model():

@@ -5,8 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from eha_analysis.analysis import energy
-from eha_analysis.analysis.energy import (
+from eha_analysis.simulation import energy
+from eha_analysis.simulation.energy import (
     MotorParams,
     PumpParams,
     motor_from_dict,

@@ -3,21 +3,37 @@ r"""Compensator sizing: the oil-volume budget of the whole circuit for a dive an
 The compensator (rolling diaphragm of effective area A_e on a spring K_x,
 paper section 2.1.3 and Table 1) must supply every volume the sealed oil
 circuit loses on the way down and in service, and still keep the oil above
-the sea pressure so that sea water cannot enter. This module adds those
-volumes up at each depth of a list and compares them with what the
+the sea pressure so that sea water cannot pass the seals. This module adds
+those volumes up at each depth of a list and compares them with what the
 compensator can give.
+
+Two volumes, kept apart
+-----------------------
+* **The oil the compensator holds** (its *fill*): at most its usable volume
+  A_e x ``travel``; filled at the surface to ``fill_fraction`` of it
+  (:class:`CompensatorParams`). With Table 1's A_e = 14.314e-3 m^2 and the
+  default 0.1 m of travel it holds 1.43 L.
+* **Eq. (5)'s compressible volume** V_c = V_c0 - A_e x_c, with Table 1's
+  V_c0 = 0.0716 m^3, enters only the plant's compensator dynamics
+  (:mod:`eha_analysis.core.model`), where the paper uses it; its effect there,
+  V_c K_x/(beta_e A_e) = 2.2e-5 m^2 against A_e = 1.43e-2 m^2, is small.
+
+Table 1's V_c0 cannot be the oil in a compensator of that area and travel:
+71.6 L behind 143 cm^2 would need 5.0 m of diaphragm travel (0.0716 / A_e).
+Read as oil it would dominate the budget (99 % of the volume drawn at depth is
+the shrinkage of that 71.6 L, while the circuit itself loses 5-42 mL between
+250 m and 11,000 m); so it is not read as oil here.
 
 Budget (volumes the compensator must supply, m^3, positive = oil drawn from it)
 -------------------------------------------------------------------------------
-The whole oil charge is filled at the surface at atmospheric pressure and the
+The whole charge is filled at the surface at atmospheric pressure and the
 fill temperature ``T_fill``; at depth it is at the sea pressure P (the
-compensator's overpressure, < 0.03 MPa, is neglected against P) and at the
+compensator's overpressure, < 0.1 MPa, is neglected against P) and at the
 in-situ water temperature T (the actuator has soaked; while it works the oil
 is warmer and the budget smaller, so this is the worst case). The charge is
 the circuit, V_circ = V_01 + V_02 + (A_1 - A_2) x_fill (chambers with their
-lines at the piston position of the fill), plus the compensator's own oil
-V_c0 (Table 1's "compensator oil volume"; it shrinks too). Of that volume a
-fraction X_0 is free air (:class:`~eha_analysis.core.oil.OilParams`).
+lines at the piston position of the fill), plus the compensator's fill. Of
+that volume a fraction X_0 is free air (:class:`~eha_analysis.core.oil.OilParams`).
 
 *Dive* (the charge at depth, :mod:`eha_analysis.core.oil`, :mod:`eha_analysis.core.environment`):
 
@@ -37,55 +53,54 @@ fraction X_0 is free air (:class:`~eha_analysis.core.oil.OilParams`).
   ``2 C_e dp_ch t_mission``: both chambers leak with the plant's coefficient
   C_e at a mean overpressure dp_ch over the sea.
 
-The rigid housings are taken as incompressible (steel shrinks by 0.07 % at
-114 MPa, which would *reduce* the need); dissolution of the air is ignored.
+The rigid housings are taken as incompressible under the sea pressure (it acts
+on both sides of their walls; steel shrinks by 0.07 % at 114 MPa, which would
+*reduce* the need); dissolution of the air is ignored.
 
-Compensator (what it can give)
-------------------------------
-The diaphragm travels ``travel`` from full to empty; filled at the surface it
-stands at ``s_fill = min(fill_fraction * travel, V_c0/A_e)`` from the empty
-end (it cannot give more oil than it holds). Each volume dV drawn moves it by
-dV/A_e towards empty: at depth ``s = s_fill - dV/A_e`` is the travel left.
-Its spring pushes it into the oil; compressed by ``preload + s`` it holds the
-oil above the sea by
+Compensator state and the sign of x_c
+-------------------------------------
+The budget speaks in the plant's ``x_c`` (:mod:`eha_analysis.core.model`): the
+diaphragm's displacement from the surface fill state, positive when it
+*expels* oil, so a volume dV drawn gives ``x_c = dV / A_e``. The travel left is
+``s = fill_fraction travel - x_c``. The spring relaxes as the compensator
+empties: with ``dp_fill`` the overpressure at the fill state (the spring
+preload), the static relation is
 
-.. math:: P_c - P_{sea} = K_x (x_{pre} + s) / A_e .
+.. math:: P_c - P_{sea} = dp_{fill} - K_x x_c / A_e ,
 
-This is the static relation ``P_c - P_sea = K_x x_c / A_e`` with ``x_c``
-read as the spring's compression, the physical reading: drawing oil relaxes
-the spring and the overpressure falls. (The plant's ``x_c`` in
-:mod:`eha_analysis.core.model` is measured the other way, positive when
-expelling oil, and with the paper's static relation ``P_c = P_s0 + K_x
-x_c/A_e`` the overpressure *rises* as the compensator empties, a negative
-stiffness; the two readings must be reconciled when the compensator's budget
-enters the plant.)
+which is :func:`eha_analysis.core.model.compensator_pressure` with
+``spring_sign = -1`` and ``dp_c0 = dp_fill``, evaluated by that same function
+(:func:`overpressure`), so the budget and the plant of the depth study read
+x_c and the overpressure the same way (``tests/test_compensator.py``). The
+spring must push on the diaphragm over its whole travel: ``dp_fill >= K_x
+fill_fraction travel / A_e`` (no tension at the empty end).
 
 Verdict per depth: ``holds``; ``runs out of travel`` (s < 0: the diaphragm
 bottoms out before the budget is met); ``loses overpressure`` (the
-overpressure falls below ``dp_min``, default 0.01 MPa: our choice, not from
-a standard, ten times the hydrostatic head across a 0.1 m tall compensator,
-rho g 0.1 m = 1 kPa, so that the oil stays above the sea at the top of the
-diaphragm whatever its attitude; a parameter); ``overfills`` (s > travel:
-the oil expands more than the compensator can take back, which happens only
+overpressure falls below ``dp_min``, :class:`CompensatorParams`); ``overfills``
+(the oil expands more than the compensator can take back, which happens only
 if the water is warmer than the fill).
 
 Sizing (:func:`size_compensator`) inverts the same relations at one depth:
-the smallest K_x that keeps ``dp_min`` with the travel left; the smallest
-travel (usable volume A_e travel) for the given V_c0; and the smallest oil
-volume V_c0 of a fully usable compensator (V_c0 = A_e travel, filled full),
-which must cover its own shrinkage: ``V_c0 >= (a + A_e s_req)/(1 - b)`` with
-the budget ``dV = a + b V_c0`` (a: circuit, rod, leakage; b: the fraction of
-its own oil a compensator loses by contraction, compression and air).
+the smallest travel (usable volume A_e travel, filled to ``fill_fraction``)
+whose own shrinkage it also covers, ``travel >= a / (A_e f (1 - b))`` with the
+budget ``dV = a + b V_fill`` (a: circuit, rod, leakage; b: the fraction of its
+own oil a compensator loses by contraction, compression and air); the smallest
+preload ``dp_fill`` that keeps ``dp_min`` after the budget; the stiffest spring
+K_x that keeps it at the given preload. :func:`fill_sensitivity` gives the
+margins against the fill.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from eha_analysis.core import environment as envmod
+from eha_analysis.core import model
 from eha_analysis.core import oil as oilmod
 from eha_analysis.core.environment import EnvironmentParams
 from eha_analysis.core.oil import OilParams
@@ -110,22 +125,35 @@ VERDICTS = ("holds", "loses overpressure", "runs out of travel", "overfills")
 @_document
 @dataclass(frozen=True)
 class CompensatorParams:
-    """What the paper does not give about the compensator and the mission.
+    """What the paper does not give about the compensator, its seals and the mission.
 
-    The compensator's area, spring and oil volume are the plant's (A_e, K_x,
-    V_c0 of :class:`~eha_analysis.core.params.PlantParams`, Table 1).
+    The compensator's area and spring are the plant's (A_e, K_x of
+    :class:`~eha_analysis.core.params.PlantParams`, Table 1); the oil it holds is
+    ``fill_fraction`` A_e ``travel`` (module docstring: not Table 1's V_c0).
     """
 
     travel: float = p(0.1, "m", CH + ": 0.74 times the diaphragm's effective diameter "
                       "sqrt(4 A_e/pi) = 135 mm", "Diaphragm travel from full to empty "
                       "(usable volume A_e * travel).")
     fill_fraction: float = p(1.0, "-", CH + ": filled full at the surface",
-                             "Part of the travel filled at the surface.",
+                             "Part of the usable volume filled with oil at the surface "
+                             "(the fill: fill_fraction A_e travel, at most A_e travel).",
                              between(0.0, 1.0, open_lo=True))
-    preload: float = p(0.0, "m", CH + ": none, as the paper's P_c = P_s0 at x_c = 0",
-                       "Spring compression with the diaphragm at the empty end.", nonnegative())
-    dp_min: float = p(1.0e4, "Pa", CH + ": 0.01 MPa (module docstring)",
+    dp_fill: float = p(4.0e4, "Pa", CH + ": 0.4 bar, within the 0.1-0.5 bar that spring "
+                       "compensators of subsea oil-filled housings are commonly set to; with "
+                       "Table 1's spring (21.7 kPa over 0.1 m) it keeps 18 kPa at the empty "
+                       "end", "Spring preload: the overpressure P_c - P_sea at the surface "
+                       "fill state (x_c = 0).", nonnegative())
+    dp_min: float = p(1.0e4, "Pa", CH + ": 0.1 bar, the smallest positive pressure difference "
+                      "at which the rod and diaphragm seals are taken to stay loaded from the "
+                      "oil side (a seal's rating, not one product's); ten times the hydrostatic "
+                      "head across a 0.1 m tall compensator (rho g 0.1 m = 1 kPa)",
                       "Smallest overpressure P_c - P_sea that counts as keeping sea water out.")
+    seal_margin: float = p(0.0, "Pa", CH + ": 0 = no reverse pressure difference accepted "
+                           "(a lip seal seals from the oil side only)",
+                           "Reverse pressure difference (sea over chamber) the rod seal holds: "
+                           "a chamber below P_sea - seal_margin is an ingress risk.",
+                           nonnegative())
     T_fill: float = p(293.15, "K", CH + ": filled at 20 C in the workshop",
                       "Oil temperature when filled at the surface.", between(233.15, 423.15))
     fill_position: float = p(0.0, "m", CH + ": filled fully retracted",
@@ -141,12 +169,31 @@ class CompensatorParams:
     def __post_init__(self):
         _check_fields(self, "compensator")
 
+    @property
+    def s_fill(self) -> float:
+        """Travel filled at the surface [m]: fill_fraction * travel."""
+        return self.fill_fraction * self.travel
+
 
 def compensator_params_from_dict(overrides: dict | None = None) -> CompensatorParams:
     """:class:`CompensatorParams` with a ``{key: value}`` table applied (unknown keys rejected)."""
     if not overrides:
         return CompensatorParams()
     return merge_overrides(CompensatorParams(), overrides, "compensator")
+
+
+def check_params(plant: PlantParams, params: CompensatorParams) -> None:
+    """The checks that need the plant too: the fill position inside the stroke, a spring
+    that pushes over the whole travel (one-line :class:`ParameterError` naming the field)."""
+    if params.fill_position > plant.stroke:
+        raise ParameterError(f"compensator.fill_position = {params.fill_position!r}: must be "
+                             f"inside the stroke [0, {plant.stroke:g}] m (plant.stroke)")
+    need = plant.K_x * params.s_fill / plant.A_e
+    if params.dp_fill < need * (1.0 - 1e-12):
+        raise ParameterError(
+            f"compensator.dp_fill = {params.dp_fill!r}: must be >= {need:.6g} Pa, the spring's "
+            f"K_x fill_fraction travel / A_e (plant.K_x = {plant.K_x:g} N/m over "
+            f"{params.s_fill:g} m of filled travel), or the spring would pull at the empty end")
 
 
 @dataclass(frozen=True)
@@ -163,6 +210,8 @@ class BudgetRow:
         The dive's terms (module docstring); ``dV_dive_m3`` their sum.
     dV_rod_m3, dV_leakage_m3 : float
         The mission's extra terms; ``dV_mission_m3`` the dive's plus these.
+    xc_dive_m, xc_mission_m : float
+        The diaphragm's displacement x_c = dV / A_e (the plant's sign: expelling oil).
     travel_left_dive_m, overpressure_dive_Pa, verdict_dive : float, float, str
         After the dive, at rest at the fill position.
     travel_left_m, overpressure_Pa, verdict : float, float, str
@@ -181,6 +230,8 @@ class BudgetRow:
     dV_rod_m3: float
     dV_leakage_m3: float
     dV_mission_m3: float
+    xc_dive_m: float
+    xc_mission_m: float
     travel_left_dive_m: float
     overpressure_dive_Pa: float
     verdict_dive: str
@@ -202,15 +253,16 @@ class CompensatorSizing:
     depth_m : float
         Depth [m].
     dV_mission_m3 : float
-        Volume drawn over the mission [m^3] with the given V_c0.
-    K_x_min_N_m : float
-        Smallest spring rate keeping ``dp_min`` with the travel left [N/m];
-        nan if the travel runs out (no spring helps).
+        Volume drawn over the mission [m^3] with the given compensator.
     travel_min_m, usable_volume_min_m3 : float
-        Smallest travel (and A_e * travel) for the given V_c0, K_x, fill [m, m^3].
-    V_c0_min_m3 : float
-        Smallest oil volume of a fully usable compensator (V_c0 = A_e travel,
-        filled full) with the given A_e and K_x [m^3]; nan if none exists.
+        Smallest travel (and A_e * travel) that covers the mission, its own shrinkage
+        included, at the given fill fraction [m, m^3]; nan if none does.
+    dp_fill_min_Pa : float
+        Smallest preload (overpressure at the fill state) that keeps ``dp_min`` after the
+        mission with the given travel [Pa]; at least the spring's no-tension value.
+    K_x_max_N_m : float
+        Stiffest spring that keeps ``dp_min`` after the mission at the given preload
+        [N/m] (inf if the budget draws nothing; nan if the travel runs out).
     own_loss_fraction : float
         b: the fraction of its own oil a compensator loses to that depth [-].
     note : str
@@ -218,10 +270,10 @@ class CompensatorSizing:
 
     depth_m: float
     dV_mission_m3: float
-    K_x_min_N_m: float
     travel_min_m: float
     usable_volume_min_m3: float
-    V_c0_min_m3: float
+    dp_fill_min_Pa: float
+    K_x_max_N_m: float
     own_loss_fraction: float
     note: str
 
@@ -236,18 +288,20 @@ class CompensatorBudget:
     params : CompensatorParams
     plant : PlantParams
     oil : OilParams
-    V_charge_m3 : float
-        The whole charge at the fill (circuit plus compensator) [m^3].
+    V_circuit_m3, V_fill_m3, V_charge_m3 : float
+        The circuit's oil, the compensator's fill and their sum at the surface [m^3].
     s_fill_m : float
-        Travel available at the surface after the fill [m].
+        Travel filled at the surface [m].
     overpressure_surface_Pa : float
-        Overpressure at the surface after the fill [Pa].
+        Overpressure at the surface after the fill [Pa] (the preload ``dp_fill``).
     """
 
     rows: tuple
     params: CompensatorParams
     plant: PlantParams
     oil: OilParams
+    V_circuit_m3: float
+    V_fill_m3: float
     V_charge_m3: float
     s_fill_m: float
     overpressure_surface_Pa: float
@@ -262,17 +316,16 @@ class CompensatorBudget:
 
 
 # --------------------------------------------------------------------------- pieces
-def charge_volumes(plant: PlantParams, params: CompensatorParams, V_c0=None) -> dict:
-    """The oil charge at the fill [m^3]: circuit, compensator, total.
+def charge_volumes(plant: PlantParams, params: CompensatorParams, travel=None) -> dict:
+    """The oil charge at the fill [m^3]: ``circuit``, ``compensator`` (its fill), ``total``.
 
-    ``V_c0`` overrides the plant's compensator oil volume (used by the sizing).
+    ``travel`` overrides ``params.travel`` (used by the sizing).
     """
-    if params.fill_position > plant.stroke:
-        raise ParameterError(f"compensator.fill_position = {params.fill_position!r}: must be "
-                             f"inside the stroke [0, {plant.stroke:g}] m (plant.stroke)")
-    vc = plant.V_c0 if V_c0 is None else float(V_c0)
+    check_params(plant, params)
+    travel = params.travel if travel is None else float(travel)
     circ = plant.V_01 + plant.V_02 + (plant.A_1 - plant.A_2) * params.fill_position
-    return {"circuit": circ, "compensator": vc, "total": circ + vc}
+    fill = params.fill_fraction * plant.A_e * travel
+    return {"circuit": circ, "compensator": fill, "total": circ + fill}
 
 
 def dive_volumes(oil: OilParams, V_total, T_fill, T, P):
@@ -301,15 +354,22 @@ def mission_volumes(plant: PlantParams, params: CompensatorParams) -> tuple[floa
     return rod, leak
 
 
-def fill_travel(plant: PlantParams, params: CompensatorParams, V_c0=None) -> float:
-    """Travel available after the surface fill [m]: min(fill_fraction travel, V_c0/A_e)."""
-    vc = plant.V_c0 if V_c0 is None else float(V_c0)
-    return min(params.fill_fraction * params.travel, vc / plant.A_e)
+def spring_plant(plant: PlantParams, params: CompensatorParams, dp=None) -> PlantParams:
+    """``plant`` with the compensator's spring law of this module: the spring relaxes as it
+    empties (``spring_sign = -1``) from the overpressure ``dp`` [Pa] at x_c = 0 (default the
+    preload ``dp_fill``)."""
+    return dataclasses.replace(plant, spring_sign=-1.0,
+                               dp_c0=params.dp_fill if dp is None else float(dp))
 
 
-def overpressure(plant: PlantParams, params: CompensatorParams, s):
-    """P_c - P_sea [Pa] = K_x (preload + s)/A_e at travel left ``s`` [m]."""
-    return plant.K_x * (params.preload + np.asarray(s, float)) / plant.A_e
+def overpressure(plant: PlantParams, params: CompensatorParams, xc):
+    """P_c - P_sea [Pa] at the diaphragm displacement ``xc`` [m] from the fill state.
+
+    :func:`eha_analysis.core.model.compensator_pressure` with the fields of
+    :func:`spring_plant`: ``dp_fill - K_x x_c / A_e`` (module docstring).
+    """
+    s = {**vars(plant), "spring_sign": -1.0, "dp_c0": params.dp_fill}
+    return model.compensator_pressure(np.asarray(xc, float), s) - s["P_s0"]
 
 
 def verdict(params: CompensatorParams, s, dp) -> str:
@@ -333,7 +393,7 @@ def compensator_budget(plant: PlantParams | None = None, oil: OilParams | None =
     ----------
     plant : PlantParams, optional
         The actuator (paper preset): V_01, V_02, A_1, A_2, stroke, C_e and the
-        compensator's A_e, K_x, V_c0.
+        compensator's A_e and K_x.
     oil : OilParams, optional
         The oil (default ISO VG 32 with 0.1 % free air).
     env : EnvironmentParams, optional
@@ -351,9 +411,10 @@ def compensator_budget(plant: PlantParams | None = None, oil: OilParams | None =
     Examples
     --------
     >>> from eha_analysis.analysis.compensator import compensator_budget
-    >>> b = compensator_budget(depths=[0.0])
-    >>> b.rows[0].verdict
-    'holds'
+    >>> b = compensator_budget(depths=[11000.0])
+    >>> r = b.rows[0]
+    >>> f"{r.dV_mission_m3 * 1e3:.2f} L, x_c {r.xc_mission_m * 1e3:.1f} mm, {r.verdict}"
+    '0.37 L, x_c 25.5 mm, holds'
     """
     plant = PlantParams() if plant is None else plant
     oil = OilParams() if oil is None else oil
@@ -365,28 +426,32 @@ def compensator_budget(plant: PlantParams | None = None, oil: OilParams | None =
     vol = charge_volumes(plant, params)
     th, co, air = dive_volumes(oil, vol["total"], params.T_fill, T, P)
     rod, leak = mission_volumes(plant, params)
-    s_fill = fill_travel(plant, params)
+    s_fill = params.s_fill
     nu = np.atleast_1d(oilmod.kinematic_viscosity(oil, T, P))
     be = np.atleast_1d(oilmod.effective_bulk_modulus(oil, T, P))
+    dive_all = th + co + air
+    dp_dive = np.atleast_1d(overpressure(plant, params, dive_all / plant.A_e))
+    dp_mission = np.atleast_1d(overpressure(plant, params, (dive_all + rod + leak) / plant.A_e))
     rows = []
     for k in range(len(sea.depth_m)):
-        dive = th[k] + co[k] + air[k]
+        dive = float(dive_all[k])
         mission = dive + rod + leak
-        s_d = s_fill - dive / plant.A_e
-        s_m = s_fill - mission / plant.A_e
-        dp_d, dp_m = float(overpressure(plant, params, s_d)), float(overpressure(plant, params, s_m))
+        xc_d, xc_m = dive / plant.A_e, mission / plant.A_e
+        s_d, s_m = s_fill - xc_d, s_fill - xc_m
+        dp_d, dp_m = float(dp_dive[k]), float(dp_mission[k])
         rows.append(BudgetRow(
             depth_m=float(sea.depth_m[k]), pressure_abs_Pa=float(P[k]),
             water_temperature_C=float(sea.temperature_C[k]),
             oil_kinematic_viscosity_m2_s=float(nu[k]), oil_effective_bulk_modulus_Pa=float(be[k]),
             dV_thermal_m3=float(th[k]), dV_compression_m3=float(co[k]), dV_air_m3=float(air[k]),
-            dV_dive_m3=float(dive), dV_rod_m3=rod, dV_leakage_m3=leak,
-            dV_mission_m3=float(mission), travel_left_dive_m=float(s_d),
+            dV_dive_m3=dive, dV_rod_m3=rod, dV_leakage_m3=leak, dV_mission_m3=float(mission),
+            xc_dive_m=xc_d, xc_mission_m=xc_m, travel_left_dive_m=float(s_d),
             overpressure_dive_Pa=dp_d, verdict_dive=verdict(params, s_d, dp_d),
             travel_left_m=float(s_m), overpressure_Pa=dp_m, verdict=verdict(params, s_m, dp_m)))
     return CompensatorBudget(rows=tuple(rows), params=params, plant=plant, oil=oil,
+                             V_circuit_m3=vol["circuit"], V_fill_m3=vol["compensator"],
                              V_charge_m3=vol["total"], s_fill_m=s_fill,
-                             overpressure_surface_Pa=float(overpressure(plant, params, s_fill)))
+                             overpressure_surface_Pa=float(overpressure(plant, params, 0.0)))
 
 
 def deepest_holding_depth(plant: PlantParams | None = None, oil: OilParams | None = None,
@@ -423,19 +488,28 @@ def deepest_holding_depth(plant: PlantParams | None = None, oil: OilParams | Non
     return float(a)
 
 
+def _mission_need(plant, oil, params, T, P, travel=None) -> float:
+    """Volume [m^3] drawn over the mission at (T [K], P [Pa]) with ``travel`` [m]."""
+    vol = charge_volumes(plant, params, travel)
+    th, co, air = dive_volumes(oil, vol["total"], params.T_fill, T, P)
+    rod, leak = mission_volumes(plant, params)
+    return float(th + co + air) + rod + leak
+
+
 def size_compensator(depth, plant: PlantParams | None = None, oil: OilParams | None = None,
                      env: EnvironmentParams | None = None,
                      params: CompensatorParams | None = None) -> CompensatorSizing:
-    """The smallest spring, travel and oil volume that hold a mission to ``depth`` [m].
+    """The smallest travel and preload, and the stiffest spring, that hold a mission to
+    ``depth`` [m].
 
     See the module docstring (Sizing). The mission budget is used.
 
     Examples
     --------
     >>> from eha_analysis.analysis.compensator import size_compensator
-    >>> s = size_compensator(0.0)
-    >>> s.K_x_min_N_m < 3100.0
-    True
+    >>> s = size_compensator(11000.0)
+    >>> f"travel >= {s.travel_min_m * 1e3:.1f} mm, preload >= {s.dp_fill_min_Pa / 1e3:.1f} kPa"
+    'travel >= 21.0 mm, preload >= 21.7 kPa'
     """
     plant = PlantParams() if plant is None else plant
     oil = OilParams() if oil is None else oil
@@ -444,34 +518,57 @@ def size_compensator(depth, plant: PlantParams | None = None, oil: OilParams | N
     sea = envmod.sea_state(env, [depth])
     T = float(sea.temperature_C[0]) + envmod.ZERO_CELSIUS_K
     P = float(sea.pressure_abs_Pa[0])
-    rod, leak = mission_volumes(plant, params)
-
-    def need(V_c0):
-        vol = charge_volumes(plant, params, V_c0)
-        th, co, air = dive_volumes(oil, vol["total"], params.T_fill, T, P)
-        return float(th + co + air) + rod + leak
-
-    dV = need(plant.V_c0)
-    a = need(0.0)
-    b = need(1.0) - a  # the budget is linear in V_c0: own loss per m^3 of compensator oil
-    s_left = fill_travel(plant, params) - dV / plant.A_e
-    s_req = max(0.0, params.dp_min * plant.A_e / plant.K_x - params.preload)
+    dV = _mission_need(plant, oil, params, T, P)
+    a = _mission_need(plant, oil, params, T, P, travel=0.0)
+    V_per_travel = params.fill_fraction * plant.A_e  # fill per m of travel [m^2]
+    b = (_mission_need(plant, oil, params, T, P, travel=1.0) - a) / V_per_travel
     notes = []
-    if s_left >= 0.0 and params.preload + s_left > 0.0:
-        K_min = params.dp_min * plant.A_e / (params.preload + s_left)
-    else:
-        K_min = math.nan
-        notes.append("the travel runs out: no spring rate helps")
-    travel_min = max(0.0, (dV / plant.A_e + s_req) / params.fill_fraction)
-    if plant.V_c0 < params.fill_fraction * travel_min * plant.A_e:
-        notes.append(f"the compensator holds only V_c0 = {plant.V_c0:.4g} m^3, less than that "
-                     f"travel's volume")
     if b < 1.0:
-        V_min = (a + plant.A_e * s_req) / (1.0 - b)
+        travel_min = max(0.0, a / (V_per_travel * (1.0 - b)))
     else:
-        V_min = math.nan
-        notes.append("a compensator loses more than its own volume: none is large enough")
-    return CompensatorSizing(depth_m=float(depth), dV_mission_m3=dV, K_x_min_N_m=K_min,
-                             travel_min_m=travel_min, usable_volume_min_m3=plant.A_e * travel_min,
-                             V_c0_min_m3=V_min, own_loss_fraction=b,
+        travel_min = math.nan
+        notes.append("a compensator loses more than its own oil: no travel is enough")
+    xc = dV / plant.A_e
+    s_left = params.s_fill - xc
+    no_tension = plant.K_x * params.s_fill / plant.A_e
+    dp_fill_min = max(params.dp_min + plant.K_x * xc / plant.A_e, no_tension)
+    if s_left < 0.0:
+        K_max = math.nan
+        notes.append(f"the travel runs out ({params.travel:g} m is less than the "
+                     f"{travel_min:.4g} m needed): no spring helps")
+    elif xc <= 0.0:
+        K_max = math.inf
+    else:
+        # dp_fill - K x_c / A_e >= dp_min and no tension, K s_fill / A_e <= dp_fill
+        K_max = (params.dp_fill - params.dp_min) * plant.A_e / xc
+        if params.s_fill > 0:
+            K_max = min(K_max, params.dp_fill * plant.A_e / params.s_fill)
+        if K_max < 0:
+            notes.append(f"the preload {params.dp_fill:g} Pa is below dp_min "
+                         f"{params.dp_min:g} Pa: no spring helps")
+    return CompensatorSizing(depth_m=float(depth), dV_mission_m3=dV, travel_min_m=travel_min,
+                             usable_volume_min_m3=plant.A_e * travel_min,
+                             dp_fill_min_Pa=dp_fill_min, K_x_max_N_m=K_max, own_loss_fraction=b,
                              note="; ".join(notes) if notes else "ok")
+
+
+def fill_sensitivity(depth, fractions=(0.25, 0.5, 0.75, 1.0), plant: PlantParams | None = None,
+                     oil: OilParams | None = None, env: EnvironmentParams | None = None,
+                     params: CompensatorParams | None = None) -> list[dict]:
+    """The mission's margins at ``depth`` [m] against the surface fill fraction.
+
+    Each row: ``fill_fraction``, ``fill_m3``, ``xc_mission_m``, ``travel_left_m``,
+    ``overpressure_Pa``, ``verdict``. The preload ``dp_fill`` is held; a fraction whose
+    spring would pull at the empty end is reported as such.
+    """
+    plant = PlantParams() if plant is None else plant
+    params = CompensatorParams() if params is None else params
+    rows = []
+    for f in fractions:
+        par = dataclasses.replace(params, fill_fraction=float(f))
+        r = compensator_budget(plant, oil, env, [depth], par).rows[0]
+        rows.append({"fill_fraction": par.fill_fraction,
+                     "fill_m3": par.fill_fraction * plant.A_e * par.travel,
+                     "xc_mission_m": r.xc_mission_m, "travel_left_m": r.travel_left_m,
+                     "overpressure_Pa": r.overpressure_Pa, "verdict": r.verdict})
+    return rows

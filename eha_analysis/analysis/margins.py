@@ -146,7 +146,7 @@ class LoopResult:
 
 
 def loop_analysis(cfg: Config, controller="C1-high", position=0.15, force=None,
-                  direction="extend", gains=None) -> LoopResult:
+                  direction="extend", gains=None, margins=True) -> LoopResult:
     """Loop gain, S, T, margins of the linearized sampled-data loop (plant input broken).
 
     Parameters
@@ -164,6 +164,10 @@ def loop_analysis(cfg: Config, controller="C1-high", position=0.15, force=None,
         take their consistent values (x4-hat = force/m_L, x5-hat = 0).
     direction : str
         Valve branch of the plant linearization.
+    margins : bool
+        False: the closed-loop poles and ``stable`` only (the margins nan, the
+        crossover lists empty), without the frequency-response search that costs
+        nine tenths of the analysis.
 
     Examples
     --------
@@ -221,6 +225,11 @@ def loop_analysis(cfg: Config, controller="C1-high", position=0.15, force=None,
     one = ct.ss([], [], [], [[1.0]], dt)
     S = ct.feedback(one, L)
     T = ct.feedback(L, one)
+    if not margins:
+        cl = np.linalg.eigvals(T.A)
+        nan = math.nan
+        return LoopResult(controller, x1, float(force), dt, L, S, T, nan, nan, nan, nan, nan,
+                          [], [], nan, nan, nan, cl, closed_loop_stable(cl, dt))
     omega = np.logspace(math.log10(MARGIN_OMEGA_MIN), math.log10(0.999 * math.pi / dt), 3000)
     Lw = frequency_response(L, omega)
     with warnings.catch_warnings():
@@ -244,12 +253,18 @@ def loop_analysis(cfg: Config, controller="C1-high", position=0.15, force=None,
     Ms = float(np.max(np.abs(S_w)))
     Mt = float(np.max(np.abs(Lw * S_w)))
     cl = np.linalg.eigvals(T.A)
-    rate = np.log(np.abs(cl) + 1e-300) / dt
-    slow = np.abs(np.log(cl + 0j)) / dt < SLOW_MODE_RAD_S
-    stable = bool(np.all(np.where(slow, rate < SLOW_MODE_RAD_S, np.abs(cl) < 1.0)))
     return LoopResult(controller, x1, float(force), dt, L, S, T,
                       float(min(ups)) if ups else math.inf, float(max(los)) if los else 0.0,
-                      pm, wgc, delay, crossovers, phase_x, float(1.0 / Ms), Ms, Mt, cl, stable)
+                      pm, wgc, delay, crossovers, phase_x, float(1.0 / Ms), Ms, Mt, cl,
+                      closed_loop_stable(cl, dt))
+
+
+def closed_loop_stable(cl, dt) -> bool:
+    """All closed-loop z-plane poles ``cl`` inside the unit circle, except modes slower than
+    :data:`SLOW_MODE_RAD_S`, which may not grow faster than that rate (:class:`LoopResult`)."""
+    rate = np.log(np.abs(cl) + 1e-300) / dt
+    slow = np.abs(np.log(cl + 0j)) / dt < SLOW_MODE_RAD_S
+    return bool(np.all(np.where(slow, rate < SLOW_MODE_RAD_S, np.abs(cl) < 1.0)))
 
 
 @lru_cache(maxsize=64)

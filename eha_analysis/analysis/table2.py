@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from eha_analysis.analysis.energy import MotorParams, run_energy
+from eha_analysis.simulation.energy import MotorParams, run_energy
 from eha_analysis.core.params import Config, PlantParams, allows
 from eha_analysis.core.scenario import reference_array, scenario_vector
 from eha_analysis.infra.parallel import progress_bar
@@ -173,7 +173,7 @@ def run_extra(cfg: Config, controllers, duration=None, run=None, progress=None) 
 
 def energy_columns(run, motor: MotorParams | None = None) -> dict:
     """Energy per cycle, peak powers and motor torques of a run against the motor's ratings
-    (the columns beside Table 2; :func:`eha_analysis.analysis.energy.run_energy`, its default
+    (the columns beside Table 2; :func:`eha_analysis.simulation.energy.run_energy`, its default
     1 kW servo motor and eta_mech = 0.9, with regeneration).
 
     Returns ``energy_J`` (electrical energy of the whole run, the move out and back),

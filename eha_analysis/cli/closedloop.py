@@ -183,10 +183,15 @@ def cmd_simulate(args):
     m = res.metrics()
     if args.out:
         res.save(args.out)
+    motor = res.motor_summary()
+    from eha_analysis.analysis.ingress import chamber_pressures
+
+    press = chamber_pressures(res).to_dict()
     out = _metrics_out(name, m, {"engine": res.engine,
-                                            "wall_time_s": res.wall_time_s,
-                                            "parameter_digest": cfg.digest(),
-                                            "out": args.out})
+                                 "wall_time_s": res.wall_time_s,
+                                 "parameter_digest": cfg.digest(),
+                                 "out": args.out, "run_class": res.run_class().to_dict(),
+                                 "motor": motor, "pressures": press})
     if args.json:
         print_json(out)
     else:
@@ -194,6 +199,19 @@ def cmd_simulate(args):
               f"{m['e_1_m_s']:.3e} m*s ({m['e_1_mm_s']:.4g} mm*s), ||e||_s = {m['e_s_m']:.3e} m, "
               f"e_F = {m['e_F_m']:.3e} m  [{res.wall_time_s:.3g} s wall, {res.engine}]"
               + (f"; saved {args.out}" if args.out else ""))
+        if motor["class"] == "stable":
+            print(f"  {motor['class']}: energy {motor['energy_J']:.4g} J per cycle, peak power "
+                  f"{motor['peak_mechanical_W']:.3g} W mechanical, "
+                  f"{motor['peak_electrical_W']:.3g} W electrical, torque "
+                  f"{motor['torque_rms_Nm']:.3g} N m RMS, {motor['torque_peak_Nm']:.3g} N m "
+                  f"peak ({motor['motor_verdict']} of the default 1 kW servo motor)")
+        else:
+            print(f"  {motor['class']}: {'; '.join(motor['class_reasons'])} (no motor figures: "
+                  f"{motor['note']})")
+        worst = press["worst_below_sea_Pa"]
+        print(f"  chambers: lowest {press['lowest_Pa'] / 1e6:.4g} MPa absolute, "
+              + (f"{worst / 1e3:.3g} kPa below" if worst > 0 else f"{-worst / 1e3:.3g} kPa above")
+              + f" the sea ({press['ingress']}); {press['air']}")
     return 0
 
 

@@ -1,7 +1,8 @@
-"""The ``depth`` command: the actuator from the surface to full ocean depth (issue 16)."""
+"""The ``depth`` command: the actuator from the surface to full ocean depth."""
 
 from __future__ import annotations
 
+import argparse
 import math
 from pathlib import Path
 
@@ -18,18 +19,34 @@ def add_commands(sub):
     p = sub.add_parser(
         "depth", help="deep-sea study: oil, compensator, controllers and motor against depth",
         description="Run the paper scenario at each depth with the deep-sea property models "
-                    "on: TEOS-10 sea pressure (gsw) and the water temperature of a profile; "
-                    "the oil's bulk modulus per chamber from its absolute pressure (free air "
-                    "squeezed out) and its viscosity at the water temperature scaling B_m's "
-                    "viscous part and the laminar leakages; the controllers keep their surface "
-                    "model copy. Per controller and depth: ||e||_max, ||e||_1, energy per "
-                    "cycle, peak mechanical and electrical power, RMS and peak motor torque "
-                    "against the motor's ratings; per depth: the oil's beta_e and viscosity "
-                    "ratio, the full plant's hydraulic natural frequency at x1 = 0.15 m, the "
-                    "compensator's travel and overpressure margins (dive and mission) and "
-                    "where the paper's compensator runs out. Fast engine, runs in parallel. "
+                    "on. Table 1 is taken to hold at the paper's design point: P_s0 = 4.5 MPa "
+                    "absolute is the TEOS-10 sea pressure at about 436 m, where the oil model "
+                    "is anchored to Table 1's beta_e = 0.70 GPa (the circuit's wall compliance "
+                    "in series with the oil and its 0.1 %% free air) and Table 1's friction and "
+                    "leakages hold; that depth is added to the study. At each depth: TEOS-10 "
+                    "sea pressure, the water temperature of a profile, beta_e per chamber at "
+                    "its absolute pressure, the viscous terms scaled with the oil's viscosity, "
+                    "the compensator's spring relaxing from the overpressure its oil budget "
+                    "leaves after the dive, the motor's speed and torque limits in the loop. "
+                    "Two controller policies: 'fixed' (the controllers keep Table 1's model: a "
+                    "robustness question, with the beta-ratio range in which each loop works, "
+                    "linear and simulated, mapped to depths) and 'scheduled' (the model's "
+                    "beta_e and B_m from the oil at the depth, with the paper's 0.95 "
+                    "mismatch). Every run is classified stable / limit cycle / diverged; motor "
+                    "demand (energy, power, torques against the ratings) is given for stable "
+                    "runs only, a limit cycle is reported with its evidence and the single "
+                    "change that makes it stable. Per run: the lowest chamber pressures "
+                    "against the sea (ingress) and the oil's air-release pressure. Per depth: "
+                    "the compensator's travel and overpressure margins from its own oil fill "
+                    "(A_e x travel, not Table 1's V_c0). Fast engine, runs in parallel. "
                     "--params may hold [environment] (latitude, SA, profile), [oil], "
-                    "[compensator], [motor] and [pump] tables besides the plant's.")
+                    "[compensator], [motor] and [pump] tables besides the plant's.",
+        epilog="examples:\n"
+               "  eha-analysis depth --policy scheduled --json\n"
+               "  eha-analysis depth --depths 0,440,1000,3000,6000,11000 "
+               "--controllers C1-high,C2 --policy fixed\n"
+               "  eha-analysis depth --params deep.toml --out results/depth",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--depths", default="0,1000,3000,6000,11000", metavar="LIST",
                    help="comma-separated depths [m], each in [0, 11000] m "
                         "(default 0,1000,3000,6000,11000)")
@@ -50,13 +67,20 @@ def add_commands(sub):
     p.add_argument("--duration", type=float, default=None, metavar="T",
                    help="simulate only the first T seconds of each run [s] (default: the "
                         "whole 30 s scenario)")
+    p.add_argument("--policy", default="fixed,scheduled", metavar="LIST",
+                   help="controller policies, comma-separated: fixed (Table 1's model at every "
+                        "depth), scheduled (the model from the oil at the depth); default both")
+    p.add_argument("--no-boundary", action="store_true",
+                   help="skip the beta-ratio boundary of the fixed policy (some 20 runs and "
+                        "linearizations per controller)")
     p.add_argument("--no-speed-limit", action="store_true",
-                   help="do not clip the pump speed to the motor's w_max in the loop")
+                   help="do not apply the motor's speed and torque limits in the loop")
     add_params_option(p)
     add_yes_large_option(p)
     add_executor_options(p)
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="write depth.json and the figure depth_study.svg/.png here")
+                   help="write depth.json and the figures depth_study and depth_beta_boundary "
+                        "(.svg and .png) here")
     p.add_argument("--json", action="store_true", help="print the study as JSON")
     p.set_defaults(func=cmd_depth)
 
@@ -117,13 +141,14 @@ def read_profile(path):
 def _inputs(args):
     from eha_analysis.analysis import compensator as compmod
     from eha_analysis.analysis import depth as dmod
-    from eha_analysis.analysis.energy import PumpParams, motor_from_dict
+    from eha_analysis.simulation.energy import PumpParams, motor_from_dict
     from eha_analysis.core.environment import environment_from_dict
     from eha_analysis.core.oil import oil_from_dict
     from eha_analysis.core.params import load_config, merge_overrides
 
     depths = dmod.check_depths(parse_list(args.depths, "--depths", float))
     controllers = dmod.check_controllers(parse_list(args.controllers, "--controllers"))
+    policies = dmod.check_policies(parse_list(args.policy, "--policy"))
     cfg, extra = load_config(args.params, extra_tables=EXTRA_TABLES)
     env_table = dict(extra.get("environment") or {})
     if args.latitude is not None:
@@ -142,40 +167,94 @@ def _inputs(args):
     motor = motor_from_dict(extra.get("motor"))
     pump = merge_overrides(PumpParams(), extra.get("pump") or {}, "pump")
     duration = cfg.run_duration(args.duration, "--duration")
-    # before any run: one fast-engine run per controller and depth
-    check_work(args, cfg, "depth", duration, runs=len(depths) * len(controllers))
+    compmod.check_params(cfg.plant, params)
+    # before any run: one fast-engine run per policy, controller and depth (the design depth
+    # included), the boundary's some 40 runs per controller
+    boundary = "fixed" in policies and not args.no_boundary and not args.no_speed_limit
+    runs = len(policies) * len(controllers) * (len(depths) + 1) \
+        + (40 * len(controllers) if boundary else 0)
+    check_work(args, cfg, "depth", duration, runs=runs)
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers {args.workers}: must be a whole number >= 1")
     return dict(cfg=cfg, depths=depths, controllers=controllers, env=env, oil=oil,
-                params=params, motor=motor, pump=pump, duration=duration)
+                params=params, motor=motor, pump=pump, duration=duration, policies=policies,
+                boundary=boundary)
+
+
+def _f(v, fmt="{:.3g}", none="-"):
+    return none if v is None else fmt.format(v)
 
 
 def _text(study, summ):
+    d = study.design
     print(f"depth study: {', '.join(study.controllers)} at "
-          f"{', '.join(f'{d:g}' for d in study.depths_m)} m ({study.duration_s:g} s runs, "
-          f"{study.wall_s:.1f} s)")
-    print(f"  {'depth m':>8} {'P MPa':>8} {'T C':>6} {'beta GPa':>9} {'mu/mu20':>8} "
-          f"{'wn rad/s':>9} {'travel mm':>10} {'dp kPa':>8}  compensator")
+          f"{', '.join(f'{z:g}' for z in study.depths_m)} m, policies "
+          f"{', '.join(study.policies)} ({study.duration_s:g} s runs, {study.wall_s:.1f} s)")
+    a = d.anchor
+    print(f"design point: Table 1's P_s0 = {d.pressure_abs_Pa / 1e6:g} MPa (absolute) is the sea "
+          f"at {d.depth_m:.1f} m, {d.temperature_K - 273.15:.2f} C; {a.note}")
+    print("conclusions:")
+    for pol, per in summ["policies"].items():
+        for c, v in per.items():
+            bad = {z: k for z, k in v["classes"].items() if k != "stable"}
+            line = f"  {pol:9s} {c}: "
+            line += "stable at every depth" if not bad else (
+                "stable at " + (", ".join(z for z, k in v["classes"].items() if k == "stable")
+                                or "no depth") + " m; "
+                + "; ".join(f"{k} at {z} m" for z, k in bad.items()))
+            print(line)
+            if "boundary" in v:
+                b = v["boundary"]
+                bd = v["boundary_depths_m"]
+
+                def rng(lo, hi):
+                    lo_s = f"{max(lo):.3g}" if lo else "below the grid"
+                    hi_s = f"{min(hi):.3g}" if hi else "beyond the grid"
+                    return f"{lo_s} to {hi_s}"
+                print(f"      works for beta_plant/beta_ctrl from {rng(b['sim_lower'], b['sim_upper'])}"
+                      f" (simulated; linearized loop {rng(b['linear_lower'], b['linear_upper'])});"
+                      f" the fixed model sees {bd['ratio_range'][0]:.3g}-{bd['ratio_range'][1]:.3g}"
+                      f" over {bd['depths_m_range'][0]:g}-{bd['depths_m_range'][1]:g} m"
+                      + ("".join(f"; crosses the simulated {k.split('_')[1]} limit at "
+                                 + ", ".join(f"{z:.0f} m" for z in bd[k])
+                                 for k in ("sim_lower", "sim_upper") if bd.get(k))))
+            r = study.run(c, max(study.depths_m), pol)
+            if r["status"] == "stable":
+                print(f"      at {max(study.depths_m):g} m: {r['run_class']['reversals']} speed "
+                      f"reversals, RMS torque {r['torque_rms_Nm']:.3g} N m "
+                      f"(continuous rating {study.motor.T_cont:g} N m), energy "
+                      f"{r['energy_J']:.4g} J per cycle, {r['motor_verdict']}")
+    zmax = max(study.depths_m)
+    rmax = study.depth_row(zmax)
+    failing = [f"{r['depth_m']:g} m ({r['verdict']})" for r in study.depth_rows
+               if r["verdict"] != "holds"]
+    comp = "holds at every depth" if not failing else "fails at " + ", ".join(failing)
+    print(f"  compensator ({1e3 * study.compensator['V_fill_m3']:.3g} L of oil in "
+          f"{1e3 * study.params.travel:g} mm of travel, preload {study.params.dp_fill / 1e3:g} "
+          f"kPa): {comp}; at {zmax:g} m the mission moves x_c "
+          f"{1e3 * rmax['xc_mission_m']:.3g} mm, {1e3 * rmax['travel_left_m']:.3g} mm left, "
+          f"{rmax['overpressure_Pa'] / 1e3:.3g} kPa over the sea (>= "
+          f"{study.params.dp_min / 1e3:g} kPa)")
+    print(f"  {'depth m':>8} {'P MPa':>8} {'T C':>6} {'beta GPa':>9} {'ratio':>6} {'mu/mu*':>7} "
+          f"{'wn rad/s':>9} {'x_c mm':>7} {'left mm':>8} {'dp kPa':>7}  compensator")
     for r in study.depth_rows:
         wn = "-" if r["wn_rad_s"] is None else f"{r['wn_rad_s']:.1f}"
-        print(f"  {r['depth_m']:8g} {r['pressure_abs_Pa'] / 1e6:8.3f} "
-              f"{r['water_temperature_C']:6.2f} {r['beta_sea_Pa'] / 1e9:9.3f} "
-              f"{r['mu_ratio']:8.3g} {wn:>9} {1e3 * r['travel_left_m']:10.2f} "
-              f"{r['overpressure_Pa'] / 1e3:8.2f}  {r['verdict']}")
-    print(f"  {'controller':>10} {'depth m':>8} {'e_max m':>10} {'e_1 mm s':>9} {'E J':>10} "
-          f"{'Pmech W':>9} {'Pel W':>9} {'T_rms Nm':>9} {'T_pk Nm':>9}  motor")
+        print(f"  {r['depth_m']:8.1f} {r['pressure_abs_Pa'] / 1e6:8.3f} "
+              f"{r['water_temperature_C']:6.2f} {r['beta_rest_Pa'] / 1e9:9.3f} "
+              f"{r['beta_ratio_fixed']:6.3f} {r['mu_ratio']:7.3g} {wn:>9} "
+              f"{1e3 * r['xc_mission_m']:7.2f} {1e3 * r['travel_left_m']:8.2f} "
+              f"{r['overpressure_Pa'] / 1e3:7.2f}  {r['verdict']}"
+              + ("  (design point)" if r["design_point"] else ""))
+    print(f"  {'policy':>9} {'controller':>10} {'depth m':>8} {'class':>12} {'e_max m':>9} "
+          f"{'E J':>8} {'T_rms Nm':>9} {'T_pk Nm':>8} {'below sea kPa':>13}  motor / cause")
     for r in study.run_rows:
-        if r["status"] != "ok":
-            print(f"  {r['controller']:>10} {r['depth_m']:8g}  diverged at "
-                  f"t = {r['t_diverged_s']:.4g} s")
-            continue
-        print(f"  {r['controller']:>10} {r['depth_m']:8g} {r['e_max_m']:10.3g} "
-              f"{r['e_1_mm_s']:9.3g} {r['energy_J']:10.4g} {r['peak_mechanical_W']:9.4g} "
-              f"{r['peak_electrical_W']:9.4g} {r['torque_rms_Nm']:9.3g} "
-              f"{r['torque_peak_Nm']:9.3g}  {r['motor_verdict']}")
-    print(f"  the paper's compensator holds the mission down to "
-          f"{summ['deepest_holding_mission_m']:.0f} m, the dive down to "
-          f"{summ['deepest_holding_dive_m']:.0f} m")
+        pr = r.get("pressures") or {}
+        tail = r.get("motor_verdict") if r["status"] == "stable" else r.get("cause", "")
+        print(f"  {r['policy']:>9} {r['controller']:>10} {r['depth_m']:8.1f} {r['status']:>12} "
+              f"{_f(r.get('e_max_m')):>9} {_f(r.get('energy_J'), '{:.4g}'):>8} "
+              f"{_f(r.get('torque_rms_Nm')):>9} {_f(r.get('torque_peak_Nm')):>8} "
+              f"{_f(pr.get('worst_below_sea_Pa') and pr['worst_below_sea_Pa'] / 1e3, '{:.3g}'):>13}"
+              f"  {tail}")
 
 
 def cmd_depth(args):
@@ -183,24 +262,29 @@ def cmd_depth(args):
     from eha_analysis.infra.files import check_output, to_jsonable, write_json
 
     if args.out is not None:  # before any work: it must not end in an error
-        check_output(args.out, "dir", names=("depth.json",))
+        check_output(args.out, "dir", names=("depth.json", "depth_study.svg", "depth_study.png",
+                                             "depth_beta_boundary.svg",
+                                             "depth_beta_boundary.png"))
     inp = _inputs(args)
     executor = executor_from(args)
     try:
         study = dmod.depth_study(inp["cfg"], inp["depths"], inp["controllers"], inp["env"],
                                  inp["oil"], inp["params"], inp["motor"], inp["pump"],
                                  inp["duration"], executor=executor,
-                                 speed_limit=not args.no_speed_limit)
+                                 speed_limit=not args.no_speed_limit,
+                                 policies=inp["policies"], boundary=inp["boundary"])
     finally:
         executor.close()
     summ = dmod.summary(study)
     doc = {"summary": summ, **study.to_dict()}
     if args.out:
-        from eha_analysis.figures.depth import plot_depth
+        from eha_analysis.figures.depth import plot_beta_boundary, plot_depth
         from eha_analysis.infra.plotting import save_figure
 
         out = Path(args.out)
         doc["files"] = save_figure(plot_depth(study), out, "depth_study")
+        if study.boundaries:
+            doc["files"] += save_figure(plot_beta_boundary(study), out, "depth_beta_boundary")
         write_json(out / "depth.json", to_jsonable(doc))
     if args.json:
         print_json(to_jsonable(doc))

@@ -309,7 +309,7 @@ def controller_model_series(x1, p):
 
 
 def plant_endpoint_series(time, states, w, k0, k1, p, sv):
-    # the energy balance's integrands (analysis/energy.py) in one loop: the inputs (4) and
+    # the energy balance's integrands (simulation/energy.py) in one loop: the inputs (4) and
     # the auxiliary outputs (8) at both ends of each sample k0..k1-1 with w_k held; "a" at
     # t_k (plant_inputs), "b" at t_k+1 before any jump there (plant_inputs_before)
     n = k1 - k0

@@ -15,7 +15,8 @@ Simulation plant (states ``x1, x2, P1, P2, xc``; inputs ``w, F, d1, d2``)
                    - \frac{V_2}{\beta_e}\frac{\tilde d_2}{2A_2}          && (2)\\
    Q_p &= D_p w - L_p, \quad Q_c = G_v\,(P_c - P_{low})                  && (3)\text{-}(4)\\
    Q_c &= A_e \dot x_c - \frac{V_c}{\beta_e}\dot P_c,\quad
-   P_c = P_{s0} + \frac{K_x x_c}{A_e},\quad V_c = V_{c0} - A_e x_c     && (5)
+   P_c = P_{s0} + \Delta p_{c0} + \sigma\frac{K_x x_c}{A_e},\quad V_c = V_{c0} - A_e x_c
+                                                                        && (5)
 
 with :math:`V_1 = V_{01} + A_1 x_L`, :math:`V_2 = V_{02} - A_2 x_L`,
 leakages :math:`L_1 = -C_i(P_1-P_2) - Q_r - C_e(P_1-P_{s0})`,
@@ -35,7 +36,11 @@ Conventions we chose where the paper is silent or inconsistent (docs/paper-notes
   this relation makes P_c rise as the compensator empties; with leakage, the
   linearized plant then has a very slow, slightly unstable compensator-level
   mode (1e-7 to 1e-5 rad/s, time constants of hours, see ``linear.py``). We
-  keep the paper's relation, from which its gamma is derived.
+  keep the paper's relation, from which its gamma is derived, in the paper's
+  runs (``spring_sign = +1``, ``dp_c0 = 0``). The depth study uses the physical
+  one, a spring that relaxes as the compensator empties from the overpressure
+  its oil budget leaves (``spring_sign = -1``, ``dp_c0`` > 0;
+  :mod:`eha_analysis.analysis.compensator`, which evaluates this same relation).
 * The pressure-operated valve of Figure 2 ties the compensator to the
   chamber of lower pressure (``s = 1``: rod side, when ``P_1 >= P_2``); with
   ``valve_mode = 'direction'`` it follows the paper's eqs. (3)-(4) literally
@@ -56,8 +61,8 @@ Conventions we chose where the paper is silent or inconsistent (docs/paper-notes
   spring-damper ``F_stop``; cross-port relief valves (not in the paper) cap
   the pressure difference when the pump drives the piston into a stop.
 
-Oil properties at depth (``plant.oil_model = 1``; issue 16)
-------------------------------------------------------------
+Oil properties at depth (``plant.oil_model = 1``)
+-------------------------------------------------
 With ``oil_model = 0`` (the paper preset, and every preset shipped) the plant is the
 paper's: beta_e, B_m, C_i, C_e, C_p and G_v are Table 1's constants. The switch
 enters as ``c + oil_model (f - c)`` and ``1 + oil_model (r - 1)``, so with 0 every
@@ -67,13 +72,14 @@ bitwise unchanged (``tests/test_engine.py``, ``tests/test_closedloop.py``). With
 * **beta_e per chamber** from its absolute pressure, :func:`bulk_modulus`
   (:func:`oil_bulk_modulus`: the model of :mod:`eha_analysis.core.oil`, Hayward's
   secant modulus of the pure oil with free air compressed polytropically, the oil's
-  modulus ``K_oil`` at the water temperature set by :mod:`eha_analysis.analysis.depth`):
+  modulus ``K_oil`` at the water temperature set by :mod:`eha_analysis.analysis.depth`,
+  and the circuit's walls in series, ``1/beta = 1/beta_oil + c_mech``):
   ``V_j / beta_e(P_j) P_j' = ...`` in eq. (2) (the tangent modulus, which is what the
   continuity equation needs), and in eq. (5) the compensator's oil at ``beta_e(P_c)``.
   The pressures are absolute (P_s0 is the absolute sea pressure).
 * **viscosity**: ``mu_ratio`` is the oil's dynamic viscosity at the operating
-  conditions over that at the reference conditions of Table 1's values (20 C,
-  atmospheric pressure; our choice). The laminar coefficients C_i, C_e, C_p and G_v
+  conditions over that at the design point where Table 1's values hold (the paper's
+  depth, :func:`eha_analysis.analysis.depth.design_point`; our choice). The laminar coefficients C_i, C_e, C_p and G_v
   are divided by it (laminar gap and valve flow ~ 1/mu); of B_m the fraction
   ``f_visc`` (0.5, our choice: the paper does not split its friction; half is taken
   as viscous shear in the seal and guide clearances, half as seal friction that does
@@ -81,9 +87,9 @@ bitwise unchanged (``tests/test_engine.py``, ``tests/test_closedloop.py``). With
   evaluated at the water temperature and the sea pressure, not per chamber: the
   chambers' few MPa over the sea change it by exp(alpha_p dP) < 1.1 (Barus).
 * The relief valves (orifice flow) and the end stops are not scaled.
-* Eq. (6) below and the controllers' model copy keep Table 1's constant beta_e and
-  B_m (:attr:`~eha_analysis.core.params.Config.controller_model` sets
-  ``oil_model = 0``): the mismatch at depth is what the depth study measures.
+* Eq. (6) below and the controllers' model copy keep a constant beta_e and B_m
+  (:attr:`~eha_analysis.core.params.Config.controller_model` sets ``oil_model = 0``):
+  Table 1's, or the oil's at the depth when the depth study schedules them.
 
 Control-oriented model, eq. (6)
 -------------------------------
@@ -200,7 +206,8 @@ def oil_bulk_modulus(P, s=SYM):
     r_oil = (1 - X) * (1 - dP / (K0 + m * dP))
     r_air = X * (Pa / P) ** (1 / n)
     phi = r_air / (r_oil + r_air)
-    return 1 / ((1 - phi) / Kt + phi / (n * P))
+    # the circuit's walls in series with the oil (c_mech: compliance per unit volume)
+    return 1 / ((1 - phi) / Kt + phi / (n * P) + s["c_mech"])
 
 
 def bulk_modulus(P, s=SYM):
@@ -233,17 +240,22 @@ def compensator_volume(xc, s=SYM):
 
 
 def compensator_pressure(xc, s=SYM):
-    """Compensator pressure P_c = P_s0 + K_x x_c / A_e [Pa] (paper, static relation)."""
-    return s["P_s0"] + s["K_x"] * xc / s["A_e"]
+    """Compensator pressure P_c = P_s0 + dp_c0 + spring_sign K_x x_c / A_e [Pa] (static relation).
+
+    The paper's ``P_s0 + K_x x_c / A_e`` with ``dp_c0 = 0``, ``spring_sign = +1`` (the
+    paper preset); ``spring_sign = -1`` is a spring that relaxes as the compensator
+    expels oil, ``dp_c0`` its overpressure at x_c = 0 (module docstring, "Compensator").
+    """
+    return s["P_s0"] + s["dp_c0"] + s["spring_sign"] * s["K_x"] * xc / s["A_e"]
 
 
 def compensator_factor(xc, s=SYM):
-    """A_e - V_c K_x/(beta_e A_e) [m^2]: Q_c = factor * x_c' (eq. 5).
+    """A_e - spring_sign V_c K_x/(beta_e A_e) [m^2]: Q_c = factor * x_c' (eq. 5).
 
     beta_e is :func:`bulk_modulus` at the compensator's pressure P_c.
     """
     be = bulk_modulus(compensator_pressure(xc, s), s)
-    return s["A_e"] - compensator_volume(xc, s) * s["K_x"] / (be * s["A_e"])
+    return s["A_e"] - compensator_volume(xc, s) * s["spring_sign"] * s["K_x"] / (be * s["A_e"])
 
 
 def valve_switch(x2, P1, P2, s=SYM):
@@ -366,8 +378,9 @@ def gamma(x1, xc, xc_dot, rod_side, s=SYM):
     """
     V1, V2 = volumes(x1, s)
     Vc = compensator_volume(xc, s)
-    g_ext = (s["beta_e"] * s["A_2"] * s["A_e"] / V2 - Vc * s["A_2"] * s["K_x"] / (V2 * s["A_e"]))
-    g_ret = -(s["beta_e"] * s["A_1"] * s["A_e"] / V1 - Vc * s["A_1"] * s["K_x"] / (V1 * s["A_e"]))
+    Kx = s["spring_sign"] * s["K_x"]  # the paper's +K_x (compensator_pressure)
+    g_ext = (s["beta_e"] * s["A_2"] * s["A_e"] / V2 - Vc * s["A_2"] * Kx / (V2 * s["A_e"]))
+    g_ret = -(s["beta_e"] * s["A_1"] * s["A_e"] / V1 - Vc * s["A_1"] * Kx / (V1 * s["A_e"]))
     return (rod_side * g_ext + (1 - rod_side) * g_ret) * xc_dot
 
 

@@ -72,12 +72,33 @@ the default oil at 20 C (``tests/test_oil.py`` pins them):
 * at P = P_atm (a surface bench value): X_0 = 8.7e-5 (0.009 %), a very well
   de-aerated oil.
 
-Either way the same conclusion for depth: the free air is squeezed out, and
-at 6000 m (61 MPa, 1.6 C) and 11,000 m (114 MPa, 2.5 C) beta_e approaches
-the pure oil's tangent modulus, 2.6 GPa and 3.3 GPa, four to five times
-Table 1's value. With the default 0.1 % of free air, beta_e at 20 C is
+Either way the same conclusion for the oil alone: the free air is squeezed
+out, and at 6000 m (61 MPa, 1.6 C) and 11,000 m (114 MPa, 2.5 C) its beta_e
+approaches the pure oil's tangent modulus, 2.6 GPa and 3.3 GPa, four to five
+times Table 1's value. With the default 0.1 % of free air, beta_e at 20 C is
 96 MPa at atmospheric pressure, 134 MPa at 0.02 MPa over it (a compensator's
-overpressure at the surface) and 1.80 GPa at 4.5 MPa.
+overpressure at the surface) and 1.80 GPa at 4.5 MPa (1.89 GPa at 9.33 C).
+
+Anchored to Table 1
+-------------------
+The depth study takes Table 1 to hold at the paper's design point (P_s0 =
+4.5 MPa absolute, the sea at 436 m, 9.33 C; :func:`eha_analysis.analysis.depth.design_point`)
+and ties the model to beta_e = 0.70 GPa there (:func:`anchor_oil`, the oil's
+``anchor``):
+
+* ``compliance`` (default): the oil keeps its 0.1 % of free air (1.89 GPa
+  there) and the rest of the circuit's compliance is put in its walls (hoses,
+  housings, seals) in series, ``1/beta = 1/beta_oil + c_mech`` with ``c_mech =
+  1/beta_target - 1/beta_oil`` in closed form: walls of 1.11 GPa
+  (:func:`circuit_bulk_modulus`). Walls see the pressure difference across
+  them, which the sea does not change, so c_mech holds at every depth: the
+  circuit then goes from 0.15 GPa at the surface (1.4 bar absolute, 20 C) to
+  0.83 GPa at 11,000 m. This reads Table 1's 0.70 GPa as what textbooks give it,
+  an effective design value of the whole circuit.
+* ``air``: the whole gap is free air, 15.4 % at atmospheric pressure
+  (:func:`calibrate_air_fraction`), squeezed out at depth (3.3 GPa at
+  11,000 m): thirty times what a de-aerated circuit holds.
+* ``none``: the oil as it is (1.89 GPa at the design point, not Table 1's).
 
 Units: SI throughout (kinematic viscosity m^2/s, dynamic Pa s, T in K,
 pressures absolute in Pa); the datasheet's mm^2/s appear only inside the
@@ -99,6 +120,7 @@ from eha_analysis.core.params import (
     _document,
     between,
     merge_overrides,
+    one_of,
     p,
 )
 from eha_analysis.infra.errors import ParameterError
@@ -174,6 +196,16 @@ class OilParams:
     n_air: float = p(1.0, "-", "chosen: isothermal (small bubbles in oil exchange heat fast; "
                      "1.4 = adiabatic)", "Polytropic exponent of the free air.",
                      between(1.0, 1.4))
+    anchor: str = p("compliance", "-", "chosen (module docstring, 'Anchored to Table 1')",
+                    "How the model is tied to Table 1's beta_e at the paper's design point: "
+                    "'compliance' = the circuit's walls in series (c_mech, closed form), "
+                    "'air' = the free-air fraction (calibrate_air_fraction), 'none' = the oil "
+                    "as it is (not anchored).", one_of("compliance", "air", "none"))
+    P_air_release: float = p(101325.0, "Pa", "chosen: the oil is saturated with air at the "
+                             "surface fill (atmospheric pressure); below its saturation "
+                             "pressure dissolved air comes out of solution (Henry's law)",
+                             "Absolute pressure below which the oil releases air.",
+                             between(1.0e2, 1.0e6))
 
     def __post_init__(self):
         _check_fields(self, "oil")
@@ -462,6 +494,133 @@ def calibrate_air_fraction(oil: OilParams | None = None, beta_target=None, P=Non
                           air_fraction=X0 if ok else math.nan, feasible=ok, note=note)
 
 
+ANCHOR_METHODS = ("compliance", "air", "none")
+
+
+@dataclass(frozen=True)
+class OilAnchor:
+    """The oil model tied to a target modulus at one point (:func:`anchor_oil`).
+
+    Attributes
+    ----------
+    method : str
+        ``compliance``, ``air`` or ``none`` (:attr:`OilParams.anchor`).
+    pressure_Pa, temperature_K : float
+        The design point (absolute pressure [Pa], temperature [K]).
+    beta_target_Pa : float
+        The modulus to reproduce there [Pa] (Table 1's beta_e).
+    beta_fluid_Pa : float
+        The oil with its free air there, before the walls [Pa].
+    air_fraction : float
+        X_0 the circuit is given [-] (the oil's, or the calibrated one with ``air``).
+    c_mech_per_Pa : float
+        The walls' compliance per unit volume [1/Pa] (0 unless ``compliance``).
+    beta_Pa : float
+        The anchored circuit's modulus at the design point [Pa] (the target, except with
+        ``none`` or when the anchor is infeasible).
+    feasible : bool
+    note : str
+    """
+
+    method: str
+    pressure_Pa: float
+    temperature_K: float
+    beta_target_Pa: float
+    beta_fluid_Pa: float
+    air_fraction: float
+    c_mech_per_Pa: float
+    beta_Pa: float
+    feasible: bool
+    note: str
+
+    @property
+    def beta_mech_Pa(self) -> float:
+        """The walls' own modulus 1/c_mech [Pa] (inf for rigid walls)."""
+        return 1.0 / self.c_mech_per_Pa if self.c_mech_per_Pa > 0 else math.inf
+
+
+def circuit_bulk_modulus(oil: OilParams, T, P, air_fraction=None, c_mech=0.0):
+    """Effective modulus of the oil with free air in walls of compliance ``c_mech`` [1/Pa].
+
+    ``1/beta = 1/beta_fluid(T, P) + c_mech`` (walls in series with the fluid, Merritt 1967
+    sec. 2.4); ``beta_fluid`` = :func:`effective_bulk_modulus`.
+    """
+    be = np.asarray(effective_bulk_modulus(oil, T, P, air_fraction))
+    return _out(1.0 / (1.0 / be + float(c_mech)))
+
+
+def anchor_oil(oil: OilParams | None = None, beta_target=None, P=None, T=293.15,
+               method=None) -> OilAnchor:
+    """Tie the oil model to ``beta_target`` at (``P``, ``T``) by ``method``.
+
+    Parameters
+    ----------
+    oil : OilParams, optional
+        The oil; its ``anchor`` is the default ``method``.
+    beta_target : float, optional
+        Default Table 1's beta_e = 7e8 Pa.
+    P : float, optional
+        Absolute pressure [Pa]; default Table 1's P_s0 = 4.5 MPa (read as absolute).
+    T : float
+        Oil temperature [K] at the design point.
+    method : str, optional
+        ``compliance`` (default): keep the oil's free air, put the rest of the circuit's
+        compliance in its walls, ``c_mech = 1/beta_target - 1/beta_fluid`` (closed form);
+        ``air``: the free-air fraction of :func:`calibrate_air_fraction`, rigid walls;
+        ``none``: the oil as it is.
+
+    Returns
+    -------
+    OilAnchor
+
+    Examples
+    --------
+    >>> from eha_analysis.core.oil import anchor_oil
+    >>> a = anchor_oil(T=282.43)
+    >>> f"{a.beta_Pa:.4g} Pa, walls {a.beta_mech_Pa:.3g} Pa"
+    '7e+08 Pa, walls 1.11e+09 Pa'
+    """
+    oil = OilParams() if oil is None else oil
+    method = oil.anchor if method is None else method
+    if method not in ANCHOR_METHODS:
+        raise ParameterError(f"oil.anchor = {method!r}: must be one of "
+                             f"{', '.join(map(repr, ANCHOR_METHODS))}")
+    pp = PlantParams()
+    beta = pp.beta_e if beta_target is None else float(beta_target)
+    Pa = float(check_pressure(pp.P_s0 if P is None else P))
+    Tk = float(check_temperature(T))
+    if not (math.isfinite(beta) and beta > 0):
+        raise ParameterError(f"beta_target = {beta_target!r}: must be a number > 0 (Pa)")
+    fluid = float(effective_bulk_modulus(oil, Tk, Pa))
+    common = dict(method=method, pressure_Pa=Pa, temperature_K=Tk, beta_target_Pa=beta,
+                  beta_fluid_Pa=fluid)
+    where = f"at {Pa / 1e6:.4g} MPa and {Tk - ZERO_CELSIUS_K:.3g} C"
+    if method == "none":
+        return OilAnchor(**common, air_fraction=oil.air_fraction, c_mech_per_Pa=0.0,
+                         beta_Pa=fluid, feasible=True,
+                         note=f"not anchored: the oil with {100 * oil.air_fraction:.3g} % free "
+                              f"air gives {fluid:.4g} Pa {where}")
+    if method == "air":
+        cal = calibrate_air_fraction(oil, beta, Pa, Tk)
+        if not cal.feasible:
+            return OilAnchor(**common, air_fraction=oil.air_fraction, c_mech_per_Pa=0.0,
+                             beta_Pa=fluid, feasible=False, note=cal.note)
+        return OilAnchor(**common, air_fraction=cal.air_fraction, c_mech_per_Pa=0.0,
+                         beta_Pa=float(effective_bulk_modulus(oil, Tk, Pa, cal.air_fraction)),
+                         feasible=True, note=cal.note)
+    c = 1.0 / beta - 1.0 / fluid
+    if c < 0.0:
+        return OilAnchor(**common, air_fraction=oil.air_fraction, c_mech_per_Pa=0.0,
+                         beta_Pa=fluid, feasible=False,
+                         note=f"the oil with its air is already softer ({fluid:.4g} Pa) than "
+                              f"the target {beta:.4g} Pa {where}: no wall compliance explains it")
+    return OilAnchor(**common, air_fraction=oil.air_fraction, c_mech_per_Pa=c,
+                     beta_Pa=float(circuit_bulk_modulus(oil, Tk, Pa, None, c)), feasible=True,
+                     note=f"the oil with {100 * oil.air_fraction:.3g} % free air gives "
+                          f"{fluid:.4g} Pa {where}; walls of {1.0 / c:.4g} Pa in series make "
+                          f"{beta:.4g} Pa")
+
+
 #: Lowest absolute pressure [Pa] at which the plant evaluates the oil model (the same
 #: constant as :data:`eha_analysis.core.model.P_OIL_FLOOR`; a test keeps them equal).
 P_OIL_FLOOR = 1.0e3
@@ -473,7 +632,8 @@ def plant_bulk_modulus(pp: PlantParams, P):
     The numeric twin of :func:`eha_analysis.core.model.bulk_modulus` (the energy balance
     needs it on arrays without sympy): Table 1's constant ``pp.beta_e`` with
     ``pp.oil_model = 0``, else the oil model with the plant's ``K_oil``, ``m_K``,
-    ``X_air``, ``n_air``, ``P_atm`` (``tests/test_depth.py`` compares the two).
+    ``X_air``, ``n_air``, ``P_atm`` and the walls' ``c_mech`` (``tests/test_depth.py`` compares
+    the two).
     """
     P = np.asarray(P, float)
     if pp.oil_model < 0.5:
@@ -485,7 +645,7 @@ def plant_bulk_modulus(pp: PlantParams, P):
     r_oil = (1.0 - X) * (1.0 - dP / (K0_ + m * dP))
     r_air = X * (Pa / P) ** (1.0 / n)
     phi = r_air / (r_oil + r_air)
-    return _out(1.0 / ((1.0 - phi) / Kt + phi / (n * P)))
+    return _out(1.0 / ((1.0 - phi) / Kt + phi / (n * P) + pp.c_mech))
 
 
 #: Gauss-Legendre nodes and weights on [0, 1] for :func:`compression_energy_density`.
@@ -543,5 +703,6 @@ __all__ = ["OilParams", "oil_from_dict", "walther_constants", "kinematic_viscosi
            "kinematic_viscosity", "dynamic_viscosity", "density", "K0", "secant_bulk_modulus",
            "tangent_bulk_modulus", "air_volume_fraction", "effective_bulk_modulus",
            "AirCalibration", "calibrate_air_fraction", "OilState", "oil_state",
+           "OilAnchor", "anchor_oil", "circuit_bulk_modulus", "ANCHOR_METHODS",
            "check_temperature", "check_pressure", "P_ATM", "plant_bulk_modulus",
            "compression_energy_density"]

@@ -211,7 +211,7 @@ class PlantParams:
                                 "steel"))
     c_stop: float = p(1.0e5, "N s/m", CH, "End-stop contact damping (compression only).",
                       plausible(0.0, 1e9, "0 to 1e4x the default"))
-    # ---- deep-sea property models (issue 16; core/model.py "Oil properties"). Off in the
+    # ---- deep-sea property models (core/model.py "Oil properties"). Off in the
     # paper preset: beta_e, B_m, C_i, C_e, C_p and G_v are then Table 1's constants.
     oil_model: float = p(0.0, "-", CH + ": 0 = the paper's constant beta_e and viscous terms",
                          "1: beta_e of each chamber and of the compensator from the oil model "
@@ -233,9 +233,9 @@ class PlantParams:
                      "free air (oil_model = 1).", between(1.0, 1.4))
     P_atm: float = p(101325.0, "Pa", "ISO 2533 standard atmosphere", "Atmospheric pressure at "
                      "which X_air is given (oil_model = 1).")
-    mu_ratio: float = p(1.0, "-", CH + ": 1 = the oil at the reference conditions (20 C, "
-                        "atmospheric pressure) at which B_m, C_i, C_e, C_p and G_v hold",
-                        "Oil viscosity at the operating conditions / at the reference conditions "
+    mu_ratio: float = p(1.0, "-", CH + ": 1 = the oil at the design point (the paper's depth, "
+                        "analysis/depth.py) at which B_m, C_i, C_e, C_p and G_v hold",
+                        "Oil viscosity at the operating conditions / at the design point "
                         "(oil_model = 1): the laminar coefficients C_i, C_e, C_p, G_v are divided "
                         "by it, B_m's viscous part multiplied.", between(1e-3, 1e4))
     f_visc: float = p(0.5, "-", CH + ": half of Table 1's B_m is taken as viscous shear in the "
@@ -243,6 +243,24 @@ class PlantParams:
                       "with viscosity (the paper does not split it)",
                       "Viscous fraction of B_m: B_m (1 - f_visc + f_visc mu_ratio) when "
                       "oil_model = 1.", between(0.0, 1.0))
+    c_mech: float = p(0.0, "1/Pa", CH + ": 0 = rigid; the depth study sets it so that the "
+                      "circuit's effective modulus is Table 1's beta_e at the paper's design "
+                      "point (analysis/depth.py, core/oil.py anchor)",
+                      "Mechanical compliance of the circuit (hoses, housings, seals) per unit "
+                      "volume, in series with the oil's: 1/beta = 1/beta_oil + c_mech "
+                      "(oil_model = 1). It sees the pressure difference across the walls, "
+                      "which the sea pressure does not change.", between(0.0, 1.0e-8))
+    # ---- the compensator's spring law (core/model.py "Compensator"). The paper preset keeps
+    # the paper's static relation P_c = P_s0 + K_x x_c / A_e.
+    spring_sign: float = p(1.0, "-", CH + ": +1 = the paper's P_c = P_s0 + K_x x_c/A_e",
+                           "Sign of the spring term of the compensator's static relation "
+                           "P_c = P_s0 + dp_c0 + spring_sign K_x x_c / A_e, x_c expelling oil: "
+                           "+1 the paper's (the overpressure rises as the compensator empties, "
+                           "a negative stiffness); -1 a spring that relaxes as it empties "
+                           "(physical; the depth study's).", one_of(1.0, -1.0))
+    dp_c0: float = p(0.0, "Pa", CH + ": 0 = the paper's P_c = P_s0 at x_c = 0",
+                     "Compensator overpressure over the sea at x_c = 0 (the spring's force on "
+                     "the diaphragm there over A_e).", plausible(0.0, 1e6, "up to 10 bar"))
 
     def __post_init__(self):
         _check_fields(self, "plant")
@@ -499,7 +517,8 @@ class Config:
     @property
     def controller_model(self) -> PlantParams:
         """The controller's and observers' model copy: beta_e and B_m scaled (section 3.1)."""
-        # oil_model = 0: the copy keeps Table 1's surface constants at any depth (issue 16)
+        # oil_model = 0: the copy keeps constant beta_e and B_m at any depth (the depth study
+        # schedules them through the mismatch factors)
         # a derived copy, not a parameter set: the plant's ranges do not apply to it (a
         # plant at the bottom of beta_e's range gets a model copy 5 % below it)
         cm = copy.copy(self.plant)

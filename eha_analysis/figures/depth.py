@@ -1,11 +1,19 @@
-"""Figures of the depth study (:mod:`eha_analysis.analysis.depth`) against depth.
+"""Figures of the depth study (:mod:`eha_analysis.analysis.depth`).
 
-One figure of six panels, depth in km on every x axis: the oil's effective bulk
-modulus at the sea pressure and its viscosity ratio; the full plant's hydraulic
-natural frequency; the tracking error ||e||_max per controller; the energy per
-cycle; the RMS motor torque against the motor's continuous rating; the
-compensator's travel left and overpressure (dive and mission) with the
-smallest overpressure that keeps sea water out.
+:func:`plot_depth`: six panels against depth [m], the paper's design depth marked
+by a dotted vertical line: the circuit's bulk modulus and the fixed model's beta
+ratio with each controller's working range; the oil's viscosity ratio and the
+hydraulic natural frequency; ||e||_max per controller and policy (a filled
+marker: a stable run; a cross: a limit cycle, whose numbers are not demand;
+runs that diverged are listed in the panel); the RMS motor torque of the stable
+runs against the continuous rating; the lowest chamber pressure against the sea
+(above the line: below the sea, an ingress risk); the compensator's travel
+left and overpressure after the mission against the seal's minimum.
+
+:func:`plot_beta_boundary`: the linearized loop's gain margin of each controller
+against the ratio beta_plant / beta_ctrl (a gap: the linear loop is unstable), the
+ratios where the simulated runs stop being stable (dashed), and the range the fixed
+model meets between the surface and the deepest depth (shaded).
 """
 
 from __future__ import annotations
@@ -15,108 +23,170 @@ import numpy as np
 from eha_analysis.analysis.depth import DepthStudy
 from eha_analysis.infra.plotting import figure, legend_above, state_constant
 
-
-def _plot(ax, x, y, **kw):
-    y = np.asarray(y, float)
-    ok = np.isfinite(y)
-    if ok.any():
-        ax.plot(x[ok], y[ok], **kw)
-    return bool(ok.any())
+#: Markers per policy.
+POLICY_MARKERS = {"fixed": "s", "scheduled": "o"}
+POLICY_LINES = {"fixed": "--", "scheduled": "-"}
 
 
-def _positive_log(ax, *ys):
-    vals = np.concatenate([np.asarray(y, float) for y in ys])
-    vals = vals[np.isfinite(vals)]
-    if vals.size and np.all(vals > 0) and vals.max() / vals.min() > 20:
-        ax.set_yscale("log")
+def _plain(fig):
+    """No offset or multiplier text on the figure's linear axes."""
+    for a in fig.axes:
+        for axis, name in ((a.xaxis, "x"), (a.yaxis, "y")):
+            if axis.get_scale() == "linear":
+                a.ticklabel_format(axis=name, style="plain", useOffset=False)
+
+
+def _design(ax, study):
+    ax.axvline(study.design.depth_m, color="0.5", ls=":", lw=1.0)
 
 
 def plot_depth(study: DepthStudy):
-    """The depth study's six panels against depth [km] (module docstring).
-
-    Runs that diverged leave a gap in their curve and are listed in the panel.
+    """The depth study's six panels against depth [m] (module docstring).
 
     Examples
     --------
     >>> from eha_analysis.analysis.depth import depth_study
     >>> from eha_analysis.figures.depth import plot_depth
     >>> from eha_analysis.infra.plotting import check_figure
-    >>> st = depth_study(depths=[0.0, 3000.0], controllers=["C2"], duration=2.0, progress=False)
+    >>> st = depth_study(depths=[0.0, 3000.0], controllers=["C2"], duration=2.0, progress=False,
+    ...                  boundary=False)
     >>> check_figure(plot_depth(st))
     []
     """
-    x = np.array(study.depths_m, float) / 1e3
-    fig, axes = figure(3, 2, height=7.6)
+    z = np.array(study.depths_m, float)
+    fig, axes = figure(3, 2, height=8.2)
     colors = {c: f"C{i % 10}" for i, c in enumerate(study.controllers)}
-    xlab = "depth [km]"
+    xlab = "depth [m]"
 
+    # (a) the circuit's modulus and the fixed model's ratio with the working ranges
     ax = axes[0, 0]
-    _plot(ax, x, study.series("beta_sea_Pa") / 1e9, marker="o", color="C0",
-          label=r"$\beta_e$ at $P_{sea}$")
-    ax.axhline(0.7, color="0.4", ls=":", label=r"Table 1's $\beta_e$")
-    ax.set_ylabel(r"$\beta_e$ [GPa]")
-    ax2 = ax.twinx()
-    _plot(ax2, x, study.series("mu_ratio"), marker="s", ls="--", color="C3",
-          label=r"$\mu/\mu_{ref}$")
-    ax2.set_ylabel(r"$\mu/\mu_{ref}$ [-]")
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    legend_above(ax, h1 + h2, l1 + l2, ncol=3)
+    ax.plot(z, study.series("beta_ratio_fixed"), marker="o", color="k")
+    for c, b in study.boundaries.items():
+        for key in ("sim_lower", "sim_upper"):
+            if b.get(key):
+                r = float(np.sqrt(b[key][0] * b[key][1]))
+                ax.axhline(r, color=colors.get(c, "C7"), ls=":", lw=1.2,
+                           label=f"{c}: where its runs stop being stable")
+    ax.set_yscale("log")
+    ax.set_ylabel(r"$\beta_{plant}/\beta_{ctrl}$, fixed model [-]")
+    _design(ax, study)
 
+    # (b) viscosity ratio and hydraulic natural frequency
     ax = axes[0, 1]
-    if not _plot(ax, x, study.series("wn_rad_s"), marker="o", color="C0",
-                 label=r"full plant, $x_1$ = 0.15 m"):
-        state_constant(ax, "no complex hydraulic mode")
-    ax.set_ylabel(r"$\omega_h$ [rad/s]")
-    legend_above(ax)
+    ax.plot(z, study.series("mu_ratio"), marker="s", color="C3")
+    ax.set_yscale("log")
+    ax.set_ylabel(r"viscosity $\mu/\mu^*$ (squares) [-]", color="C3")
+    ax2 = ax.twinx()
+    wn = study.series("wn_rad_s")
+    if np.isfinite(wn).any():
+        ax2.plot(z, wn, marker="o", color="C9", ls="--")
+    ax2.set_ylabel(r"$\omega_h$ at $x_1$ = 0.15 m (dots) [rad/s]", color="C9")
+    _design(ax, study)
 
-    def per_controller(ax, key, scale, ylabel, log=False, rating=None):
-        ys, failed = [], []
-        for c in study.controllers:
-            y = scale * study.series(key, c)
-            ys.append(y)
-            if not _plot(ax, x, y, marker="o", color=colors[c], label=c):
-                failed.append(c)
-            for d, r in zip(x, (study.run(c, z) for z in study.depths_m)):
-                if r["status"] != "ok":
-                    ax.axvline(d, color=colors[c], ls=":", lw=1.0)
-        if rating is not None:
-            ax.axhline(rating[0], color="0.4", ls="--", label=rating[1])
+    def per_run(ax, key, scale, ylabel, log=False, stable_only=False, show_cycles=True):
+        failed = []
+        for pol in study.policies:
+            for c in study.controllers:
+                rows = [study.run(c, d, pol) for d in study.depths_m]
+                y = np.array([scale * r[key] if r.get(key) is not None else np.nan
+                              for r in rows], float)
+                ok = np.array([r["status"] == "stable" for r in rows])
+                ys = np.where(ok, y, np.nan)
+                ax.plot(z, ys, marker=POLICY_MARKERS[pol], ls=POLICY_LINES[pol],
+                        color=colors[c], label=f"{c}, {pol}")
+                cyc = ~ok & np.isfinite(y)
+                if show_cycles and not stable_only and cyc.any():
+                    ax.plot(z[cyc], y[cyc], ls="none", marker="x", ms=8, color=colors[c])
+                failed += [f"{c} {pol} {d:g} m" for d, r in zip(study.depths_m, rows)
+                           if r["status"] == "diverged"]
         if log:
-            _positive_log(ax, *ys)
+            ax.set_yscale("log")
         ax.set_ylabel(ylabel)
         if failed:
-            state_constant(ax, "diverged at every depth: " + ", ".join(failed))
-        legend_above(ax)
+            ax.text(0.02, 0.02, "diverged: " + ", ".join(failed), transform=ax.transAxes,
+                    fontsize=7, color="0.3")
+        _design(ax, study)
 
-    per_controller(axes[1, 0], "e_max_m", 1e3, r"$\|e\|_{\max}$ [mm]", log=True)
-    e_all = np.concatenate([study.series("energy_J", c) for c in study.controllers])
-    big = bool(np.any(np.abs(e_all[np.isfinite(e_all)]) >= 1e3))
-    per_controller(axes[1, 1], "energy_J", 1e-3 if big else 1.0,
-                   f"energy per cycle [{'kJ' if big else 'J'}]", log=True)
-    per_controller(axes[2, 0], "torque_rms_Nm", 1.0, "RMS motor torque [N m]", log=True,
-                   rating=(study.motor.T_cont, f"continuous rating {study.motor.T_cont:g} N m"))
+    ax = axes[1, 0]
+    per_run(ax, "e_max_m", 1e3, r"$\|e\|_{\max}$ [mm]", log=True)
+    ax.plot([], [], ls="none", marker="x", color="0.3", label="limit cycle (not a result)")
+
+    ax = axes[1, 1]
+    per_run(ax, "torque_rms_Nm", 1.0, "RMS motor torque [N m]", log=True, stable_only=True)
+    ax.axhline(study.motor.T_cont, color="0.4", ls="-.", lw=1.0,
+               label=f"motor's continuous rating {study.motor.T_cont:g} N m")
+
+    ax = axes[2, 0]
+    for pol in study.policies:
+        for c in study.controllers:
+            rows = [study.run(c, d, pol) for d in study.depths_m]
+            y = np.array([r["pressures"]["worst_below_sea_Pa"] / 1e3
+                          if r["status"] == "stable" and r.get("pressures") else np.nan
+                          for r in rows])
+            ax.plot(z, y, marker=POLICY_MARKERS[pol], ls=POLICY_LINES[pol], color=colors[c],
+                    label=f"{c}, {pol}")
+    ax.axhline(study.params.seal_margin / 1e3, color="0.2", ls="-", lw=0.8)
+    ax.set_ylabel(r"lowest chamber, below the sea [kPa]")
+    _design(ax, study)
 
     ax = axes[2, 1]
-    _plot(ax, x, 1e3 * study.series("travel_left_dive_m"), marker="o", color="C0",
-          label="travel, dive")
-    _plot(ax, x, 1e3 * study.series("travel_left_m"), marker="s", color="C1",
-          label="travel, mission")
-    ax.axhline(0.0, color="0.4", lw=0.8)
-    ax.set_ylabel("diaphragm travel left [mm]")
+    ax.plot(z, 1e3 * study.series("travel_left_m"), marker="o", color="C2")
+    ax.set_ylabel("travel left after the mission (dots) [mm]", color="C2")
+    ax.set_ylim(0.0, 1e3 * study.params.travel)
     ax2 = ax.twinx()
-    _plot(ax2, x, 1e-3 * study.series("overpressure_dive_Pa"), marker="^", ls="--",
-          color="C2", label=r"$\Delta p$, dive")
-    _plot(ax2, x, 1e-3 * study.series("overpressure_Pa"), marker="v", ls="--", color="C3",
-          label=r"$\Delta p$, mission")
-    ax2.set_ylabel(r"$P_c - P_{sea}$ [kPa]")
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    legend_above(ax, h1 + h2, l1 + l2, ncol=2)
+    ax2.plot(z, 1e-3 * study.series("overpressure_Pa"), marker="v", ls="--", color="C3")
+    ax2.axhline(study.params.dp_min / 1e3, color="C3", ls="-.", lw=1.0,
+                label=f"seal's minimum overpressure {study.params.dp_min / 1e3:g} kPa")
+    ax2.set_ylim(0.0, 1.1e-3 * max(study.params.dp_fill, study.params.dp_min))
+    ax2.set_ylabel(r"$P_c - P_{sea}$ after the mission (triangles) [kPa]", color="C3")
+    _design(ax, study)
+    axes[0, 0].plot([], [], color="0.5", ls=":", label="the paper's depth")
     for a in axes.ravel():
         a.set_xlabel(xlab)
-    for a in fig.axes:  # no offset or multiplier text on the linear axes
-        for axis, name in ((a.xaxis, "x"), (a.yaxis, "y")):
-            if axis.get_scale() == "linear":
-                a.ticklabel_format(axis=name, style="plain", useOffset=False)
+    legend_above(fig, ncol=3)
+    _plain(fig)
+    return fig
+
+
+def plot_beta_boundary(study: DepthStudy):
+    """Gain margin and the simulated limits against the beta ratio, per controller (module
+    docstring).
+
+    Examples
+    --------
+    >>> from eha_analysis.analysis.depth import depth_study
+    >>> from eha_analysis.figures.depth import plot_beta_boundary
+    >>> from eha_analysis.infra.plotting import check_figure
+    >>> st = depth_study(depths=[0.0], controllers=["C2"], duration=2.0, progress=False,
+    ...                  policies=["fixed"])
+    >>> check_figure(plot_beta_boundary(st))
+    []
+    """
+    fig, ax = figure(1, 1, height=3.4)
+    colors = {c: f"C{i % 10}" for i, c in enumerate(study.controllers)}
+    if not study.boundaries:
+        state_constant(ax, "no boundary computed (the fixed policy was not run)")
+    lo_r, hi_r = np.inf, 0.0
+    for c, b in study.boundaries.items():
+        lo_r = min(lo_r, b["depths"]["ratio_range"][0])
+        hi_r = max(hi_r, b["depths"]["ratio_range"][1])
+        if b["curve"]:
+            r = np.array([p["ratio"] for p in b["curve"]])
+            gm = np.array([p["gain_margin"] if p["gain_margin"] is not None and p["stable"]
+                           else np.nan for p in b["curve"]], float)
+            ax.plot(r, gm, marker="o", color=colors[c], label=f"{c}: linear gain margin")
+        first = True
+        for key in ("sim_lower", "sim_upper"):
+            if b.get(key):
+                ax.axvline(float(np.sqrt(b[key][0] * b[key][1])), color=colors[c], ls="--",
+                           lw=1.0, label=f"{c}: runs stop being stable" if first else None)
+                first = False
+    if hi_r > 0:
+        ax.axvspan(lo_r, hi_r, color="0.85", label="fixed model, surface to deepest")
+    ax.axhline(1.0, color="0.4", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"$\beta_{plant}/\beta_{ctrl}$ [-]")
+    ax.set_ylabel("gain margin at $x_1$ = 0.15 m [-]")
+    legend_above(ax, ncol=3)
     return fig

@@ -21,6 +21,8 @@ DISPLAY = {
     "m": ("mm", 1e3), "m/s": ("mm/s", 1e3), "m/s^2": ("mm/s^2", 1e3), "m/s^3": ("mm/s^3", 1e3),
     "Pa": ("MPa", 1e-6), "m^3": ("cm^3", 1e6), "m^3/s": ("cm^3/s", 1e6), "m s": ("mm s", 1e3),
     "m^2": ("cm^2", 1e4), "m^3/rad": ("cm^3/rad", 1e6), "m^3/(s Pa)": ("cm^3/(s MPa)", 1e12),
+    # depths below the sea surface are read in metres, not as positions in mm
+    "m (depth)": ("m", 1.0),
 }
 
 _SUPERSCRIPT = {"^2": "²", "^3": "³", "^-1": "⁻¹", "^-2": "⁻²", "^-3": "⁻³"}

@@ -13,9 +13,10 @@ import dataclasses
 import inspect
 import re
 
-from eha_analysis.core import model, params
+from eha_analysis.analysis import compensator, depth, ingress
+from eha_analysis.core import model, oil, params
 from eha_analysis.figures import paper as figures
-from eha_analysis.simulation import closedloop, controllers, observers, results
+from eha_analysis.simulation import classify, closedloop, controllers, observers, results
 from eha_analysis.simulation.sensors import SensorParams
 
 
@@ -135,6 +136,25 @@ def items() -> list[tuple[str, str, str]]:
     out.append(("Figures 6-8", paragraph(figures, "Which run each figure shows",
                                              start=True, until="proposed controller)."),
                 "`figures` module docstring"))
+    out.append(("Depth study: the design point", paragraph(depth, "Table 1's P_s0 = 4.5 MPa is read as",
+                                                            start=True),
+                "`depth` module docstring"))
+    out += [("Depth study: Table 1 at the design point", b, "`depth` module docstring")
+            for b in bullets(depth, "Table 1's values are")]
+    out.append(("Oil anchored to Table 1", paragraph(oil, "The depth study takes Table 1",
+                                                        start=True),
+                "`oil` module docstring"))
+    out.append(("Compensator volumes", paragraph(compensator, "cannot be the oil in a"),
+                "`compensator` module docstring"))
+    out.append(("Compensator spring and x_c", paragraph(compensator, "The budget speaks in",
+                                                                start=True),
+                "`compensator` module docstring"))
+    out.append(("Depth study: controller policies", " ".join(
+        bullets(depth, "Two controller policies")), "`depth` module docstring"))
+    out.append(("Run classes", paragraph(classify, "The thresholds are ours"),
+                "`classify` module docstring"))
+    out += [("Chamber pressures", b, "`ingress` module docstring")
+            for b in bullets(ingress, "this module checks both")]
     return out
 
 

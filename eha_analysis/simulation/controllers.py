@@ -226,7 +226,7 @@ def pid_law(y1, y2, ie, ref, kP, ki, kd):
 
 @dataclass(frozen=True)
 class TorqueLimit:
-    """The motor's peak torque enforced in the loop (issue 16, item 5), with its inertia.
+    """The motor's peak torque enforced in the loop, with its inertia.
 
     The motor must supply ``T_em = J (w_k - w_{k-1})/dt + B_v w_k + T_pump`` with the
     pump's shaft torque ``T_pump = D_p (P_1 - P_2) / eta_mech`` when pumping
@@ -239,7 +239,7 @@ class TorqueLimit:
     The limit is a sampled one: it holds with the pressures at each sample's start and
     the quadrant of the previous speed, while the speed is held over the sample and
     P_1 - P_2 moves. The torque the energy balance reads
-    (:mod:`eha_analysis.analysis.energy`) can therefore exceed ``T_peak`` a little:
+    (:mod:`eha_analysis.simulation.energy`) can therefore exceed ``T_peak`` a little:
     measured for C1-high at 11 000 m (the depth study), 9.57 N m at the samples' starts
     and 9.67 N m at their ends against T_peak = 9.55 N m (+0.19 %, +1.3 %).
     """
@@ -277,10 +277,18 @@ def limit_torque(w, w_prev, dP, tl, dt):
     """
     if tl[0] < 0.5:
         return w
+    lo, hi = torque_bounds(w_prev, dP, tl, dt)
+    return min(max(w, lo), hi)
+
+
+@njit
+def torque_bounds(w_prev, dP, tl, dt):
+    """(lowest, highest) pump speed [rad/s] the motor can reach from ``w_prev`` in one
+    sample within ``tl`` = :meth:`TorqueLimit.vector` (:func:`limit_torque`'s interval)."""
     Tp = tl[4] * dP / tl[5] if dP * w_prev >= 0.0 else tl[4] * dP * tl[5]
     a = tl[2] / dt + tl[3]
     base = tl[2] * w_prev / dt - Tp
-    return min(max(w, (base - tl[1]) / a), (base + tl[1]) / a)
+    return (base - tl[1]) / a, (base + tl[1]) / a
 
 
 @njit

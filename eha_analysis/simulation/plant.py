@@ -132,14 +132,17 @@ class PlantModel:
 def equilibrium_state(plant: PlantParams, x1: float, force: float) -> np.ndarray:
     """Rest state at position x1 [m] holding the force ``force`` [N] (load plus d1).
 
-    The chamber tied to the compensator sits at the sea pressure (x_c = 0); the
-    other chamber carries the load. Exact equilibrium when leakage is zero.
+    The chamber tied to the compensator sits at its pressure P_c = P_s0 + dp_c0
+    (x_c = 0); the other chamber carries the load. The pressure-operated valve ties
+    the lower one: the rod side while the force is at least what the overpressure
+    exerts on the rod's area, dp_c0 (A_1 - A_2) (zero in the paper preset). Exact
+    equilibrium when leakage is zero.
     """
-    Ps = plant.P_s0
-    if force >= 0:
-        P1, P2 = Ps + force / plant.A_1, Ps
+    Ps, dp = plant.P_s0, plant.dp_c0
+    if force >= dp * (plant.A_1 - plant.A_2):
+        P1, P2 = Ps + (force + dp * plant.A_2) / plant.A_1, Ps + dp
     else:
-        P1, P2 = Ps, Ps - force / plant.A_2
+        P1, P2 = Ps + dp, Ps + (dp * plant.A_1 - force) / plant.A_2
     return np.array([x1, 0.0, P1, P2, 0.0])
 
 

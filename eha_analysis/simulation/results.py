@@ -168,6 +168,46 @@ class RunResult:
         """Section 3.2 metrics of z1 (see :func:`tracking_metrics`)."""
         return tracking_metrics(self.time, self.z1)
 
+    def run_class(self):
+        """``stable``, ``limit cycle`` or (never for a finished run) ``diverged``, with the
+        evidence: :func:`eha_analysis.simulation.classify.classify`."""
+        from eha_analysis.simulation.classify import classify
+
+        return classify(self)
+
+    def energy(self, motor=None, pump=None, regeneration=True):
+        """Energy per cycle, peak mechanical and electrical power, RMS and peak torque and the
+        energy balance of the run: :func:`eha_analysis.simulation.energy.run_energy` (default
+        motor: a typical 1 kW servo motor; read its figures as demand only for a ``stable``
+        run, :meth:`run_class`)."""
+        from eha_analysis.simulation.energy import run_energy
+
+        return run_energy(self, motor, pump, regeneration)
+
+    def motor_summary(self, motor=None, pump=None) -> dict:
+        """The run's class and, for a ``stable`` run, its motor figures (plain values).
+
+        Examples
+        --------
+        >>> import eha_analysis as eha
+        >>> s = eha.simulate(eha.load(), "C2").motor_summary()
+        >>> s["class"], round(s["energy_J"]), round(s["torque_rms_Nm"], 3)
+        ('stable', 158, 0.071)
+        """
+        rc = self.run_class()
+        out = {"class": rc.kind, "class_reasons": list(rc.reasons)}
+        keys = ("energy_J", "energy_drawn_J", "peak_mechanical_W", "peak_electrical_W",
+                "torque_rms_Nm", "torque_peak_Nm", "speed_peak_rad_s", "motor_verdict")
+        if not rc.stable:
+            return {**out, **{k: None for k in keys},
+                    "note": "a limit cycle: its motor figures describe the chattering, not the "
+                            "task"}
+        en = self.energy(motor, pump)
+        vals = (en.energy_in_J, en.energy_drawn_J, en.peak_mechanical_power_W,
+                en.peak_electrical_power_W, en.torque_rms_Nm, en.torque_peak_Nm,
+                en.speed_peak_rad_s, en.verdict)
+        return {**out, **dict(zip(keys, vals)), "motor_reasons": list(en.reasons)}
+
     # --------------------------------------------------------------- tables
     def attrs(self) -> dict:
         """Metadata as plain JSON-able values."""

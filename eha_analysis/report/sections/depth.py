@@ -1,16 +1,25 @@
 """Section 'depth': the actuator from the surface to full ocean depth with the oil's physics
-(:mod:`eha_analysis.analysis.depth`; runs on the fast engine). Replaces the depth sweep of
-P_s0 that the sensitivity section had, which changed nothing by construction.
+(:mod:`eha_analysis.analysis.depth`; runs on the fast engine): the design point, two
+controller policies, each run's class, the chamber pressures against the sea and the
+compensator's margins from its own oil.
 """
 
 from __future__ import annotations
 
+import math
+
+from eha_analysis.analysis import beta_ratio
 from eha_analysis.analysis import depth as dmod
-from eha_analysis.analysis.compensator import CompensatorParams
-from eha_analysis.core.environment import depth_of_pressure
-from eha_analysis.figures.depth import plot_depth
+from eha_analysis.figures.depth import plot_beta_boundary, plot_depth
 from eha_analysis.report.blocks import Column, Figure, Items, Table, Text, fmt_number
 from eha_analysis.report.context import section
+from eha_analysis.simulation import engine, user
+from eha_analysis.simulation.classify import (
+    HF_WINDOW_S,
+    MAX_HF_RMS_RAD_S,
+    MAX_LIMIT_SHARE,
+    MAX_REVERSAL_RATE_HZ,
+)
 
 #: Depths and controllers of the quick build (a few depths, one controller).
 QUICK_DEPTHS = (0.0, 3000.0, 11000.0)
@@ -18,7 +27,35 @@ QUICK_CONTROLLERS = ("C2",)
 
 
 def _n(v, digits=3):
-    return "–" if v is None else fmt_number(v, digits)
+    return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) \
+        else fmt_number(v, digits)
+
+
+def _m(z):
+    return f"{fmt_number(z, 4)} m"
+
+
+def _depth_list(zs):
+    return ", ".join(fmt_number(z, 4) for z in zs) + " m" if zs else "no depth"
+
+
+def continuity(st, cfg, duration) -> list:
+    """The design-depth runs against the paper preset's, per controller and metric:
+    ``[(controller, policy, metric, depth value, paper-preset value, ratio)]``."""
+    out = []
+    for c in st.controllers:
+        if user.is_spec(c):
+            continue
+        ref = engine.simulate(cfg, c, duration=duration).metrics()
+        for pol in st.policies:
+            r = st.run(c, st.design.depth_m, pol)
+            if r["status"] != "stable":
+                out.append((c, pol, "class", r["status"], "stable", math.nan))
+                continue
+            for key, name in (("e_max_m", "e_max"), ("e_1_mm_s", "e_1"), ("e_s_m", "e_s")):
+                a, b = r[key], ref[key]
+                out.append((c, pol, name, a, b, a / b if b else math.nan))
+    return out
 
 
 @section("depth", "Deep-sea physics to full ocean depth")
@@ -28,120 +65,207 @@ def build_depth(ctx):
     st = dmod.depth_study(ctx.cfg, depths, ctrls, duration=ctx.duration, progress=ctx.bars())
     summ = dmod.summary(st)
     ctx.save_json("depth_study", {"summary": summ, **st.to_dict()})
-    T = st.duration_s
+    d, a = st.design, st.design.anchor
     zmax = max(st.depths_m)
-    blocks = [Text(
-        "Sea pressure alone changes nothing in the paper's model: every pressure in it enters "
-        "relative to $P_{s0}$ (the load force $x_{3}$, the leakage to the sea, the "
-        "compensator's $P_{c} = P_{s0} + K_{x} x_{c}/A_{e}$) and $\\beta_{e}$, $B_{m}$ and "
-        "the leakage coefficients are constants, so a deeper $P_{s0}$ shifts both chambers and "
-        "the compensator together and leaves the dynamics as they were. What depth does goes "
-        "through the oil and the compensator. Here the plant runs with the property models on "
-        "(`plant.oil_model = 1`): TEOS-10 sea pressure (`gsw`) and the water temperature of a "
-        "typical open-ocean profile; $\\beta_{e}$ of each chamber and of the compensator from "
-        "the oil model (ISO VG 32 mineral oil, 0.1 % free air at atmospheric pressure) at its "
-        "absolute pressure; $B_{m}$'s viscous half and the laminar leakages $C_{i}$, $C_{e}$, "
-        "$C_{p}$, $G_{v}$ scaled with the oil's viscosity at the water temperature and the sea "
-        "pressure against 20 °C at the surface. The controllers keep their surface model copy "
-        f"($0.95\\beta_{{e}}$, $0.95 B_{{m}}$ of Table 1). Runs of {T:g} s on the paper "
-        f"scenario, the pump speed limited to the motor's "
-        f"{fmt_number(st.motor.w_max, 4)} rad/s{', quick build' if ctx.quick else ''}.")]
+    cont = continuity(st, ctx.cfg, ctx.duration)
+    worst = max((abs(x[5] - 1.0) for x in cont if math.isfinite(x[5])), default=math.nan)
+
+    items = [
+        f"**Design point.** Table 1's $P_{{s0}}$ = {fmt_number(d.pressure_abs_Pa / 1e6, 3)} "
+        f"MPa, read as absolute, is the TEOS-10 sea pressure at {_m(d.depth_m)} "
+        f"({fmt_number(d.temperature_K - 273.15, 3)} °C in the default profile). There the oil "
+        f"model with {fmt_number(100 * a.air_fraction, 2)} % free air gives "
+        f"{fmt_number(a.beta_fluid_Pa / 1e9, 3)} GPa; the circuit's walls (hoses, housings, "
+        f"seals) of {_n(a.beta_mech_Pa / 1e9)} GPa in series bring it to Table 1's "
+        f"{fmt_number(a.beta_Pa / 1e9, 3)} GPa (our anchoring; 15 % of free air would do the "
+        f"same at that point but is squeezed out at depth). Table 1's friction and leakages "
+        f"hold at the oil's viscosity there."]
+    if cont:
+        items.append(
+            f"**Continuity with Table 2.** The runs at the design depth reproduce the paper "
+            f"preset's Table 2 cells of " + ", ".join(sorted({x[0] for x in cont}))
+            + f" within {fmt_number(100 * worst, 2)} % (both policies; our check, threshold 2 "
+            f"%): the depth study starts where the paper's scenario sits.")
+    for pol in st.policies:
+        for c in st.controllers:
+            v = summ["policies"][pol][c]
+            bad = [(float(z), k) for z, k in v["classes"].items() if k != "stable"]
+            head = f"**{c}, {pol} model.** "
+            if not bad:
+                text = head + f"Stable at every depth ({_depth_list(st.depths_m)})."
+            else:
+                causes = []
+                for z, k in bad:
+                    r = st.run(c, z, pol)
+                    causes.append(f"{k} at {_m(z)}"
+                                  + (f" ({r['cause']})" if r.get("cause") else ""))
+                text = head + "Not a result at every depth: " + "; ".join(causes) + "."
+            r = st.run(c, zmax, pol)
+            if r["status"] == "stable":
+                text += (f" At {_m(zmax)}: {r['run_class']['reversals']} speed reversals, "
+                         f"RMS torque {_n(r['torque_rms_Nm'])} N m against the motor's "
+                         f"continuous {fmt_number(st.motor.T_cont, 3)} N m, energy "
+                         f"{_n(r['energy_J'])} J per cycle ({r['motor_verdict']}).")
+            if pol == "fixed" and c in st.boundaries:
+                b = st.boundaries[c]
+                text += " " + beta_ratio.boundary_text(b).split(": ", 1)[1] + (
+                    f" (ratio $\\beta_{{plant}}/\\beta_{{ctrl}}$); over "
+                    f"{_m(b['depths']['depths_m_range'][0])} to "
+                    f"{_m(b['depths']['depths_m_range'][1])} the fixed model meets "
+                    f"{fmt_number(b['depths']['ratio_range'][0], 3)} to "
+                    f"{fmt_number(b['depths']['ratio_range'][1], 3)}")
+                crossed = [(k, z) for k in ("sim_lower", "sim_upper")
+                           for z in (b["depths"].get(k) or [])]
+                text += ("; shallower than " + ", ".join(
+                    _m(z) for k, z in crossed if k == "sim_lower") + " the oil is too soft for "
+                    "it."
+                    if any(k == "sim_lower" for k, _ in crossed) else
+                    "; it stays inside the working range.")
+            items.append(text)
+    dips = [(r["policy"], r["controller"], r["depth_m"], r["pressures"]["worst_below_sea_Pa"])
+            for r in st.run_rows if r["status"] == "stable" and r.get("pressures")]
+    if dips:
+        deep = max(dips, key=lambda x: x[3])
+        at_design = [x for x in dips if x[2] == d.depth_m]
+        items.append(
+            f"**Chambers against the sea.** In motion the chamber tied to the compensator is "
+            f"fed through the pressure-operated valve, whose pressure drop pulls it below the "
+            f"compensator: at the design depth the lowest chamber falls "
+            + (f"{fmt_number(max(x[3] for x in at_design) / 1e3, 3)} kPa below the sea "
+               if at_design else "") +
+            f"even with the compensator's {fmt_number(st.params.dp_fill / 1e3, 3)} kPa, at "
+            f"{_m(deep[2])} {fmt_number(deep[3] / 1e3, 3)} kPa ({deep[1]}, {deep[0]}), because "
+            f"the laminar valve's conductance falls with the cold oil's viscosity. A chamber "
+            f"below the sea by more than the seal's "
+            f"{fmt_number(st.params.seal_margin / 1e3, 3)} kPa is an ingress risk (our "
+            f"criterion): "
+            + ", ".join(sorted({f"{x[1]} {x[0]}" for x in dips
+                                if x[3] > st.params.seal_margin})) + " at some depth. "
+            + ("Air release (below " + fmt_number(st.oil.P_air_release / 1e3, 4)
+               + " kPa absolute) occurs only at the surface: "
+               + ", ".join(sorted({f"{r['controller']} {r['policy']}" for r in st.run_rows
+                                   if (r.get("pressures") or {}).get("air") == "air release"}))
+               + "." if any((r.get("pressures") or {}).get("air") == "air release"
+                            for r in st.run_rows) else "No chamber falls below the oil's "
+               "air-release pressure."))
+    c = st.compensator
+    rmax = st.depth_row(zmax)
+    failing = [r for r in st.depth_rows if r["verdict"] != "holds"]
+    items.append(
+        f"**Compensator.** Holding {fmt_number(1e3 * c['V_fill_m3'], 3)} L of oil "
+        f"($A_{{e}}$ × {fmt_number(1e3 * st.params.travel, 3)} mm of travel), it "
+        + ("holds the mission at every depth" if not failing else
+           "fails at " + ", ".join(f"{_m(r['depth_m'])} ({r['verdict']})" for r in failing))
+        + f": at {_m(zmax)} the mission draws {fmt_number(1e3 * rmax['dV_mission_m3'], 3)} L "
+        f"($x_{{c}}$ = {fmt_number(1e3 * rmax['xc_mission_m'], 3)} mm), leaving "
+        f"{fmt_number(1e3 * rmax['travel_left_m'], 3)} mm of travel and "
+        f"{fmt_number(rmax['overpressure_Pa'] / 1e3, 3)} kPa over the sea (the seal's minimum: "
+        f"{fmt_number(st.params.dp_min / 1e3, 3)} kPa). The smallest travel for that depth is "
+        f"{fmt_number(1e3 * c['sizing']['travel_min_m'], 3)} mm, the smallest preload "
+        f"{fmt_number(c['sizing']['dp_fill_min_Pa'] / 1e3, 3)} kPa. Table 1's "
+        f"$V_{{c0}}$ = {fmt_number(1e3 * c['V_c0_m3'], 3)} L cannot be this oil: behind "
+        f"{fmt_number(1e4 * ctx.cfg.plant.A_e, 3)} cm² it would need "
+        f"{fmt_number(c['V_c0_travel_m'], 2)} m of travel; it stays eq. (5)'s compressible "
+        f"volume only, where it changes the loop by less than a part per million (the "
+        f"sensitivity section's tornado). Filled to "
+        + ", ".join(f"{fmt_number(100 * f['fill_fraction'], 2)} %" for f in c["fill_sensitivity"])
+        + f" of its travel, the compensator keeps "
+        + ", ".join(f"{fmt_number(1e3 * f['travel_left_m'], 3)} mm" for f in c["fill_sensitivity"])
+        + f" of travel at {_m(zmax)} (" + ", ".join(sorted({f["verdict"] for f in
+                                                           c["fill_sensitivity"]})) + ").")
+    blocks = [Items(items), Text(
+        "Sea pressure alone changes nothing in the paper's model (every pressure enters "
+        "relative to $P_{s0}$ and the oil's properties are constants); depth acts through the "
+        "oil, the compensator and the controllers' model of them. The plant runs with the "
+        "property models on: TEOS-10 sea pressure, the water temperature of a typical "
+        "open-ocean profile, $\\beta_{e}$ of each chamber at its absolute pressure, the viscous "
+        "terms scaled with the oil's viscosity, the compensator's spring relaxing from the "
+        "overpressure its oil budget leaves after the dive, and the 1 kW servo motor's speed "
+        "and torque limits in the loop. Two controller policies: *fixed* keeps Table 1's "
+        "model (0.95 × 0.70 GPa) at every depth, a robustness question; *scheduled* takes the "
+        "model's $\\beta_{e}$ and $B_{m}$ from the oil at the depth with the paper's 0.95 "
+        f"mismatch, what a designer would deploy. Runs of {fmt_number(st.duration_s, 3)} s on "
+        f"the paper scenario{', quick build' if ctx.quick else ''}. Each run is classified "
+        f"(our criteria): a *limit cycle* reverses its pump speed more than "
+        f"{fmt_number(MAX_REVERSAL_RATE_HZ, 2)} times a second, sits at the motor's torque or "
+        f"speed limit in more than {fmt_number(100 * MAX_LIMIT_SHARE, 2)} % of its samples, or "
+        f"has more than {fmt_number(MAX_HF_RMS_RAD_S, 2)} rad/s RMS of speed ripple above "
+        f"{fmt_number(0.443 / HF_WINDOW_S, 2)} Hz; its energy and torques describe the chattering, "
+        "not the task, and are not given; the single change that makes it stable is.")]
+
+    p = st.params
+    blocks.append(Table(
+        "depth_assumptions", "The compensator, seal, oil and mission assumptions of the depth "
+        "study (ours; the paper gives none of them).",
+        [Column("item"), Column("value", "", 4), Column("unit"), Column("why")],
+        [["diaphragm travel", 1e3 * p.travel, "mm", "0.74 × the diaphragm's diameter"],
+         ["fill at the surface", 1e3 * p.fill_fraction * ctx.cfg.plant.A_e * p.travel, "L",
+          f"{fmt_number(100 * p.fill_fraction, 3)} % of $A_{{e}}$ × travel"],
+         ["spring preload at the fill", p.dp_fill / 1e3, "kPa", "0.1-0.5 bar is usual"],
+         ["seal's minimum overpressure", p.dp_min / 1e3, "kPa", "keeps the seals loaded"],
+         ["seal's reverse margin", p.seal_margin / 1e3, "kPa", "a lip seal seals one way"],
+         ["mission time", p.mission_time / 3600, "h", "external leakage counted"],
+         ["fill temperature", p.T_fill - 273.15, "°C", "workshop"],
+         ["free air at 1 atm", 100 * a.air_fraction, "%", "vacuum-filled circuit"],
+         ["air-release pressure", st.oil.P_air_release / 1e3, "kPa", "saturated at the fill"],
+         ["walls' modulus", a.beta_mech_Pa / 1e9 if math.isfinite(a.beta_mech_Pa) else None,
+          "GPa", "fits Table 1's 0.70 GPa at the design point"]]))
 
     rows = [[r["depth_m"], r["pressure_abs_Pa"] / 1e6, r["water_temperature_C"],
-             r["beta_sea_Pa"] / 1e9, r["mu_ratio"], r["B_m_eff_N_s_m"], r["wn_rad_s"],
-             r["zeta"], 1e3 * r["travel_left_dive_m"], r["overpressure_dive_Pa"] / 1e3,
-             1e3 * r["travel_left_m"], r["overpressure_Pa"] / 1e3, r["verdict"]]
+             r["beta_rest_Pa"] / 1e9, r["beta_ratio_fixed"], r["mu_ratio"], r["wn_rad_s"],
+             1e3 * r["xc_mission_m"], 1e3 * r["travel_left_m"], r["overpressure_Pa"] / 1e3,
+             r["verdict"] + (" (design point)" if r["design_point"] else "")]
             for r in st.depth_rows]
     blocks.append(Table(
-        "depth_plant", "Per depth: absolute sea pressure, water temperature, the oil's "
-        "effective $\\beta_{e}$ at the sea pressure, its viscosity over the 20 °C surface "
-        "value, the friction coefficient, the full plant's hydraulic mode at $x_{1}$ = "
-        f"{dmod.LINEAR_POSITION:g} m holding the load, and the paper's compensator: travel "
-        "left and overpressure $P_{c} - P_{sea}$ after the dive and after the mission "
-        "(full stroke, 8 h of leakage), with the mission's verdict.",
-        [Column("depth", "m", 5), Column("$P_{sea}$", "MPa", 4), Column("$T$", "°C", 3),
-         Column("$\\beta_{e}$", "GPa", 3), Column("$\\mu/\\mu_{ref}$", "", 3),
-         Column("$B_{m}$", "N s/m", 3), Column("$\\omega_{h}$", "rad/s", 4),
-         Column("$\\zeta_{h}$", "", 3), Column("travel, dive", "mm", 3),
-         Column("$\\Delta p$, dive", "kPa", 3), Column("travel, mission", "mm", 3),
-         Column("$\\Delta p$, mission", "kPa", 3), Column("compensator")], rows))
+        "depth_plant", "Per depth: absolute sea pressure, water temperature, the circuit's "
+        "effective $\\beta_{e}$ at the chambers' rest pressure, its ratio to the fixed model's "
+        "0.665 GPa, the oil's viscosity over the design point's, the full plant's hydraulic "
+        f"natural frequency at $x_{{1}}$ = {dmod.LINEAR_POSITION:g} m holding the load, and "
+        "the compensator after the mission (full stroke, 8 h of leakage): its displacement "
+        "$x_{c}$ from the surface fill, the travel left, its overpressure, its verdict.",
+        [Column("depth", "m (depth)", 5), Column("$P_{sea}$", "MPa", 4), Column("$T$", "°C", 3),
+         Column("$\\beta_{e}$", "GPa", 3), Column("ratio", "", 3),
+         Column("$\\mu/\\mu^{*}$", "", 3), Column("$\\omega_{h}$", "rad/s", 4),
+         Column("$x_{c}$", "mm", 3), Column("travel left", "mm", 3),
+         Column("$P_{c} - P_{sea}$", "kPa", 3), Column("compensator")], rows))
 
     runs = []
     for r in st.run_rows:
-        if r["status"] != "ok":
-            runs.append([r["controller"], r["depth_m"], "diverged", None, None, None, None,
-                         None, None])
-            continue
-        runs.append([r["controller"], r["depth_m"], r["e_max_m"], r["e_1_mm_s"], r["energy_J"],
-                     r["peak_electrical_W"], r["torque_rms_Nm"], r["shaft_torque_peak_Nm"],
-                     r["motor_verdict"]])
+        pr = r.get("pressures") or {}
+        stable = r["status"] == "stable"
+        runs.append([r["policy"], r["controller"], r["depth_m"], r["status"],
+                     1e3 * r["e_max_m"] if r.get("e_max_m") is not None else None,
+                     r.get("energy_J"), r.get("peak_electrical_W"), r.get("torque_rms_Nm"),
+                     r.get("torque_peak_Nm"),
+                     pr["worst_below_sea_Pa"] / 1e3 if stable and pr else None,
+                     r["motor_verdict"] if stable else (r.get("cause") or "")])
     blocks.append(Table(
-        "depth_runs", "Per controller and depth: tracking errors, electrical energy per cycle, "
-        "peak electrical power, RMS motor torque (shaft, losses and rotor inertia) and the peak "
-        "of the pump's shaft torque alone, against the 1 kW servo motor's ratings "
-        f"({st.motor.T_cont:g} N m continuous, {st.motor.T_peak:g} N m peak).",
-        [Column("controller"), Column("depth", "m", 5), Column("$\\|e\\|_{\\max}$", "m", 3),
-         Column("$\\|e\\|_{1}$", "mm s", 3), Column("energy", "J", 3),
+        "depth_runs", "Per policy, controller and depth: the run's class, $\\|e\\|_{\\max}$ "
+        "(of a limit cycle: not a result), and for stable runs the electrical energy per "
+        "cycle, the peak electrical power, the RMS and peak motor torque against the 1 kW "
+        f"servo motor's ratings ({fmt_number(st.motor.T_cont, 3)} N m continuous, "
+        f"{fmt_number(st.motor.T_peak, 3)} N m peak) and how far the lowest chamber falls "
+        "below the sea; for the others, the single change that makes them stable.",
+        [Column("policy"), Column("controller"), Column("depth", "m (depth)", 5), Column("class"),
+         Column("$\\|e\\|_{\\max}$", "mm", 3), Column("energy", "J", 3),
          Column("peak el. power", "W", 3), Column("RMS torque", "N m", 3),
-         Column("peak pump torque", "N m", 3), Column("motor")], runs))
-
-    mission, dive = summ["deepest_holding_mission_m"], summ["deepest_holding_dive_m"]
-    items = [f"**Compensator:** the paper's compensator ($V_{{c0}}$, $A_{{e}}$, $K_{{x}}$ of "
-             f"Table 1, {fmt_number(1e3 * CompensatorParams().travel, 3)} mm of travel) holds the mission down to {fmt_number(mission, 3)} m "
-             f"and the dive alone down to {fmt_number(dive, 3)} m; deeper, the oil's "
-             f"contraction (cold) and compression and the rod volume use up its travel and "
-             f"its overpressure falls below "
-             f"{fmt_number(CompensatorParams().dp_min / 1e6, 2)} MPa. The paper's own "
-             f"$P_{{s0}}$ = {fmt_number(ctx.cfg.plant.P_s0 / 1e6, 3)} MPa is "
-             f"{fmt_number(depth_of_pressure(st.env, ctx.cfg.plant.P_s0), 3)} m "
-             f"(TEOS-10)."]
-    sz = st.compensator_sizing
-    items.append(f"**Sizing for {fmt_number(zmax, 3)} m:** the mission draws "
-                 f"{fmt_number(1e6 * sz['dV_mission_m3'], 3)} cm³, mostly the contraction of "
-                 f"the compensator's own "
-                 f"{fmt_number(1e3 * ctx.cfg.plant.V_c0, 3)} L of oil ({fmt_number(100 * sz['own_loss_fraction'], 3)} "
-                 f"% of it); with this area the diaphragm would need "
-                 f"{fmt_number(1e3 * sz['travel_min_m'], 3)} mm of travel, while a fully "
-                 f"usable compensator ($V_{{c0}} = A_{{e}}$ × travel) of "
-                 f"{fmt_number(1e3 * sz['V_c0_min_m3'], 3)} L would hold "
-                 f"({sz['note']}, `compensator.size_compensator`).")
-    for c in st.controllers:
-        r0, r1 = st.run(c, min(st.depths_m)), st.run(c, zmax)
-        if r0["status"] != "ok" or r1["status"] != "ok":
-            items.append(f"**{c}:** diverged at "
-                         + ", ".join(f"{fmt_number(r['depth_m'], 5)} m" for r in st.run_rows
-                                     if r["controller"] == c and r["status"] != "ok") + ".")
-            continue
-        items.append(
-            f"**{c}:** $\\|e\\|_{{\\max}}$ {fmt_number(r0['e_max_m'], 3)} m at "
-            f"{fmt_number(r0['depth_m'], 3)} m, {fmt_number(r1['e_max_m'], 3)} m at "
-            f"{fmt_number(zmax, 3)} m; energy per cycle {fmt_number(r0['energy_J'], 3)} J → "
-            f"{fmt_number(r1['energy_J'], 3)} J, RMS motor torque "
-            f"{fmt_number(r0['torque_rms_Nm'], 3)} → {fmt_number(r1['torque_rms_Nm'], 3)} N m "
-            f"({r1['motor_verdict']} at {fmt_number(zmax, 3)} m; peak pump shaft torque "
-            f"{fmt_number(r1['shaft_torque_peak_Nm'], 3)} N m); at "
-            f"{fmt_number(zmax, 3)} m the speed command is at the speed limit in "
-            f"{fmt_number(100 * r1['speed_at_limit_share'], 3)} % of the samples and reverses "
-            f"its sign in {fmt_number(100 * r1['speed_reversal_share'], 3)} % of them.")
-    chat = [r for r in st.run_rows if r["status"] == "ok" and r["speed_reversal_share"] > 0.2]
-    if chat:
-        items.append(
-            "**Chattering:** in " + ", ".join(f"{r['controller']} at "
-                                             f"{fmt_number(r['depth_m'], 5)} m" for r in chat)
-            + " the pump speed reverses in more than 20 % of the samples: the loop tuned for "
-            "Table 1's $\\beta_{e}$ has lost its stability margin with the stiffer (at the "
-            "surface, with free air, softer) oil and runs in a limit cycle bounded by the "
-            "speed limit; the energy and the RMS torque are then those of the rotor's inertia "
-            "following that command, far beyond the motor's ratings, i.e. the motor cannot "
-            "do it and the controller needs a model copy at the depth's $\\beta_{e}$.")
-    blocks.append(Items(items))
+         Column("peak torque", "N m", 3), Column("below the sea", "kPa", 3),
+         Column("motor, or the cure")], runs))
     blocks.append(Figure(ctx.save_figure(plot_depth(st), "depth_study"),
-                         "The depth study against depth: the oil's $\\beta_{e}$ and viscosity "
-                         "ratio, the hydraulic natural frequency, $\\|e\\|_{\\max}$, the energy "
-                         "per cycle and the RMS motor torque per controller (dotted lines: "
-                         "diverged runs), and the compensator's travel and overpressure "
-                         "margins (below zero: what is missing, the diaphragm has bottomed "
-                         "out)."))
-    # the verdict: whether the paper's compensator holds over the depths studied
-    ctx.conclude("holds" if mission >= zmax else "fails")
+                         "The depth study against depth (dotted vertical line: the paper's "
+                         "depth): the fixed model's $\\beta$ ratio with each controller's "
+                         "working range, the oil's viscosity and the hydraulic natural "
+                         "frequency, $\\|e\\|_{\\max}$ (crosses: limit cycles), the RMS torque "
+                         "of the stable runs against the continuous rating, how far the "
+                         "lowest chamber falls below the sea, and the compensator's travel and "
+                         "overpressure after the mission against the seal's minimum."))
+    if st.boundaries:
+        blocks.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
+                             "The linearized sampled loop's gain margin at mid-stroke against "
+                             "the ratio of the plant's bulk modulus to the controller's model "
+                             "(the oil models off; a gap: the linear loop is unstable), the "
+                             "ratios beyond which the simulated runs stop being stable "
+                             "(dashed), and the range the fixed model meets between the "
+                             "surface and the deepest depth (shaded)."))
     return blocks
+

@@ -57,7 +57,7 @@ def _energy_blocks(rows, tag: str, title: str) -> list:
                   f"power at the pump shaft and peak electrical power, RMS and peak motor "
                   f"torque of a typical 1 kW servo motor (continuous "
                   f"{e0['T_cont_Nm']:g} N m, peak {e0['T_peak_Nm']:g} N m; pump "
-                  f"$\\eta_{{mech}}$ = 0.9; `analysis.energy`). Each run's energy balance "
+                  f"$\\eta_{{mech}}$ = 0.9; `simulation.energy`). Each run's energy balance "
                   f"closes within {100 * worst:.2g} % of its energy.", cols, data)]
 
 

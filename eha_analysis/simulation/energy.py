@@ -66,11 +66,13 @@ matching efforts gives, with x_3 = (P_1 - P_s0)A_1 - (P_2 - P_s0)A_2,
   plus ``-int ((P_1-P_s0)^2 A_1 - (P_2-P_s0)^2 A_2) x_2/(2 beta_e)``, the
   work of the moving chamber volumes on compressed oil (second order in
   P/beta_e) that the linear compressibility model of eq. (2) implies;
-* ``compensator_storage`` Delta E_comp = -Delta (K_x x_c^2 / 2) + Delta (V_c (P_c -
-  P_s0)^2 / (2 beta_e)) + int (P_c - P_s0)^2 A_e x_c' / (2 beta_e): with the paper's
-  static relation P_c - P_s0 = K_x x_c / A_e and x_c expelling oil, the spring
-  acts in energy terms as a store U = -K_x x_c^2/2 (a negative stiffness,
-  see :mod:`eha_analysis.core.model`); ``compensator_valve`` is the
+* ``compensator_storage`` Delta E_comp = Delta U + Delta (V_c (P_c -
+  P_s0)^2 / (2 beta_e)) + int (P_c - P_s0)^2 A_e x_c' / (2 beta_e): the spring does
+  the work (P_c - P_s0) A_e dx_c on the oil it expels, so with the static relation
+  P_c - P_s0 = dp_c0 + spring_sign K_x x_c / A_e its store is
+  U = -(dp_c0 A_e x_c + spring_sign K_x x_c^2 / 2); with the paper's relation
+  (dp_c0 = 0, spring_sign = +1) U = -K_x x_c^2/2, a negative stiffness
+  (see :mod:`eha_analysis.core.model`); ``compensator_valve`` is the
   pressure-operated valve's dissipation Q_c^2 / G_v;
 * ``d2_injection`` = -E_d2, with E_d2 = int ((P_1-P_s0) V_1/(2 A_1) - (P_2-P_s0)
   V_2/(2 A_2)) Delta d~_2 / beta_e dt the energy the model-mismatch term
@@ -112,6 +114,12 @@ from eha_analysis.core.variables import param_vector
 from eha_analysis.infra.errors import ParameterError
 
 RPM = 2.0 * math.pi / 60.0  # rad/s per r/min
+#: Tolerance of the peak-torque check when the torque limit acts in the loop [-]: the limit
+#: holds at each sample's start with the previous speed's quadrant, while P_1 - P_2 moves
+#: over the sample (:class:`~eha_analysis.simulation.controllers.TorqueLimit`; measured
+#: overshoot of the torque this module reads: up to 1.3 %). A run without the limit in the
+#: loop is checked against T_peak itself.
+PEAK_TORQUE_TOLERANCE = 0.02
 SERVO = ("typical of the 1 kW, 3000 r/min, 200 V-class permanent-magnet AC servo motors in "
          "manufacturers' catalogues (such as the Panasonic MINAS A6 and Yaskawa Sigma-7 "
          "ranges), rounded; assumed, not one product's datasheet: check against the chosen "
@@ -143,7 +151,7 @@ class MotorParams:
 
     Examples
     --------
-    >>> from eha_analysis.analysis.energy import MotorParams
+    >>> from eha_analysis.simulation.energy import MotorParams
     >>> m = MotorParams()
     >>> round(m.T_cont * m.w_rated)          # rated power [W]
     999
@@ -194,7 +202,7 @@ def pump_torque(dP, w, D_p, eta_mech=0.9):
 
     Examples
     --------
-    >>> from eha_analysis.analysis.energy import pump_torque
+    >>> from eha_analysis.simulation.energy import pump_torque
     >>> round(pump_torque(1e6, 100.0, 1.6e-7, 0.8), 12)    # pumping: 0.16 / 0.8
     0.2
     >>> round(pump_torque(1e6, -100.0, 1.6e-7, 0.8), 12)   # generating: 0.16 * 0.8
@@ -447,16 +455,18 @@ def _stored(pp, x, motor: MotorParams, w_prev):
     x1, x2, P1, P2, xc = x
     Ps, be = pp.P_s0, pp.beta_e
     V1, V2 = pp.V1(x1), pp.V2(x1)
-    Pc = Ps + pp.K_x * xc / pp.A_e  # paper's static relation (model.compensator_pressure)
+    Pc = Ps + pp.dp_c0 + pp.spring_sign * pp.K_x * xc / pp.A_e  # model.compensator_pressure
     Vc = pp.V_c0 - pp.A_e * xc
+    # the spring's store: it does the work (P_c - P_s0) A_e dx_c on the oil it expels
+    spring = -(pp.dp_c0 * pp.A_e * xc + 0.5 * pp.spring_sign * pp.K_x * xc * xc)
     if pp.oil_model >= 0.5:  # h(P) of the oil model (see _powers_oil)
         h = lambda P: float(oilmod.compression_energy_density(pp, P, Ps))  # noqa: E731
         return {"kinetic": 0.5 * pp.m_L * x2 * x2, "oil": V1 * h(P1) + V2 * h(P2),
-                "spring": -0.5 * pp.K_x * xc * xc, "compensator_oil": Vc * h(Pc),
+                "spring": spring, "compensator_oil": Vc * h(Pc),
                 "rotor": 0.5 * motor.J * w_prev * w_prev}
     return {"kinetic": 0.5 * pp.m_L * x2 * x2,
             "oil": (V1 * (P1 - Ps) ** 2 + V2 * (P2 - Ps) ** 2) / (2.0 * be),
-            "spring": -0.5 * pp.K_x * xc * xc,
+            "spring": spring,
             "compensator_oil": Vc * (Pc - Ps) ** 2 / (2.0 * be),
             "rotor": 0.5 * motor.J * w_prev * w_prev}
 
@@ -501,7 +511,7 @@ def run_energy(run, motor: MotorParams | None = None, pump: PumpParams | None = 
     Examples
     --------
     >>> import eha_analysis as eha
-    >>> from eha_analysis.analysis.energy import run_energy
+    >>> from eha_analysis.simulation.energy import run_energy
     >>> en = run_energy(eha.simulate(eha.load(), "C1-high", duration=3.0))
     >>> abs(en.balance.relative_residual) < 0.01
     True
@@ -582,12 +592,16 @@ def run_energy(run, motor: MotorParams | None = None, pump: PumpParams | None = 
     w_peak = float(np.max(np.abs(w_run)))
     above = float(np.sum(np.abs(w_run) > motor.w_rated) * dt)
     reasons, ok = [], True
-    for what, value, limit, unit in (("RMS torque", t_rms, motor.T_cont, "N m"),
-                                     ("peak torque", t_peak, motor.T_peak, "N m"),
-                                     ("peak speed", w_peak, motor.w_max, "rad/s")):
-        good = value <= limit
+    tol = PEAK_TORQUE_TOLERANCE if run.meta.get("torque_limit") else 0.0
+    for what, value, limit, slack, unit in (
+            ("RMS torque", t_rms, motor.T_cont, 0.0, "N m"),
+            ("peak torque", t_peak, motor.T_peak, tol, "N m"),
+            ("peak speed", w_peak, motor.w_max, 0.0, "rad/s")):
+        good = value <= limit * (1.0 + slack)
         ok &= good
-        reasons.append(f"{what} {value:.4g} {unit} {'<=' if good else '>'} {limit:.4g} {unit} "
+        within = f"{limit:.4g} {unit}" + (f" + {100 * slack:g} % (the torque limit is "
+                                          f"sampled)" if slack and value > limit else "")
+        reasons.append(f"{what} {value:.4g} {unit} {'<=' if good else '>'} {within} "
                        f"({100 * value / limit:.3g} % of the rating)")
     return RunEnergy(
         controller=run.controller, window_s=(float(run.time[k0]), float(run.time[k1])),

@@ -209,3 +209,28 @@ def test_balance_closes_with_end_stop_and_relief_valves():
     assert b.terms["end_stops"] > 0.0
     # measured 1.0e-5 (with the default 2 sub-steps: 0.68, the kernel rests in a spurious state)
     assert abs(b.relative_residual_hydraulic) < 0.01
+
+
+def test_peak_torque_allows_for_the_sampled_limit():
+    # with the torque limit in the loop the torque read at the samples' ends exceeds T_peak
+    # a little (the limit holds at each sample's start); within 2 % it is no exceedance,
+    # while the same torque from a run without the limit in the loop is one
+    import eha_analysis as eha
+    from eha_analysis.simulation import engine
+    from eha_analysis.simulation.controllers import TorqueLimit
+    from eha_analysis.simulation.energy import PEAK_TORQUE_TOLERANCE
+
+    m = MotorParams()
+    tl = TorqueLimit(T_peak=m.T_peak, J=m.J, B_v=m.B_v, eta_mech=0.9)
+    from eha_analysis.analysis.depth import config_at_depth
+
+    # C1-high at 1000 m: the motor reaches its peak torque at the load jump (measured 9.55 N m)
+    run = engine.simulate(config_at_depth(eha.load(), 1000.0), "C1-high", w_max=m.w_max,
+                          torque_limit=tl)
+    en = run_energy(run, m)
+    assert m.T_peak < en.torque_peak_Nm <= m.T_peak * (1 + PEAK_TORQUE_TOLERANCE)
+    assert en.verdict == "within ratings" and "the torque limit is sampled" in en.reasons[1]
+    bare = dataclasses.replace(run, meta={k: v for k, v in run.meta.items()
+                                          if k != "torque_limit"})
+    assert run_energy(bare, m).verdict == "exceeds ratings"
+    assert run.motor_summary(m)["torque_peak_Nm"] == en.torque_peak_Nm

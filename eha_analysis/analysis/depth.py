@@ -92,7 +92,7 @@ from eha_analysis.simulation import engine, user
 from eha_analysis.simulation.classify import classify
 from eha_analysis.simulation.classify import diverged as diverged_class
 from eha_analysis.simulation.controllers import TorqueLimit
-from eha_analysis.simulation.energy import MotorParams, PumpParams, run_energy
+from eha_analysis.simulation.energy import FIGURE_KEYS, MotorParams, PumpParams
 
 #: The depths of the study by default [m] (the design depth z* is added to them).
 DEFAULT_DEPTHS = (0.0, 1000.0, 3000.0, 6000.0, 11000.0)
@@ -393,81 +393,9 @@ def depth_row(cfg: Config, depth, env: EnvironmentParams, oil: OilParams, design
             "dV_dive_m3": b.dV_dive_m3, "dV_mission_m3": b.dV_mission_m3}
 
 
-#: Motor figures of a run row, read only when the run is ``stable``.
-MOTOR_KEYS = ("energy_J", "energy_drawn_J", "peak_mechanical_W", "peak_electrical_W",
-              "torque_rms_Nm", "torque_peak_Nm", "shaft_torque_rms_Nm", "shaft_torque_peak_Nm",
-              "speed_peak_rad_s", "motor_verdict", "motor_reasons", "balance_relative_residual")
-
-
-def motor_figures(run, motor: MotorParams, pump: PumpParams | None = None) -> dict:
-    """The run's energy per cycle, powers and torques against the ratings
-    (:func:`~eha_analysis.simulation.energy.run_energy`), keyed as :data:`MOTOR_KEYS`."""
-    en = run_energy(run, motor, pump)
-    return {"energy_J": en.energy_in_J, "energy_drawn_J": en.energy_drawn_J,
-            "peak_mechanical_W": en.peak_mechanical_power_W,
-            "peak_electrical_W": en.peak_electrical_power_W, "torque_rms_Nm": en.torque_rms_Nm,
-            "torque_peak_Nm": en.torque_peak_Nm, "shaft_torque_rms_Nm": en.shaft_torque_rms_Nm,
-            "shaft_torque_peak_Nm": en.shaft_torque_peak_Nm,
-            "speed_peak_rad_s": en.speed_peak_rad_s, "motor_verdict": en.verdict,
-            "motor_reasons": list(en.reasons),
-            "balance_relative_residual": en.balance.relative_residual}
-
-
-def run_row(cfg: Config, controller, depth, env: EnvironmentParams, oil: OilParams,
-            duration=None, motor: MotorParams | None = None,
-            pump: PumpParams | None = None, speed_limit=True, policy="scheduled",
-            params: compmod.CompensatorParams | None = None,
-            design: DesignPoint | None = None, diagnose=True) -> dict:
-    """One closed-loop run at ``depth`` on the fast engine: class, metrics, motor, pressures.
-
-    ``speed_limit``: the motor's limits act in the loop: the pump speed command is
-    clipped to its ``w_max`` (:func:`eha_analysis.simulation.controllers.saturate`, with
-    C4's anti-windup) and the speed it reaches to what its peak torque ``T_peak`` can
-    accelerate against the rotor inertia ``J``, its viscous loss and the pump's torque
-    (:class:`~eha_analysis.simulation.controllers.TorqueLimit`, when ``J`` > 0); False:
-    unlimited.
-
-    The motor figures (:data:`MOTOR_KEYS`) are None unless the run is ``stable``; a
-    diverged run has its time and message instead of any figure. A paper controller's
-    ``limit cycle`` is rerun with each of :func:`diagnosis_changes` (``diagnose``): the
-    row's ``diagnosis`` lists each change with the class it gives, ``cause`` the changes
-    that make the run stable.
-    """
-    motor = MotorParams() if motor is None else motor
-    params = compmod.CompensatorParams() if params is None else params
-    eta = (PumpParams() if pump is None else pump).eta_mech
-    c = config_at_depth(cfg, depth, env, oil, policy, params, design)
-    row = {"controller": controller, "depth_m": float(depth), "policy": policy,
-           "beta_ctrl_Pa": float(c.controller_model.beta_e)}
-    tl = (TorqueLimit(T_peak=motor.T_peak, J=motor.J, B_v=motor.B_v, eta_mech=eta)
-          if speed_limit and motor.J > 0 and not user.is_spec(controller) else None)
-    w_max = motor.w_max if speed_limit else None
-    try:
-        run = engine.simulate(c, controller, duration=duration, w_max=w_max, torque_limit=tl)
-    except SimulationDiverged as exc:
-        rc = diverged_class(exc)
-        row.update(status=rc.kind, run_class=rc.to_dict(), t_diverged_s=exc.time,
-                   reason=str(exc), **{k: None for k in MOTOR_KEYS})
-    else:
-        rc = classify(run)
-        m = run.metrics()
-        row.update(status=rc.kind, run_class=rc.to_dict(), e_max_m=m["e_max_m"],
-                   e_1_mm_s=m["e_1_mm_s"], e_s_m=m["e_s_m"])
-        row.update(motor_figures(run, motor, pump) if rc.stable
-                   else {k: None for k in MOTOR_KEYS})
-        row["pressures"] = chamber_pressures(run, params.seal_margin, oil.P_air_release).to_dict()
-        if not rc.stable:  # the chattering's pressures, kept as evidence, are no verdict
-            row["pressures"].update(ingress=f"not assessed ({rc.kind})",
-                                    air=f"not assessed ({rc.kind})")
-    if not rc.stable and diagnose and not user.is_spec(controller):
-        tried = [{"change": what, "class": _simulate_class(cc, controller, duration, w_max,
-                                                           tl).kind}
-                 for what, cc in diagnosis_changes(cfg, c, policy)]
-        row["diagnosis"] = tried
-        cures = [d["change"] for d in tried if d["class"] == "stable"]
-        row["cause"] = ("stable with " + "; or with ".join(cures)) if cures else \
-            "none of the single changes makes it stable"
-    return row
+#: Motor figures of a run row, read only when the run is ``stable``
+#: (:meth:`~eha_analysis.simulation.energy.RunEnergy.figures`).
+MOTOR_KEYS = FIGURE_KEYS
 
 
 def _viscous_plant(pp, **changes):

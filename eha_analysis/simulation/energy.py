@@ -343,6 +343,27 @@ class RunEnergy:
     shaft_torque_rms_Nm: float = math.nan
     shaft_torque_peak_Nm: float = math.nan
 
+    def figures(self) -> dict:
+        """The run's key figures as plain values: energy per cycle (net and drawn) [J],
+        peak mechanical and electrical power [W], RMS and peak motor torque and pump shaft
+        torque [N m], peak speed [rad/s], the verdict against the ratings with its reasons
+        and the balance's relative residual."""
+        return {"energy_J": self.energy_in_J, "energy_drawn_J": self.energy_drawn_J,
+                "peak_mechanical_W": self.peak_mechanical_power_W,
+                "peak_electrical_W": self.peak_electrical_power_W,
+                "torque_rms_Nm": self.torque_rms_Nm, "torque_peak_Nm": self.torque_peak_Nm,
+                "shaft_torque_rms_Nm": self.shaft_torque_rms_Nm,
+                "shaft_torque_peak_Nm": self.shaft_torque_peak_Nm,
+                "speed_peak_rad_s": self.speed_peak_rad_s, "motor_verdict": self.verdict,
+                "motor_reasons": list(self.reasons),
+                "balance_relative_residual": self.balance.relative_residual}
+
+
+#: The keys of :meth:`RunEnergy.figures`.
+FIGURE_KEYS = ("energy_J", "energy_drawn_J", "peak_mechanical_W", "peak_electrical_W",
+               "torque_rms_Nm", "torque_peak_Nm", "shaft_torque_rms_Nm", "shaft_torque_peak_Nm",
+               "speed_peak_rad_s", "motor_verdict", "motor_reasons", "balance_relative_residual")
+
 
 # --------------------------------------------------------------------------- evaluation
 def _window(run, window):

@@ -196,17 +196,12 @@ class RunResult:
         """
         rc = self.run_class()
         out = {"class": rc.kind, "class_reasons": list(rc.reasons)}
-        keys = ("energy_J", "energy_drawn_J", "peak_mechanical_W", "peak_electrical_W",
-                "torque_rms_Nm", "torque_peak_Nm", "speed_peak_rad_s", "motor_verdict")
-        if not rc.stable:
-            return {**out, **{k: None for k in keys},
-                    "note": "a limit cycle: its motor figures describe the chattering, not the "
-                            "task"}
-        en = self.energy(motor, pump)
-        vals = (en.energy_in_J, en.energy_drawn_J, en.peak_mechanical_power_W,
-                en.peak_electrical_power_W, en.torque_rms_Nm, en.torque_peak_Nm,
-                en.speed_peak_rad_s, en.verdict)
-        return {**out, **dict(zip(keys, vals)), "motor_reasons": list(en.reasons)}
+        if rc.stable:
+            return {**out, **self.energy(motor, pump).figures()}
+        from eha_analysis.simulation.energy import FIGURE_KEYS
+
+        return {**out, **{k: None for k in FIGURE_KEYS},
+                "note": "a limit cycle: its motor figures describe the chattering, not the task"}
 
     # --------------------------------------------------------------- tables
     def attrs(self) -> dict:

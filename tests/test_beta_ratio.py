@@ -37,15 +37,18 @@ def test_boundaries_linear_and_simulated():
     assert 1.45 < c1.sim_upper[0] < 1.6 and c1.sim_upper[1] / c1.sim_upper[0] < 1.011
     assert 0.33 < c1.linear_lower[0] < 0.37
     assert c1.linear_upper[0] == pytest.approx(c1.sim_upper[0], rel=0.03)
-    # the gain margin falls towards 1 as the plant stiffens past the model
+    # the gain margin of the least stable position falls towards 1 as the plant stiffens
+    # past the model, and the curve agrees with the linear boundary (1.53)
     gm = {p["ratio"]: p["gain_margin"] for p in c1.curve}
-    assert gm[1.0] > gm[1.3] > gm[1.6] > 1.0 and gm[2.0] is None
+    assert gm[1.0] > gm[1.3] > 1.0 and gm[1.6] is None and gm[2.0] is None
+    assert {p["ratio"]: p["stable"] for p in c1.curve}[1.3]
     c2 = br.beta_boundary(eha.load(), "C2")
     assert c2.sim_lower is None and c2.linear_lower is None
     assert 3.6 < c2.sim_upper[0] < 4.0
     assert c2.linear_upper[0] == pytest.approx(c2.sim_upper[0], rel=0.05)
     text = br.boundary_text(c1.to_dict())
-    assert text.startswith("C1-high: runs stop being stable below 0.42")
+    assert text.startswith("C1-high: its runs stop being stable below 0.42")
+    assert "its linearized loop (at x1 = 0.05/0.15/0.25 m) is unstable below 0.349" in text
 
 
 def test_c5_is_simulated_only():

@@ -17,8 +17,8 @@ paper's nominal mismatch is r = 1/0.95 = 1.053):
   zero-order hold, the forward-Euler ESOs and the law) at the positions
   :data:`POSITIONS` holding the load amplitude; the boundary is where a
   closed-loop pole leaves the unit circle at any of them (bisection in log r
-  to :data:`RATIO_RTOL`); the gain margin at mid-stroke (:func:`gain_margin`)
-  is reported against r;
+  to :data:`RATIO_RTOL`); the gain margin (:func:`gain_margin`) of the least
+  stable of those positions is reported against r;
 * **simulated**: the 30 s paper scenario on the fast engine with the motor's
   speed and torque limits in the loop, each run classified
   (:func:`eha_analysis.simulation.classify.classify`); the boundary is where
@@ -156,8 +156,9 @@ class BetaBoundary:
     sim_lower, sim_upper : tuple or None
         (last ``stable`` ratio, first ``limit cycle`` or ``diverged`` ratio) of the runs.
     curve : list of dict
-        Mid-stroke stability, upper gain margin (:func:`gain_margin`) and largest
-        closed-loop pole magnitude against the ratio.
+        Against the ratio: stable at every position of :data:`POSITIONS`, the smallest
+        upper gain margin over them (:func:`gain_margin`) and where, and the largest
+        closed-loop pole magnitude.
     runs : list of dict
         Each simulated ratio: class, its reasons, ||e||_max.
     grid : tuple
@@ -250,11 +251,17 @@ def beta_boundary(cfg: Config | None = None, controller="C1-high",
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             for r in CURVE_GRID:
-                lp = loop_analysis(ratio_config(cfg, r), controller, 0.15, margins=False)
-                gm = gain_margin(lp.L, lp.dt) if lp.stable else math.nan
-                curve.append({"ratio": r, "stable": lp.stable,
-                              "gain_margin": gm if math.isfinite(gm) else None,
-                              "max_pole": float(np.max(np.abs(lp.closed_loop_poles)))})
+                loops = [loop_analysis(ratio_config(cfg, r), controller, x, margins=False)
+                         for x in POSITIONS]
+                stable = all(lp.stable for lp in loops)
+                gms = [gain_margin(lp.L, lp.dt) for lp in loops] if stable else [math.nan]
+                k = int(np.argmin(gms)) if stable else 0
+                curve.append({"ratio": r, "stable": stable,
+                              "gain_margin": float(gms[k]) if stable and math.isfinite(gms[k])
+                              else None,
+                              "position_m": POSITIONS[k] if stable else None,
+                              "max_pole": float(max(np.max(np.abs(lp.closed_loop_poles))
+                                                    for lp in loops))})
     return BetaBoundary(controller=controller, beta_ctrl_Pa=float(cfg.controller_model.beta_e),
                         nominal_ratio=nominal, linear_lower=lin_lo, linear_upper=lin_hi,
                         sim_lower=s_lo, sim_upper=s_hi, curve=curve, runs=runs,
@@ -273,6 +280,8 @@ def boundary_text(b: dict) -> str:
 
     grid = f"{b['grid'][0]:g}-{b['grid'][-1]:g}"
     sim = both(b["sim_lower"], b["sim_upper"], f"stable over {grid}")
+    where = "/".join(f"{x:g}" for x in POSITIONS)
     lin = both(b["linear_lower"], b["linear_upper"], f"stable over {grid}") \
         if b["linearized"] else "not linearized"
-    return f"{b['controller']}: runs stop being stable {sim}; linearized loop unstable {lin}"
+    return (f"{b['controller']}: its runs stop being stable {sim}; its linearized loop (at "
+            f"x1 = {where} m) is unstable {lin}")

@@ -216,19 +216,31 @@ def design_point(cfg: Config | None = None, env: EnvironmentParams | None = None
                        viscosity_Pa_s=float(oilmod.dynamic_viscosity(oil, T, P)))
 
 
+#: How the compensator valve's flow depends on the oil's viscosity (:func:`plant_at_depth`).
+VALVES = ("laminar", "orifice")
+
+
 def plant_at_depth(cfg: Config, depth, env: EnvironmentParams, oil: OilParams,
-                   design: DesignPoint, dp_c0=0.0):
+                   design: DesignPoint, dp_c0=0.0, valve="laminar"):
     """The plant at ``depth`` [m]: sea pressure, the anchored oil, the spring relaxing from
-    ``dp_c0`` [Pa] (module docstring)."""
+    ``dp_c0`` [Pa] (module docstring).
+
+    ``valve``: ``laminar`` (default; the plant's laminar valve, its conductance G_v falling
+    with the viscosity like the leakages) or ``orifice`` (a valve whose flow does not
+    depend on the viscosity: G_v of the design point at every depth).
+    """
     z = check_depths([depth], "depth")[0]
+    if valve not in VALVES:
+        raise ParameterError(f"valve = {valve!r}: must be one of {', '.join(VALVES)}")
     P = float(envmod.sea_pressure(env, z))
     T = float(envmod.water_temperature_K(env, z))
     a = design.anchor
+    mu = float(oilmod.dynamic_viscosity(oil, T, P)) / design.viscosity_Pa_s
     return dataclasses.replace(
         cfg.plant, P_s0=P, oil_model=1.0, K_oil=float(oilmod.K0(oil, T)), m_K=oil.m_K,
         X_air=a.air_fraction, n_air=oil.n_air, P_atm=oilmod.P_ATM, c_mech=a.c_mech_per_Pa,
-        mu_ratio=float(oilmod.dynamic_viscosity(oil, T, P)) / design.viscosity_Pa_s,
-        spring_sign=-1.0, dp_c0=float(dp_c0))
+        mu_ratio=mu, spring_sign=-1.0, dp_c0=float(dp_c0),
+        G_v=cfg.plant.G_v * (mu if valve == "orifice" else 1.0))
 
 
 def rest_modulus(pp) -> float:
@@ -239,7 +251,7 @@ def rest_modulus(pp) -> float:
 def config_at_depth(cfg: Config, depth, env: EnvironmentParams | None = None,
                     oil: OilParams | None = None, policy="scheduled",
                     params: compmod.CompensatorParams | None = None,
-                    design: DesignPoint | None = None) -> Config:
+                    design: DesignPoint | None = None, valve="laminar") -> Config:
     """The parameter set at ``depth`` [m] under a controller ``policy`` (module docstring).
 
     The compensator's overpressure after the dive (its budget with ``params``) is the
@@ -261,7 +273,7 @@ def config_at_depth(cfg: Config, depth, env: EnvironmentParams | None = None,
     check_policies([policy], "policy")
     z = check_depths([depth], "depth")[0]
     dp = compmod.compensator_budget(cfg.plant, oil, env, [z], params).rows[0].overpressure_dive_Pa
-    pp = plant_at_depth(cfg, z, env, oil, design, dp)
+    pp = plant_at_depth(cfg, z, env, oil, design, dp, valve)
     out = cfg.replace(plant=pp)
     if policy == "scheduled":
         f_beta, f_B = cfg.mismatch.beta_e_factor, cfg.mismatch.B_m_factor
@@ -396,6 +408,65 @@ def depth_row(cfg: Config, depth, env: EnvironmentParams, oil: OilParams, design
 #: Motor figures of a run row, read only when the run is ``stable``
 #: (:meth:`~eha_analysis.simulation.energy.RunEnergy.figures`).
 MOTOR_KEYS = FIGURE_KEYS
+
+
+def run_row(cfg: Config, controller, depth, env: EnvironmentParams, oil: OilParams,
+            duration=None, motor: MotorParams | None = None,
+            pump: PumpParams | None = None, speed_limit=True, policy="scheduled",
+            params: compmod.CompensatorParams | None = None,
+            design: DesignPoint | None = None, diagnose=True, valve="laminar",
+            figures=True) -> dict:
+    """One closed-loop run at ``depth`` on the fast engine: class, metrics, motor, pressures.
+
+    ``speed_limit``: the motor's limits act in the loop: the pump speed command is
+    clipped to its ``w_max`` (:func:`eha_analysis.simulation.controllers.saturate`, with
+    C4's anti-windup) and the speed it reaches to what its peak torque ``T_peak`` can
+    accelerate against the rotor inertia ``J``, its viscous loss and the pump's torque
+    (:class:`~eha_analysis.simulation.controllers.TorqueLimit`, when ``J`` > 0); False:
+    unlimited.
+
+    The motor figures (:data:`MOTOR_KEYS`) are None unless the run is ``stable`` (and
+    ``figures``: off for runs that only need their class); a diverged run has its time
+    and message instead of any figure. ``valve``: :func:`plant_at_depth`. A paper controller's
+    ``limit cycle`` is rerun with each of :func:`diagnosis_changes` (``diagnose``): the
+    row's ``diagnosis`` lists each change with the class it gives, ``cause`` the changes
+    that make the run stable.
+    """
+    motor = MotorParams() if motor is None else motor
+    params = compmod.CompensatorParams() if params is None else params
+    eta = (PumpParams() if pump is None else pump).eta_mech
+    c = config_at_depth(cfg, depth, env, oil, policy, params, design, valve)
+    row = {"controller": controller, "depth_m": float(depth), "policy": policy,
+           "beta_ctrl_Pa": float(c.controller_model.beta_e)}
+    tl = (TorqueLimit(T_peak=motor.T_peak, J=motor.J, B_v=motor.B_v, eta_mech=eta)
+          if speed_limit and motor.J > 0 and not user.is_spec(controller) else None)
+    w_max = motor.w_max if speed_limit else None
+    try:
+        run = engine.simulate(c, controller, duration=duration, w_max=w_max, torque_limit=tl)
+    except SimulationDiverged as exc:
+        rc = diverged_class(exc)
+        row.update(status=rc.kind, run_class=rc.to_dict(), t_diverged_s=exc.time,
+                   reason=str(exc), **{k: None for k in MOTOR_KEYS})
+    else:
+        rc = classify(run)
+        m = run.metrics()
+        row.update(status=rc.kind, run_class=rc.to_dict(), e_max_m=m["e_max_m"],
+                   e_1_mm_s=m["e_1_mm_s"], e_s_m=m["e_s_m"])
+        row.update(run.energy(motor, pump).figures() if rc.stable and figures
+                   else {k: None for k in MOTOR_KEYS})
+        row["pressures"] = chamber_pressures(run, params.seal_margin, oil.P_air_release).to_dict()
+        if not rc.stable:  # the chattering's pressures, kept as evidence, are no verdict
+            row["pressures"].update(ingress=f"not assessed ({rc.kind})",
+                                    air=f"not assessed ({rc.kind})")
+    if not rc.stable and diagnose and not user.is_spec(controller):
+        tried = [{"change": what, "class": _simulate_class(cc, controller, duration, w_max,
+                                                           tl).kind}
+                 for what, cc in diagnosis_changes(cfg, c, policy)]
+        row["diagnosis"] = tried
+        cures = [d["change"] for d in tried if d["class"] == "stable"]
+        row["cause"] = ("stable with " + "; or with ".join(cures)) if cures else \
+            "none of the single changes makes it stable"
+    return row
 
 
 def _viscous_plant(pp, **changes):

@@ -188,7 +188,7 @@ def test_energy_balance_closes_at_depth():
 @pytest.fixture(scope="module")
 def study():
     return dmod.depth_study(depths=[0.0, 3000.0, 11000.0], controllers=["C2"], duration=4.0,
-                            progress=False, boundary=False)
+                            progress=False, boundary=False, with_variants=False)
 
 
 def test_depth_study_rows(study):
@@ -266,8 +266,8 @@ def test_a_limit_cycle_gives_no_motor_figures_and_names_its_cure():
     assert all(r[k] is None for k in dmod.MOTOR_KEYS)
     assert r["run_class"]["reasons"]
     cures = {d["change"]: d["class"] for d in r["diagnosis"]}
-    assert cures["Table 1's modulus, 0.7 GPa, constant, the model matched"] == "stable"
-    assert "Table 1's modulus" in r["cause"]
+    assert cures["a constant 0.70 GPa oil (Table 1's) with a matched model"] == "stable"
+    assert "a constant 0.70 GPa oil" in r["cause"]
 
 
 def test_fixed_policy_boundary_maps_to_depths():
@@ -297,6 +297,7 @@ def test_cli_depth_json_and_files(run_cli, tmp_path):
     assert doc["summary"]["compensator"]["6000"]["verdict"] == "holds"
     assert doc["design_point"]["pressure_reading"] == "absolute"
     assert doc["beta_ratio_boundaries"]["C2"]["sim_upper"][0] == pytest.approx(3.8, rel=0.05)
+    assert [v["variant"] for v in doc["variants"]] == ["air", "more air", "orifice valve"]
     for name in ("depth.json", "depth_study.svg", "depth_beta_boundary.svg"):
         assert (tmp_path / name).is_file(), name
 
@@ -305,7 +306,8 @@ def test_cli_depth_temperature_profile(run_cli, tmp_path):
     f = tmp_path / "ctd.csv"
     f.write_text("depth_m,temperature_C\n0,10\n# a comment\n5000,4\n")
     code, out, err = run_cli("depth", "--depths", "0,2500", "--controllers", "C2",
-                             "--duration", "1", "--workers", "1", "--json",
+                             "--duration", "1", "--workers", "1", "--json", "--no-variants",
+                             "--no-boundary",
                              "--temperature-profile", f)
     assert code == 0, err
     rows = {r["depth_m"]: r for r in json.loads(out)["depth_rows"]}
@@ -383,11 +385,12 @@ def test_report_depth_section_quick(tmp_path):
     depth_col = tables["depth_plant"].columns[0]
     from eha_analysis.report.blocks import column_unit
     assert column_unit(depth_col) == "m"  # depths in metres, not read as positions in mm
-    assert isinstance(blocks[0], Items)   # the conclusions first
-    items = " ".join(blocks[0].items)
+    # the terms first (policies, run classes), then the conclusions
+    assert isinstance(blocks[0], Text) and "**fixed** keeps Table 1's model" in blocks[0].text
+    assert isinstance(blocks[1], Items)
+    items = " ".join(blocks[1].items)
     assert "**Design point.**" in items and "**Compensator.**" in items
-    assert "Continuity with Table 2." in items
-    assert isinstance(blocks[1], Text) and "Sea pressure alone changes nothing" in blocks[1].text
+    assert "Continuity with Table 2." in items and "**Sea water at the rod seal.**" in items
     figs = [b for b in blocks if isinstance(b, Figure)]
     assert len(figs) == 2 and all((ctx.results / f"{f.stem}.svg").is_file() for f in figs)
     assert (ctx.results / "depth_study.json").is_file()
@@ -398,7 +401,8 @@ def test_cli_depth_takes_a_user_controller(run_cli):
     # 6.90e-6 m (6000 m) in runs of 3 s, C2 6.71e-4 m and 1.59e-3 m
     spec = str(Path(__file__).resolve().parents[1] / "examples" / "lqr_controller.py") + ":LQR"
     code, out, err = run_cli("depth", "--depths", "0,6000", "--controllers", f"C2,{spec}",
-                             "--duration", "3", "--workers", "1", "--json")
+                             "--duration", "3", "--workers", "1", "--json", "--no-variants",
+                             "--no-boundary")
     assert code == 0, err
     runs = {(r["controller"], r["policy"], r["depth_m"]): r for r in json.loads(out)["runs"]}
     lqr = [r for (c, _, _), r in runs.items() if c.endswith(":LQR")]
@@ -416,9 +420,10 @@ def test_cli_depth_estimates_its_work_before_the_runs(run_cli, tmp_path):
     path = tmp_path / "fine.toml"
     path.write_text("[simulation]\ndt = 1e-7\n", encoding="utf-8")
     # 2 policies x 2 controllers x 6 depths (the design depth added) + 2 x 40 boundary runs
+    # + 12 variant runs per policy and controller
     code, out, err = run_cli("depth", "--params", path)
     assert code == 2 and out == "" and err.count("\n") == 1, err
-    assert err.startswith("error: depth: 104 runs of 3e+08 samples") and "--yes-large" in err
+    assert err.startswith("error: depth: 152 runs of 3e+08 samples") and "--yes-large" in err
 
 
 def test_motor_limits_act_in_the_depth_runs():

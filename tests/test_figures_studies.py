@@ -100,7 +100,7 @@ def test_tornado_states_round_off_as_no_effect_and_draws_real_effects():
     assert "high: no run" in texts(a_w) and "no effect" in texts(a_w)
     # parameters labelled with their symbols and display units
     labels = [t.get_text() for t in a_e.get_yticklabels()]
-    assert labels == ["depth 0–6000 m", "$K_{x}$ 1550–6200 N/m"]
+    assert labels == ["depth (P_s0 only) 0–6000 m", "$K_{x}$ 1550–6200 N/m"]
 
 
 def test_tornado_of_a_real_study_with_depth(cfg, fast):

@@ -64,11 +64,11 @@ diaphragm's displacement from the surface fill state, positive when it
 *expels* oil, so a volume dV drawn gives ``x_c = dV / A_e``. The travel left is
 ``s = fill_fraction travel - x_c``. The spring relaxes as the compensator
 empties: with ``dp_fill`` the overpressure at the fill state (the spring
-preload), the static relation is
+preload), the static relation is ``P_c - P_sea = dp_fill - K_x x_c / A_e``.
 
-.. math:: P_c - P_{sea} = dp_{fill} - K_x x_c / A_e ,
+.. math:: P_c - P_{sea} = dp_{fill} - K_x x_c / A_e
 
-which is :func:`eha_analysis.core.model.compensator_pressure` with
+It is :func:`eha_analysis.core.model.compensator_pressure` with
 ``spring_sign = -1`` and ``dp_c0 = dp_fill``, evaluated by that same function
 (:func:`overpressure`), so the budget and the plant of the depth study read
 x_c and the overpressure the same way (``tests/test_compensator.py``). The

@@ -308,6 +308,9 @@ class DepthStudy:
     boundaries : dict
         Controller -> :meth:`~eha_analysis.analysis.beta_ratio.BetaBoundary.to_dict`
         with the depths where the fixed policy crosses it (empty without ``fixed``).
+    variants : list of dict
+        Per variant of :func:`variants`: its runs' classes and chamber pressures at
+        :data:`VARIANT_DEPTHS` and its fixed model's beta ratio there.
     duration_s : float
     motor, pump, oil, env, params
     wall_s : float
@@ -322,6 +325,7 @@ class DepthStudy:
     compensator: dict
     boundaries: dict
     duration_s: float
+    variants: list = field(default_factory=list)
     motor: MotorParams = field(default_factory=MotorParams)
     pump: PumpParams = field(default_factory=PumpParams)
     oil: OilParams = field(default_factory=OilParams)
@@ -359,7 +363,7 @@ class DepthStudy:
                 "policies": list(self.policies), "duration_s": self.duration_s,
                 "design_point": self.design.to_dict(), "depth_rows": self.depth_rows,
                 "runs": self.run_rows, "compensator": self.compensator,
-                "beta_ratio_boundaries": self.boundaries,
+                "beta_ratio_boundaries": self.boundaries, "variants": self.variants,
                 "motor": dataclasses.asdict(self.motor), "pump": dataclasses.asdict(self.pump),
                 "oil": dataclasses.asdict(self.oil),
                 "compensator_params": dataclasses.asdict(self.params),
@@ -490,13 +494,13 @@ def diagnosis_changes(cfg: Config, c: Config, policy) -> list:
         out.append(("the controller's model scheduled to the depth", c.with_overrides(
             {"mismatch": {"beta_e_factor": mm.beta_e_factor * rest_modulus(pp) / pp.beta_e,
                           "B_m_factor": mm.B_m_factor * friction / pp.B_m if pp.B_m else 1.0}})))
-    out.append(("the oil's viscosity of the design point (mu_ratio = 1)",
+    out.append(("the oil's viscosity of the design point",
                 c.replace(plant=dataclasses.replace(pp, mu_ratio=1.0))))
-    out.append(("the valve's conductance of the design point (G_v not scaled)",
+    out.append(("the valve's conductance of the design point",
                 c.replace(plant=dataclasses.replace(pp, G_v=pp.G_v * pp.mu_ratio))))
     vp = _viscous_plant(pp, beta_e=cfg.plant.beta_e)
-    out.append((f"Table 1's modulus, {cfg.plant.beta_e / 1e9:.2g} GPa, constant, the model "
-                "matched", c.replace(plant=vp).with_overrides(
+    out.append((f"a constant {cfg.plant.beta_e / 1e9:.2f} GPa oil (Table 1's) with a matched "
+                "model", c.replace(plant=vp).with_overrides(
                     {"mismatch": {"beta_e_factor": mm.beta_e_factor, "B_m_factor":
                                   mm.B_m_factor}})))
     return out
@@ -509,6 +513,59 @@ def _simulate_class(c, controller, duration, w_max, tl):
     except SimulationDiverged as exc:
         return diverged_class(exc)
     return classify(run)
+
+
+#: Depths at which the study's variants are rerun [m] (the design depth is added).
+VARIANT_DEPTHS = (0.0, 3000.0, 11000.0)
+
+
+def variants(oil: OilParams) -> list:
+    """The assumptions the depth study's conclusions hinge on, each changed alone:
+    ``[(name, what, oil, valve)]``."""
+    return [
+        ("air", "Table 1's 0.70 GPa at the design point from free air (15 %) instead of the "
+                "walls", dataclasses.replace(oil, anchor="air"), "laminar"),
+        ("more air", "0.5 % of free air instead of 0.1 % (the walls anchored to it)",
+         dataclasses.replace(oil, air_fraction=max(oil.air_fraction, 0.005)), "laminar"),
+        ("orifice valve", "a valve whose flow does not depend on the viscosity (G_v of the "
+                          "design point at every depth)", oil, "orifice"),
+    ]
+
+
+def _variant_rows(cfg, controllers, policies, env, oil, params, motor, pump, duration,
+                  speed_limit, depths):
+    """Each variant's runs at ``depths``: classes and chamber pressures (no motor figures,
+    no diagnosis), its fixed model's beta ratio at those depths."""
+    out = []
+    for name, what, oil_v, valve in variants(oil):
+        try:
+            design = design_point(cfg, env, oil_v)
+        except ParameterError as exc:
+            out.append({"variant": name, "what": what, "error": str(exc)})
+            continue
+        zs = tuple(sorted(set(depths) | {design.depth_m}))
+        runs = []
+        for pol in policies:
+            for c in controllers:
+                for z in zs:
+                    try:
+                        runs.append(run_row(cfg, c, z, env, oil_v, duration, motor, pump,
+                                            speed_limit, pol, params, design, diagnose=False,
+                                            valve=valve, figures=False))
+                    except ParameterError as exc:  # e.g. a model beyond the mismatch's range
+                        runs.append({"policy": pol, "controller": c, "depth_m": z,
+                                     "status": "not run", "reason": str(exc)})
+        budget = compmod.compensator_budget(cfg.plant, oil_v, env, zs, params)
+        ratio = [rest_modulus(plant_at_depth(cfg, z, env, oil_v, design,
+                                             b.overpressure_dive_Pa, valve))
+                 / cfg.controller_model.beta_e for z, b in zip(zs, budget.rows)]
+        out.append({"variant": name, "what": what, "depths_m": list(zs),
+                    "beta_ratio_fixed": ratio, "design_point": design.to_dict(),
+                    "runs": [{k: r.get(k) for k in ("policy", "controller", "depth_m",
+                                                     "status", "e_max_m", "reason")}
+                             | {"below_sea_Pa": (r.get("pressures") or {}).get(
+                                 "worst_below_sea_Pa")} for r in runs]})
+    return out
 
 
 def _run_chunk(jobs):
@@ -559,7 +616,8 @@ def depth_study(cfg: Config | None = None, depths=DEFAULT_DEPTHS,
                 oil: OilParams | None = None, params: compmod.CompensatorParams | None = None,
                 motor: MotorParams | None = None, pump: PumpParams | None = None,
                 duration=None, executor=None, progress=None, speed_limit=True,
-                policies=POLICIES, include_design=True, boundary=True) -> DepthStudy:
+                policies=POLICIES, include_design=True, boundary=True,
+                with_variants=True) -> DepthStudy:
     """Run the depth study (module docstring).
 
     Parameters
@@ -587,6 +645,9 @@ def depth_study(cfg: Config | None = None, depths=DEFAULT_DEPTHS,
     boundary : bool
         With ``fixed``: the beta-ratio boundary of each paper controller
         (:mod:`eha_analysis.analysis.beta_ratio`) and the depths where it is crossed.
+    with_variants : bool
+        Rerun the paper controllers at :data:`VARIANT_DEPTHS` with each of
+        :func:`variants` (the assumptions the conclusions hinge on), classes only.
 
     Returns
     -------
@@ -596,7 +657,7 @@ def depth_study(cfg: Config | None = None, depths=DEFAULT_DEPTHS,
     --------
     >>> from eha_analysis.analysis.depth import depth_study
     >>> st = depth_study(depths=[6000.0], controllers=["C2"], duration=2.0, progress=False,
-    ...                  boundary=False)
+    ...                  boundary=False, with_variants=False)
     >>> st.run("C2", 6000.0, "scheduled")["status"]
     'stable'
     """
@@ -639,17 +700,22 @@ def depth_study(cfg: Config | None = None, depths=DEFAULT_DEPTHS,
             for pol in policies for c in controllers for z in depths]
     paper = [c for c in controllers if not user.is_spec(c)]
     do_boundary = boundary and "fixed" in policies and speed_limit
-    # the boundaries first: each is some twenty runs and linearizations
-    tasks = {("boundary", c): (cfg, c, motor, pump, duration) for c in paper} \
+    # the boundaries and the variants first: each is some twenty runs
+    tasks = {("boundary", c): ("boundary", cfg, c, motor, pump, duration) for c in paper} \
         if do_boundary else {}
-    tasks.update({i: ([job],) for i, job in enumerate(jobs)})
+    if with_variants and paper:
+        tasks["variants"] = ("variants", cfg, tuple(paper), policies, env, oil, params, motor,
+                             pump, duration, speed_limit, VARIANT_DEPTHS)
+    tasks.update({i: ("runs", [job]) for i, job in enumerate(jobs)})
     out = [None] * len(jobs)
-    bounds = {}
+    bounds, varied = {}, []
     bar = progress_bar(total=len(tasks), desc="depth study", unit="task", progress=progress)
     try:
         with run_tasks(_study_task, tasks, executor) as results:
             for key, res in results:
-                if isinstance(key, tuple):
+                if key == "variants":
+                    varied = res
+                elif isinstance(key, tuple):
                     bounds[key[1]] = res
                 else:
                     out[key] = res[0]
@@ -661,16 +727,17 @@ def depth_study(cfg: Config | None = None, depths=DEFAULT_DEPTHS,
     return DepthStudy(depths_m=depths, controllers=controllers, policies=policies,
                       design=design, depth_rows=rows, run_rows=out, compensator=comp,
                       boundaries={c: bounds[c] for c in paper if c in bounds},
+                      variants=varied,
                       duration_s=duration, motor=motor, pump=pump, oil=oil, env=env,
                       params=params, wall_s=time.perf_counter() - t0,
                       speed_limit=bool(speed_limit))
 
 
-def _study_task(*args):
-    """One task of the study: a chunk of runs, or a controller's beta-ratio boundary."""
-    if len(args) == 1:
-        return _run_chunk(args[0])
-    return _boundary_task(*args)
+def _study_task(kind, *args):
+    """One task of the study: a chunk of runs, a controller's beta-ratio boundary, the
+    variants."""
+    return {"runs": _run_chunk, "boundary": _boundary_task, "variants": _variant_rows}[kind](
+        *args)
 
 
 def summary(study: DepthStudy) -> dict:

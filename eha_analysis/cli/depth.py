@@ -73,6 +73,10 @@ def add_commands(sub):
     p.add_argument("--no-boundary", action="store_true",
                    help="skip the beta-ratio boundary of the fixed policy (some 20 runs and "
                         "linearizations per controller)")
+    p.add_argument("--no-variants", action="store_true",
+                   help="skip the reruns with one assumption changed (free air instead of the "
+                        "walls, 0.5 %% free air, an orifice-type valve; 12 runs per controller "
+                        "and policy)")
     p.add_argument("--no-speed-limit", action="store_true",
                    help="do not apply the motor's speed and torque limits in the loop")
     add_params_option(p)
@@ -172,13 +176,14 @@ def _inputs(args):
     # included), the boundary's some 40 runs per controller
     boundary = "fixed" in policies and not args.no_boundary and not args.no_speed_limit
     runs = len(policies) * len(controllers) * (len(depths) + 1) \
-        + (40 * len(controllers) if boundary else 0)
+        + (40 * len(controllers) if boundary else 0) \
+        + (0 if args.no_variants else 12 * len(policies) * len(controllers))
     check_work(args, cfg, "depth", duration, runs=runs)
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers {args.workers}: must be a whole number >= 1")
     return dict(cfg=cfg, depths=depths, controllers=controllers, env=env, oil=oil,
                 params=params, motor=motor, pump=pump, duration=duration, policies=policies,
-                boundary=boundary)
+                boundary=boundary, variants=not args.no_variants)
 
 
 def _f(v, fmt="{:.3g}", none="-"):
@@ -201,7 +206,8 @@ def _text(study, summ):
             line += "stable at every depth" if not bad else (
                 "stable at " + (", ".join(z for z, k in v["classes"].items() if k == "stable")
                                 or "no depth") + " m; "
-                + "; ".join(f"{k} at {z} m" for z, k in bad.items()))
+                + "; ".join(f"{k} at {z} m ({study.run(c, float(z), pol).get('cause', '')})"
+                            for z, k in bad.items()))
             print(line)
             if "boundary" in v:
                 b = v["boundary"]
@@ -211,8 +217,9 @@ def _text(study, summ):
                     lo_s = f"{max(lo):.3g}" if lo else "below the grid"
                     hi_s = f"{min(hi):.3g}" if hi else "beyond the grid"
                     return f"{lo_s} to {hi_s}"
-                print(f"      works for beta_plant/beta_ctrl from {rng(b['sim_lower'], b['sim_upper'])}"
-                      f" (simulated; linearized loop {rng(b['linear_lower'], b['linear_upper'])});"
+                print(f"      oil models off, its runs work for beta_plant/beta_ctrl from "
+                      f"{rng(b['sim_lower'], b['sim_upper'])} (its linearized loop at x1 = "
+                      f"0.05/0.15/0.25 m from {rng(b['linear_lower'], b['linear_upper'])});"
                       f" the fixed model sees {bd['ratio_range'][0]:.3g}-{bd['ratio_range'][1]:.3g}"
                       f" over {bd['depths_m_range'][0]:g}-{bd['depths_m_range'][1]:g} m"
                       + ("".join(f"; crosses the simulated {k.split('_')[1]} limit at "
@@ -220,10 +227,11 @@ def _text(study, summ):
                                  for k in ("sim_lower", "sim_upper") if bd.get(k))))
             r = study.run(c, max(study.depths_m), pol)
             if r["status"] == "stable":
-                print(f"      at {max(study.depths_m):g} m: {r['run_class']['reversals']} speed "
-                      f"reversals, RMS torque {r['torque_rms_Nm']:.3g} N m "
-                      f"(continuous rating {study.motor.T_cont:g} N m), energy "
-                      f"{r['energy_J']:.4g} J per cycle, {r['motor_verdict']}")
+                n = r["run_class"]["reversals"]
+                print(f"      at {max(study.depths_m):g} m: {n} speed reversal"
+                      f"{'s' if n != 1 else ''} in {study.duration_s:g} s, RMS torque "
+                      f"{r['torque_rms_Nm']:.3g} N m (continuous rating {study.motor.T_cont:g} "
+                      f"N m), {r['energy_drawn_J']:.4g} J drawn per cycle, {r['motor_verdict']}")
     zmax = max(study.depths_m)
     rmax = study.depth_row(zmax)
     failing = [f"{r['depth_m']:g} m ({r['verdict']})" for r in study.depth_rows
@@ -272,7 +280,8 @@ def cmd_depth(args):
                                  inp["oil"], inp["params"], inp["motor"], inp["pump"],
                                  inp["duration"], executor=executor,
                                  speed_limit=not args.no_speed_limit,
-                                 policies=inp["policies"], boundary=inp["boundary"])
+                                 policies=inp["policies"], boundary=inp["boundary"],
+                                 with_variants=inp["variants"])
     finally:
         executor.close()
     summ = dmod.summary(study)

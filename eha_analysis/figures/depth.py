@@ -1,20 +1,19 @@
 """Figures of the depth study (:mod:`eha_analysis.analysis.depth`).
 
-:func:`plot_depth`: six panels against depth [m], the paper's design depth marked
-by a dotted vertical line: the circuit's bulk modulus and the fixed model's beta
-ratio with each controller's working range; the oil's viscosity ratio and the
-hydraulic natural frequency; ||e||_max per controller and policy (a filled
-marker: a stable run; a cross: a limit cycle, whose numbers are not demand;
-runs that diverged are listed in the panel); the RMS motor torque of the stable
-runs against the continuous rating; the lowest chamber pressure against the sea
-(above the line: below the sea, an ingress risk); the compensator's travel
-left and overpressure after the mission against the seal's minimum.
+:func:`plot_depth`: eight panels against depth [m], the paper's design depth marked
+by a dotted vertical line: the fixed model's beta ratio against each controller's
+working range; the circuit's bulk modulus and the hydraulic natural frequency;
+||e||_max per controller and policy (a cross or a plus: a run that is not stable,
+whose numbers are not demand); the RMS motor torque, the energy drawn per cycle and
+how far the lowest chamber falls below the sea, of the stable runs, against the
+motor's rating and the seal's margin; the compensator's travel and overpressure after
+the dive and after the mission against the seal's minimum.
 
 :func:`plot_beta_boundary`: the linearized loop's gain margin of each controller
-against the ratio beta_plant / beta_ctrl (a gap: the linear loop is unstable), the
-ratios where the simulated runs stop being stable (dashed), and the range the fixed
-model meets between the surface and the deepest depth (shaded).
-"""
+against the ratio beta_plant / beta_ctrl (the least stable of three positions; a gap:
+the linear loop is unstable), the ratios where the simulated runs stop being stable
+(dashed), and the range the fixed model meets between the surface and the deepest
+depth (shaded), all with the oil models off."""
 
 from __future__ import annotations
 
@@ -23,8 +22,7 @@ import numpy as np
 from eha_analysis.analysis.depth import DepthStudy
 from eha_analysis.infra.plotting import figure, legend_above, state_constant
 
-#: Markers per policy.
-POLICY_MARKERS = {"fixed": "s", "scheduled": "o"}
+#: Line styles per policy.
 POLICY_LINES = {"fixed": "--", "scheduled": "-"}
 
 
@@ -41,7 +39,11 @@ def _design(ax, study):
 
 
 def plot_depth(study: DepthStudy):
-    """The depth study's six panels against depth [m] (module docstring).
+    """The depth study's eight panels against depth [m] (module docstring).
+
+    Colours are the controllers, line styles the policies (solid: scheduled, dashed: fixed);
+    a run that is not stable is a cross (fixed) or a plus (scheduled) where it has a value,
+    and is not joined to its neighbours.
 
     Examples
     --------
@@ -49,100 +51,91 @@ def plot_depth(study: DepthStudy):
     >>> from eha_analysis.figures.depth import plot_depth
     >>> from eha_analysis.infra.plotting import check_figure
     >>> st = depth_study(depths=[0.0, 3000.0], controllers=["C2"], duration=2.0, progress=False,
-    ...                  boundary=False)
+    ...                  boundary=False, with_variants=False)
     >>> check_figure(plot_depth(st))
     []
     """
     z = np.array(study.depths_m, float)
-    fig, axes = figure(3, 2, height=8.2)
+    fig, axes = figure(4, 2, height=9.6)
     colors = {c: f"C{i % 10}" for i, c in enumerate(study.controllers)}
-    xlab = "depth [m]"
+    cross = {"fixed": "x", "scheduled": "+"}
 
-    # (a) the circuit's modulus and the fixed model's ratio with the working ranges
+    # (a) the fixed model's beta ratio against each controller's working range
     ax = axes[0, 0]
-    ax.plot(z, study.series("beta_ratio_fixed"), marker="o", color="k")
+    ax.plot(z, study.series("beta_ratio_fixed"), marker="o", color="k",
+            label=r"$\beta_{plant}/\beta_{ctrl}$ of the fixed model")
     for c, b in study.boundaries.items():
         for key in ("sim_lower", "sim_upper"):
             if b.get(key):
-                r = float(np.sqrt(b[key][0] * b[key][1]))
-                ax.axhline(r, color=colors.get(c, "C7"), ls=":", lw=1.2,
-                           label=f"{c}: where its runs stop being stable")
+                ax.axhline(float(np.sqrt(b[key][0] * b[key][1])), color=colors.get(c, "C7"),
+                           ls=":", lw=1.4, label=f"{c}: edge of its working range")
     ax.set_yscale("log")
-    ax.set_ylabel(r"$\beta_{plant}/\beta_{ctrl}$, fixed model [-]")
-    _design(ax, study)
+    ax.set_ylabel(r"$\beta_{plant}/\beta_{ctrl}$ [-]")
 
-    # (b) viscosity ratio and hydraulic natural frequency
+    # (b) the circuit's modulus and the hydraulic natural frequency
     ax = axes[0, 1]
-    ax.plot(z, study.series("mu_ratio"), marker="s", color="C3")
-    ax.set_yscale("log")
-    ax.set_ylabel(r"viscosity $\mu/\mu^*$ (squares) [-]", color="C3")
+    ax.plot(z, study.series("beta_rest_Pa") / 1e9, marker="D", color="C5",
+            label=r"circuit's $\beta_e$ (left axis)")
+    ax.set_ylabel(r"$\beta_e$ at rest [GPa]")
     ax2 = ax.twinx()
     wn = study.series("wn_rad_s")
     if np.isfinite(wn).any():
-        ax2.plot(z, wn, marker="o", color="C9", ls="--")
-    ax2.set_ylabel(r"$\omega_h$ at $x_1$ = 0.15 m (dots) [rad/s]", color="C9")
-    _design(ax, study)
+        ax2.plot(z, wn, marker="^", color="C9", ls="--",
+                 label=r"$\omega_h$ at $x_1$ = 0.15 m (right axis)")
+    ax2.set_ylabel(r"$\omega_h$ [rad/s]")
 
-    def per_run(ax, key, scale, ylabel, log=False, stable_only=False, show_cycles=True):
-        failed = []
+    def per_run(ax, key, scale, ylabel, log=False, stable_only=False, depth_key=None):
         for pol in study.policies:
             for c in study.controllers:
                 rows = [study.run(c, d, pol) for d in study.depths_m]
                 y = np.array([scale * r[key] if r.get(key) is not None else np.nan
+                              for r in rows], float) if depth_key is None else \
+                    np.array([scale * depth_key(r) if depth_key(r) is not None else np.nan
                               for r in rows], float)
                 ok = np.array([r["status"] == "stable" for r in rows])
-                ys = np.where(ok, y, np.nan)
-                ax.plot(z, ys, marker=POLICY_MARKERS[pol], ls=POLICY_LINES[pol],
-                        color=colors[c], label=f"{c}, {pol}")
-                cyc = ~ok & np.isfinite(y)
-                if show_cycles and not stable_only and cyc.any():
-                    ax.plot(z[cyc], y[cyc], ls="none", marker="x", ms=8, color=colors[c])
-                failed += [f"{c} {pol} {d:g} m" for d, r in zip(study.depths_m, rows)
-                           if r["status"] == "diverged"]
+                ax.plot(z, np.where(ok, y, np.nan), marker="o", ms=4, ls=POLICY_LINES[pol],
+                        color=colors[c], label=f"{c}, {pol} model")
+                bad = ~ok & np.isfinite(y)
+                if not stable_only and bad.any():
+                    ax.plot(z[bad], y[bad], ls="none", marker=cross[pol], ms=9, mew=1.5,
+                            color=colors[c])
         if log:
             ax.set_yscale("log")
         ax.set_ylabel(ylabel)
-        if failed:
-            ax.text(0.02, 0.02, "diverged: " + ", ".join(failed), transform=ax.transAxes,
-                    fontsize=7, color="0.3")
-        _design(ax, study)
 
-    ax = axes[1, 0]
-    per_run(ax, "e_max_m", 1e3, r"$\|e\|_{\max}$ [mm]", log=True)
-    ax.plot([], [], ls="none", marker="x", color="0.3", label="limit cycle (not a result)")
-
-    ax = axes[1, 1]
-    per_run(ax, "torque_rms_Nm", 1.0, "RMS motor torque [N m]", log=True, stable_only=True)
-    ax.axhline(study.motor.T_cont, color="0.4", ls="-.", lw=1.0,
-               label=f"motor's continuous rating {study.motor.T_cont:g} N m")
-
-    ax = axes[2, 0]
+    per_run(axes[1, 0], "e_max_m", 1e3, r"$\|e\|_{\max}$ [mm]", log=True)
     for pol in study.policies:
-        for c in study.controllers:
-            rows = [study.run(c, d, pol) for d in study.depths_m]
-            y = np.array([r["pressures"]["worst_below_sea_Pa"] / 1e3
-                          if r["status"] == "stable" and r.get("pressures") else np.nan
-                          for r in rows])
-            ax.plot(z, y, marker=POLICY_MARKERS[pol], ls=POLICY_LINES[pol], color=colors[c],
-                    label=f"{c}, {pol}")
-    ax.axhline(study.params.seal_margin / 1e3, color="0.2", ls="-", lw=0.8)
-    ax.set_ylabel(r"lowest chamber, below the sea [kPa]")
-    _design(ax, study)
+        axes[1, 0].plot([], [], ls="none", marker=cross[pol], color="0.3", ms=8,
+                        label=f"not stable, {pol} model (not a result)")
+    per_run(axes[1, 1], "torque_rms_Nm", 1.0, "RMS motor torque [N m]", log=True,
+            stable_only=True)
+    axes[1, 1].axhline(study.motor.T_cont, color="0.4", ls="-.", lw=1.0,
+                       label=f"motor's continuous rating {study.motor.T_cont:g} N m")
+    per_run(axes[2, 0], "energy_drawn_J", 1.0, "energy drawn per cycle [J]", stable_only=True)
+    per_run(axes[2, 1], None, 1e-3, "lowest chamber below the sea [kPa]", stable_only=True,
+            depth_key=lambda r: (r.get("pressures") or {}).get("worst_below_sea_Pa"))
+    axes[2, 1].axhline(study.params.seal_margin / 1e3, color="0.2", lw=0.8,
+                       label="ingress above this line")
 
-    ax = axes[2, 1]
-    ax.plot(z, 1e3 * study.series("travel_left_m"), marker="o", color="C2")
-    ax.set_ylabel("travel left after the mission (dots) [mm]", color="C2")
+    # (g, h) the compensator's travel and overpressure after the dive and the mission
+    ax = axes[3, 0]
+    ax.plot(z, 1e3 * study.series("travel_left_dive_m"), marker="o", color="C2",
+            label="after the dive")
+    ax.plot(z, 1e3 * study.series("travel_left_m"), marker="s", color="C2", ls="--",
+            label="after the mission")
     ax.set_ylim(0.0, 1e3 * study.params.travel)
-    ax2 = ax.twinx()
-    ax2.plot(z, 1e-3 * study.series("overpressure_Pa"), marker="v", ls="--", color="C3")
-    ax2.axhline(study.params.dp_min / 1e3, color="C3", ls="-.", lw=1.0,
-                label=f"seal's minimum overpressure {study.params.dp_min / 1e3:g} kPa")
-    ax2.set_ylim(0.0, 1.1e-3 * max(study.params.dp_fill, study.params.dp_min))
-    ax2.set_ylabel(r"$P_c - P_{sea}$ after the mission (triangles) [kPa]", color="C3")
-    _design(ax, study)
-    axes[0, 0].plot([], [], color="0.5", ls=":", label="the paper's depth")
+    ax.set_ylabel("compensator travel left [mm]")
+    ax = axes[3, 1]
+    ax.plot(z, 1e-3 * study.series("overpressure_dive_Pa"), marker="o", color="C3")
+    ax.plot(z, 1e-3 * study.series("overpressure_Pa"), marker="s", color="C3", ls="--")
+    ax.axhline(study.params.dp_min / 1e3, color="C3", ls="-.", lw=1.0,
+               label=f"seal's minimum overpressure {study.params.dp_min / 1e3:g} kPa")
+    ax.set_ylim(0.0, 1.1e-3 * max(study.params.dp_fill, study.params.dp_min))
+    ax.set_ylabel(r"compensator $P_c - P_{sea}$ [kPa]")
     for a in axes.ravel():
-        a.set_xlabel(xlab)
+        _design(a, study)
+        a.set_xlabel("depth [m]")
+    axes[0, 0].plot([], [], color="0.5", ls=":", label="the paper's depth (design point)")
     legend_above(fig, ncol=3)
     _plain(fig)
     return fig
@@ -158,7 +151,7 @@ def plot_beta_boundary(study: DepthStudy):
     >>> from eha_analysis.figures.depth import plot_beta_boundary
     >>> from eha_analysis.infra.plotting import check_figure
     >>> st = depth_study(depths=[0.0], controllers=["C2"], duration=2.0, progress=False,
-    ...                  policies=["fixed"])
+    ...                  policies=["fixed"], with_variants=False)
     >>> check_figure(plot_beta_boundary(st))
     []
     """
@@ -187,6 +180,6 @@ def plot_beta_boundary(study: DepthStudy):
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(r"$\beta_{plant}/\beta_{ctrl}$ [-]")
-    ax.set_ylabel("gain margin at $x_1$ = 0.15 m [-]")
+    ax.set_ylabel("gain margin, least stable position [-]")
     legend_above(ax, ncol=3)
     return fig

@@ -426,8 +426,9 @@ def _tornado_unit(vals):
 
 def _tornado_row_label(e) -> str:
     u, f = param_display(e["unit"], [e["low"], e["high"]])
-    return (f"{param_symbol(e['param'])} {_plain(e['low'] * f)}–{_plain(e['high'] * f)}"
-            f" {pretty_unit(u)}")
+    # depth here is the sea pressure alone (the oil's constants held; the depth study has the rest)
+    what = "depth (P_s0 only)" if e["param"] == "depth" else param_symbol(e["param"])
+    return f"{what} {_plain(e['low'] * f)}–{_plain(e['high'] * f)} {pretty_unit(u)}"
 
 
 def plot_tornado(res: TornadoResult):

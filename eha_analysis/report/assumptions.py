@@ -136,14 +136,12 @@ def items() -> list[tuple[str, str, str]]:
     out.append(("Figures 6-8", paragraph(figures, "Which run each figure shows",
                                              start=True, until="proposed controller)."),
                 "`figures` module docstring"))
-    out.append(("Depth study: the design point", paragraph(depth, "Table 1's P_s0 = 4.5 MPa is read as",
-                                                            start=True),
-                "`depth` module docstring"))
-    out += [("Depth study: Table 1 at the design point", b, "`depth` module docstring")
-            for b in bullets(depth, "Table 1's values are")]
-    out.append(("Oil anchored to Table 1", paragraph(oil, "The depth study takes Table 1",
-                                                        start=True),
-                "`oil` module docstring"))
+    out.append(("Depth study: the design point", " ".join(
+        [paragraph(depth, "Table 1's P_s0 = 4.5 MPa is read as", start=True)]
+        + bullets(depth, "Table 1's values are")), "`depth` module docstring"))
+    out.append(("Oil anchored to Table 1", " ".join(
+        [paragraph(oil, "The depth study takes Table 1", start=True)]
+        + bullets(oil, "The depth study takes Table 1")), "`oil` module docstring"))
     out.append(("Compensator volumes", paragraph(compensator, "cannot be the oil in a"),
                 "`compensator` module docstring"))
     out.append(("Compensator spring and x_c", paragraph(compensator, "The budget speaks in",
@@ -151,7 +149,11 @@ def items() -> list[tuple[str, str, str]]:
                 "`compensator` module docstring"))
     out.append(("Depth study: controller policies", " ".join(
         bullets(depth, "Two controller policies")), "`depth` module docstring"))
-    out.append(("Run classes", paragraph(classify, "The thresholds are ours"),
+    out.append(("Run classes", " ".join(bullets(classify, "when any of three symptoms"))
+                + " " + paragraph(classify, "The thresholds are ours").rstrip(":")
+                + f": {classify.MAX_REVERSAL_RATE_HZ:g} reversals per second, "
+                  f"{100 * classify.MAX_LIMIT_SHARE:g} % of the samples at a limit, "
+                  f"{classify.MAX_HF_RMS_RAD_S:g} rad/s of ripple.",
                 "`classify` module docstring"))
     out += [("Chamber pressures", b, "`ingress` module docstring")
             for b in bullets(ingress, "this module checks both")]

@@ -1,15 +1,15 @@
 """Section 'depth': the actuator from the surface to full ocean depth with the oil's physics
 (:mod:`eha_analysis.analysis.depth`; runs on the fast engine): the design point, two
-controller policies, each run's class, the chamber pressures against the sea and the
-compensator's margins from its own oil.
+controller policies, each run's class, the chamber pressures against the sea, the
+compensator's margins from its own oil, and what the conclusions depend on.
 """
 
 from __future__ import annotations
 
 import math
 
-from eha_analysis.analysis import beta_ratio
 from eha_analysis.analysis import depth as dmod
+from eha_analysis.analysis.beta_ratio import POSITIONS
 from eha_analysis.figures.depth import plot_beta_boundary, plot_depth
 from eha_analysis.report.blocks import Column, Figure, Items, Table, Text, fmt_number
 from eha_analysis.report.context import section
@@ -20,7 +20,11 @@ from eha_analysis.simulation.classify import (
     MAX_LIMIT_SHARE,
     MAX_REVERSAL_RATE_HZ,
 )
+from eha_analysis.simulation.energy import PEAK_TORQUE_TOLERANCE
 
+#: Depths of the report [m]: the CLI's default and the bands where the results change
+#: (the top tens of metres, 2000-4000 m; the design depth is added).
+REPORT_DEPTHS = (0.0, 50.0, 200.0, 1000.0, 2000.0, 3000.0, 4000.0, 6000.0, 8000.0, 11000.0)
 #: Depths and controllers of the quick build (a few depths, one controller).
 QUICK_DEPTHS = (0.0, 3000.0, 11000.0)
 QUICK_CONTROLLERS = ("C2",)
@@ -32,11 +36,16 @@ def _n(v, digits=3):
 
 
 def _m(z):
-    return f"{fmt_number(z, 4)} m"
+    """A depth in metres, as few digits as it needs (8.1 m, 436.4 m, 11000 m)."""
+    return f"{fmt_number(z, 2 if z < 10 else 4)} m"
 
 
-def _depth_list(zs):
-    return ", ".join(fmt_number(z, 4) for z in zs) + " m" if zs else "no depth"
+def _depths(zs):
+    return ", ".join(_m(z)[:-2] for z in zs) + " m" if zs else "no depth"
+
+
+def _kpa(pa, digits=3):
+    return f"{fmt_number(pa / 1e3, digits)} kPa"
 
 
 def continuity(st, cfg, duration) -> list:
@@ -58,214 +67,312 @@ def continuity(st, cfg, duration) -> list:
     return out
 
 
+def _classes_text(st, c, pol) -> str:
+    """Where a controller's runs are stable and where not, with each one's cure."""
+    runs = [st.run(c, z, pol) for z in st.depths_m]
+    bad = [r for r in runs if r["status"] != "stable"]
+    if not bad:
+        return f"stable at all {len(runs)} depths"
+    parts = []
+    for r in bad:
+        why = "; ".join(r["run_class"]["reasons"]) if r.get("run_class") else ""
+        parts.append(f"{r['status']} at {_m(r['depth_m'])} ({why}"
+                     + (f"; {r['cause']}" if r.get("cause") else "") + ")")
+    good = [r["depth_m"] for r in runs if r["status"] == "stable"]
+    return f"stable at {_depths(good)}; " + "; ".join(parts)
+
+
+def _variant_text(v) -> str:
+    if "error" in v:
+        return f"{v['what']}: {v['error']}"
+    bad = [f"{r['controller']} {r['policy']} at {_m(r['depth_m'])} ({r['status']})"
+           for r in v["runs"] if r["status"] != "stable"]
+    dips = [r["below_sea_Pa"] for r in v["runs"] if r["status"] == "stable"
+            and r.get("below_sea_Pa") is not None and r["depth_m"] == max(v["depths_m"])]
+    return (f"the fixed model meets {fmt_number(min(v['beta_ratio_fixed']), 2)} to "
+            f"{fmt_number(max(v['beta_ratio_fixed']), 3)}; "
+            + ("every run stable" if not bad else "not stable: " + ", ".join(bad))
+            + (f"; lowest chamber {_kpa(max(dips))} below the sea at {_m(max(v['depths_m']))}"
+               if dips else ""))
+
+
 @section("depth", "Deep-sea physics to full ocean depth")
 def build_depth(ctx):
-    depths = QUICK_DEPTHS if ctx.quick else dmod.DEFAULT_DEPTHS
+    depths = QUICK_DEPTHS if ctx.quick else REPORT_DEPTHS
     ctrls = QUICK_CONTROLLERS if ctx.quick else dmod.DEFAULT_CONTROLLERS
-    st = dmod.depth_study(ctx.cfg, depths, ctrls, duration=ctx.duration, progress=ctx.bars())
+    st = dmod.depth_study(ctx.cfg, depths, ctrls, duration=ctx.duration, progress=ctx.bars(),
+                          with_variants=not ctx.quick)
     summ = dmod.summary(st)
     ctx.save_json("depth_study", {"summary": summ, **st.to_dict()})
-    d, a = st.design, st.design.anchor
+    d, a, p = st.design, st.design.anchor, st.params
     zmax = max(st.depths_m)
+    deep = st.depth_row(zmax)
     cont = continuity(st, ctx.cfg, ctx.duration)
     worst = max((abs(x[5] - 1.0) for x in cont if math.isfinite(x[5])), default=math.nan)
 
+    blocks = [Text(
+        "C1-high is the paper's ESO-based backstepping controller with its high gains, C2 the "
+        "classic backstepping controller. Two controller policies: **fixed** keeps Table 1's "
+        "model (0.95 × 0.70 GPa and 0.95 × Table 1's $B_{m}$) at every depth, a robustness "
+        "question; **scheduled** takes the model's $\\beta_{e}$ and $B_{m}$ from the oil at "
+        "the depth (0.95 of the circuit's), what a designer would deploy. Each run is "
+        "classified by our criteria: **stable**; **limit cycle**, when its pump speed reverses "
+        f"more than {fmt_number(MAX_REVERSAL_RATE_HZ, 2)} times a second, sits at the motor's "
+        f"torque or speed limit in more than {fmt_number(100 * MAX_LIMIT_SHARE, 2)} % of the "
+        f"samples, or has more than {fmt_number(MAX_HF_RMS_RAD_S, 2)} rad/s RMS of ripple "
+        f"above {fmt_number(0.443 / HF_WINDOW_S, 2)} Hz (above every loop's bandwidth); or "
+        "**diverged**. A limit cycle's tracking error, energy and torques describe the "
+        "chattering, not the task: they are not given as demand; what is given is the single "
+        "change that makes the run stable.")]
+
     items = [
-        f"**Design point.** Table 1's $P_{{s0}}$ = {fmt_number(d.pressure_abs_Pa / 1e6, 3)} "
-        f"MPa, read as absolute, is the TEOS-10 sea pressure at {_m(d.depth_m)} "
-        f"({fmt_number(d.temperature_K - 273.15, 3)} °C in the default profile). There the oil "
-        f"model with {fmt_number(100 * a.air_fraction, 2)} % free air gives "
-        f"{fmt_number(a.beta_fluid_Pa / 1e9, 3)} GPa; the circuit's walls (hoses, housings, "
-        f"seals) of {_n(a.beta_mech_Pa / 1e9)} GPa in series bring it to Table 1's "
-        f"{fmt_number(a.beta_Pa / 1e9, 3)} GPa (our anchoring; 15 % of free air would do the "
-        f"same at that point but is squeezed out at depth). Table 1's friction and leakages "
-        f"hold at the oil's viscosity there."]
+        f"**Design point.** Table 1's $P_{{s0}}$ = {fmt_number(d.pressure_abs_Pa / 1e6, 3)} MPa "
+        f"is read as absolute: the sea's absolute pressure (TEOS-10) reaches it at "
+        f"{_m(d.depth_m)}, where the water is {fmt_number(d.temperature_K - 273.15, 3)} °C "
+        f"(30° latitude, a typical open-ocean profile). The oil, a VG 32 mineral hydraulic oil "
+        f"with {fmt_number(100 * a.air_fraction, 2)} % free air, has "
+        f"{fmt_number(a.beta_fluid_Pa / 1e9, 3)} GPa there; walls (hoses, housings, seals) of "
+        f"{_n(a.beta_mech_Pa / 1e9)} GPa in series, fitted to make it so, give Table 1's "
+        f"{fmt_number(a.beta_Pa / 1e9, 3)} GPa. Table 1's friction and leakages hold at the "
+        f"oil's viscosity there."]
     if cont:
         items.append(
-            f"**Continuity with Table 2.** The runs at the design depth reproduce the paper "
-            f"preset's Table 2 cells of " + ", ".join(sorted({x[0] for x in cont}))
-            + f" within {fmt_number(100 * worst, 2)} % (both policies; our check, threshold 2 "
-            f"%): the depth study starts where the paper's scenario sits.")
+            "**Continuity with Table 2.** At the design depth "
+            + " and ".join(sorted({x[0] for x in cont}))
+            + f" reproduce the paper preset's tracking errors ($\\|e\\|_{{\\max}}$, "
+            f"$\\|e\\|_{{1}}$, $\\|e\\|_{{s}}$) within {fmt_number(100 * worst, 2)} % under both "
+            "policies (our check, threshold 2 %). The motor's load is not the same: these runs "
+            "have the motor's torque limit in the loop, Table 2's runs have none.")
+    stable_rows = [r for r in st.run_rows if r["status"] == "stable" and r.get("pressures")]
+    if stable_rows:
+        dips = {(r["policy"], r["controller"], r["depth_m"]): r["pressures"]["worst_below_sea_Pa"]
+                for r in stable_rows}
+        below = sorted({k[2] for k, v in dips.items() if v > p.seal_margin})
+        sealed = sorted({k[2] for k, v in dips.items() if v <= p.seal_margin})
+        at_z = [v for k, v in dips.items() if k[2] == zmax]
+        at_design = [v for k, v in dips.items() if k[2] == d.depth_m]
+        orifice = next((v for v in st.variants if v["variant"] == "orifice valve"
+                        and "error" not in v), None)
+        orifice_dip = max((r["below_sea_Pa"] for r in orifice["runs"]
+                           if r["status"] == "stable" and r.get("below_sea_Pa") is not None
+                           and r["depth_m"] == max(orifice["depths_m"])), default=None) \
+            if orifice else None
+        items.append(
+            "**Sea water at the rod seal.** In motion the chamber tied to the compensator is "
+            "fed through the pressure-operated valve, whose pressure drop pulls it below the "
+            "compensator, and below the sea: "
+            + (f"by {_kpa(max(at_design))} at the design depth despite the compensator's "
+               f"{_kpa(st.depth_row(d.depth_m)['dp_c0_Pa'])} overpressure, " if at_design else "")
+            + (f"by {_kpa(max(at_z))} at {_m(zmax)}" if at_z else "")
+            + f", where the oil is {fmt_number(deep['oil_kinematic_viscosity_m2_s'] * 1e6, 3)} "
+            f"mm²/s and the laminar valve passes {fmt_number(deep['mu_ratio'], 3)} times less "
+            f"oil per pascal than at the design point. By our criterion (no reverse pressure "
+            f"difference on the seal, margin {_kpa(p.seal_margin)}) every stable run at "
+            f"{_depths(below)} is an ingress risk; at {_depths(sealed)} the chambers stay above "
+            "the sea."
+            + (f" With a valve whose flow does not depend on the viscosity (an orifice) the "
+               f"lowest chamber at {_m(max(orifice['depths_m']))} is only "
+               f"{_kpa(orifice_dip)} below the sea: the finding is the valve's and the oil's "
+               "(a low-viscosity oil, or a larger valve, removes it)." if orifice_dip else "")
+            + " " + ("Below the oil's air-release pressure ("
+                     + _kpa(st.oil.P_air_release, 4) + " absolute) fall only the chattering "
+                     "runs at the surface: "
+                     + ", ".join(f"{r['controller']} {r['policy']} "
+                                 f"({_kpa(r['pressures']['lowest_Pa'], 4)})"
+                                 for r in st.run_rows if r.get("pressures") and
+                                 r["pressures"]["lowest_Pa"] < st.oil.P_air_release)
+                     + "." if any(r.get("pressures") and r["pressures"]["lowest_Pa"]
+                                  < st.oil.P_air_release for r in st.run_rows)
+                     else "No chamber falls below the oil's air-release pressure."))
     for pol in st.policies:
         for c in st.controllers:
-            v = summ["policies"][pol][c]
-            bad = [(float(z), k) for z, k in v["classes"].items() if k != "stable"]
-            head = f"**{c}, {pol} model.** "
-            if not bad:
-                text = head + f"Stable at every depth ({_depth_list(st.depths_m)})."
-            else:
-                causes = []
-                for z, k in bad:
-                    r = st.run(c, z, pol)
-                    causes.append(f"{k} at {_m(z)}"
-                                  + (f" ({r['cause']})" if r.get("cause") else ""))
-                text = head + "Not a result at every depth: " + "; ".join(causes) + "."
-            r = st.run(c, zmax, pol)
-            if r["status"] == "stable":
-                text += (f" At {_m(zmax)}: {r['run_class']['reversals']} speed reversals, "
-                         f"RMS torque {_n(r['torque_rms_Nm'])} N m against the motor's "
-                         f"continuous {fmt_number(st.motor.T_cont, 3)} N m, energy "
-                         f"{_n(r['energy_J'])} J per cycle ({r['motor_verdict']}).")
+            text = f"**{c}, {pol} model:** {_classes_text(st, c, pol)}."
             if pol == "fixed" and c in st.boundaries:
                 b = st.boundaries[c]
-                text += " " + beta_ratio.boundary_text(b).split(": ", 1)[1] + (
-                    f" (ratio $\\beta_{{plant}}/\\beta_{{ctrl}}$); over "
-                    f"{_m(b['depths']['depths_m_range'][0])} to "
-                    f"{_m(b['depths']['depths_m_range'][1])} the fixed model meets "
-                    f"{fmt_number(b['depths']['ratio_range'][0], 3)} to "
-                    f"{fmt_number(b['depths']['ratio_range'][1], 3)}")
-                crossed = [(k, z) for k in ("sim_lower", "sim_upper")
-                           for z in (b["depths"].get(k) or [])]
-                text += ("; shallower than " + ", ".join(
-                    _m(z) for k, z in crossed if k == "sim_lower") + " the oil is too soft for "
-                    "it."
-                    if any(k == "sim_lower" for k, _ in crossed) else
-                    "; it stays inside the working range.")
+                bd = b["depths"]
+
+                def rng(lo, hi):
+                    return (f"{fmt_number(max(lo), 3)} to " if lo else "below the grid's "
+                            f"{fmt_number(b['grid'][0], 2)} to ") + (
+                        f"{fmt_number(min(hi), 3)}" if hi else
+                        f"beyond the grid's {fmt_number(b['grid'][-1], 2)}")
+                text += (f" With the oil models off, its runs work for "
+                         f"$\\beta_{{plant}}/\\beta_{{ctrl}}$ from "
+                         f"{rng(b['sim_lower'], b['sim_upper'])}, its linearized loop (stable "
+                         f"at x₁ = {', '.join(fmt_number(x, 2) for x in POSITIONS)} m) from "
+                         f"{rng(b['linear_lower'], b['linear_upper'])}; the fixed model meets "
+                         f"{fmt_number(bd['ratio_range'][0], 2)} to "
+                         f"{fmt_number(bd['ratio_range'][1], 3)} between the surface and "
+                         f"{_m(bd['depths_m_range'][1])}")
+                lower = bd.get("sim_lower") or []
+                text += (f", so it leaves that range in the top {_m(max(lower))} (the oil too "
+                         "soft)." if lower else ", inside that range.")
+                text += (" The range is measured around Table 1's 0.70 GPa: a softer circuit "
+                         "narrows it (C1-high needs about 0.4 GPa even with a matched model), "
+                         "and the viscosity and the valve act besides the ratio.")
+            r = st.run(c, zmax, pol)
+            if r["status"] == "stable":
+                n_rev = r["run_class"]["reversals"]
+                text += (f" At {_m(zmax)}: {n_rev} speed reversal{'s' if n_rev != 1 else ''} "
+                         f"in {fmt_number(st.duration_s, 2)} s, RMS motor torque "
+                         f"{_n(r['torque_rms_Nm'])} N m against the continuous "
+                         f"{fmt_number(st.motor.T_cont, 3)} N m, {_n(r['energy_drawn_J'])} J "
+                         f"drawn per cycle ({r['motor_verdict']}).")
             items.append(text)
-    dips = [(r["policy"], r["controller"], r["depth_m"], r["pressures"]["worst_below_sea_Pa"])
-            for r in st.run_rows if r["status"] == "stable" and r.get("pressures")]
-    if dips:
-        deep = max(dips, key=lambda x: x[3])
-        at_design = [x for x in dips if x[2] == d.depth_m]
+    peaks = [r for r in stable_rows if r.get("peak_electrical_W") is not None]
+    if peaks:
+        top = max(peaks, key=lambda r: r["peak_electrical_W"])
+        fric = deep["B_m_eff_N_s_m"] / ctx.cfg.plant.B_m
         items.append(
-            f"**Chambers against the sea.** In motion the chamber tied to the compensator is "
-            f"fed through the pressure-operated valve, whose pressure drop pulls it below the "
-            f"compensator: at the design depth the lowest chamber falls "
-            + (f"{fmt_number(max(x[3] for x in at_design) / 1e3, 3)} kPa below the sea "
-               if at_design else "") +
-            f"even with the compensator's {fmt_number(st.params.dp_fill / 1e3, 3)} kPa, at "
-            f"{_m(deep[2])} {fmt_number(deep[3] / 1e3, 3)} kPa ({deep[1]}, {deep[0]}), because "
-            f"the laminar valve's conductance falls with the cold oil's viscosity. A chamber "
-            f"below the sea by more than the seal's "
-            f"{fmt_number(st.params.seal_margin / 1e3, 3)} kPa is an ingress risk (our "
-            f"criterion): "
-            + ", ".join(sorted({f"{x[1]} {x[0]}" for x in dips
-                                if x[3] > st.params.seal_margin})) + " at some depth. "
-            + ("Air release (below " + fmt_number(st.oil.P_air_release / 1e3, 4)
-               + " kPa absolute) occurs only at the surface: "
-               + ", ".join(sorted({f"{r['controller']} {r['policy']}" for r in st.run_rows
-                                   if (r.get("pressures") or {}).get("air") == "air release"}))
-               + "." if any((r.get("pressures") or {}).get("air") == "air release"
-                            for r in st.run_rows) else "No chamber falls below the oil's "
-               "air-release pressure."))
+            "**Motor.** The energy drawn per cycle (the scenario's extension and retraction, "
+            f"{fmt_number(st.duration_s, 2)} s) grows with depth, from "
+            f"{_n(min(r['energy_drawn_J'] for r in peaks))} to "
+            f"{_n(max(r['energy_drawn_J'] for r in peaks))} J: the cold oil's friction "
+            f"({fmt_number(fric, 2)} times Table 1's $B_{{m}}$ at {_m(zmax)}, half of $B_{{m}}$ "
+            "taken as viscous). The peak electrical power of a stable run reaches "
+            f"{_n(top['peak_electrical_W'])} W ({top['controller']} {top['policy']}, "
+            f"{_m(top['depth_m'])}), the motor at its peak torque near its top speed; the "
+            "drive's and the supply's ratings are not checked. A peak torque within "
+            f"{fmt_number(100 * PEAK_TORQUE_TOLERANCE, 2)} % above the motor's "
+            f"{fmt_number(st.motor.T_peak, 3)} N m counts as within the rating: the torque "
+            "limit in the loop holds at each sample's start.")
     c = st.compensator
-    rmax = st.depth_row(zmax)
     failing = [r for r in st.depth_rows if r["verdict"] != "holds"]
+    sz = c["sizing"]
+    fill = ctx.cfg.plant.A_e * p.travel * p.fill_fraction
+    warm = st.oil.alpha_T * c["V_charge_m3"]  # expansion per kelvin above the fill [m^3/K]
     items.append(
-        f"**Compensator.** Holding {fmt_number(1e3 * c['V_fill_m3'], 3)} L of oil "
-        f"($A_{{e}}$ × {fmt_number(1e3 * st.params.travel, 3)} mm of travel), it "
-        + ("holds the mission at every depth" if not failing else
-           "fails at " + ", ".join(f"{_m(r['depth_m'])} ({r['verdict']})" for r in failing))
-        + f": at {_m(zmax)} the mission draws {fmt_number(1e3 * rmax['dV_mission_m3'], 3)} L "
-        f"($x_{{c}}$ = {fmt_number(1e3 * rmax['xc_mission_m'], 3)} mm), leaving "
-        f"{fmt_number(1e3 * rmax['travel_left_m'], 3)} mm of travel and "
-        f"{fmt_number(rmax['overpressure_Pa'] / 1e3, 3)} kPa over the sea (the seal's minimum: "
-        f"{fmt_number(st.params.dp_min / 1e3, 3)} kPa). The smallest travel for that depth is "
-        f"{fmt_number(1e3 * c['sizing']['travel_min_m'], 3)} mm, the smallest preload "
-        f"{fmt_number(c['sizing']['dp_fill_min_Pa'] / 1e3, 3)} kPa. Table 1's "
+        f"**Compensator.** It holds {fmt_number(1e3 * c['V_fill_m3'], 3)} L of oil "
+        f"($A_{{e}}$ × {fmt_number(1e3 * p.travel, 3)} mm of travel) for a circuit of "
+        f"{fmt_number(1e3 * c['V_circuit_m3'], 3)} L and a rod volume of "
+        f"{fmt_number(1e3 * c['rod_volume_m3'], 3)} L; its spring gives "
+        f"{_kpa(p.dp_fill)} over the sea when filled at the surface. "
+        + ("It holds the mission at every depth" if not failing else
+           "It fails at " + ", ".join(f"{_m(r['depth_m'])} ({r['verdict']})" for r in failing))
+        + f" by its own criteria (travel left, overpressure at least {_kpa(p.dp_min)}): at "
+        f"{_m(zmax)} the dive and the mission draw {fmt_number(1e3 * deep['dV_mission_m3'], 3)} "
+        f"L ($x_{{c}}$ = {fmt_number(1e3 * deep['xc_mission_m'], 3)} mm), leaving "
+        f"{fmt_number(1e3 * deep['travel_left_m'], 3)} mm of travel and "
+        f"{_kpa(deep['overpressure_Pa'])}. For that depth {fmt_number(1e3 * sz['travel_min_m'], 3)} "
+        f"mm of travel would do; its preload must be at least {_kpa(sz['dp_fill_min_Pa'])}, "
+        f"the spring's force at the empty end being positive over "
+        f"{fmt_number(1e3 * p.s_fill, 3)} mm of filled travel (the seal's criterion alone "
+        f"would need {_kpa(p.dp_min + ctx.cfg.plant.K_x * deep['xc_mission_m'] / ctx.cfg.plant.A_e)}). "
+        f"Filled to " + ", ".join(f"{fmt_number(100 * f['fill_fraction'], 2)} %"
+                                  for f in c["fill_sensitivity"])
+        + " of its travel it keeps " + ", ".join(f"{fmt_number(1e3 * f['travel_left_m'], 3)} mm"
+                                                 for f in c["fill_sensitivity"])
+        + f" at {_m(zmax)}. Filled full at {fmt_number(p.T_fill - 273.15, 2)} °C it has no "
+        f"room for the oil's expansion on a warm deck ({fmt_number(1e6 * warm, 2)} mL, "
+        f"{fmt_number(1e3 * warm / ctx.cfg.plant.A_e, 2)} mm of travel, per kelvin). Table 1's "
         f"$V_{{c0}}$ = {fmt_number(1e3 * c['V_c0_m3'], 3)} L cannot be this oil: behind "
         f"{fmt_number(1e4 * ctx.cfg.plant.A_e, 3)} cm² it would need "
         f"{fmt_number(c['V_c0_travel_m'], 2)} m of travel; it stays eq. (5)'s compressible "
-        f"volume only, where it changes the loop by less than a part per million (the "
-        f"sensitivity section's tornado). Filled to "
-        + ", ".join(f"{fmt_number(100 * f['fill_fraction'], 2)} %" for f in c["fill_sensitivity"])
-        + f" of its travel, the compensator keeps "
-        + ", ".join(f"{fmt_number(1e3 * f['travel_left_m'], 3)} mm" for f in c["fill_sensitivity"])
-        + f" of travel at {_m(zmax)} (" + ", ".join(sorted({f["verdict"] for f in
-                                                           c["fill_sensitivity"]})) + ").")
-    blocks = [Items(items), Text(
-        "Sea pressure alone changes nothing in the paper's model (every pressure enters "
-        "relative to $P_{s0}$ and the oil's properties are constants); depth acts through the "
-        "oil, the compensator and the controllers' model of them. The plant runs with the "
-        "property models on: TEOS-10 sea pressure, the water temperature of a typical "
-        "open-ocean profile, $\\beta_{e}$ of each chamber at its absolute pressure, the viscous "
-        "terms scaled with the oil's viscosity, the compensator's spring relaxing from the "
-        "overpressure its oil budget leaves after the dive, and the 1 kW servo motor's speed "
-        "and torque limits in the loop. Two controller policies: *fixed* keeps Table 1's "
-        "model (0.95 × 0.70 GPa) at every depth, a robustness question; *scheduled* takes the "
-        "model's $\\beta_{e}$ and $B_{m}$ from the oil at the depth with the paper's 0.95 "
-        f"mismatch, what a designer would deploy. Runs of {fmt_number(st.duration_s, 3)} s on "
-        f"the paper scenario{', quick build' if ctx.quick else ''}. Each run is classified "
-        f"(our criteria): a *limit cycle* reverses its pump speed more than "
-        f"{fmt_number(MAX_REVERSAL_RATE_HZ, 2)} times a second, sits at the motor's torque or "
-        f"speed limit in more than {fmt_number(100 * MAX_LIMIT_SHARE, 2)} % of its samples, or "
-        f"has more than {fmt_number(MAX_HF_RMS_RAD_S, 2)} rad/s RMS of speed ripple above "
-        f"{fmt_number(0.443 / HF_WINDOW_S, 2)} Hz; its energy and torques describe the chattering, "
-        "not the task, and are not given; the single change that makes it stable is.")]
+        f"volume, where it changes the loop by less than a part per million (the sensitivity "
+        f"section's tornado); the budget counts the fill, {fmt_number(1e3 * fill, 3)} L.")
+    if st.variants:
+        items.append("**What these conclusions depend on** (each assumption changed alone, "
+                      f"the runs at {_depths(sorted(set(st.variants[0].get('depths_m', []))))}"
+                      "): " + " ".join(f"{v['what'][0].upper() + v['what'][1:]}: {_variant_text(v)}."
+                                       for v in st.variants))
+    blocks.insert(1, Items(items))  # the definitions above, then the conclusions
 
-    p = st.params
     blocks.append(Table(
-        "depth_assumptions", "The compensator, seal, oil and mission assumptions of the depth "
+        "depth_assumptions", "The oil, compensator, seal and mission assumptions of the depth "
         "study (ours; the paper gives none of them).",
         [Column("item"), Column("value", "", 4), Column("unit"), Column("why")],
-        [["diaphragm travel", 1e3 * p.travel, "mm", "0.74 × the diaphragm's diameter"],
-         ["fill at the surface", 1e3 * p.fill_fraction * ctx.cfg.plant.A_e * p.travel, "L",
+        [["oil", st.oil.name, "", "a common hydraulic oil, not a deep-sea one"],
+         ["free air at 1 atm", 100 * a.air_fraction, "%", "vacuum-filled circuit"],
+         ["walls' modulus", a.beta_mech_Pa / 1e9 if math.isfinite(a.beta_mech_Pa) else None,
+          "GPa", "fits Table 1's 0.70 GPa at the design point"],
+         ["air-release pressure", st.oil.P_air_release / 1e3, "kPa",
+          "the oil saturated with air at the fill"],
+         ["diaphragm travel", 1e3 * p.travel, "mm", "0.74 × the diaphragm's diameter"],
+         ["fill at the surface", 1e3 * fill, "L",
           f"{fmt_number(100 * p.fill_fraction, 3)} % of $A_{{e}}$ × travel"],
          ["spring preload at the fill", p.dp_fill / 1e3, "kPa", "0.1-0.5 bar is usual"],
          ["seal's minimum overpressure", p.dp_min / 1e3, "kPa", "keeps the seals loaded"],
          ["seal's reverse margin", p.seal_margin / 1e3, "kPa", "a lip seal seals one way"],
          ["mission time", p.mission_time / 3600, "h", "external leakage counted"],
          ["fill temperature", p.T_fill - 273.15, "°C", "workshop"],
-         ["free air at 1 atm", 100 * a.air_fraction, "%", "vacuum-filled circuit"],
-         ["air-release pressure", st.oil.P_air_release / 1e3, "kPa", "saturated at the fill"],
-         ["walls' modulus", a.beta_mech_Pa / 1e9 if math.isfinite(a.beta_mech_Pa) else None,
-          "GPa", "fits Table 1's 0.70 GPa at the design point"]]))
-
+         ["valve", "laminar", "", "its conductance falls with the viscosity"]]))
     rows = [[r["depth_m"], r["pressure_abs_Pa"] / 1e6, r["water_temperature_C"],
-             r["beta_rest_Pa"] / 1e9, r["beta_ratio_fixed"], r["mu_ratio"], r["wn_rad_s"],
-             1e3 * r["xc_mission_m"], 1e3 * r["travel_left_m"], r["overpressure_Pa"] / 1e3,
+             r["beta_rest_Pa"] / 1e9, r["beta_ratio_fixed"], r["mu_ratio"],
+             r["B_m_eff_N_s_m"] / (ctx.cfg.plant.B_m * ctx.cfg.mismatch.B_m_factor),
+             r["wn_rad_s"], 1e3 * r["xc_mission_m"], 1e3 * r["travel_left_m"],
+             r["overpressure_Pa"] / 1e3,
              r["verdict"] + (" (design point)" if r["design_point"] else "")]
             for r in st.depth_rows]
     blocks.append(Table(
         "depth_plant", "Per depth: absolute sea pressure, water temperature, the circuit's "
-        "effective $\\beta_{e}$ at the chambers' rest pressure, its ratio to the fixed model's "
-        "0.665 GPa, the oil's viscosity over the design point's, the full plant's hydraulic "
-        f"natural frequency at $x_{{1}}$ = {dmod.LINEAR_POSITION:g} m holding the load, and "
+        "effective $\\beta_{e}$ at the chambers' rest pressure and its ratio to the fixed "
+        "model's 0.665 GPa, the oil's viscosity over the design point's and the plant's "
+        "friction over the fixed model's, the full plant's hydraulic natural frequency at "
+        f"$x_{{1}}$ = {dmod.LINEAR_POSITION:g} m holding the load (it rises faster than "
+        "$\\sqrt{\\beta_{e}}$ because the thick oil's valve decouples the compensator), and "
         "the compensator after the mission (full stroke, 8 h of leakage): its displacement "
-        "$x_{c}$ from the surface fill, the travel left, its overpressure, its verdict.",
+        "$x_{c}$ from the surface fill, the travel left, its overpressure and its verdict.",
         [Column("depth", "m (depth)", 5), Column("$P_{sea}$", "MPa", 4), Column("$T$", "°C", 3),
          Column("$\\beta_{e}$", "GPa", 3), Column("ratio", "", 3),
-         Column("$\\mu/\\mu^{*}$", "", 3), Column("$\\omega_{h}$", "rad/s", 4),
-         Column("$x_{c}$", "mm", 3), Column("travel left", "mm", 3),
-         Column("$P_{c} - P_{sea}$", "kPa", 3), Column("compensator")], rows))
-
+         Column("$\\mu/\\mu^{*}$", "", 3), Column("friction ratio", "", 3),
+         Column("$\\omega_{h}$", "rad/s", 4), Column("$x_{c}$", "mm", 3),
+         Column("travel left", "mm", 3), Column("$P_{c} - P_{sea}$", "kPa", 3),
+         Column("compensator")], rows))
     runs = []
     for r in st.run_rows:
         pr = r.get("pressures") or {}
         stable = r["status"] == "stable"
         runs.append([r["policy"], r["controller"], r["depth_m"], r["status"],
-                     1e3 * r["e_max_m"] if r.get("e_max_m") is not None else None,
-                     r.get("energy_J"), r.get("peak_electrical_W"), r.get("torque_rms_Nm"),
+                     1e3 * r["e_max_m"] if stable and r.get("e_max_m") is not None else None,
+                     r.get("energy_drawn_J"), r.get("peak_electrical_W"), r.get("torque_rms_Nm"),
                      r.get("torque_peak_Nm"),
                      pr["worst_below_sea_Pa"] / 1e3 if stable and pr else None,
                      r["motor_verdict"] if stable else (r.get("cause") or "")])
     blocks.append(Table(
-        "depth_runs", "Per policy, controller and depth: the run's class, $\\|e\\|_{\\max}$ "
-        "(of a limit cycle: not a result), and for stable runs the electrical energy per "
-        "cycle, the peak electrical power, the RMS and peak motor torque against the 1 kW "
-        f"servo motor's ratings ({fmt_number(st.motor.T_cont, 3)} N m continuous, "
-        f"{fmt_number(st.motor.T_peak, 3)} N m peak) and how far the lowest chamber falls "
-        "below the sea; for the others, the single change that makes them stable.",
-        [Column("policy"), Column("controller"), Column("depth", "m (depth)", 5), Column("class"),
-         Column("$\\|e\\|_{\\max}$", "mm", 3), Column("energy", "J", 3),
+        "depth_runs", "Per policy, controller and depth: the run's class; for stable runs "
+        "$\\|e\\|_{\\max}$, the electrical energy drawn per cycle, the peak electrical power, "
+        "the RMS and peak motor torque against the 1 kW servo motor's ratings "
+        f"({fmt_number(st.motor.T_cont, 3)} N m continuous, {fmt_number(st.motor.T_peak, 3)} "
+        "N m peak) and how far the lowest chamber falls below the sea (negative: it stays "
+        "above); for the others the single change that makes them stable.",
+        [Column("policy"), Column("controller"), Column("depth", "m (depth)", 5),
+         Column("class"), Column("$\\|e\\|_{\\max}$", "mm", 3), Column("energy drawn", "J", 3),
          Column("peak el. power", "W", 3), Column("RMS torque", "N m", 3),
          Column("peak torque", "N m", 3), Column("below the sea", "kPa", 3),
          Column("motor, or the cure")], runs))
+    if st.variants:
+        vrows = []
+        for v in st.variants:
+            for r in v.get("runs", []):
+                vrows.append([v["variant"], r["policy"], r["controller"], r["depth_m"],
+                              r["status"], r["below_sea_Pa"] / 1e3
+                              if r["status"] == "stable" and r.get("below_sea_Pa") is not None
+                              else None])
+        blocks.append(Table(
+            "depth_variants", "What the conclusions depend on: the runs again with one "
+            "assumption changed ('air': Table 1's modulus from 15 % free air instead of the "
+            "walls; 'more air': 0.5 % free air; 'orifice valve': a valve whose flow does not "
+            "depend on the viscosity); 'not run': the scheduled model would lie beyond the "
+            "mismatch's allowed range (the circuit at the surface is then a few MPa stiff).",
+            [Column("variant"), Column("policy"), Column("controller"),
+             Column("depth", "m (depth)", 5), Column("class"),
+             Column("below the sea", "kPa", 3)], vrows))
     blocks.append(Figure(ctx.save_figure(plot_depth(st), "depth_study"),
                          "The depth study against depth (dotted vertical line: the paper's "
-                         "depth): the fixed model's $\\beta$ ratio with each controller's "
-                         "working range, the oil's viscosity and the hydraulic natural "
-                         "frequency, $\\|e\\|_{\\max}$ (crosses: limit cycles), the RMS torque "
-                         "of the stable runs against the continuous rating, how far the "
-                         "lowest chamber falls below the sea, and the compensator's travel and "
-                         "overpressure after the mission against the seal's minimum."))
+                         "depth): the fixed model's $\\beta$ ratio against each controller's "
+                         "working range, the circuit's $\\beta_{e}$ and the hydraulic natural "
+                         "frequency; $\\|e\\|_{\\max}$ (crosses and pluses: runs that are not "
+                         "stable); for the stable runs the RMS torque against the continuous "
+                         "rating, the energy drawn per cycle and how far the lowest chamber "
+                         "falls below the sea; the compensator's travel and overpressure after "
+                         "the dive and after the mission against the seal's minimum."))
     if st.boundaries:
         blocks.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
-                             "The linearized sampled loop's gain margin at mid-stroke against "
-                             "the ratio of the plant's bulk modulus to the controller's model "
-                             "(the oil models off; a gap: the linear loop is unstable), the "
-                             "ratios beyond which the simulated runs stop being stable "
-                             "(dashed), and the range the fixed model meets between the "
-                             "surface and the deepest depth (shaded)."))
+                             "With the oil models off: the linearized sampled loop's gain "
+                             "margin, at the least stable of x₁ = 0.05, 0.15 and 0.25 m, "
+                             "against the ratio of the plant's bulk modulus to the controller's "
+                             "model (a gap: the linear loop is unstable there), the ratios "
+                             "beyond which the simulated runs stop being stable (dashed), and "
+                             "the range of ratios the fixed model meets between the surface "
+                             "and the deepest depth of the study (shaded)."))
     return blocks
-

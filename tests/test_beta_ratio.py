@@ -42,7 +42,11 @@ def test_boundaries_linear_and_simulated():
     gm = {p["ratio"]: p["gain_margin"] for p in c1.curve}
     assert gm[1.0] > gm[1.3] > 1.0 and gm[1.6] is None and gm[2.0] is None
     assert {p["ratio"]: p["stable"] for p in c1.curve}[1.3]
+    # with a model that follows the plant, C1-high's gains still need 0.375 GPa (measured)
+    assert 0.3e9 < c1.matched_softest[0] < 0.45e9
+    assert c1.matched_softest[1] < c1.matched_softest[0]
     c2 = br.beta_boundary(eha.load(), "C2")
+    assert c2.matched_softest is None  # stable down to 0.05 GPa
     assert c2.sim_lower is None and c2.linear_lower is None
     assert 3.6 < c2.sim_upper[0] < 4.0
     assert c2.linear_upper[0] == pytest.approx(c2.sim_upper[0], rel=0.05)

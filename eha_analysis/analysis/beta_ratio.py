@@ -50,6 +50,9 @@ POSITIONS = (0.05, 0.15, 0.25)
 CURVE_GRID = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.3, 1.6, 2.0, 3.0, 5.0)
 #: Ratios simulated before the bisection refines a change of class [-].
 SIM_GRID = (0.1, 0.14, 0.2, 0.3, 0.5, 0.75, 1.0, 1.3, 1.6, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
+#: Plant moduli with the paper's own 0.95 mismatch, searched for the softest plant a
+#: controller's gains still work with [Pa].
+MATCHED_GRID = (0.05e9, 0.1e9, 0.2e9, 0.3e9, 0.5e9)
 #: Relative width to which a boundary is bisected [-].
 RATIO_RTOL = 0.01
 #: Controllers the linear analysis covers (C5's fal/fhan are not linearized).
@@ -163,6 +166,10 @@ class BetaBoundary:
         Each simulated ratio: class, its reasons, ||e||_max.
     grid : tuple
         The ratios searched.
+    matched_softest : tuple or None
+        (softest stable plant modulus, first not stable) [Pa] when the controller's model
+        follows the plant with the paper's 0.95 mismatch (a soft circuit, not a mismatch),
+        searched down from Table 1's over :data:`MATCHED_GRID`; None if stable over it.
     """
 
     controller: str
@@ -176,6 +183,7 @@ class BetaBoundary:
     runs: list = field(default_factory=list)
     grid: tuple = SIM_GRID
     linearized: bool = True
+    matched_softest: tuple | None = None
 
     def to_dict(self) -> dict:
         """Plain values (JSON-able)."""
@@ -185,15 +193,16 @@ class BetaBoundary:
                 "nominal_ratio": self.nominal_ratio, "linearized": self.linearized,
                 "linear_lower": pair(self.linear_lower), "linear_upper": pair(self.linear_upper),
                 "sim_lower": pair(self.sim_lower), "sim_upper": pair(self.sim_upper),
+                "matched_softest_Pa": pair(self.matched_softest),
                 "grid": list(self.grid), "curve": self.curve, "runs": self.runs}
 
 
-def _sim_row(cfg, controller, ratio, motor, eta, duration):
+def _sim_row(cfg, controller, ratio, motor, eta, duration, ratio_cfg=True):
     tl = TorqueLimit(T_peak=motor.T_peak, J=motor.J, B_v=motor.B_v, eta_mech=eta) \
         if motor.J > 0 else None
     try:
-        run = engine.simulate(ratio_config(cfg, ratio), controller, duration=duration,
-                              w_max=motor.w_max, torque_limit=tl)
+        run = engine.simulate(ratio_config(cfg, ratio) if ratio_cfg else cfg, controller,
+                              duration=duration, w_max=motor.w_max, torque_limit=tl)
     except SimulationDiverged as exc:
         return {"ratio": float(ratio), "class": "diverged", "reasons": [str(exc)],
                 "e_max_m": None}
@@ -242,6 +251,23 @@ def beta_boundary(cfg: Config | None = None, controller="C1-high",
 
     s_lo, s_hi = _edges(sim, SIM_GRID, nominal)
     runs = [cache[r] for r in sorted(cache)]
+    # the softest plant the gains work with when the model follows it (the 0.95 mismatch)
+    matched = {}
+
+    def soft_ok(beta):
+        if beta not in matched:
+            c = cfg.with_overrides({"plant": {"beta_e": float(beta), "oil_model": 0.0}})
+            matched[beta] = _sim_row(c, controller, 1.0, motor, eta, duration, ratio_cfg=False)
+        return matched[beta]["class"] == "stable"
+
+    soft = None
+    if soft_ok(cfg.plant.beta_e):
+        good = cfg.plant.beta_e
+        for b in reversed(MATCHED_GRID):
+            if b < good and not soft_ok(b):
+                soft = _bisect(soft_ok, good, b)
+                break
+            good = min(good, b)
     lin_lo = lin_hi = None
     curve = []
     do_linear = linear and controller in LINEARIZED
@@ -265,7 +291,7 @@ def beta_boundary(cfg: Config | None = None, controller="C1-high",
     return BetaBoundary(controller=controller, beta_ctrl_Pa=float(cfg.controller_model.beta_e),
                         nominal_ratio=nominal, linear_lower=lin_lo, linear_upper=lin_hi,
                         sim_lower=s_lo, sim_upper=s_hi, curve=curve, runs=runs,
-                        linearized=do_linear)
+                        linearized=do_linear, matched_softest=soft)
 
 
 def boundary_text(b: dict) -> str:

@@ -58,6 +58,7 @@ class Column:
     unit: str = ""
     digits: int = 4
     align: str = "auto"  # "left", "right" or "auto" (right for numbers)
+    trim: bool = False   # drop trailing zeros (depths: 0, 50, 436.4, 11000)
 
 
 @dataclass
@@ -179,8 +180,8 @@ def cell_text(v, column: Column) -> str:
     if is_number(v):
         if isinstance(v, int) and not column.unit:
             return str(v)
-        return fmt_number(float(v) * units.display(column.unit)[1] if column.unit else v,
-                          column.digits)
+        return units.fmt(float(v) * units.display(column.unit)[1] if column.unit else v,
+                         column.digits, trim=column.trim)
     return str(v)
 
 

@@ -11,6 +11,7 @@ import math
 from eha_analysis.analysis import depth as dmod
 from eha_analysis.analysis.beta_ratio import POSITIONS
 from eha_analysis.figures.depth import plot_beta_boundary, plot_depth
+from eha_analysis.infra import units
 from eha_analysis.report.blocks import Column, Figure, Items, Table, Text, fmt_number
 from eha_analysis.report.context import section
 from eha_analysis.simulation import engine, user
@@ -36,8 +37,8 @@ def _n(v, digits=3):
 
 
 def _m(z):
-    """A depth in metres, as few digits as it needs (8.1 m, 436.4 m, 11000 m)."""
-    return f"{fmt_number(z, 2 if z < 10 else 4)} m"
+    """A depth in metres, as few digits as it needs (8.1 m, 50 m, 436.4 m, 11000 m)."""
+    return f"{units.fmt(z, 2 if z < 10 else 4, trim=True)} m"
 
 
 def _depths(zs):
@@ -75,7 +76,8 @@ def _classes_text(st, c, pol) -> str:
         return f"stable at all {len(runs)} depths"
     parts = []
     for r in bad:
-        why = "; ".join(r["run_class"]["reasons"]) if r.get("run_class") else ""
+        why = r["run_class"]["reasons"][0] if r.get("run_class") and r["run_class"]["reasons"] \
+            else ""
         parts.append(f"{r['status']} at {_m(r['depth_m'])} ({why}"
                      + (f"; {r['cause']}" if r.get("cause") else "") + ")")
     good = [r["depth_m"] for r in runs if r["status"] == "stable"]
@@ -207,9 +209,13 @@ def build_depth(ctx):
                 lower = bd.get("sim_lower") or []
                 text += (f", so it leaves that range in the top {_m(max(lower))} (the oil too "
                          "soft)." if lower else ", inside that range.")
-                text += (" The range is measured around Table 1's 0.70 GPa: a softer circuit "
-                         "narrows it (C1-high needs about 0.4 GPa even with a matched model), "
-                         "and the viscosity and the valve act besides the ratio.")
+                soft = b.get("matched_softest_Pa")
+                if soft:
+                    text += (f" The range is measured around Table 1's 0.70 GPa; its gains "
+                             f"need a circuit of at least {fmt_number(max(soft) / 1e9, 2)} GPa "
+                             f"even with a model that follows it (the 0.95 mismatch), which "
+                             f"the surface's {fmt_number(st.depth_row(min(st.depths_m))['beta_rest_Pa'] / 1e9, 2)} "
+                             "GPa is not; the viscosity and the valve act besides the ratio.")
             r = st.run(c, zmax, pol)
             if r["status"] == "stable":
                 n_rev = r["run_class"]["reversals"]
@@ -312,7 +318,7 @@ def build_depth(ctx):
         "$\\sqrt{\\beta_{e}}$ because the thick oil's valve decouples the compensator), and "
         "the compensator after the mission (full stroke, 8 h of leakage): its displacement "
         "$x_{c}$ from the surface fill, the travel left, its overpressure and its verdict.",
-        [Column("depth", "m (depth)", 5), Column("$P_{sea}$", "MPa", 4), Column("$T$", "°C", 3),
+        [Column("depth", "m (depth)", 5, trim=True), Column("$P_{sea}$", "MPa", 4), Column("$T$", "°C", 3),
          Column("$\\beta_{e}$", "GPa", 3), Column("ratio", "", 3),
          Column("$\\mu/\\mu^{*}$", "", 3), Column("friction ratio", "", 3),
          Column("$\\omega_{h}$", "rad/s", 4), Column("$x_{c}$", "mm", 3),
@@ -335,7 +341,7 @@ def build_depth(ctx):
         f"({fmt_number(st.motor.T_cont, 3)} N m continuous, {fmt_number(st.motor.T_peak, 3)} "
         "N m peak) and how far the lowest chamber falls below the sea (negative: it stays "
         "above); for the others the single change that makes them stable.",
-        [Column("policy"), Column("controller"), Column("depth", "m (depth)", 5),
+        [Column("policy"), Column("controller"), Column("depth", "m (depth)", 5, trim=True),
          Column("class"), Column("$\\|e\\|_{\\max}$", "mm", 3), Column("energy drawn", "J", 3),
          Column("peak el. power", "W", 3), Column("RMS torque", "N m", 3),
          Column("peak torque", "N m", 3), Column("below the sea", "kPa", 3),
@@ -355,7 +361,7 @@ def build_depth(ctx):
             "depend on the viscosity); 'not run': the scheduled model would lie beyond the "
             "mismatch's allowed range (the circuit at the surface is then a few MPa stiff).",
             [Column("variant"), Column("policy"), Column("controller"),
-             Column("depth", "m (depth)", 5), Column("class"),
+             Column("depth", "m (depth)", 5, trim=True), Column("class"),
              Column("below the sea", "kPa", 3)], vrows))
     blocks.append(Figure(ctx.save_figure(plot_depth(st), "depth_study"),
                          "The depth study against depth (dotted vertical line: the paper's "

@@ -568,6 +568,22 @@ def _variant_rows(cfg, controllers, policies, env, oil, params, motor, pump, dur
     return out
 
 
+def variant_summary(v: dict) -> str:
+    """One sentence of a variant of :func:`variants` (a row of :attr:`DepthStudy.variants`)."""
+    if "error" in v:
+        return v["error"]
+    zmax = max(v["depths_m"])
+    bad = [f"{r['controller']} {r['policy']} at {r['depth_m']:g} m ({r['status']})"
+           for r in v["runs"] if r["status"] != "stable"]
+    dips = [r["below_sea_Pa"] for r in v["runs"] if r["status"] == "stable"
+            and r.get("below_sea_Pa") is not None and r["depth_m"] == zmax]
+    return (f"the fixed model meets {min(v['beta_ratio_fixed']):.2g} to "
+            f"{max(v['beta_ratio_fixed']):.3g}; "
+            + ("every run stable" if not bad else "not stable: " + ", ".join(bad))
+            + (f"; lowest chamber {max(dips) / 1e3:.3g} kPa below the sea at {zmax:g} m"
+               if dips else ""))
+
+
 def _run_chunk(jobs):
     return [run_row(*job) for job in jobs]
 

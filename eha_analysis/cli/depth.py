@@ -191,6 +191,8 @@ def _f(v, fmt="{:.3g}", none="-"):
 
 
 def _text(study, summ):
+    from eha_analysis.analysis.depth import variant_summary
+
     d = study.design
     print(f"depth study: {', '.join(study.controllers)} at "
           f"{', '.join(f'{z:g}' for z in study.depths_m)} m, policies "
@@ -243,6 +245,17 @@ def _text(study, summ):
           f"{1e3 * rmax['xc_mission_m']:.3g} mm, {1e3 * rmax['travel_left_m']:.3g} mm left, "
           f"{rmax['overpressure_Pa'] / 1e3:.3g} kPa over the sea (>= "
           f"{study.params.dp_min / 1e3:g} kPa)")
+    stable = [r for r in study.run_rows if r["status"] == "stable" and r.get("pressures")]
+    if stable:
+        worst = max(stable, key=lambda r: r["pressures"]["worst_below_sea_Pa"])
+        risk = sorted({r["depth_m"] for r in stable if r["pressures"]["ingress"] == "ingress risk"})
+        print(f"  chambers: the lowest falls {worst['pressures']['worst_below_sea_Pa'] / 1e3:.3g} "
+              f"kPa below the sea ({worst['controller']} {worst['policy']} at "
+              f"{worst['depth_m']:g} m); ingress risk (seal margin "
+              f"{study.params.seal_margin / 1e3:g} kPa) at "
+              + (", ".join(f"{z:g}" for z in risk) + " m" if risk else "no depth"))
+    for v in study.variants:
+        print(f"  variant {v['variant']}: {variant_summary(v)}")
     print(f"  {'depth m':>8} {'P MPa':>8} {'T C':>6} {'beta GPa':>9} {'ratio':>6} {'mu/mu*':>7} "
           f"{'wn rad/s':>9} {'x_c mm':>7} {'left mm':>8} {'dp kPa':>7}  compensator")
     for r in study.depth_rows:
@@ -254,12 +267,12 @@ def _text(study, summ):
               f"{r['overpressure_Pa'] / 1e3:7.2f}  {r['verdict']}"
               + ("  (design point)" if r["design_point"] else ""))
     print(f"  {'policy':>9} {'controller':>10} {'depth m':>8} {'class':>12} {'e_max m':>9} "
-          f"{'E J':>8} {'T_rms Nm':>9} {'T_pk Nm':>8} {'below sea kPa':>13}  motor / cause")
+          f"{'drawn J':>8} {'T_rms Nm':>9} {'T_pk Nm':>8} {'below sea kPa':>13}  motor / cause")
     for r in study.run_rows:
         pr = r.get("pressures") or {}
         tail = r.get("motor_verdict") if r["status"] == "stable" else r.get("cause", "")
         print(f"  {r['policy']:>9} {r['controller']:>10} {r['depth_m']:8.1f} {r['status']:>12} "
-              f"{_f(r.get('e_max_m')):>9} {_f(r.get('energy_J'), '{:.4g}'):>8} "
+              f"{_f(r.get('e_max_m')):>9} {_f(r.get('energy_drawn_J'), '{:.4g}'):>8} "
               f"{_f(r.get('torque_rms_Nm')):>9} {_f(r.get('torque_peak_Nm')):>8} "
               f"{_f(pr.get('worst_below_sea_Pa') and pr['worst_below_sea_Pa'] / 1e3, '{:.3g}'):>13}"
               f"  {tail}")

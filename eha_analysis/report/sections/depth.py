@@ -84,20 +84,6 @@ def _classes_text(st, c, pol) -> str:
     return f"stable at {_depths(good)}; " + "; ".join(parts)
 
 
-def _variant_text(v) -> str:
-    if "error" in v:
-        return f"{v['what']}: {v['error']}"
-    bad = [f"{r['controller']} {r['policy']} at {_m(r['depth_m'])} ({r['status']})"
-           for r in v["runs"] if r["status"] != "stable"]
-    dips = [r["below_sea_Pa"] for r in v["runs"] if r["status"] == "stable"
-            and r.get("below_sea_Pa") is not None and r["depth_m"] == max(v["depths_m"])]
-    return (f"the fixed model meets {fmt_number(min(v['beta_ratio_fixed']), 2)} to "
-            f"{fmt_number(max(v['beta_ratio_fixed']), 3)}; "
-            + ("every run stable" if not bad else "not stable: " + ", ".join(bad))
-            + (f"; lowest chamber {_kpa(max(dips))} below the sea at {_m(max(v['depths_m']))}"
-               if dips else ""))
-
-
 @section("depth", "Deep-sea physics to full ocean depth")
 def build_depth(ctx):
     depths = QUICK_DEPTHS if ctx.quick else REPORT_DEPTHS
@@ -279,7 +265,7 @@ def build_depth(ctx):
     if st.variants:
         items.append("**What these conclusions depend on** (each assumption changed alone, "
                       f"the runs at {_depths(sorted(set(st.variants[0].get('depths_m', []))))}"
-                      "): " + " ".join(f"{v['what'][0].upper() + v['what'][1:]}: {_variant_text(v)}."
+                      "): " + " ".join(f"{v['what'][0].upper() + v['what'][1:]}: {dmod.variant_summary(v)}."
                                        for v in st.variants))
     blocks.insert(1, Items(items))  # the definitions above, then the conclusions
 

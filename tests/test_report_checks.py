@@ -46,20 +46,25 @@ def test_theorem1_tables_equal_theorems_module(built):
         t = tables[f"theorem1_{o.name}"]
         names = [c.name for c in t.columns]
         assert any("M / \\alpha_{2}" in n for n in names)           # Theorem 1 bound
-        assert any("\\|h\\|_{1}" in n for n in names)                # rigorous
-        assert any(n.startswith("discrete (") for n in names)        # as implemented
-        assert any("measured" in n for n in names)
-        assert len(t.rows) == len(o.segments) + (1 if len(o.segments) > 1 else 0)
-        for row, sg in zip(t.rows, o.segments):
-            assert row[1:9] == [sg.window_start_s, sg.end_s, sg.M, sg.theorem1_bound,
-                                sg.rigorous_bound, sg.discrete_bound,
-                                sg.zero_input_max_in_window, sg.measured]
-            assert row[9:] == ["pass" if sg.holds[k] else "fail"
-                               for k in ("theorem1", "rigorous", "discrete")]
+        assert any(n.startswith("rigorous bound (") for n in names)  # as implemented
+        assert any("measured" in n for n in names) and "at" in names
+        # per segment: the theorem as stated (continuous) and the 1 kHz implementation
+        assert len(t.rows) == 2 * len(o.segments)
+        for i, sg in enumerate(o.segments):
+            c, d = t.rows[2 * i], t.rows[2 * i + 1]
+            assert c[3] == "continuous" and d[3] == "1000 Hz"
+            assert c[4:8] == [sg.continuous["M"], sg.continuous["bound"],
+                              sg.continuous["measured"], sg.continuous["measured_at_s"]]
+            assert d[1:8] == [sg.start_s, sg.end_s, "1000 Hz", sg.M, sg.theorem1_bound,
+                              sg.measured, sg.measured_at_s]
+            assert c[9] == ("pass" if sg.continuous["holds"] else "fail")
+            assert [d[9], d[11]] == ["pass" if sg.holds[k] else "fail"
+                                     for k in ("theorem1", "discrete")]
+            assert d[10] == sg.discrete_bound
         # the same numbers in the CSV, and the JSON of the section
         with open(built.out / "results" / f"theorem1_{o.name}.csv") as fh:
             rows = list(csv.reader(fh))
-        assert float(rows[1][8]) == pytest.approx(o.segments[0].measured, rel=1e-12)
+        assert float(rows[2][6]) == pytest.approx(o.segments[0].measured, rel=1e-12)
     saved = json.loads((built.out / "results" / "theorem1.json").read_text())
     assert saved["observers"][0]["measured"] == pytest.approx(res.observers[0].measured,
                                                               rel=1e-12)
@@ -99,7 +104,9 @@ def test_pdf_and_html_show_the_theorem1_table(built):
     page = (built.out / "eha_report.html").read_text(encoding="utf-8")
     assert "Theorem 1 and Theorem 2 checks" in text and "Monte Carlo summary" in text
     for o in res.observers:
-        for v in (o.M, o.theorem1_bound, o.discrete_bound, o.measured):
+        th = o.verdicts["theorem"]
+        for v in (o.M, o.theorem1_bound, o.discrete_bound, o.measured, th["measured"],
+                  th["bound"]):
             assert fmt_number(v, 4) in text, (o.name, v)
             assert fmt_number(v, 4) in page, (o.name, v)
     assert 'id="tab-theorem1_load"' in page and 'id="tab-mc_statistics"' in page

@@ -6,6 +6,7 @@ import math
 import control as ct
 import numpy as np
 import pytest
+from conftest import FULL
 from scipy.linalg import expm
 
 from eha_analysis.analysis import eso_error, theorem1, theorem2
@@ -281,13 +282,107 @@ def test_load_jump_is_a_new_initial_condition():
     load = chk.observers[0]
     assert [s.start_s for s in load.segments] == [0.0, pytest.approx(1.1)]
     assert load.segments[0].end_s == pytest.approx(0.999)
-    j = load.jumps[0]
+    j = load.excluded[0]
+    assert j["what"] == "load step" and j["t_jump_s"] == 1.0 and j["end_s"] == pytest.approx(1.1)
     F_before = 200.0 * (1 - math.exp(-0.1 * 3.0 ** 3))
     assert j["jump_in_truth"] == pytest.approx(-F_before / cfg.plant.m_L, rel=0.02)
     # the jump itself is excluded from M (sup|g| there is the jump over one sample)
     assert j["sup_g_excluded"] > 100 * load.M
     # zero-input decay of a ~1.9 N/kg error at the slow pole (~502 rad/s): ~10-20 ms
     assert 0.005 < j["transient_time_s"] < 0.03
+
+
+@pytest.fixture(scope="module")
+def fast_run_21s():
+    """21 s of the paper scenario on the fast engine: the onset, the load step and the shock."""
+    from eha_analysis.simulation.engine import simulate as fast
+
+    return fast(Config(), "C1-high", duration=30.0 if FULL else 21.0)
+
+
+def test_continuous_observer_of_a_ramp_converges_to_the_theorem1_value():
+    """The continuous observer (exact hold-free response) driven by x = g t: e_x -> alpha1
+    eps1 g/alpha2 exactly, whatever the fine step (the error system's DC gain)."""
+    g = ESOGains()
+    h = 1e-3 / theorem1.FINE_STEPS
+    rate = 3.0
+    t = np.arange(0.0, 0.2, h)
+    x = (rate * t).reshape(-1, 1)
+    x = np.hstack([x[:-1], x[1:]])  # rows of one interval: start and end values
+    Phi, G, S = theorem1._hold_coefficients(g, h)
+    ex, _ = theorem1._observe(x, 0.0, 0.0, Phi, G, S)
+    assert ex[-1, -1] == pytest.approx(eso_error.theorem1_gain(g) * rate, rel=1e-9)
+    # and the zero-input part from e0 decays with the continuous poles (-501.7, -1658.3 1/s)
+    zi = theorem1._zero_input_fine(g, h, (0.0, 1.0), 400, 2)
+    assert abs(zi[-1, -1]) < 1e-9 and zi[0, 0] == 1.0
+
+
+def test_fine_truth_at_the_samples_is_the_run_s_truth(paper_run):
+    fine = theorem1.fine_truth(paper_run)
+    np.testing.assert_allclose(fine["load"][:, 0], paper_run.signals["x4"][:-1], rtol=1e-12,
+                               atol=1e-12)
+    np.testing.assert_allclose(fine["comp"][:, 0], paper_run.signals["x5"][:-1], rtol=1e-12,
+                               atol=1e-9)
+
+
+def test_halving_the_fine_observer_step_changes_its_error_by_under_1_percent(fast_run_21s):
+    """The continuous observer stands for continuous time: in every segment between the event
+    windows halving the fine step moves sup|e| by less than HALVING_TOL (1 %; measured
+    1.4e-7 for the load observer, 2.3e-3 for the compensator observer)."""
+    chk = theorem1.theorem1_check(fast_run_21s, split_held_input=False)
+    for o in chk.observers:
+        assert len(o.segments) == (3 if fast_run_21s.time[-1] > 20.2 else 2)
+        for sg in o.segments:
+            c = sg.continuous
+            assert c["fine_steps"] == theorem1.FINE_STEPS
+            assert 0.0 <= c["halving_change"] < theorem1.HALVING_TOL
+        assert o.verdicts["theorem"]["halving_change"] < theorem1.HALVING_TOL
+
+
+def test_theorem1_pairs_each_measurement_with_its_own_segment(fast_run_21s):
+    """One event policy: the shock window is excluded like the jumps; each verdict names the
+    segment its measurement and its bound come from; at the paper's gains the continuous
+    load observer holds (its bound is reached, not exceeded: margin >= 1)."""
+    chk = theorem1.theorem1_check(fast_run_21s, split_held_input=False)
+    win = [(a, b, w) for a, b, w in chk.excluded]
+    assert [w for *_, w in win] == ["disturbance onset", "load step", "shock"]
+    shock = win[2]
+    assert shock[0] == 20.0 and shock[1] == pytest.approx(20.0 + 0.05 + 0.1)
+    for o in chk.observers:
+        for sg in o.segments:  # no segment reaches into a window
+            for a, b, _ in win:
+                assert sg.end_s < a or sg.start_s >= b - 1e-9
+        im = o.verdicts["implementation"]
+        s = o.segments[im["segment"]]
+        assert (im["measured"], im["bound"], im["measured_at_s"]) == (
+            s.measured, s.theorem1_bound, s.measured_at_s)
+        assert im["ratio"] == max(x.measured / x.theorem1_bound for x in o.segments)
+        th = o.verdicts["theorem"]
+        c = o.segments[th["segment"]].continuous
+        assert (th["measured"], th["bound"]) == (c["measured"], c["bound"])
+        assert s.window_start_s <= s.measured_at_s <= s.end_s
+    load = chk.observers[0].verdicts["theorem"]
+    assert load["holds"] and load["margin"] >= 1.0
+    assert load["ratio"] > 0.99  # tight: x4' stays near its maximum long enough
+    # the 1 kHz load observer exceeds the formula (a sampled-data effect) and stays within the
+    # rigorous bound of the implemented error system
+    assert chk.observers[0].verdicts["implementation"]["holds_rigorous"]
+
+
+def test_euler_stability_limit_of_the_paper_gains():
+    eu = eso_error.euler_limits(ESOGains(), 1e-3)
+    # fast pole -1658.3 rad/s at eps1 = 5 ms: unstable below dt |p| eps1 / 2 = 4.146 ms
+    assert eu["eps1_stable_min_s"] == pytest.approx(1e-3 * 1658.3 * 0.005 / 2, rel=1e-4)
+    assert eu["stability_margin"] == pytest.approx(1.206, abs=1e-3)
+    assert eu["eps1_sign_min_s"] == pytest.approx(1e-3 * 10.8 / 2)
+    e = eu["eps1_stable_min_s"]
+    assert eso_error.discrete_spectral_radius(ESOGains(10.8, 20.8, e * 1.001), 1e-3) < 1.0
+    assert eso_error.discrete_spectral_radius(ESOGains(10.8, 20.8, e * 0.999), 1e-3) > 1.0
+    # complex poles: the limit dt |c|^2 / (2 |Re c|) still marks the border
+    g = ESOGains(3.0, 20.8, 0.005)
+    lim = eso_error.euler_limits(g, 1e-3)["eps1_stable_min_s"]
+    assert eso_error.discrete_spectral_radius(ESOGains(3.0, 20.8, lim * 1.001), 1e-3) < 1.0
+    assert eso_error.discrete_spectral_radius(ESOGains(3.0, 20.8, lim * 0.999), 1e-3) > 1.0
 
 
 def test_unstable_euler_observer_is_refused():
@@ -324,10 +419,45 @@ def test_theorem2_check_on_paper_run(paper_run):
     # to 941 N/s there; no load jump, no shock)
     alt = d["z3_over_mL"]
     assert alt["z3_scale"] == pytest.approx(0.01)
-    assert alt["max_violation_outside_events"] == 0.0 and not d["max_violation_outside_events"] == 0
+    assert alt["max_violation_outside_events"] <= 0.0 < d["max_violation_outside_events"]
     assert d["events"] == [{"start_s": 1.0, "end_s": pytest.approx(1.1),
                             "what": "disturbance onset"}]
     json.dumps(d, allow_nan=False)
+
+
+def test_robust_terms_guarantee_eps_delta_squared_not_eps():
+    """-z^2/(4 eps) + z D <= eps D^2 for every z, with equality at z = 2 eps D: eq. (18)'s
+    bound eps holds only for |D| <= 1."""
+    rng = np.random.default_rng(3)
+    eps, D = 0.001, rng.normal(0, 200, 200)
+    z = rng.normal(0, 1, (200, 50)) * np.abs(D)[:, None]
+    lhs = -z ** 2 / (4 * eps) + z * D[:, None]
+    assert np.all(lhs <= eps * D[:, None] ** 2 * (1 + 1e-12))
+    zs = 2 * eps * D
+    assert np.allclose(-zs ** 2 / (4 * eps) + zs * D, eps * D ** 2)
+    assert np.any(eps * D ** 2 > eps)  # so (18) as printed fails for |D| > 1
+
+
+def test_theorem2_residuals_and_well_posed_envelope(paper_run):
+    """The load channel's measured residual is -e4 (to the sampling), and the envelope with
+    the eps the robust terms guarantee holds outside the event windows in both units."""
+    res = theorem2.theorem2_check(paper_run)
+    r = theorem2.residuals(paper_run, res.z)
+    e4 = paper_run.estimation_errors()["e4"]
+    e4m = 0.5 * (e4[1:] + e4[:-1])
+    from eha_analysis.analysis import events
+
+    out = ~events.inside(paper_run.config, r["time"])
+    assert np.corrcoef(r["D2"][out], -e4m[out])[0, 1] > 0.98
+    assert np.max(np.abs(r["D2"][out] + e4m[out])) < 0.1 * np.max(np.abs(e4m[out]))
+    wp = res.well_posed
+    g = paper_run.gains
+    for key, scale in (("as_printed", 1.0), ("z3_over_mL", 0.01)):
+        w = wp[key]
+        assert w["eps_eff"] == pytest.approx(g.eps2 * 100.0 * w["sup_D2"] ** 2
+                                             + scale ** 2 * g.eps3 * w["sup_D3"] ** 2)
+        assert w["holds"] and w["violated_fraction_outside_events"] == 0.0
+    assert wp["as_printed"]["eps_eff_over_eps"] > 100 * wp["z3_over_mL"]["eps_eff_over_eps"]
 
 
 def test_theorem2_events_and_restart():
@@ -335,7 +465,7 @@ def test_theorem2_events_and_restart():
                                                 "shock": {"time": 1.3}, "onset": {"time": 0.0}}})
     res = simulate(cfg, "C1-high", duration=1.6)
     d = theorem2.theorem2_check(res, settle=0.1).to_dict()
-    assert [e["what"] for e in d["events"]] == ["load jump", "shock"]
+    assert [e["what"] for e in d["events"]] == ["load step", "shock"]
     assert d["events"][1]["end_s"] == pytest.approx(1.3 + 0.05 + 0.1)
     assert d["restart_after_jump"]["t_s"] == pytest.approx(1.1)
     assert d["max_violation_outside_events"] <= d["max_violation"]
@@ -375,7 +505,16 @@ def test_theorem1_json_keys_and_figures(cli_run, tmp_path):
     assert d["formula_is_valid_bound"] is True
     for o in d["observers"]:
         assert {"name", "M", "theorem1_bound", "rigorous_bound", "discrete_bound", "measured",
-                "holds"} <= set(o)
+                "holds", "verdicts", "segments", "excluded"} <= set(o)
+        assert {"theorem", "implementation"} <= set(o["verdicts"])
+        for sg in o["segments"]:
+            # per segment: both measurements, where each maximum is, and the segment's bound
+            assert {"measured", "measured_at_s", "theorem1_bound", "M"} <= set(sg)
+            assert {"measured", "measured_at_s", "bound", "M", "holds",
+                    "halving_change"} <= set(sg["continuous"])
+            assert sg["start_s"] <= sg["measured_at_s"] <= sg["end_s"]
+    assert d["euler_limits"]["stability_margin"] == pytest.approx(1.206, abs=1e-3)
+    assert "event_policy" in d
     for stem in ("theorem1_errors", "theorem1_gain_study"):
         for ext in ("svg", "png"):
             assert (tmp_path / f"{stem}.{ext}").stat().st_size > 1000

@@ -401,3 +401,24 @@ def validity_map(alpha1s, alpha2s, eps1, dt) -> dict:
     code = np.where(~stable, 3, np.where(disc, 0, np.where(cont, 1, 2)))
     return {"alpha1": a1, "alpha2": a2, "eps1": eps1, "dt": dt, "code": code,
             "ratio_d": ratio}
+
+
+def euler_limits(g: ESOGains, dt: float) -> dict:
+    """How far eps1 is from the forward-Euler observer's limits at the sample time ``dt`` [s].
+
+    The continuous error poles are c_i / eps1 with c_i the roots of
+    s^2 + alpha1 s + alpha2 (shape fixed by alpha1, alpha2). The Euler observer
+    is stable iff |1 + dt c_i/eps1| < 1 for both, i.e. eps1 > dt max |c_i|^2 /
+    (2 |Re c_i|) (= dt |c_fast|/2 for real poles): ``eps1_stable_min_s``. Its
+    error keeps its sign (Theorem 1's formula a bound at ``dt``) iff also
+    dt alpha1/eps1 <= 2: ``eps1_sign_min_s`` = dt alpha1/2 (real poles only).
+    ``stability_margin`` = eps1 / eps1_stable_min_s (> 1: stable).
+    """
+    c = np.roots([1.0, g.alpha1, g.alpha2])
+    stable_min = float(max(dt * abs(z) ** 2 / (2.0 * abs(z.real)) for z in c))
+    real = bool(g.alpha1 * g.alpha1 >= 4.0 * g.alpha2)
+    return {"eps1_s": g.eps1, "dt_s": dt, "eps1_stable_min_s": stable_min,
+            "stability_margin": g.eps1 / stable_min,
+            "eps1_sign_min_s": dt * g.alpha1 / 2.0 if real else math.inf,
+            "sign_margin": g.eps1 / (dt * g.alpha1 / 2.0) if real else 0.0,
+            "spectral_radius": discrete_spectral_radius(g, dt)}

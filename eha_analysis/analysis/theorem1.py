@@ -1,41 +1,54 @@
-r"""Theorem 1 checked on a run: the ESO errors e4, e5 against alpha1 eps1 M/alpha2 and rigorous bounds.
+r"""Theorem 1 checked on a run, as stated (continuous time) and as implemented (forward Euler, 1 kHz).
 
 The error system and its norms are in :mod:`eha_analysis.analysis.eso_error`; here the
-truth is taken from a run, cut into segments at the input jumps, and compared.
+truth is taken from a run, cut into segments by the event policy
+(:mod:`eha_analysis.analysis.events`), and compared, each measurement with the bound of
+its own segment.
+
+Two readings, two verdicts per observer
+---------------------------------------
+* **The theorem as stated** (``verdicts["theorem"]``): the observers of eqs. (8)-(9)
+  in continuous time. Their error obeys e' = A e + (0, 1) x' exactly, so it is
+  the response of the continuous error system to the true disturbance x(t)
+  (:func:`continuous_errors`): each 1 ms sample of the run is re-integrated from
+  its recorded plant state with the held pump speed at :data:`FINE_STEPS`
+  points, x4, x5 evaluated there, and the error system's exact response to x
+  linear between the points is taken (matrix exponential). Halving the fine
+  step must change each segment's sup|e| by less than :data:`HALVING_TOL`
+  (1 %; ``halving_change``, measured). M is sup|x'| inside the samples. Under
+  the zero-order hold x5 also jumps at every sample (the pump speed steps);
+  those jumps (``sample_jump_max``) are not in M: the continuous error jumps
+  with x there and its measured sup includes their effect.
+* **The 1 kHz implementation** (``verdicts["implementation"]``): the
+  observer the paper simulated and the loop runs, forward Euler at dt, whose
+  error at the samples is the run's. M is the sup of the sample-rate
+  derivative g_d (the slope of the linear interpolant of the samples), which
+  is exactly the input of the implemented error system. Its formula check is
+  Theorem 1's formula applied to it; the rigorous bound of the implemented
+  error system (``discrete_bound``) is checked beside it. The formula is a
+  bound of the Euler observer only if also dt alpha1/eps1 <= 2
+  (:func:`~eha_analysis.analysis.eso_error.formula_validity`); how far eps1 is from the
+  Euler observer's stability limit is ``euler`` (:func:`~eha_analysis.analysis.eso_error.euler_limits`).
 
 Modelling choices (also in the functions' docstrings)
 -----------------------------------------------------
 * **Truth.** x4, x5 are :mod:`eha_analysis.simulation.truth`'s, defined at the samples
   with the pump speed held from the sample on (they contain the load, the
   Delta d~ terms, the 0.95 beta_e / B_m mismatch, the valve switching).
-* **g and M.** Under the zero-order hold x5(t) jumps at every sample (w
-  steps, and the beta_e mismatch makes x5 depend on w), and gamma jumps when
-  the valve switches branch: the continuous-time sup|dx5/dt| is infinite
-  (Dirac impulses), so Assumption 1 does not hold literally. We use the
-  sample-rate derivative g_d (the slope of the linear interpolant of the
-  samples), which is exactly the input of the implemented error system.
-  ``M = max |g_d|`` over the segment (see below). The split into the
-  held-input jump and the intra-sample slope is reported
-  (:func:`held_input_split`); in the paper run the held-input jumps are
-  small (<= 76 N/s per sample) and M2 is set by fast intra-sample events
-  (valve switching at the start of the motion, the shock at 20 s).
-  (Differentiating x4, x5 analytically would need x2'' and x3'' of the
-  plant and still meet the same jumps; not done.)
 * **The Euler residual rho.** The implemented ESO holds its known part R
   over the sample; the resulting rho is a second input of the exact
-  discrete error system. Theorem 1 has no counterpart for it. In the paper
-  run the g-driven part of e4 stays within alpha1 eps1 M/alpha2 while the
-  rho-driven part makes the measured e4 exceed it (``measured_parts``).
-* **Input jumps (Assumption 1 fails).** The load jumps at t_switch and
-  Delta d~_2 at the onset of the disturbances (1 s; :func:`input_jumps`). Each
-  is treated as a new initial condition: the run is cut into segments at the
-  jump; the next segment restarts at ``t_jump + settle`` (default 0.1 s, after the plant's own
-  transient, during which g2 reaches ~7e7 N/s^2), with the *measured* error
-  state there as initial condition. The excluded interval is reported
-  separately (peak error, sup|g|). Each segment's window starts when the
-  zero-input part of the (exact, discrete) error system has decayed below
-  ``window_tol`` (1 %) of that segment's discrete bound; the check is
-  ``measured <= bound + sup|zero-input| in the window``.
+  discrete error system. Theorem 1 has no counterpart for it
+  (``measured_parts`` splits the measured error into its zero-input,
+  g-driven and rho-driven parts).
+* **Events (Assumption 1 fails).** The disturbance onset and the load step
+  are input jumps, the shock a 50 ms pulse: :mod:`eha_analysis.analysis.events`
+  excludes each to 0.1 s after its end (the same windows as Figure 6 and
+  Theorem 2). Each segment after a window restarts with the *measured* error
+  state there as its initial condition; the excluded windows are reported
+  (``excluded``: peak errors, sup|g|). Each segment's window starts when the
+  zero-input part of the error system has decayed below ``window_tol`` (1 %)
+  of that segment's bound; the check is ``measured <= bound + sup|zero-input|
+  in the window``.
 * **Bounds.** ``theorem1_bound = alpha1 eps1 M/alpha2``;
   ``rigorous_bound = ||h||_1 M`` (continuous L1 norm, closed form);
   ``discrete_bound = ||h_d,g||_1 M + ||h_d,rho||_1 sup|rho|`` (the implemented
@@ -55,9 +68,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from eha_analysis.analysis import events
 from eha_analysis.analysis.eso_error import (
     discrete_impulse_response,
     discrete_spectral_radius,
+    euler_limits,
     formula_validity,
     l1_norm_continuous,
     l1_norm_discrete,
@@ -67,10 +82,13 @@ from eha_analysis.analysis.eso_error import (
 from eha_analysis.core import generated, scenario, variables
 from eha_analysis.infra.errors import EHAError, ParameterError
 from eha_analysis.infra.files import to_jsonable
+from eha_analysis.infra.jit import njit
 from eha_analysis.infra.parallel import progress_bar
+from eha_analysis.simulation import stiffness
 from eha_analysis.simulation.closedloop import simulate
 from eha_analysis.simulation.controllers import BacksteppingGains, paper_gains
 from eha_analysis.simulation.observers import ESOGains, error_matrix
+from eha_analysis.simulation.plant import PlantModel
 from eha_analysis.simulation.truth import lumped_disturbances
 
 #: Observers: name -> (extended truth, its estimate, measured state, its estimate,
@@ -253,9 +271,173 @@ def _fir_length(g, dt, rtol=1e-10):
     return max(16, min(n, 200000))
 
 
+# ----------------------------------------------------------------------------- continuous
+#: Fine intervals per sample of the continuous-time observer (:func:`continuous_errors`).
+FINE_STEPS = 8
+#: The continuous observer's error must change by less than this fraction when its step is
+#: halved (FINE_STEPS -> 2 FINE_STEPS) for the fine discretisation to stand for continuous time.
+HALVING_TOL = 0.01
+
+
+def fine_truth(run, nfine=FINE_STEPS) -> dict:
+    """x4 [N/kg] and x5 [N/s] inside every sample of ``run`` at ``nfine`` + 1 points.
+
+    Each sample k is re-integrated from the recorded plant state with the pump
+    speed w_k held (``plant_truth_fine`` of the generated module: one RK4
+    sub-step per interval dt/nfine, the stiff regime's count where an end stop or
+    a relief valve acts), and the disturbances are evaluated as
+    :mod:`eha_analysis.simulation.truth` defines them. Returns ``{"load": (n-1,
+    nfine+1), "comp": (n-1, nfine+1), "h": dt/nfine}``; column 0 is the value at the
+    sample (w_k), column nfine the left limit at the next sample (w_k still held).
+    """
+    cfg = run.config
+    dt = _dt_of(run)
+    pm = PlantModel.from_config(cfg)
+    st = stiffness.for_config(cfg, pm)
+    cm, pp = cfg.controller_model, cfg.plant
+    x4, x5 = generated.compiled().plant_truth_fine(
+        np.ascontiguousarray(run.time, float), np.ascontiguousarray(run.states, float),
+        np.ascontiguousarray(run.signals["w"], float), int(nfine),
+        max(1, math.ceil(st.substeps_stiff / nfine)), pm.pvec,
+        scenario.scenario_vector(cfg.scenario), variables.param_vector(cm),
+        np.array([cm.m_L, cm.B_m, cm.D_p, pp.A_1, pp.A_2]))
+    return {"load": x4, "comp": x5, "h": dt / nfine}
+
+
+def _hold_coefficients(g: ESOGains, h: float):
+    """Exact one-interval update of the continuous observer for a truth linear over ``h``.
+
+    State z = (e_y, q) with q = -x_hat (continuous even where the truth x jumps):
+    z' = A z + (-1, 0) x, e_x = q + x. For x linear from a to b over h:
+    z(h) = Phi z(0) + G a + S (b - a) (the augmented matrix exponential)."""
+    from scipy.linalg import expm
+
+    M = np.zeros((4, 4))
+    M[:2, :2] = error_matrix(g)
+    M[0, 2] = -1.0
+    M[2, 3] = 1.0 / h
+    E = expm(M * h)
+    return E[:2, :2].copy(), E[:2, 2].copy(), E[:2, 3].copy()
+
+
+@njit
+def _observe(x, ey0, q0, Phi, G, S):
+    """The continuous observer's e_x at every point of ``x`` (n, m) and e_y at each row's
+    start, from (e_y, q) = (ey0, q0); rows follow each other (z continuous across them)."""
+    n, m = x.shape
+    ex = np.empty((n, m))
+    ey = np.empty(n)
+    zy, zq = ey0, q0
+    for k in range(n):
+        ey[k] = zy
+        for j in range(m):
+            ex[k, j] = zq + x[k, j]
+            if j < m - 1:
+                a = x[k, j]
+                d = x[k, j + 1] - a
+                zy, zq = (Phi[0, 0] * zy + Phi[0, 1] * zq + G[0] * a + S[0] * d,
+                          Phi[1, 0] * zy + Phi[1, 1] * zq + G[1] * a + S[1] * d)
+    return ex, ey
+
+
+def continuous_errors(run, g: ESOGains, nfine=FINE_STEPS, truth=None) -> dict:
+    """The errors of the observers of eqs. (8)-(9) run in continuous time on the run's plant.
+
+    The observer is linear in its error, e' = A e + (0, 1) x', so its error is the
+    exact response of the continuous error system to the true disturbance x(t)
+    (:func:`fine_truth`, linear between its points; where x jumps at a sample,
+    the held pump speed's step in x5, the estimate stays continuous and the error
+    jumps with x). It starts from the implemented observer's state at the run's
+    first sample. Returns per observer ``{"ex": (n-1, nfine+1), "ey": (n-1,),
+    "x": the truth, "h"}``.
+    """
+    truth = fine_truth(run, nfine) if truth is None else truth
+    h = truth["h"]
+    Phi, G, S = _hold_coefficients(g, h)
+    ser = observer_series(run)
+    out = {}
+    for name in OBSERVERS:
+        o, x = ser[name], truth[name]
+        ex, ey = _observe(x, float(o.e_y[0]), float(o.e_x[0] - o.x[0]), Phi, G, S)
+        out[name] = {"ex": ex, "ey": ey, "x": x, "h": h}
+    return out
+
+
+def _zero_input_fine(g, h, e0, rows, m):
+    """The zero-input e_x of the continuous error system from e0 = (e_y, e_x) on the fine grid."""
+    Phi, G, S = _hold_coefficients(g, h)
+    return _observe(np.zeros((rows, m)), float(e0[0]), float(e0[1]), Phi, G, S)[0]
+
+
+def _continuous_segment(g, dc, c, c2, a, b, t, window_tol) -> dict:
+    """The theorem as stated on samples a..b: the continuous observer's sup|e| after its
+    transient against alpha1 eps1 M/alpha2, M the sup of |x'| inside the samples."""
+    x, ex, h = c["x"][a:b], c["ex"][a:b], c["h"]
+    m = x.shape[1]
+    slope = np.abs(np.diff(x, axis=1)) / h
+    kM = np.unravel_index(int(np.argmax(slope)), slope.shape)
+    M = float(slope[kM])
+    jumps = np.abs(x[1:, 0] - x[:-1, -1]) if x.shape[0] > 1 else np.zeros(1)
+    bound = float(dc * M)
+    e0 = (float(c["ey"][a]), float(ex[0, 0]))
+    zi = np.abs(_zero_input_fine(g, h, e0, x.shape[0], m))
+    tf = t[a:b, None] + h * np.arange(m)[None, :]
+    above = np.nonzero((zi > window_tol * bound).ravel())[0]
+    nw = int(above[-1] + 1) if above.size else 0
+    if nw >= zi.size:
+        raise ParameterError(f"segment [{t[a]:g}, {t[b]:g}] s: the continuous observer's "
+                             "transient does not decay within it; use a longer run")
+    ew = np.abs(ex).ravel()[nw:]
+    km = int(np.argmax(ew))
+    meas = float(ew[km])
+    zmax = float(zi.ravel()[nw:].max())
+    half = None
+    if c2 is not None:  # the same window on the halved step: how much the error moves
+        e2 = np.abs(c2["ex"][a:b]).ravel()
+        t2 = (t[a:b, None] + c2["h"] * np.arange(c2["x"].shape[1])[None, :]).ravel()
+        meas2 = float(e2[t2 >= tf.ravel()[nw] - 1e-12].max())
+        half = abs(meas2 - meas) / meas2 if meas2 > 0 else 0.0
+    return {"window_start_s": float(tf.ravel()[nw]), "M": M,
+            "M_at_s": float(tf[kM[0], kM[1]] + 0.5 * h), "sample_jump_max": float(jumps.max()),
+            "bound": bound, "measured": meas, "measured_at_s": float(tf.ravel()[nw + km]),
+            "zero_input_max_in_window": zmax, "holds": bool(meas <= bound + zmax),
+            "margin": bound / meas if meas > 0 else math.inf, "fine_steps": m - 1,
+            "halving_change": half}
+
+
+# ----------------------------------------------------------------------------- segments
+def segments(run, settle=events.SETTLE_S) -> tuple:
+    """The run cut by the event policy (:mod:`eha_analysis.analysis.events`).
+
+    Returns ``(segments, excluded)``: ``segments`` the sample index pairs (a, b),
+    inclusive, of the stretches outside the start-up and the event windows (at
+    least 3 samples), ``excluded`` the windows ``(start, end, what)`` [s] inside the
+    run (end clipped to it).
+    """
+    t = np.asarray(run.time, float)
+    cfg = run.config
+    out = ~events.inside(cfg, t, settle)
+    idx = np.flatnonzero(out)
+    segs = []
+    if idx.size:
+        br = np.flatnonzero(np.diff(idx) > 1)
+        for a, b in zip(np.r_[idx[0], idx[br + 1]], np.r_[idx[br], idx[-1]]):
+            if b - a >= 2:
+                segs.append((int(a), int(b)))
+    excl = [(lo, min(hi, float(t[-1])), what) for lo, hi, what in events.windows(cfg, settle, t[0])
+            if lo <= t[-1]]
+    return segs, excl
+
+
 @dataclass
 class Theorem1Segment:
-    """One segment of a run for one observer (see :func:`theorem1_check`)."""
+    """One segment of a run for one observer (see :func:`theorem1_check`).
+
+    The fields without prefix are the observer as implemented (forward Euler at
+    1 kHz, measured at the samples, M from the sample-rate derivative g_d);
+    ``continuous`` is the theorem as stated (:func:`continuous_errors`): its own
+    window, M (sup |x'| inside the samples), bound, measured sup|e| and where.
+    """
 
     start_s: float
     end_s: float
@@ -273,14 +455,33 @@ class Theorem1Segment:
     transient_time_s: float
     transient_time_discrete_s: float
     holds: dict
+    continuous: dict = field(default_factory=dict)
 
     def to_dict(self):
         return dataclasses.asdict(self)
 
 
+def _binding(segs, ratio):
+    """Index of the segment with the largest ``ratio(segment)`` (measured over its bound)."""
+    return max(range(len(segs)), key=lambda i: ratio(segs[i]))
+
+
+def _ratio(a, b):
+    return a / b if b > 0 else math.inf
+
+
 @dataclass
 class Theorem1Observer:
-    """Theorem 1 check of one ESO; aggregate over the segments (each against its own bound)."""
+    """Theorem 1 check of one ESO over the segments, each measurement against its own bound.
+
+    ``M``, ``R``, the bounds and ``measured`` are those of the binding segment of
+    the 1 kHz implementation (the largest measured / theorem1_bound),
+    ``binding_segment`` its index; ``holds`` is over all segments (``theorem``:
+    the continuous observer against the formula; ``theorem1``, ``rigorous``,
+    ``discrete``: the 1 kHz observer against the formula, the continuous L1 bound
+    and the bound of the implemented error system). ``verdicts`` states both
+    readings with their binding segment, measurement, bound and margin.
+    """
 
     name: str
     estimates: str
@@ -297,16 +498,45 @@ class Theorem1Observer:
     transient_time_discrete_s: float
     measured_parts: dict
     segments: list
-    jumps: list
+    excluded: list
+    binding_segment: int = 0
+    verdicts: dict = field(default_factory=dict)
     held_input: dict = field(default_factory=dict)
 
     def to_dict(self):
         d = dataclasses.asdict(self)
         d["segments"] = [s.to_dict() for s in self.segments]
         for key in ("theorem1", "rigorous", "discrete"):
-            b = d[f"{key}_bound"]
-            d.setdefault("measured_over_bound", {})[key] = d["measured"] / b if b > 0 else math.inf
+            d.setdefault("measured_over_bound", {})[key] = _ratio(d["measured"],
+                                                                  d[f"{key}_bound"])
         return d
+
+
+def _verdicts(segs, cont) -> dict:
+    """Both readings of Theorem 1 for one observer, each at its binding segment."""
+    out = {}
+    i = _binding(segs, lambda s: _ratio(s.measured, s.theorem1_bound))
+    s = segs[i]
+    out["implementation"] = {
+        "what": "the 1 kHz forward-Euler observer against alpha1 eps1 M/alpha2 (M: sup|g_d| "
+                "at the sample rate)",
+        "holds": all(x.holds["theorem1"] for x in segs), "segment": i,
+        "measured": s.measured, "measured_at_s": s.measured_at_s, "M": s.M,
+        "bound": s.theorem1_bound, "ratio": _ratio(s.measured, s.theorem1_bound),
+        "rigorous_bound": s.discrete_bound,
+        "holds_rigorous": all(x.holds["discrete"] for x in segs)}
+    if cont:
+        j = _binding(segs, lambda s: _ratio(s.continuous["measured"], s.continuous["bound"]))
+        c = segs[j].continuous
+        out["theorem"] = {
+            "what": "the observer in continuous time (fine discretisation) against alpha1 "
+                    "eps1 M/alpha2 (M: sup|x'| inside the samples)",
+            "holds": all(x.continuous["holds"] for x in segs), "segment": j,
+            "measured": c["measured"], "measured_at_s": c["measured_at_s"], "M": c["M"],
+            "bound": c["bound"], "ratio": _ratio(c["measured"], c["bound"]),
+            "margin": c["margin"], "fine_steps": c["fine_steps"],
+            "halving_change": max(x.continuous["halving_change"] or 0.0 for x in segs)}
+    return out
 
 
 @dataclass
@@ -325,6 +555,8 @@ class Theorem1Result:
     observers: list
     settle_s: float
     window_tol: float
+    euler: dict = field(default_factory=dict)
+    excluded: list = field(default_factory=list)
     series: dict = field(default_factory=dict, repr=False)  # name -> dict of arrays (figures)
 
     @property
@@ -345,11 +577,15 @@ class Theorem1Result:
             "formula_is_valid_bound": self.formula_is_valid_bound,
             "formula_is_valid_bound_discrete": bool(self.validity.get("discrete_valid", False)),
             "validity": self.validity,
+            "euler_limits": self.euler,
             "poles_continuous": sorted(np.linalg.eigvals(A).tolist(), key=lambda z: z.real),
             "eigenvalues_discrete": sorted(np.linalg.eigvals(np.eye(2) + self.dt * A).tolist(),
                                            key=lambda z: z.real),
             "settle_s": self.settle_s,
             "window_tol": self.window_tol,
+            "event_policy": events.POLICY,
+            "excluded_windows": [{"start_s": a, "end_s": b, "what": w}
+                                 for a, b, w in self.excluded],
             "window": [[s.window_start_s, s.end_s] for s in self.observers[0].segments],
             "observers": [o.to_dict() for o in self.observers],
             "conventions": {
@@ -357,36 +593,47 @@ class Theorem1Result:
                          "returns it",
                 "g": "forward difference (x[k+1]-x[k])/dt of truth.py's x4/x5 (sample-rate "
                      "derivative; held-input jumps included)",
-                "load_jump": "new initial condition at t_switch + settle; the interval before "
-                             "is reported under 'jumps'",
-                "holds": "measured <= bound + sup|zero-input part| in the window, per segment",
+                "continuous": f"the observer of eqs. (8)-(9) in continuous time: the exact "
+                              f"response of its error system to the true x4, x5 re-integrated "
+                              f"at {FINE_STEPS} points per sample (linear between them); its "
+                              f"M is sup|x'| inside the samples; 'halving_change' is how much "
+                              f"its sup|e| moves with {2 * FINE_STEPS} points (must be < "
+                              f"{100 * HALVING_TOL:g} %)",
+                "events": events.POLICY,
+                "holds": "measured <= bound + sup|zero-input part| in the window, per segment; "
+                         "each measurement against its own segment's bound",
                 "transient_time_s": "time for the zero-input part (from the error at a segment "
-                                    "start or at the load jump) to stay below the asymptotic "
-                                    "bound; the largest over segments and jumps",
+                                    "start or at an excluded event) to stay below the "
+                                    "asymptotic bound; the largest over segments and events",
                 "measured_parts": "exact split of the measured error: zero-input, g-driven and "
                                   "rho-driven (Euler residual) parts, sup over the window",
             },
         })
 
 
-def theorem1_check(run, settle=0.1, window_tol=0.01, split_held_input=True) -> Theorem1Result:
-    """Check Theorem 1 on a run with ESOs (C1-high, C1-low, C2).
+def theorem1_check(run, settle=events.SETTLE_S, window_tol=0.01, split_held_input=True,
+                   continuous=True, halving=True) -> Theorem1Result:
+    """Check Theorem 1 on a run with ESOs (C1-high, C1-low, C2): as stated (the observer in
+    continuous time) and as implemented (forward Euler at the sample rate).
 
     Parameters
     ----------
     run : RunResult
         A run sampled at ``simulation.dt`` with x4/x5 truth and the estimates.
     settle : float
-        After a load jump, the segment restarts at ``t_switch + settle`` [s]
-        (the jump violates Assumption 1; the plant's transient after it is
-        excluded and reported under ``jumps``).
+        The event policy's settle time [s] (:mod:`eha_analysis.analysis.events`): the
+        disturbance onset, the load step and the shock are excluded to ``settle``
+        after their end, each segment between them restarts with the measured error.
     window_tol : float
-        A segment's window starts when the zero-input part of the implemented
-        error system has fallen (for good) below ``window_tol`` times the
-        segment's discrete bound.
+        A segment's window starts when the zero-input part of the error system has
+        fallen (for good) below ``window_tol`` times the segment's bound.
     split_held_input : bool
         Also report the held-input jump / intra-sample slope split of g
         (:func:`held_input_split`; one more pass over the plant rates).
+    continuous : bool
+        Also run the observers in continuous time (:func:`continuous_errors`).
+    halving : bool
+        And once more at half the fine step (``halving_change``: the convergence check).
 
     Returns
     -------
@@ -416,21 +663,13 @@ def theorem1_check(run, settle=0.1, window_tol=0.01, split_held_input=True) -> T
     if not math.isfinite(L1d):
         raise ParameterError(f"observer gains {g}: the forward-Euler observer at dt = {dt:g} s "
                              "is unstable (spectral radius >= 1); no bound exists")
-    # segments [k0, k1] (inclusive sample indices)
-    jumps = [tj for tj, _ in input_jumps(run)]
-    bounds_idx, jump_info = [], []
-    k0 = 0
-    for tj in jumps:
-        kj = int(np.searchsorted(t, tj - 1e-9 * dt))      # first sample at/after the jump
-        kr = int(np.searchsorted(t, tj + settle - 1e-9 * dt))
-        if kj - 1 > k0:
-            bounds_idx.append((k0, kj - 1))
-        jump_info.append((tj, kj, kr))
-        k0 = kr
-    if k0 < n - 2:
-        bounds_idx.append((k0, n - 1))
+    bounds_idx, excluded = segments(run, settle)
     if not bounds_idx:
         raise ParameterError("the run is too short for a theorem 1 window")
+    cont = cont2 = {}
+    if continuous:
+        cont = continuous_errors(run, g, FINE_STEPS)
+        cont2 = continuous_errors(run, g, 2 * FINE_STEPS) if halving else {}
     held = held_input_split(run) if split_held_input else {}
     fir = _fir_length(g, dt)
     hg_abs = np.abs(discrete_impulse_response(g, dt, fir, "g"))
@@ -447,7 +686,7 @@ def theorem1_check(run, settle=0.1, window_tol=0.01, split_held_input=True) -> T
             b_dis = float(L1d * M + L1d_rho * R)
             e0 = (o.e_y[a], o.e_x[a])
             if M == 0.0 and R == 0.0 and e0 == (0.0, 0.0):
-                continue  # at rest (before the move): the error is zero, nothing to bound
+                continue  # at rest: the error is zero, nothing to bound
             zi = _zero_input(Ad, e0, b - a + 1)
             zi_full[a:b + 1] = zi
             above = np.nonzero(np.abs(zi) > window_tol * b_dis)[0]
@@ -473,36 +712,22 @@ def theorem1_check(run, settle=0.1, window_tol=0.01, split_held_input=True) -> T
             pw = np.abs(zi) + _abs_fir(hg_abs, np.abs(gs), b - a + 1) \
                 + _abs_fir(hr_abs, np.abs(rs), b - a + 1)
             pw_bound[a:b + 1] = pw
+            cseg = (_continuous_segment(g, dc, cont[name], cont2.get(name), a, b, t, window_tol)
+                    if continuous else {})
+            if cseg:
+                holds["theorem"] = cseg["holds"]
             segs.append(Theorem1Segment(
                 start_s=float(t[a]), end_s=float(t[b]), window_start_s=float(t[a + nw]),
                 M=M, M_at_s=float(t[a + kM]), R=R, theorem1_bound=b_thm, rigorous_bound=b_rig,
                 discrete_bound=b_dis, measured=meas, measured_at_s=float(t[a + nw + km]),
                 zero_input_max_in_window=zmax, measured_parts=parts,
                 transient_time_s=transient_time_continuous(g, e0, b_rig),
-                transient_time_discrete_s=ntr * dt, holds=holds))
+                transient_time_discrete_s=ntr * dt, holds=holds, continuous=cseg))
         if not segs:
             raise ParameterError("the run is at rest in every theorem 1 window (nothing to "
                                  "bound); use a run that includes the move")
-        jinfo = []
-        for (tj, kj, kr) in jump_info:
-            seg_after = next((s for s in segs if s.start_s >= tj), None)
-            wend = np.searchsorted(t, seg_after.window_start_s) if seg_after else kr
-            # the jump as an initial condition: decay of the zero-input part from e(t_jump)
-            ref_b = seg_after if seg_after else segs[-1]
-            e0j = (o.e_y[kj], o.e_x[kj])
-            zij = np.abs(_zero_input(Ad, e0j, n - kj))
-            abv = np.nonzero(zij > ref_b.discrete_bound)[0]
-            jinfo.append({"t_jump_s": tj, "excluded_until_s": float(t[min(wend, n - 1)]),
-                          "jump_in_truth": float(o.x[kj] - o.x[kj - 1]) if kj > 0 else 0.0,
-                          "sup_g_excluded": float(np.max(np.abs(o.g_d[max(kj - 1, 0):kr]))),
-                          "peak_error_excluded": float(np.max(np.abs(o.e_x[kj:max(wend, kj + 1)]))),
-                          "restart_s": float(t[min(kr, n - 1)]),
-                          "settle_s": settle,
-                          "error_at_jump": float(o.e_x[kj]),
-                          "transient_time_s": transient_time_continuous(
-                              g, e0j, ref_b.rigorous_bound),
-                          "transient_time_discrete_s": float((abv[-1] + 1) * dt) if abv.size
-                          else 0.0})
+        jinfo = [_excluded_info(g, Ad, o, cont.get(name), t, lo, hi, what, segs, settle)
+                 for lo, hi, what in excluded]
         hi = {}
         if held:
             hdat = held[name]
@@ -515,24 +740,62 @@ def theorem1_check(run, settle=0.1, window_tol=0.01, split_held_input=True) -> T
                   "M_jumps_only": float(jmp.max() / dt),
                   "note": "g_d = intra-sample slope + jump/dt; the continuous sup|dx/dt| is "
                           "infinite when sample_jump_max > 0 (zero-order hold)"}
-        agg_M = max(s.M for s in segs)
-        agg_R = max(s.R for s in segs)
+        ib = _binding(segs, lambda s: _ratio(s.measured, s.theorem1_bound))
+        sb = segs[ib]
+        keys = ("theorem1", "rigorous", "discrete") + (("theorem",) if continuous else ())
         observers.append(Theorem1Observer(
             name=name, estimates=OBSERVERS[name][0], unit_error=o.unit_x, unit_g=o.unit_g,
-            M=agg_M, R=agg_R, theorem1_bound=dc * agg_M, rigorous_bound=L1c * agg_M,
-            discrete_bound=L1d * agg_M + L1d_rho * agg_R,
-            measured=max(s.measured for s in segs),
-            holds={k: all(s.holds[k] for s in segs) for k in ("theorem1", "rigorous", "discrete")},
+            M=sb.M, R=sb.R, theorem1_bound=sb.theorem1_bound, rigorous_bound=sb.rigorous_bound,
+            discrete_bound=sb.discrete_bound, measured=sb.measured,
+            holds={k: all(s.holds[k] for s in segs) for k in keys},
             transient_time_s=max([sg.transient_time_s for sg in segs]
                                  + [j["transient_time_s"] for j in jinfo]),
             transient_time_discrete_s=max([sg.transient_time_discrete_s for sg in segs]
                                           + [j["transient_time_discrete_s"] for j in jinfo]),
-            measured_parts={k: max(sg.measured_parts[k] for sg in segs)
-                            for k in segs[0].measured_parts},
-            segments=segs, jumps=jinfo, held_input=hi))
+            measured_parts=dict(sb.measured_parts),
+            segments=segs, excluded=jinfo, binding_segment=ib,
+            verdicts=_verdicts(segs, continuous), held_input=hi))
         series[name] = {"time": t, "e_x": o.e_x, "pointwise_bound": pw_bound, "zero_input": zi_full}
+        if continuous:
+            c = cont[name]
+            # the continuous error at the samples and its largest value inside each sample
+            series[name]["e_x_continuous_max"] = np.r_[np.max(np.abs(c["ex"]), axis=1), np.nan]
     return Theorem1Result(run.controller, g, dt, dc, L1c, L1d, L1d_rho, L1c_rho, validity,
-                          observers, settle, window_tol, series)
+                          observers, settle, window_tol, euler_limits(g, dt), excluded, series)
+
+
+def _excluded_info(g, Ad, o, c, t, lo, hi, what, segs, settle) -> dict:
+    """What happens in one excluded window: the truth's jump, sup|g|, the peak errors (1 kHz
+    and continuous) and how fast the error from its start decays below the next bound."""
+    n = t.size
+    kj = int(np.searchsorted(t, lo - 1e-9))
+    kr = min(int(np.searchsorted(t, hi - 1e-9)), n - 1)
+    seg_after = next((s for s in segs if s.start_s >= lo), None)
+    wend = int(np.searchsorted(t, seg_after.window_start_s)) if seg_after else kr
+    ref_b = seg_after if seg_after else segs[-1]
+    e0j = (o.e_y[kj], o.e_x[kj])
+    zij = np.abs(_zero_input(Ad, e0j, n - kj))
+    abv = np.nonzero(zij > ref_b.discrete_bound)[0]
+    out = {"what": what, "t_jump_s": float(lo), "end_s": float(hi),
+           "excluded_until_s": float(t[min(wend, n - 1)]),
+           "jump_in_truth": float(o.x[kj] - o.x[kj - 1]) if kj > 0 else 0.0,
+           "sup_g_excluded": float(np.max(np.abs(o.g_d[max(kj - 1, 0):max(kr, kj + 1)]))),
+           "peak_error_excluded": float(np.max(np.abs(o.e_x[kj:max(wend, kj + 1)]))),
+           "peak_error_excluded_at_s": float(t[kj + int(np.argmax(np.abs(
+               o.e_x[kj:max(wend, kj + 1)])))]),
+           "restart_s": float(t[kr]), "settle_s": settle, "error_at_jump": float(o.e_x[kj]),
+           "transient_time_s": transient_time_continuous(g, e0j, ref_b.rigorous_bound),
+           "transient_time_discrete_s": float((abv[-1] + 1) * dt_of_grid(t)) if abv.size
+           else 0.0}
+    if c is not None:
+        out["peak_error_excluded_continuous"] = float(np.max(np.abs(
+            c["ex"][max(kj - 1, 0):max(wend, kj + 1)])))
+    return out
+
+
+def dt_of_grid(t) -> float:
+    """The sample time [s] of a uniform time grid."""
+    return float(t[1] - t[0])
 
 
 def default_runner():
@@ -563,13 +826,14 @@ class GainStudy:
 
 def gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0), alpha2s=(10.0, 20.8, 50.0),
                eps1s=(0.005, 0.01, 0.02), duration=3.0, runner=None, progress=None,
-               settle=0.1, z1_limit=1e-3) -> GainStudy:
+               settle=events.SETTLE_S, z1_limit=1e-3) -> GainStudy:
     """Run the grid (skipping unstable Euler observers) and compare measured errors to the bounds.
 
     ``runner(cfg, controller, gains=..., duration=...)`` returns a RunResult
     (default :func:`eha_analysis.simulation.closedloop.simulate`). Each point records the
     analytic verdict (:func:`formula_validity`) and, per observer,
-    ``measured / theorem1_bound`` and ``measured / discrete_bound``. Runs that
+    ``measured / theorem1_bound`` and ``measured / discrete_bound`` of the 1 kHz observer and
+    ``ratio_continuous`` of the continuous one (each at its binding segment). Runs that
     diverge are recorded with their error message; a run whose tracking error
     exceeds ``z1_limit`` [m] gets ``loop_ok = False`` (the closed loop is
     unstable or far off: its M is huge and the ratios say little).
@@ -600,7 +864,8 @@ def gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0), alpha2s=(10
             gains = dataclasses.replace(base, observer=ESOGains(a, b, e))
             try:
                 run = runner(cfg, controller, gains=gains, duration=duration)
-                res = theorem1_check(run, settle=settle, split_held_input=False)
+                res = theorem1_check(run, settle=settle, split_held_input=False,
+                                     halving=False)
             except EHAError as exc:
                 pt["error"] = str(exc)
             else:
@@ -609,11 +874,13 @@ def gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0), alpha2s=(10
                 pt["max_abs_w_rad_s"] = float(np.max(np.abs(run.signals["w"])))
                 pt["loop_ok"] = bool(z1 <= z1_limit)
                 for o in res.observers:
+                    th = o.verdicts["theorem"]
                     pt[o.name] = {"M": o.M, "measured": o.measured,
                                   "theorem1_bound": o.theorem1_bound,
                                   "discrete_bound": o.discrete_bound,
                                   "ratio_theorem1": o.measured / o.theorem1_bound,
                                   "ratio_discrete": o.measured / o.discrete_bound,
+                                  "ratio_continuous": th["ratio"],
                                   "holds": o.holds}
         pts.append(pt)
     return GainStudy(controller, duration, dt, tuple(alpha1s), tuple(alpha2s), tuple(eps1s), pts)

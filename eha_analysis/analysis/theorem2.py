@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from eha_analysis.analysis import events
 from eha_analysis.analysis.theorem1 import input_jumps
 from eha_analysis.core import generated, variables
 from eha_analysis.infra.errors import ParameterError
@@ -110,6 +111,7 @@ class Theorem2Result:
     restart: dict = field(default_factory=dict)
     summary: dict = field(default_factory=dict)
     alternative: dict = field(default_factory=dict)
+    well_posed: dict = field(default_factory=dict)
 
     @property
     def violation(self):
@@ -155,34 +157,118 @@ class Theorem2Result:
             "violated_fraction_outside_events":
                 self.summary.get("violated_fraction_outside_events"),
             "z3_over_mL": self.alternative,
+            "well_posed": self.well_posed,
+            "event_policy": events.POLICY,
             "units": "V3 = (z1^2 + z2^2 + z3^2)/2 with SI values: z1 [m], z2 [m/s], z3 [N] "
                      "(dominated by z3^2 in N^2); lambda in 1/s; eps = eps2 + eps3 as given",
         })
 
 
-def scenario_events(run, settle=0.1) -> list:
-    """Intervals [t0, t1) [s] where Assumption 1 / Theorem 2's premises are hit hardest.
-
-    The input jumps (:func:`input_jumps`: the load jump at t_switch and the
-    onset of the disturbances, each for ``settle`` s) and the shock pulse (its
-    duration plus ``settle``), if they fall inside the run.
-    """
-    ev = [(tj, tj + settle, what) for tj, what in input_jumps(run)]
-    sh = run.config.scenario.shock
+def scenario_events(run, settle=events.SETTLE_S) -> list:
+    """The event policy's windows inside the run, ``[(t0, t1, what), ...]`` [s]
+    (:mod:`eha_analysis.analysis.events`: the disturbance onset, the load step and the shock,
+    each to ``settle`` after its end), clipped to the run."""
     t = np.asarray(run.time, float)
-    if sh.enabled and t[0] <= sh.time <= t[-1]:
-        ev.append((float(sh.time), float(sh.time + sh.duration + settle), "shock"))
-    return ev
+    return [(a, min(b, float(t[-1])), w) for a, b, w in events.windows(run.config, settle, t[0])
+            if a <= t[-1]]
 
 
-def _v3_check(t, V3, lam, eps, events):
+def _outside(run, settle):
+    """True at the samples outside the event windows and the start-up."""
+    return ~events.inside(run.config, run.time, settle)
+
+
+def residuals(run, terms=None) -> dict:
+    """What enters z1', z2', z3' besides the designed terms, measured along the run.
+
+    With the law of eqs. (12)-(17) (corrected) the error dynamics are
+    z1' = z2 - k1 z1 + D1, z2' = z3/m_L - (k2 + r2/m_L) z2 + D2,
+    z3' = -(k3 + r3) z3 + D3, with the robust gains r2 = 1/(4 eps2), r3 =
+    1/(4 eps3) (0 without robust terms). D2 [m/s^2] is the load channel's residual
+    (-e4 in continuous time), D3 [N/s] the load-force channel's (-e5 and the
+    terms the law's estimate of F_Ld' misses), D1 the sampling's. Each is
+    measured at the sample midpoints from the z's (:func:`lyapunov_terms`):
+    (z[k+1] - z[k])/dt plus the designed terms at the midpoint (second order
+    in dt). Returns ``D1``, ``D2``, ``D3`` (n-1) and ``time`` (the midpoints).
+    """
+    terms = lyapunov_terms(run) if terms is None else terms
+    gains, m = run.gains, run.config.controller_model.m_L
+    t = np.asarray(run.time, float)
+    dt = np.diff(t)
+    r2 = 1.0 / (4.0 * gains.eps2) if gains.robust else 0.0
+    r3 = 1.0 / (4.0 * gains.eps3) if gains.robust else 0.0
+    z = {k: np.asarray(terms[k], float) for k in ("z1", "z2", "z3")}
+    mid = {k: 0.5 * (v[1:] + v[:-1]) for k, v in z.items()}
+    rate = {k: np.diff(v) / dt for k, v in z.items()}
+    return {"time": 0.5 * (t[1:] + t[:-1]),
+            "D1": rate["z1"] - mid["z2"] + gains.k1 * mid["z1"],
+            "D2": rate["z2"] - mid["z3"] / m + (gains.k2 + r2 / m) * mid["z2"],
+            "D3": rate["z3"] + (gains.k3 + r3) * mid["z3"]}
+
+
+def robust_guarantee(run, residual, z3_scale=1.0, settle=events.SETTLE_S) -> dict:
+    """What the robust terms guarantee, and the envelope they give (Theorem 2 well posed).
+
+    Completing the square, -z^2/(4 eps) + z D <= eps D^2 for every z (equality at
+    z = 2 eps D): the robust term of eq. (14) bounds its channel's contribution
+    to V3' by eps2 m_L D2^2, that of eq. (17) by eps3 D3^2 (times z3_scale^2 when
+    V3 takes z3 z3_scale), not by eps2 and eps3 as eq. (18) states; (18) holds
+    only where |D| <= 1 in each channel's unit. Dropping the cross terms z1 z2 +
+    z2 z3/m_L and D1 z1 as the paper's proof does, V3' <= -2 lambda V3 + eps_eff
+    with eps_eff = eps2 m_L sup D2^2 + z3_scale^2 eps3 sup D3^2, the sups taken
+    outside the event windows. Returns eps_eff, its two parts, the sups and where
+    they are reached, and ``eps_eff_over_eps`` (how far eq. (19)'s eps is from it).
+    """
+    gains, m = run.gains, run.config.controller_model.m_L
+    inner = ~events.inside(run.config, residual["time"], settle)
+    if not inner.any():
+        raise ParameterError("the run has no sample outside the event windows")
+    out = {}
+    for key in ("D2", "D3"):
+        a = np.abs(residual[key])
+        k = int(np.argmax(np.where(inner, a, -1.0)))
+        out[f"sup_{key}"], out[f"sup_{key}_at_s"] = float(a[k]), float(residual["time"][k])
+    p2 = gains.eps2 * m * out["sup_D2"] ** 2
+    p3 = z3_scale ** 2 * gains.eps3 * out["sup_D3"] ** 2
+    eps = gains.eps2 + gains.eps3
+    return {**out, "z3_scale": z3_scale, "eps_eff": p2 + p3, "eps_eff_load_channel": p2,
+            "eps_eff_force_channel": p3, "eps": eps, "eps_eff_over_eps": (p2 + p3) / eps,
+            "units": {"D2": "m/s^2", "D3": "N/s", "eps2": "s/kg (z2/(4 eps2) is a force)",
+                      "eps3": "s (z3/(4 eps3) is a force rate)"}}
+
+
+def well_posed_check(run, res, z3_scale=1.0, settle=events.SETTLE_S, residual=None) -> dict:
+    """V3 (z3 scaled by ``z3_scale``) against the envelope with eps_eff
+    (:func:`robust_guarantee`), restarted after every event window with V3 there.
+
+    Returns the guarantee, whether V3 stays below the envelope at every sample
+    outside the windows (``holds``), the fraction of those samples above it and
+    the largest ratio V3 / envelope there (and where).
+    """
+    residual = residuals(run, res.z) if residual is None else residual
+    rg = robust_guarantee(run, residual, z3_scale, settle)
+    t = np.asarray(run.time, float)
+    V3 = 0.5 * (res.z["z1"] ** 2 + res.z["z2"] ** 2 + (z3_scale * res.z["z3"]) ** 2)
+    out = _outside(run, settle)
+    env = np.full(t.size, np.nan)
+    idx = np.flatnonzero(out)
+    if idx.size:
+        br = np.flatnonzero(np.diff(idx) > 1)
+        for a, b in zip(np.r_[idx[0], idx[br + 1]], np.r_[idx[br], idx[-1]]):
+            env[a:b + 1] = envelope(t[a:b + 1] - t[a], V3[a], res.lam, rg["eps_eff"])
+    ratio = np.where(out & (env > 0), V3 / np.where(env > 0, env, 1.0), 0.0)
+    viol = out & (V3 > env * (1 + 1e-9))
+    k = int(np.argmax(ratio))
+    return {**rg, "holds": bool(not viol.any()),
+            "violated_fraction_outside_events": float(viol.sum() / max(out.sum(), 1)),
+            "max_ratio_V3_over_envelope": float(ratio[k]), "max_ratio_at_s": float(t[k]),
+            "restarts": "after each event window, with V3 there as V3(0)"}
+
+
+def _v3_check(t, V3, lam, eps, out):
     env = envelope(t - t[0], V3[0], lam, eps)
     v = V3 - env
     viol = v > env * 1e-9
-    inside = np.zeros(t.size, bool)
-    for a, b, _ in events:
-        inside |= (t >= a) & (t < b)
-    out = ~inside
     return env, {
         "max_violation": float(np.max(v)), "holds": bool(not viol.any()),
         "violated_fraction": float(np.mean(viol)),
@@ -191,7 +277,8 @@ def _v3_check(t, V3, lam, eps, events):
     }
 
 
-def theorem2_check(run, restart_at_jump=True, settle=0.1, z3_scale=1.0) -> Theorem2Result:
+def theorem2_check(run, restart_at_jump=True, settle=events.SETTLE_S,
+                   z3_scale=1.0) -> Theorem2Result:
     """Check V3(t) <= exp(-2 lam t) V3(0) + eps/(2 lam)(1 - exp(-2 lam t)) along a run.
 
     Parameters
@@ -202,14 +289,17 @@ def theorem2_check(run, restart_at_jump=True, settle=0.1, z3_scale=1.0) -> Theor
         Repeat the check from ``t_switch + settle`` with V3 there as the new
         V3(0) (reported under ``restart_after_jump``).
     settle : float
-        Length [s] of the excluded interval after the load jump and the shock
-        (``*_outside_events`` numbers).
+        The event policy's settle time [s] (:mod:`eha_analysis.analysis.events`): the
+        ``*_outside_events`` numbers and the well-posed check leave out the disturbance
+        onset, the load step and the shock to ``settle`` after their end.
     z3_scale : float
         V3 uses (z3 * z3_scale)^2. Default 1: the paper's V3 with SI values
         (z3 in N). ``to_dict`` also reports the variant z3/m_L (N/kg, the
         unit z3 has in z2' = z3/m_L + ..., m/s^2) under ``z3_over_mL``.
 
-    The envelope starts at the run's first sample (the paper's claim).
+    The envelope starts at the run's first sample (the paper's claim). ``well_posed``
+    holds the envelope with the eps the robust terms guarantee
+    (:func:`well_posed_check`), for z3 in N and for z3/m_L.
 
     Examples
     --------
@@ -221,22 +311,26 @@ def theorem2_check(run, restart_at_jump=True, settle=0.1, z3_scale=1.0) -> Theor
     terms = lyapunov_terms(run)
     lam, eps = lyapunov_rate(run.gains, run.config.controller_model)
     t = np.asarray(run.time, float)
-    events = scenario_events(run, settle)
+    windows = scenario_events(run, settle)
+    out = _outside(run, settle)
 
     def v3(scale):
         return 0.5 * (terms["z1"] ** 2 + terms["z2"] ** 2 + (scale * terms["z3"]) ** 2)
 
     V3 = v3(z3_scale)
-    env, summary = _v3_check(t, V3, lam, eps, events)
+    env, summary = _v3_check(t, V3, lam, eps, out)
     res = Theorem2Result(run.controller, lam, eps, float(V3[0]), t, V3, env,
                          {k: terms[k] for k in ("z1", "z2", "z3")})
     res.summary = {**summary, "z3_scale": z3_scale,
-                   "events": [{"start_s": a, "end_s": b, "what": w} for a, b, w in events]}
+                   "events": [{"start_s": a, "end_s": b, "what": w} for a, b, w in windows]}
     mL = run.config.controller_model.m_L
-    _, alt = _v3_check(t, v3(1.0 / mL), lam, eps, events)
+    _, alt = _v3_check(t, v3(1.0 / mL), lam, eps, out)
     res.alternative = {"z3_scale": 1.0 / mL, **alt,
                        "meaning": "V3 with z3/m_L [m/s^2] instead of z3 [N] (z3 enters "
                                   "z2' as z3/m_L)"}
+    resid = residuals(run, terms)
+    res.well_posed = {"as_printed": well_posed_check(run, res, z3_scale, settle, resid),
+                      "z3_over_mL": well_posed_check(run, res, 1.0 / mL, settle, resid)}
     if restart_at_jump:
         for tj in [tj for tj, what in input_jumps(run) if what == "load jump"]:
             kj = int(np.searchsorted(t, tj + settle - 1e-12))

@@ -34,11 +34,14 @@ def _float_list(text):
 def add_commands(sub):
     p = sub.add_parser(
         "theorem1", help="check the observer error bounds of Theorem 1",
-        description="Run the paper scenario and compare the ESO errors e4, e5 (after the "
-                    "transient) with Theorem 1's alpha1*eps1*M/alpha2, the rigorous bound "
-                    "||h||_1*M of the continuous error system and the bound of the forward-Euler "
-                    "observer as implemented. The load jump at t_switch is treated as a new "
-                    "initial condition (restart at t_switch + settle).")
+        description="Run the paper scenario and check Theorem 1 twice per ESO: as stated (the "
+                    "observer in continuous time, on the run's plant re-integrated inside each "
+                    "sample) and as implemented (the 1 kHz forward-Euler observer), each "
+                    "segment's sup|e| (after the transient) against alpha1*eps1*M/alpha2 with "
+                    "that segment's M, plus the rigorous bound of the implemented observer. The "
+                    "disturbance onset, the load step and the shock are excluded to --settle "
+                    "after their end (the event policy of Figure 6 and Theorem 2 too); each "
+                    "segment restarts with the measured error.")
     p.add_argument("--controller", choices=ESO_CONTROLLERS, default="C1-high",
                    help="controller with the ESOs (paper gains; default C1-high)")
     p.add_argument("--alpha1", type=float, default=None, metavar="A1",
@@ -51,7 +54,8 @@ def add_commands(sub):
     add_duration_option(p, "the run")
     add_engine_option(p)
     p.add_argument("--settle", type=float, default=0.1, metavar="S",
-                   help="restart the check S seconds after the load jump [s] (default 0.1)")
+                   help="exclude each event (disturbance onset, load step, shock) to S seconds "
+                        "after its end [s] (default 0.1, the report's event policy)")
     p.add_argument("--study", action="store_true",
                    help="also run the gain study (grid of alpha1, alpha2, eps1; short runs)")
     p.add_argument("--study-duration", type=float, default=3.0, metavar="T",
@@ -169,24 +173,38 @@ def cmd_theorem1(args):
     print(f"  formula valid bound: continuous {v['continuous_valid']} "
           f"({v['condition_continuous']}, zeta = {v['zeta']:.3f}); as implemented "
           f"{v['discrete_valid']} (dt*alpha1/eps1 = {v['dt_alpha1_over_eps1']:.3g})")
-    print(f"  {'observer':<8} {'M':>11} {'thm1 bound':>11} {'rigorous':>11} {'discrete':>11} "
-          f"{'measured':>11}  holds (thm1/rig/disc)")
+    eu = res.euler
+    print(f"  eps1 = {eu['eps1_s']:g} s is {eu['stability_margin']:.3g}x the forward-Euler "
+          f"observer's stability limit ({eu['eps1_stable_min_s']:.4g} s); the formula bounds "
+          f"that observer only above {eu['eps1_sign_min_s']:.4g} s")
+    print(f"  events excluded ({res.settle_s:g} s after each): "
+          + ", ".join(f"{w} {a:g}-{b:g} s" for a, b, w in res.excluded))
+    print(f"  {'observer':<6} {'seg':>3} {'from':>7} {'to':>7} {'reading':<10} {'M':>10} "
+          f"{'bound':>10} {'measured':>10} {'at [s]':>9} {'meas/bnd':>8}  verdict")
     for o in res.observers:
-        rows = [(o.name, o)] + [(f" {sg.window_start_s:g}-{sg.end_s:g}s", sg)
-                                for sg in (o.segments if len(o.segments) > 1 else [])]
-        for label, r in rows:
-            h = r.holds
-            print(f"  {label:<8} {r.M:>11.4g} {r.theorem1_bound:>11.4g} {r.rigorous_bound:>11.4g} "
-                  f"{r.discrete_bound:>11.4g} {r.measured:>11.4g}  {h['theorem1']}/"
-                  f"{h['rigorous']}/{h['discrete']}   [{o.unit_error}]")
+        for i, sg in enumerate(o.segments):
+            c = sg.continuous
+            rows = ([("continuous", c["M"], c["bound"], c["measured"], c["measured_at_s"],
+                      c["holds"])] if c else [])
+            rows.append((f"{1 / res.dt:g} Hz", sg.M, sg.theorem1_bound, sg.measured,
+                         sg.measured_at_s, sg.holds["theorem1"]))
+            for label, M, b, m, at, ok in rows:
+                print(f"  {o.name:<6} {i + 1:>3} {sg.start_s:>7.4g} {sg.end_s:>7.4g} {label:<10} "
+                      f"{M:>10.4g} {b:>10.4g} {m:>10.4g} {at:>9.6g} {m / b:>8.4g}  "
+                      f"{'holds' if ok else 'fails'}   [{o.unit_error}]")
+        vd = o.verdicts
+        th, im = vd.get("theorem"), vd["implementation"]
+        if th is not None:
+            print(f"  {o.name}: the theorem {'holds' if th['holds'] else 'fails'} (segment "
+                  f"{th['segment'] + 1}: {th['measured']:.4g} against {th['bound']:.4g}; halving "
+                  f"the fine step moves sup|e| by {100 * th['halving_change']:.2g} %)")
+        print(f"  {o.name}: the {1 / res.dt:g} Hz implementation "
+              f"{'holds' if im['holds'] else 'fails'} against the formula (segment "
+              f"{im['segment'] + 1}: {im['ratio']:.4g}x); its rigorous bound "
+              f"{'holds' if im['holds_rigorous'] else 'fails'}")
         p = o.measured_parts
-        print(f"  {'':<8} measured = zero-input + g-driven + rho-driven: sup parts "
+        print(f"  {'':<6} 1 kHz error = zero-input + g-driven + rho-driven: sup parts "
               f"{p['zero_input']:.3g} / {p['g']:.4g} / {p['rho']:.4g}")
-    for o in res.observers:
-        for j in o.jumps:
-            print(f"  load jump at {j['t_jump_s']:g} s ({o.name}): excluded until "
-                  f"{j['excluded_until_s']:g} s, peak |e| there {j['peak_error_excluded']:.4g}, "
-                  f"zero-input decay {1e3 * j['transient_time_discrete_s']:.1f} ms")
     if args.out:
         print("  figures: " + ", ".join(out["figures"]))
     return 0

@@ -341,3 +341,35 @@ def _put_aux(out, j, a):
     out[5, j] = a[5]
     out[6, j] = a[6]
     out[7, j] = a[7]
+
+
+def plant_truth_fine(time, states, w, nfine, nstiff, p, sv, pcm, c):
+    # the disturbances the ESOs estimate (simulation/truth.py: x4 [N/kg], x5 [N/s]) inside
+    # every sample k = 0..n-2, at t_k + j dt/nfine for j = 0..nfine (j = nfine is the left
+    # limit at t_k+1, w_k still held): the plant re-integrated from the recorded state x_k
+    # with w_k held, one RK4 sub-step per interval (nstiff in the stiff regime). j = 0 is
+    # truth.py's value at the sample. pcm: the controller model's parameter vector; c =
+    # (m_L, B_m, D_p of the controller model, A_1, A_2 of the plant). The input of the
+    # continuous-time observer of Theorem 1 (analysis/theorem1.py).
+    n = time.shape[0] - 1
+    x4 = _np.empty((n, nfine + 1))
+    x5 = _np.empty((n, nfine + 1))
+    extra = _np.zeros(3)
+    tab = _np.empty((0, 1, 3))
+    for k in range(n):
+        h = (time[k + 1] - time[k]) / nfine
+        y = (states[0, k], states[1, k], states[2, k], states[3, k], states[4, k])
+        for j in range(nfine + 1):
+            t = time[k] + j * h
+            if j < nfine:
+                u = plant_inputs(t, w[k], extra, sv)
+            else:
+                u = plant_inputs_before(time[k + 1], w[k], extra, sv)
+            r = plant_rhs(y, _np.array(u), p)
+            x3 = plant_out(y, p)[0]
+            x4[k, j] = (x3 - c[1] * y[1]) / c[0] - r[1]
+            x5[k, j] = (-cm_alpha(y[0], pcm)[0] * y[1] + cm_beta(y[0], pcm)[0] * c[2] * w[k]
+                        - (c[3] * r[2] - c[4] * r[3]))
+            if j < nfine:
+                y = plant_step_table(y, w[k], extra, t, h, 1, nstiff, p, sv, tab, 0)
+    return x4, x5

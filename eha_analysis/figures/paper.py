@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
+from eha_analysis.analysis import events
 from eha_analysis.analysis.claims import SHOCK_WINDOW_S, away_from_events
-from eha_analysis.analysis.table2 import event_windows
 from eha_analysis.core import model, scenario
 from eha_analysis.figures.style import (
     TIME_LABEL,
@@ -202,8 +202,9 @@ def fig5_pump(runs: dict, shock_time=20.0):
 
 
 def _peak_windows(cfg):
-    """Where Fig. 6's errors are not scaled to: the start-up and the event windows [s]."""
-    return [(-math.inf, cfg.scenario.onset.time)] + event_windows(cfg)
+    """Where Fig. 6's errors are not scaled to: the start-up and the event windows [s] of the
+    event policy (:mod:`eha_analysis.analysis.events`)."""
+    return [(-math.inf, events.startup_end(cfg))] + [(a, b) for a, b, _ in events.windows(cfg)]
 
 
 def annotate_offscale(ax, t, y, lim, windows, unit, color="C3", what="peak"):

@@ -67,44 +67,50 @@ def plot_theorem1(res: Theorem1Result, outdir, stem="theorem1_errors") -> list:
 
 
 def theorem1_figure(res: Theorem1Result):
-    """The figure of :func:`plot_theorem1` (not saved)."""
+    """The figure of :func:`plot_theorem1` (not saved): per observer, the 1 kHz error at the
+    samples and the continuous observer's largest error inside each sample, Theorem 1's
+    bound of each segment for each reading, and the excluded event windows."""
     fig, axes = figure(len(res.observers), 1, sharex=True, squeeze=False, height=4.8)
     axes = axes[:, 0]
-    jumps = False
+    excluded = False
     for ax, o in zip(axes, res.observers):
         s = res.series[o.name]
         t = s["time"]
-        ax.semilogy(*_peaks(t, s["e_x"]), lw=0.7, color="k", label="measured $|e|$")
-        ax.semilogy(*_peaks(t, s["pointwise_bound"]), lw=0.6, color="tab:green", alpha=0.8,
-                    label="pointwise bound")
+        ax.semilogy(*_peaks(t, s["e_x"]), lw=0.7, color="k", label="1 kHz observer $|e|$")
+        if "e_x_continuous_max" in s:
+            ax.semilogy(*_peaks(t, s["e_x_continuous_max"]), lw=0.6, color="tab:purple",
+                        alpha=0.85, label="continuous observer $|e|$")
         for i, sg in enumerate(o.segments):
             xs = [sg.window_start_s, sg.end_s]
             lab = i == 0
             ax.plot(xs, [sg.theorem1_bound] * 2, color="tab:blue", lw=1.6,
-                    label=r"Theorem 1: $\alpha_1 \varepsilon_1 M / \alpha_2$" if lab else None)
-            ax.plot(xs, [sg.rigorous_bound] * 2, color="tab:orange", ls="--", lw=1.2,
-                    label=r"$\|h\|_1 M$ (continuous)" if lab else None)
+                    label=r"$\alpha_1 \varepsilon_1 M / \alpha_2$, $M$ at 1 kHz" if lab else None)
+            if sg.continuous:
+                ax.plot([sg.continuous["window_start_s"], sg.end_s], [sg.continuous["bound"]] * 2,
+                        color="tab:purple", ls="--", lw=1.4,
+                        label=r"$\alpha_1 \varepsilon_1 M / \alpha_2$, $M$ continuous"
+                        if lab else None)
             ax.plot(xs, [sg.discrete_bound] * 2, color="tab:red", ls=":", lw=1.6,
-                    label="discrete (as implemented)" if lab else None)
+                    label="rigorous bound at 1 kHz" if lab else None)
             ax.axvspan(sg.start_s, sg.window_start_s, color="0.85", lw=0)
-        for j in o.jumps:
-            jumps = True
-            ax.axvspan(j["t_jump_s"], j["restart_s"], color="tab:red", alpha=0.12, lw=0)
+        for j in o.excluded:
+            excluded = True
+            ax.axvspan(j["t_jump_s"], j["end_s"], color="tab:red", alpha=0.12, lw=0)
         e = o.estimates[1]
         ax.set_ylabel(f"$|e_{e}|$ [{pretty_unit(o.unit_error)}]")
-        top = max(o.discrete_bound, np.nanmax(np.abs(s["e_x"])))
+        top = max(max(sg.discrete_bound for sg in o.segments),
+                  np.nanmax(np.abs(s["e_x"])))
         ax.set_ylim(top * 1e-5, top * 3)
-        ax.set_title(f"{_OBSERVER_NAME.get(o.name, o.name)} ({symbol(o.estimates)}): "
-                     f"$M$ = {number(o.M)} {pretty_unit(o.unit_g)}")
+        ax.set_title(f"{_OBSERVER_NAME.get(o.name, o.name)} ({symbol(o.estimates)})")
     axes[-1].set_xlabel(TIME_LABEL)
     handles, labels = axes[0].get_legend_handles_labels()
     extra = [_patch(color="0.85", label="observer transient")]
-    if jumps:
-        extra.append(_patch(color="tab:red", alpha=0.12, label="load jump (excluded)"))
+    if excluded:
+        extra.append(_patch(color="tab:red", alpha=0.12, label="event window (excluded)"))
     handles += extra
     labels += [h.get_label() for h in extra]
     g = res.gains
-    legend_above(fig, handles, labels, ncol=4,
+    legend_above(fig, handles, labels, ncol=3,
                  title=(f"Theorem 1, {res.controller}: $\\alpha_1$ = {g.alpha1:g}, "
                         f"$\\alpha_2$ = {g.alpha2:g}, $\\varepsilon_1$ = {g.eps1:g} s"))
     return fig

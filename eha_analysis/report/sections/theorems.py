@@ -5,7 +5,7 @@ the Table 2 run of C1-high (``ctx.runs()``, nothing simulated twice), the calls 
 
 from __future__ import annotations
 
-from eha_analysis.analysis import claims, theorem1
+from eha_analysis.analysis import claims, events, theorem1
 from eha_analysis.figures import theorems as theorem_figures
 from eha_analysis.infra.plotting import pyplot
 from eha_analysis.report.blocks import (
@@ -38,36 +38,35 @@ def _yes(ok: bool) -> str:
 
 
 def _observer_table(o, o_dt) -> Table:
-    """One ESO: each segment's window, M, the three bounds, measured sup|e| and verdicts."""
+    """One ESO: per segment, the theorem as stated (continuous) and the 1 kHz implementation,
+    each with its M, its bound, the measured sup|e| and where it is reached."""
     rows = []
-    segs = o.segments
-    entries = [(f"{i + 1}", s) for i, s in enumerate(segs)]
-    if len(segs) > 1:
-        entries.append(("all", o))
-    for label, r in entries:
-        if r is o:
-            w0, w1 = segs[0].window_start_s, segs[-1].end_s
-            zmax = max(s.zero_input_max_in_window for s in segs)
-        else:
-            w0, w1, zmax = r.window_start_s, r.end_s, r.zero_input_max_in_window
-        h = r.holds
-        rows.append([label, w0, w1, r.M, r.theorem1_bound, r.rigorous_bound, r.discrete_bound,
-                     zmax, r.measured, _verdict(h["theorem1"]), _verdict(h["rigorous"]),
-                     _verdict(h["discrete"])])
+    hz = f"{1 / o_dt:g} Hz"
+    for i, sg in enumerate(o.segments):
+        c = sg.continuous
+        if c:
+            rows.append([f"{i + 1}", sg.start_s, sg.end_s, "continuous", c["M"], c["bound"],
+                         c["measured"], c["measured_at_s"], c["measured"] / c["bound"],
+                         _verdict(c["holds"]), None, None])
+        rows.append([f"{i + 1}", sg.start_s, sg.end_s, hz, sg.M, sg.theorem1_bound,
+                     sg.measured, sg.measured_at_s, sg.measured / sg.theorem1_bound,
+                     _verdict(sg.holds["theorem1"]), sg.discrete_bound,
+                     _verdict(sg.holds["discrete"])])
     e = o.estimates[1]
     ue, ug = o.unit_error, o.unit_g
-    cols = [Column("segment"), Column("window from", "s", 5), Column("to", "s", 5),
-            Column("$M$", ug, 4),
+    cols = [Column("segment"), Column("from", "s", 5), Column("to", "s", 5),
+            Column("observer"), Column("$M$", ug, 4),
             Column(r"$\alpha_{1} \varepsilon_{1} M / \alpha_{2}$", ue, 4),
-            Column(r"$\|h\|_{1} M$", ue, 4), Column(f"discrete ({1 / o_dt:g} Hz)", ue, 4),
-            Column("zero-input", ue, 3), Column(r"measured $\sup|e|$", ue, 4),
-            Column("Thm 1"), Column("rigorous"), Column("discrete")]
+            Column(r"measured $\sup|e|$", ue, 4), Column("at", "s", 6),
+            Column("measured / bound", "", 4), Column("Theorem 1"),
+            Column(f"rigorous bound ({hz})", ue, 4), Column("rigorous")]
     name = {"load": "load ESO", "comp": "compensator ESO"}.get(o.name, o.name)
     cap = (f"Theorem 1, {name} ($e_{{{e}}} = x_{{{e}}} - \\hat{{x}}_{{{e}}}$): per segment "
-           f"(window after the observer transient) the bounds and the measured $\\sup|e_{{{e}}}|$"
-           f"; a bound passes if measured <= bound + sup of the zero-input part in the window.")
-    if len(segs) > 1:
-        cap += " Row 'all': the segments together (bounds from the largest M)."
+           f"between the event windows, the observer in continuous time (the theorem as "
+           f"stated; $M$ = sup $|\\dot{{x}}_{{{e}}}|$ inside the samples) and as implemented "
+           f"({hz} forward Euler; $M$ from the sample-rate derivative), each measurement "
+           f"against its own segment's bound, after the observer transient; a bound passes if "
+           f"measured <= bound + sup of the zero-input part in the window.")
     return Table(f"theorem1_{o.name}", cap, cols, rows)
 
 
@@ -78,23 +77,26 @@ def _gain_study_table(study) -> Table:
         r = [p["alpha1"], p["alpha2"], p["eps1"], p["zeta"], _yes(p["continuous_valid"]),
              _yes(p["discrete_valid"]), p["l1_over_dc_discrete"]]
         if p["ran"]:
-            r += [p["load"]["ratio_theorem1"], p["comp"]["ratio_theorem1"],
+            r += [p["load"]["ratio_continuous"], p["comp"]["ratio_continuous"],
+                  p["load"]["ratio_theorem1"], p["comp"]["ratio_theorem1"],
                   p["load"]["ratio_discrete"], p["comp"]["ratio_discrete"], _yes(p["loop_ok"])]
         else:
-            r += [None, None, None, None, "not run" if "error" not in p else "diverged"]
+            r += [None] * 6 + ["not run" if "error" not in p else "diverged"]
         rows.append(r)
     cols = [Column(r"$\alpha_{1}$", "", 3), Column(r"$\alpha_{2}$", "", 3),
             Column(r"$\varepsilon_{1}$", "s", 3), Column(r"$\zeta$", "", 3),
             Column("valid (cont.)"), Column(f"valid ({hz})"),
             Column(r"$\|h_{d}\|_{1}$ / DC", "", 4),
-            Column("$e_{4}$ / Thm 1", "", 3), Column("$e_{5}$ / Thm 1", "", 3),
+            Column("$e_{4}$ cont. / Thm 1", "", 3), Column("$e_{5}$ cont. / Thm 1", "", 3),
+            Column(f"$e_{{4}}$ {hz} / Thm 1", "", 3), Column(f"$e_{{5}}$ {hz} / Thm 1", "", 3),
             Column("$e_{4}$ / discrete", "", 3), Column("$e_{5}$ / discrete", "", 3),
             Column("loop ok")]
     return Table("theorem1_gain_study",
                  f"Theorem 1 over a grid of observer gains ({study.controller}, "
                  f"{study.duration:g} s runs on the fast engine): analytic verdict, discrete "
                  f"L1 norm over the DC gain (> 1: the formula is not a bound at {hz}) and "
-                 f"measured sup|e| / bound (> 1: exceeded).", cols, rows)
+                 f"measured sup|e| / bound (> 1: exceeded) of the continuous observer and of "
+                 f"the {hz} one, each at its binding segment.", cols, rows)
 
 
 @section("theorems", "Theorem 1 and Theorem 2 checks")
@@ -125,84 +127,106 @@ def build_theorems(ctx):
                            f"{inside}); the gain study is a {len(study.points)}-point grid of "
                            f"{study_T:g} s runs."))
     # ------------------------------------------------------------ Theorem 1
+    eu = res1.euler
     blocks += [
         Text(f"Both checks use the Table 2 run of {run.controller} ({T:g} s, engine "
              f"`{run.engine}`, paper gains $\\alpha_{{1}} = {g.alpha1:g}$, "
              f"$\\alpha_{{2}} = {g.alpha2:g}$, $\\varepsilon_{{1}} = {g.eps1:g}$ s, sampled at "
              f"$dt = {res1.dt:g}$ s); the numbers are in `results/theorem1.json` and "
-             f"`results/theorem2.json`, the conventions in `eha_analysis.analysis.theorem1` and `theorem2`. "
-             f"**Theorem 1** bounds the extended-state errors of the two ESOs after their "
-             f"transient by"),
+             f"`results/theorem2.json`, the conventions in `eha_analysis.analysis.theorem1` and "
+             f"`theorem2`. **The event policy** (ours, one for Figure 6, Theorem 1 and Theorem "
+             f"2; `eha_analysis.analysis.events`): {events.POLICY}. In this run the windows "
+             f"are " + ", ".join(f"{w} {number_text(a, 4)} to {number_text(b, 4)} s"
+                                for a, b, w in res1.excluded) + ". **Theorem 1** bounds the "
+             f"extended-state errors of the two ESOs after their transient by"),
         Equation(r"|e_{x}(t)| \leq \frac{\alpha_{1} \varepsilon_{1} M}{\alpha_{2}} \quad "
                  r"(t \geq T), \qquad M = \sup |\dot{x}_{4}| \text{ or } "
                  r"\sup |\dot{x}_{5}|",
                  "theorem1", "paper Theorem 1"),
-        Text(f"We compare three bounds: Theorem 1's formula (factor "
-             f"$\\alpha_{{1}} \\varepsilon_{{1}} / \\alpha_{{2}}$ = {number_text(res1.gain_theorem1, 6)} s, "
-             f"the DC gain from $g$ to $e_{{x}}$), the rigorous bound $\\|h\\|_{{1}} M$ of the "
-             f"continuous error system ($\\|h\\|_{{1}}$ = {number_text(res1.gain_rigorous, 6)} s) and "
-             f"the bound of the forward-Euler observer as implemented at {1 / res1.dt:g} Hz, "
+        Text(f"**Two readings, two verdicts.** *The theorem as stated* is about the observers "
+             f"of eqs. (8)-(9) in continuous time: we run them as such on the run's plant, "
+             f"each 1 ms sample re-integrated at {theorem1.FINE_STEPS} points with the pump "
+             f"speed held, and take the exact response of the continuous error system to the "
+             f"true $x_{{4}}$, $x_{{5}}$ (halving that step moves every segment's "
+             f"$\\sup|e|$ by at most "
+             f"{number_text(100 * max(o.verdicts['theorem']['halving_change'] for o in res1.observers), 2)} %; "
+             f"we require under {100 * theorem1.HALVING_TOL:g} %); $M$ is "
+             f"$\\sup|\\dot{{x}}|$ inside the samples. *The {1 / dt:g} Hz implementation* is the "
+             f"forward-Euler observer the paper simulated and the loop runs; its $M$ is the sup "
+             f"of the sample-rate derivative $g_{{d}}$ ({d1['conventions']['g']}), and beside "
+             f"the formula we check the rigorous bound of that implemented error system, "
              f"$\\|h_{{d,g}}\\|_{{1}} M + \\|h_{{d,\\rho}}\\|_{{1}} \\sup|\\rho|$ "
              f"($\\|h_{{d,g}}\\|_{{1}}$ = {number_text(res1.gain_discrete, 6)} s, "
-             f"$\\|h_{{d,\\rho}}\\|_{{1}}$ = {number_text(res1.gain_discrete_rho, 4)}; "
-             f"$\\rho$ is the one-step Euler residual of the measured state). $M$ is the sup "
-             f"of the sample-rate derivative $g_{{d}}$ of the true $x_{{4}}$, $x_{{5}}$ "
-             f"({d1['conventions']['g']})."),
+             f"$\\|h_{{d,\\rho}}\\|_{{1}}$ = {number_text(res1.gain_discrete_rho, 4)}; $\\rho$ is "
+             f"the one-step Euler residual of the measured state)."),
         Text(f"**Where the formula is a valid bound.** For the continuous observer: "
              f"`{v['condition_continuous']}`; for the observer as implemented: "
              f"`{v['condition_discrete']}`. The paper's gains have $\\zeta$ = "
              f"{number_text(v['zeta'], 4)} and $dt \\alpha_{{1}} / \\varepsilon_{{1}}$ = "
              f"{number_text(v['dt_alpha1_over_eps1'], 4)}, so the formula is a valid bound for the "
              f"continuous observer: **{_yes(v['continuous_valid'])}** "
-             f"($\\|h\\|_{{1}}$ / DC = {number_text(v['l1_over_dc_continuous'], 6)}); for the {1 / dt:g} Hz "
-             f"observer: **{_yes(v['discrete_valid'])}** ($\\|h_{{d,g}}\\|_{{1}}$ / DC = "
-             f"{number_text(v['l1_over_dc_discrete'], 6)})."),
+             f"($\\|h\\|_{{1}}$ / DC = {number_text(v['l1_over_dc_continuous'], 6)}); for the "
+             f"{1 / dt:g} Hz observer: **{_yes(v['discrete_valid'])}** ($\\|h_{{d,g}}\\|_{{1}}$ / "
+             f"DC = {number_text(v['l1_over_dc_discrete'], 6)})."),
     ]
     blocks += [_observer_table(o, res1.dt) for o in res1.observers]
     verdicts = []
     for o in res1.observers:
-        h, p = o.holds, o.measured_parts
+        vd, e = o.verdicts, o.estimates[1]
+        th, im = vd["theorem"], vd["implementation"]
         verdicts.append(
-            f"$e_{{{o.estimates[1]}}}$ ({o.name} ESO): measured {number_text(o.measured)} "
-            f"{o.unit_error} against Theorem 1's {number_text(o.theorem1_bound)}: "
-            f"**{_verdict(h['theorem1'])}**; rigorous {number_text(o.rigorous_bound)}: "
-            f"**{_verdict(h['rigorous'])}**; discrete {number_text(o.discrete_bound)}: "
-            f"**{_verdict(h['discrete'])}**. Exact split of the measured error (sup over the "
-            f"windows): zero-input {number_text(p['zero_input'], 3)}, $g$-driven {number_text(p['g'])}, "
-            f"$\\rho$-driven {number_text(p['rho'])} {o.unit_error}. Transient (zero-input part below "
-            f"the bound): {number_text(1e3 * o.transient_time_s, 3)} ms continuous, "
-            f"{number_text(1e3 * o.transient_time_discrete_s, 3)} ms discrete.")
+            f"$e_{{{e}}}$ ({o.name} ESO), **the theorem: {_verdict(th['holds'])}** -- the "
+            f"continuous observer's largest error, {number_text(th['measured'])} {o.unit_error} "
+            f"at {number_text(th['measured_at_s'], 6)} s, against its segment's bound "
+            f"{number_text(th['bound'])} (segment {th['segment'] + 1}; measured / bound = "
+            f"{number_text(th['ratio'], 6)}). **The {1 / dt:g} Hz implementation: "
+            f"{_verdict(im['holds'])} against the formula** -- "
+            f"{number_text(im['measured'])} at {number_text(im['measured_at_s'], 6)} s against "
+            f"{number_text(im['bound'])} (segment {im['segment'] + 1}; "
+            f"{number_text(im['ratio'], 4)}×); against its rigorous bound "
+            f"{number_text(im['rigorous_bound'])}: **{_verdict(im['holds_rigorous'])}**. Split "
+            f"of that 1 kHz error (sup over the window): zero-input "
+            f"{number_text(o.measured_parts['zero_input'], 3)}, $g$-driven "
+            f"{number_text(o.measured_parts['g'])}, $\\rho$-driven "
+            f"{number_text(o.measured_parts['rho'])} {o.unit_error}.")
         if o.held_input:
             hi = o.held_input
             verdicts[-1] += (f" Held-input split of $g_{{d}}$: largest jump per sample "
-                             f"{number_text(hi['sample_jump_max'], 3)} {o.unit_error}, intra-sample "
-                             f"slope up to {number_text(hi['M_intra_sample'], 4)} {o.unit_g}.")
+                             f"{number_text(hi['sample_jump_max'], 3)} {o.unit_error}, "
+                             f"intra-sample slope up to {number_text(hi['M_intra_sample'], 4)} "
+                             f"{o.unit_g}.")
+    verdicts.append(
+        f"**The margin of $\\varepsilon_{{1}}$ over the Euler observer's stability limit** "
+        f"(a finding of its own): at dt = {number_text(1e3 * dt, 3)} ms the forward-Euler "
+        f"observer is unstable for $\\varepsilon_{{1}}$ < "
+        f"{number_text(1e3 * eu['eps1_stable_min_s'], 4)} ms; the paper's "
+        f"{number_text(1e3 * eu['eps1_s'], 3)} ms is **{number_text(eu['stability_margin'], 3)}×** "
+        f"that limit (spectral radius {number_text(eu['spectral_radius'], 4)}), and "
+        f"Theorem 1's formula is a bound of that observer only above "
+        f"{number_text(1e3 * eu['eps1_sign_min_s'], 3)} ms "
+        f"({number_text(eu['sign_margin'], 3)}× ours). An observer "
+        f"{number_text(100 * (1 - 1 / eu['stability_margin']), 2)} % faster (smaller "
+        f"$\\varepsilon_{{1}}$) would not run.")
     blocks.append(Items(verdicts))
-    jumps = [(o, j) for o in res1.observers for j in o.jumps]
-    conv = d1["conventions"]["load_jump"]
-    if jumps:
-        items = [f"{o.name} ESO: jump of the truth {number_text(j['jump_in_truth'], 4)} "
-                 f"{o.unit_error} at {number_text(j['t_jump_s'])} s; excluded until "
-                 f"{number_text(j['excluded_until_s'], 5)} s (sup|g| there {number_text(j['sup_g_excluded'], 3)} "
-                 f"{o.unit_g}, peak |e| {number_text(j['peak_error_excluded'], 4)} {o.unit_error}); "
-                 f"the zero-input part from the error at the jump decays below the bound in "
-                 f"{number_text(1e3 * j['transient_time_discrete_s'], 3)} ms (discrete), "
-                 f"{number_text(1e3 * j['transient_time_s'], 3)} ms (continuous)."
-                 for o, j in jumps]
-        blocks += [Text(f"**The load jump** violates Assumption 1 (bounded $\\dot{{x}}_{{4}}$, "
-                        f"$\\dot{{x}}_{{5}}$); it is treated as a new initial condition "
-                        f"({conv}; settle = {res1.settle_s:g} s): the run is cut into the "
-                        f"segments of the tables, each checked against its own bound."),
-                   Items(items)]
-    else:
-        blocks.append(Text(f"**The load jump** (at {ctx.cfg.scenario.load.t_switch:g} s) is "
-                           f"not inside this run; in a full run it is treated as a new initial "
-                           f"condition ({conv}; settle = {res1.settle_s:g} s)."))
-    blocks.append(Figure(svg_stem(theorem_figures.plot_theorem1(res1, ctx.results, "theorem1_errors")),
-                         f"Theorem 1, {run.controller}: measured $|e|$ of both ESOs against the "
-                         f"three bounds per segment and the pointwise discrete bound; grey: "
-                         f"observer transient (outside the window), red: excluded interval "
-                         f"after the load jump."))
+    ex = [[j["what"], j["t_jump_s"], j["end_s"], o.name, j["jump_in_truth"],
+           j["sup_g_excluded"], j["peak_error_excluded"], j["peak_error_excluded_at_s"],
+           j.get("peak_error_excluded_continuous")]
+          for o in res1.observers for j in o.excluded]
+    if ex:
+        blocks.append(Table(
+            "theorem1_excluded", "The event windows excluded from Theorem 1 (and Figure 6, "
+            "Theorem 2): the jump of the truth there, sup|g| and the largest errors of both "
+            "observers inside (N/kg for the load ESO, N/s for the compensator ESO).",
+            [Column("event"), Column("from", "s", 5), Column("to", "s", 5),
+             Column("observer"), Column("jump of x", "", 4), Column("sup |g|", "", 3),
+             Column(f"peak $|e|$ {1 / dt:g} Hz", "", 4), Column("at", "s", 6),
+             Column("peak $|e|$ continuous", "", 4)], ex))
+    blocks.append(Figure(svg_stem(theorem_figures.plot_theorem1(res1, ctx.results,
+                                                                 "theorem1_errors")),
+                         f"Theorem 1, {run.controller}: $|e|$ of the {1 / dt:g} Hz observers "
+                         f"(black) and of the continuous ones (largest inside each sample, "
+                         f"purple) against each segment's bounds; grey: observer transient, "
+                         f"red: the excluded event windows."))
     # ------------------------------------------------------------ gain study
     ran = [p for p in study.points if p["ran"]]
     good = [p for p in ran if p["loop_ok"]]
@@ -216,7 +240,10 @@ def build_theorems(ctx):
         Text(f"**Gain study.** {len(study.points)} observer gain sets around the paper's: "
              f"{len(ran)} run, {n_unstable} not run (unstable {1 / dt:g} Hz Euler observer), "
              f"{n_error} diverged; {len(good)} of the runs keep the closed loop on track. "
-             f"Measured error above Theorem 1's formula (either ESO): "
+             f"Continuous observer above Theorem 1's formula (either ESO): "
+             f"{n_above(ran, 'ratio_continuous')} of the {len(ran)} runs "
+             f"({n_above(good, 'ratio_continuous')} of the {len(good)} with the loop on track); "
+             f"{1 / dt:g} Hz observer above it: "
              f"{n_above(ran, 'ratio_theorem1')} of the {len(ran)} runs "
              f"({n_above(good, 'ratio_theorem1')} of the {len(good)} with the loop on track); "
              f"above the discrete bound: {n_above(ran, 'ratio_discrete')} of {len(ran)} "
@@ -231,7 +258,16 @@ def build_theorems(ctx):
                "numbers beside the points)."),
     ]
     # ------------------------------------------------------------ Theorem 2
-    alt, rs = d2["z3_over_mL"], d2["restart_after_jump"]
+    alt, rs, wp = d2["z3_over_mL"], d2["restart_after_jump"], d2["well_posed"]
+    w, wm = wp["as_printed"], wp["z3_over_mL"]
+    gb = run.gains
+    mL = ctx.cfg.controller_model.m_L
+
+    def needed(scale, x):
+        """The force channel's residual [N/s] below which eps_eff <= eps (eq. 19 as printed)."""
+        room = max(x["eps"] - x["eps_eff_load_channel"], 0.0)
+        return (room / (scale ** 2 * gb.eps3)) ** 0.5
+
     t2 = [
         Text("**Theorem 2** claims that the Lyapunov function "
              "$V_{3} = (z_{1}^{2} + z_{2}^{2} + z_{3}^{2}) / 2$ of the backstepping design stays "
@@ -243,34 +279,62 @@ def build_theorems(ctx):
         Text(f"For {res2.controller}: $\\lambda$ = {number_text(res2.lam)} 1/s, $\\varepsilon$ = "
              f"{number_text(res2.eps)}, $V_{{3}}(0)$ = {number_text(res2.V3_0, 3)}, final bound "
              f"$\\varepsilon / (2 \\lambda)$ = {number_text(d2['final_bound_eps_over_2lambda'], 4)}. "
-             f"Units: {d2['units']}. Result: the envelope **"
-             f"{'holds' if res2.holds else 'does not hold'}**; max violation "
-             f"$V_{{3}}$ - envelope = {number_text(res2.max_violation, 4)} at "
-             f"{number_text(d2['max_violation_at_s'], 5)} s, violated during "
-             f"{percent_text(d2['violated_fraction'])} of the samples; outside the events "
-             f"(load jump, shock) max violation "
-             f"{number_text(nan_for_none(d2['max_violation_outside_events']), 4)}, violated "
-             f"{percent_text(nan_for_none(d2['violated_fraction_outside_events']))}. At the max violation "
-             f"$z_{{3}}^{{2}}/2$ makes {percent_text(d2['share_of_V3_at_max_violation']['z3'], 4)} of "
-             f"$V_{{3}}$; max |z1| = {number_text(d2['max_abs']['z1_m'], 3)} m, max |z2| = "
-             f"{number_text(d2['max_abs']['z2_m_s'], 3)} m/s, max |z3| = {number_text(d2['max_abs']['z3_N'], 4)} "
-             f"N."),
-        Text(f"**Alternative unit assumption** ({alt['meaning']}, scale "
-             f"{number_text(alt['z3_scale'], 3)}): the envelope **"
-             f"{'holds' if alt['holds'] else 'does not hold'}**; max violation "
-             f"{number_text(alt['max_violation'], 4)}, violated during "
-             f"{percent_text(alt['violated_fraction'])} of the samples, outside the events "
-             f"{percent_text(nan_for_none(alt['violated_fraction_outside_events']))} (max violation "
-             f"{number_text(nan_for_none(alt['max_violation_outside_events']), 4)})."),
+             f"The paper gives no units; $z_{{1}}$ is in m, $z_{{2}}$ in m/s and $z_{{3}}$ a "
+             f"force in N, so $V_{{3}}$ adds m², m²/s² and N², and $z_{{3}}$ enters "
+             f"$\\dot z_{{2}}$ as $z_{{3}}/m_{{L}}$ (m/s²). **As printed, with $z_{{3}}$ in N:** "
+             f"the envelope **{'holds' if res2.holds else 'does not hold'}**; outside the event "
+             f"windows $V_{{3}}$ is above it at "
+             f"{percent_text(nan_for_none(d2['violated_fraction_outside_events']))} of the "
+             f"samples (max excess {number_text(nan_for_none(d2['max_violation_outside_events']), 4)}; "
+             f"{percent_text(d2['violated_fraction'])} of all samples, the largest excess "
+             f"{number_text(res2.max_violation, 4)} at {number_text(d2['max_violation_at_s'], 5)} s, "
+             f"where $z_{{3}}^{{2}}/2$ makes "
+             f"{percent_text(d2['share_of_V3_at_max_violation']['z3'], 4)} of $V_{{3}}$). "
+             f"**With $z_{{3}}/m_{{L}}$:** "
+             f"{percent_text(nan_for_none(alt['violated_fraction_outside_events']))} outside the "
+             f"windows ({percent_text(alt['violated_fraction'])} of all samples, at the events). "
+             f"Max |z1| = {number_text(d2['max_abs']['z1_m'], 3)} m, |z2| = "
+             f"{number_text(d2['max_abs']['z2_m_s'], 3)} m/s, |z3| = "
+             f"{number_text(d2['max_abs']['z3_N'], 4)} N."),
+        Text(f"**What the robust terms guarantee.** Completing the square, "
+             f"$-z^{{2}}/(4\\varepsilon) + z\\Delta \\leq \\varepsilon \\Delta^{{2}}$ for every "
+             f"$z$ (equality at $z = 2\\varepsilon\\Delta$): the term $-z_{{3}}/(4\\varepsilon_{{3}}"
+             f")$ of eq. (17) bounds its channel's share of $\\dot V_{{3}}$ by "
+             f"$\\varepsilon_{{3}}\\Delta_{{3}}^{{2}}$, and $-z_{{2}}/(4\\varepsilon_{{2}})$ of eq. "
+             f"(14) by $\\varepsilon_{{2}} m_{{L}} \\Delta_{{2}}^{{2}}$ -- not by "
+             f"$\\varepsilon_{{3}}$ and $\\varepsilon_{{2}}$ as eq. (18) states, which holds only "
+             f"where $|\\Delta| \\leq 1$ in the channel's unit. Dimensionally the robust terms "
+             f"make $\\varepsilon_{{2}}$ s/kg and $\\varepsilon_{{3}}$ s, eq. (18) makes them "
+             f"N m/s and N²/s: the printed envelope is not well posed. Measured on the run "
+             f"(outside the event windows, `analysis.theorem2.residuals`): "
+             f"$\\sup|\\Delta_{{2}}|$ = {number_text(w['sup_D2'], 4)} m/s² at "
+             f"{number_text(w['sup_D2_at_s'], 5)} s, $\\sup|\\Delta_{{3}}|$ = "
+             f"{number_text(w['sup_D3'], 4)} N/s at {number_text(w['sup_D3_at_s'], 5)} s, so "
+             f"$\\varepsilon_{{eff}}$ = $\\varepsilon_{{2}} m_{{L}} \\Delta_{{2}}^{{2}} + "
+             f"\\varepsilon_{{3}} \\Delta_{{3}}^{{2}}$ = {number_text(w['eps_eff'], 4)} with "
+             f"$z_{{3}}$ in N ({number_text(w['eps_eff_over_eps'], 4)}× the printed "
+             f"$\\varepsilon$) and {number_text(wm['eps_eff'], 4)} with $z_{{3}}/m_{{L}}$ "
+             f"({number_text(wm['eps_eff_over_eps'], 4)}×). **The well-posed form** (eq. (19) "
+             f"with $\\varepsilon_{{eff}}$, restarted after each event window with $V_{{3}}$ "
+             f"there, the cross terms dropped as the paper's proof drops them): "
+             f"**{'holds' if w['holds'] else 'fails'}** with $z_{{3}}$ in N "
+             f"({percent_text(w['violated_fraction_outside_events'])} of the samples above) and "
+             f"**{'holds' if wm['holds'] else 'fails'}** with $z_{{3}}/m_{{L}}$ "
+             f"({percent_text(wm['violated_fraction_outside_events'])}). For the printed "
+             f"envelope to hold as a guarantee, the force channel's residual would have to stay "
+             f"below {number_text(needed(1.0, w), 3)} N/s with $z_{{3}}$ in N, or "
+             f"{number_text(needed(1.0 / mL, wm), 3)} N/s with $z_{{3}}/m_{{L}}$; the run's "
+             f"reaches {number_text(w['sup_D3'], 4)} N/s."),
     ]
     if rs:
         t2.append(Text(f"Restarted at {number_text(rs['t_s'], 5)} s after the load jump (with "
-                       f"$V_{{3}}$ there, {number_text(rs['V3_at_restart'], 4)}, as $V_{{3}}(0)$): "
+                       f"$V_{{3}}$ there, {number_text(rs['V3_at_restart'], 4)}, as $V_{{3}}(0)$), "
+                       f"the printed envelope with $z_{{3}}$ in N: "
                        f"**{'holds' if rs['holds'] else 'does not hold'}**, max violation "
                        f"{number_text(rs['max_violation'], 4)}, violated "
                        f"{percent_text(rs['violated_fraction'])}."))
     t2.append(Figure(svg_stem(theorem_figures.plot_theorem2(res2, ctx.results, "theorem2_lyapunov")),
                      f"Theorem 2, {res2.controller}: $V_{{3}}$ (SI values), its components and "
                      f"the envelope of eq. (19); dotted: $V_{{3}}$ with $z_{{3}} / m_{{L}}$; "
-                     f"shaded: load jump and shock."))
+                     f"shaded: the event windows."))
     return blocks + t2

@@ -76,7 +76,7 @@ from pathlib import Path
 import numpy as np
 
 from eha_analysis import __version__
-from eha_analysis.analysis.table2 import paper_row
+from eha_analysis.analysis.printed import paper_row
 from eha_analysis.core.params import Config, load_config
 from eha_analysis.infra.errors import ParameterError, SimulationDiverged
 from eha_analysis.infra.files import check_writable, toml_dumps, write_atomic

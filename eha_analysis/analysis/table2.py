@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from eha_analysis.analysis.energy import MotorParams, run_energy
+from eha_analysis.analysis.printed import TABLE2, paper_row
 from eha_analysis.core.params import Config, PlantParams, allows
 from eha_analysis.core.scenario import reference_array, scenario_vector
 from eha_analysis.infra.parallel import progress_bar
@@ -51,15 +52,10 @@ VERDICTS = ("matches", "explained", "open")
 #: cycle, as a fraction of the feedforward pump speed at the reference's peak speed.
 LIMIT_CYCLE_FRACTION = 0.02
 
-#: The paper's Table 2 (section 3.2): (||e||_max [m], ||e||_1 as printed, ||e||_s [m]).
-#: The ||e||_1 column is read as mm s (see :func:`eha_analysis.simulation.results.tracking_metrics`).
-PAPER_TABLE2 = {
-    "C1-high": (5e-5, 0.538, 9.5e-7),
-    "C1-low": (1.5e-3, 19.172, 3.5e-5),
-    "C2": (1.8e-3, 25.164, 0.001),
-    "C4": (7.1e-3, 125.0, 8.2e-4),
-    "C5": (2.4e-3, 39.54, 3e-4),
-}
+#: The paper's Table 2 (section 3.2): (||e||_max [m], ||e||_1 as printed, ||e||_s [m]), from
+#: :mod:`eha_analysis.analysis.printed` (its tokens checked against the paper's text). The
+#: ||e||_1 column is read as mm s (see :func:`eha_analysis.simulation.results.tracking_metrics`).
+PAPER_TABLE2 = TABLE2
 
 
 def fast_run():
@@ -112,12 +108,6 @@ def run_table2(cfg: Config | None = None, engine="fast", duration=None,
     cfg = Config() if cfg is None else cfg
     runs = run_all(cfg, duration=duration, progress=progress, run=simulator(engine))
     return assess(cfg, runs, progress=progress)
-
-
-def paper_row(name) -> dict:
-    """The paper's Table 2 values in SI units (||e||_1 read as mm*s) and as printed."""
-    pe = PAPER_TABLE2[name]
-    return {"e_max_m": pe[0], "e_1_m_s": pe[1] * 1e-3, "e_s_m": pe[2], "e_1_as_printed": pe[1]}
 
 
 def row(name, metrics) -> dict:

@@ -24,6 +24,7 @@ COMMAND_MODULES = [
     "eha_analysis.cli.batch",
     "eha_analysis.cli.linear",
     "eha_analysis.cli.theorems",
+    "eha_analysis.cli.robustness",
     "eha_analysis.cli.calibrate",
     "eha_analysis.cli.export",
     "eha_analysis.cli.depth",

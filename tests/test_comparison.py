@@ -44,12 +44,22 @@ def test_verdicts_on_the_paper_preset(paper_assessment):
     assert v["C2"] == {k: "matches" for k in comparison.KEYS}
     for key in ("e_max_m", "e_1_m_s"):
         assert abs(by["C2"]["ratio"][key] - 1) < 0.10
-    # C4: the run at the D_p implied by the paper's e_max brings that cell within 1.25x
-    assert v["C4"]["e_max_m"] == "explained"
-    assert a.diagnostics["C4 at the implied D_p"].values["D_p_m3_rad"] == pytest.approx(
+    # C4: the run at the D_p implied by the paper's e_max brings that cell within 1.25x but
+    # leaves e_1 and e_s outside: one change does not fix the row (partly explained)
+    assert v["C4"]["e_max_m"] == "partly explained"
+    dp = a.diagnostics["C4 at the implied D_p"]
+    assert dp.values["D_p_m3_rad"] == pytest.approx(
         cfg.plant.D_p * by["C4"]["ratio"]["e_max_m"])
-    # C5: the TD lag 2 h0 x1d' predicts our e_max and e_1 (within 10 %)
-    assert v["C5"]["e_max_m"] == v["C5"]["e_1_m_s"] == "explained"
+    assert comparison.within(dp.metrics["e_max_m"] / by["C4"]["paper"]["e_max_m"])
+    assert not comparison.within(dp.metrics["e_1_m_s"] / by["C4"]["paper"]["e_1_m_s"])
+    # C5: each fitted h0 fixes its own cell and not the other (the TD lag predicts our value,
+    # which is evidence, not an explanation of the paper's)
+    assert v["C5"]["e_max_m"] == v["C5"]["e_1_m_s"] == "partly explained"
+    # no single change brings a whole row within 1.25x
+    assert a.counts()["explained"] == 0
+    # the x5 fraction is a row diagnostic of both C1 rows
+    for n in ("C1-high", "C1-low"):
+        assert any(k.startswith("C1 with ") for k in a.knobs[n])
     assert sum(a.counts().values()) == 15
     for r in a.rows:
         # nothing happens before the move; the literal reading moves C2 (C2-plain: 5e-3 m)
@@ -100,4 +110,63 @@ def test_error_by_window_separates_the_events():
 
     w = comparison.error_by_window(cfg, Run())
     assert w == {"events_m": 3e-4, "smooth_m": 2e-6}
-    assert comparison.event_windows(cfg) == [(1.0, 2.0), (15.0, 16.0), (20.0, 21.0)]
+    # one window of TRACKING_SETTLE_S after the end of each event (the shock lasts 50 ms)
+    assert comparison.event_windows(cfg) == [(1.0, 2.0), (15.0, 16.0), (20.0, 21.05)]
+
+
+def test_a_ranking_built_to_tie_is_inconclusive_with_the_perturbation_that_flips_it():
+    """Two rows equal at the nominal run: the perturbation that puts C1-high behind flips
+    "C1-high is best", so the claim is inconclusive and names it; with a clear lead it holds;
+    with a clear deficit it fails."""
+    vals = {"nominal": {"C1-high": 1.0, "C2": 1.0 + 1e-12, "C4": 5.0},
+            "time shift -1 sample": {"C1-high": 0.99, "C2": 1.0, "C4": 5.0},
+            "time shift +1 sample": {"C1-high": 1.01, "C2": 1.0, "C4": 5.0},
+            "noise seed 1": {"C1-high": 1.0, "C2": 1.001, "C4": 5.0}}
+    rb = comparison.robust_claim(vals, "C1-high", best=True)
+    assert rb["nominal"] is True
+    assert rb["verdict"] == "inconclusive"
+    assert rb["flipped_by"] == "time shift +1 sample"
+    assert rb["spread"]["C1-high"] == [0.99, 1.01]
+    # every perturbation keeps the order, but the spreads overlap: still inconclusive
+    close = {p: {"C1-high": 1.0 + d, "C2": 1.02 + d, "C4": 5.0}
+             for p, d in (("nominal", 0.0), ("noise seed 1", 0.015), ("noise seed 2", -0.015))}
+    rb = comparison.robust_claim(close, "C1-high")
+    assert rb["verdict"] == "inconclusive"
+    assert rb["flipped_by"] == "each cell moved by its spread"
+    far = {p: {"C1-high": 1.0 * f, "C2": 2.0, "C4": 5.0 * f} for p, f in
+           (("nominal", 1.0), ("noise seed 1", 1.1))}
+    assert comparison.robust_claim(far, "C1-high")["verdict"] == "holds"
+    assert comparison.robust_claim(far, "C2")["verdict"] == "fails"
+    assert comparison.robust_claim(far, "C4", best=False)["verdict"] == "holds"
+
+
+def test_shifted_metrics_read_the_piston_one_sample_off():
+    import numpy as np
+
+    class Run:
+        time = np.arange(0.0, 1.0005, 0.001)
+        signals = {"x1d": 0.02 * time, "x1": 0.02 * time}  # perfect tracking of a ramp
+
+    m = comparison.shifted_metrics(Run(), 1)
+    # x1[k+1] - x1d[k] = 0.02 m/s * 1 ms everywhere
+    assert m["e_max_m"] == pytest.approx(2e-5, rel=1e-9)
+    assert m["e_s_m"] == pytest.approx(2e-5, rel=1e-9)
+    assert m["e_1_m_s"] == pytest.approx(2e-5 * 0.999, rel=1e-9)
+    assert comparison.shifted_metrics(Run(), -1)["e_max_m"] == pytest.approx(2e-5, rel=1e-9)
+
+
+def test_e_s_spread_and_rankings_under_the_perturbations(paper_assessment):
+    """Every cell has a spread over the perturbations that contains its nominal value; the
+    rankings are checked under every one of them."""
+    cfg, runs, a = paper_assessment
+    assert set(a.perturbations["C1-high"]) == set(comparison.PERTURBATIONS)
+    for r in a.rows:
+        for k in comparison.KEYS:
+            lo, hi = r["spread"][k]
+            assert lo <= r[k] <= hi
+    rb = a.ranking["robust"]
+    assert set(rb) == {f"C1_high_best.{k}" for k in comparison.KEYS + ("e_F_m",)} | {
+        "C4_worst.e_max_m"}
+    for x in rb.values():
+        assert x["verdict"] in ("holds", "fails", "inconclusive")
+        assert set(x["per_perturbation"]) == set(comparison.PERTURBATIONS)

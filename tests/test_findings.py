@@ -20,27 +20,46 @@ def results(quick_report):
     return ctx.cfg, ctx.assessment(), ctx.runs(), t1, t2, ctx.loops()
 
 
+@pytest.fixture(scope="module")
+def all_claims(quick_report):
+    from eha_analysis.report.sections.findings import all_claims
+
+    return all_claims(quick_report.result.context)
+
+
 def _by_id(cl):
     return {c.id: c for c in cl}
 
 
-def test_findings_section_is_first_and_matches_the_claims(quick_report, results):
+def test_findings_section_is_first_and_matches_the_claims(quick_report, all_claims):
     res = quick_report.result
     assert res.sections[0].id == "findings" and res.sections[-1].id == "provenance"
-    cfg, a, runs, t1, t2, loops = results
-    cl = claims.claims(cfg, a, runs, t1, t2, loops)
+    cl = all_claims
     saved = json.loads((res.out / "results" / "findings.json").read_text())
     assert [c["id"] for c in saved["claims"]] == [c.id for c in cl]
     assert [c["verdict"] for c in saved["claims"]] == [c.verdict for c in cl]
     assert saved["counts"] == claims.counts(cl)
-    assert res.sections[0].verdict == claims.verdict_of(cl)
-    assert len(saved["findings"]) == 5
-    # every Table 2 cell, the ranking, both observers, Theorem 2, Figures 5/6, the loops
+    assert saved["counts_by_kind"]["paper"] == claims.counts(cl, "paper")
+    assert res.sections[0].verdict == claims.verdict_of([c for c in cl if c.kind == "paper"])
+    assert len(saved["findings"]) == 6
+    # the summary and the headline counts of both kinds open the section
+    first = [b.text for b in res.sections[0].blocks[:3] if hasattr(b, "text")]
+    assert any(t.startswith("**Summary.**") for t in first)
+    assert any(claims.headline(cl) in t for t in first)
+    # every Table 2 cell, the rankings, both readings of Theorem 1 per observer, Theorem 2,
+    # Figures 5/6, the loops
     ids = {c.id for c in cl}
     assert sum(i.startswith("table2.") for i in ids) == 15
-    for i in ("theorem1.load", "theorem1.comp", "theorem2", "figure5.shock", "figure6.e4",
-              "figure6.e5", "loops.stable", "loops.delay_margin", "ranking.C4_worst"):
+    for i in ("theorem1.load.theorem", "theorem1.comp.theorem", "theorem1.load.implementation",
+              "theorem1.comp.implementation", "theorem1.euler_margin", "theorem2",
+              "theorem2.z3_over_mL", "theorem2.well_posed", "figure5.shock", "figure6.e4",
+              "figure6.e5", "loops.stable", "loops.delay_margin", "ranking.C4_worst.e_max_m",
+              "x5_fraction"):
         assert i in ids, i
+    # the study of the assumptions fills the robustness column of every cell and ranking
+    for c in cl:
+        if c.id.startswith(("table2.", "ranking.")):
+            assert c.robustness == "robust" or c.robustness.startswith("depends on "), c.id
     page = (res.out / "eha_report.html").read_text(encoding="utf-8")
     # the findings table links each claim to its evidence, and the anchors exist
     for c in cl:
@@ -77,7 +96,7 @@ def test_theorem1_claim_follows_the_observer_error(results):
     bound = next(o for o in t1.observers if o.name == "comp").theorem1_bound
     run.signals["x5h"] = run.signals["x5h"] + 10 * bound * (run.time >= 2.0)
     t1_bad = theorem1.theorem1_check(run)
-    c = _by_id(claims.theorem_claims(t1_bad, t2))["theorem1.comp"]
+    c = _by_id(claims.theorem_claims(t1_bad, t2))["theorem1.comp.implementation"]
     assert c.ours > 10 * bound * 0.9
     assert c.verdict == "fails"
 
@@ -112,9 +131,33 @@ def test_loop_claims_follow_the_margins(results):
 
 def test_verdict_of_a_group():
     def c(v):
-        return claims.Claim("x", "t", "c", 1.0, 1.0, "", v, "e")
+        return claims.Claim("x", "t", "paper", "Table 2", "c", 1.0, 1.0, "", v, "e")
     assert claims.verdict_of([]) is None
     assert claims.verdict_of([c("holds"), c("explained")]) == "explained"
+    assert claims.verdict_of([c("explained"), c("partly explained")]) == "partly explained"
+    assert claims.verdict_of([c("partly explained"), c("inconclusive")]) == "inconclusive"
+    assert claims.verdict_of([c("inconclusive"), c("open")]) == "open"
     assert claims.verdict_of([c("holds"), c("open"), c("explained")]) == "open"
     assert claims.verdict_of([c("open"), c("fails")]) == "fails"
     assert claims.verdict_of([c("holds")]) == "holds"
+
+
+def test_every_claim_says_its_kind_and_where(all_claims):
+    """A claim of the paper names where the paper makes it; a check of ours has no paper
+    value and states its criterion as ours."""
+    assert {c.kind for c in all_claims} == set(claims.KINDS)
+    for c in all_claims:
+        assert c.verdict in claims.VERDICTS, c.id
+        if c.kind == "paper":
+            assert c.where.strip(), f"{c.id}: a paper claim without its place in the paper"
+            assert any(w in c.where for w in ("Table", "Figure", "section", "Theorem")), c.id
+        else:
+            assert c.where == "" and c.paper is None, c.id
+            assert "(ours" in c.criterion, f"{c.id}: {c.criterion!r}"
+
+
+def test_headline_counts_the_two_kinds_apart(all_claims):
+    text = claims.headline(all_claims)
+    for kind, what in (("paper", "claims of the paper"), ("ours", "checks this workbench adds")):
+        n = sum(c.kind == kind for c in all_claims)
+        assert f"{n} {what}" in text

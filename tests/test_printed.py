@@ -42,3 +42,18 @@ def test_table2_is_the_printed_table():
     assert PAPER_TABLE2 == printed.TABLE2
     assert PAPER_TABLE2["C1-low"] == (1.5e-3, 19.172, 3.5e-5)
     assert paper_row("C4")["e_1_m_s"] == pytest.approx(0.125)
+
+
+def test_no_claim_shows_a_paper_number_the_paper_does_not_print(quick_report):
+    from eha_analysis.report.sections.findings import all_claims
+
+    cl = all_claims(quick_report.result.context)
+    numeric = [c for c in cl if isinstance(c.paper, (int, float))]
+    assert len(numeric) >= 17  # the 15 cells of Table 2 and Figure 6's two magnitudes
+    for c in numeric:
+        assert math.isfinite(c.paper) and printed.is_printed(c.paper), (c.id, c.paper)
+    for c in cl:
+        if isinstance(c.paper, str):  # the paper's order of Table 2's printed rows
+            assert c.id.startswith("ranking."), c.id
+        if c.kind == "ours":
+            assert c.paper is None, c.id

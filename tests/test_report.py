@@ -21,7 +21,7 @@ from eha_analysis.report.context import SectionSpec
 from eha_analysis.report.html import inline_svg
 from eha_analysis.report.latex import LatexError, to_mathml, to_typst
 
-EXPECTED_SECTIONS = ["findings", "table2", "theorems", "figures", "adrc", "linear",
+EXPECTED_SECTIONS = ["findings", "table2", "robustness", "theorems", "figures", "adrc", "linear",
                      "observer_poles", "sensitivity", "depth", "montecarlo", "model",
                      "assumptions",
                      "notebooks", "provenance"]
@@ -37,8 +37,11 @@ def _html(built):
     return (built.out / "eha_report.html").read_text(encoding="utf-8")
 
 
-def _row_cells(page, first_cell):
-    """Text of the cells of the HTML table row whose first cell is ``first_cell``."""
+def _row_cells(page, first_cell, table=None):
+    """Text of the cells of the HTML table row whose first cell is ``first_cell`` (in the
+    table with anchor ``tab-<table>`` if given)."""
+    if table is not None:
+        page = page[page.index(f'id="tab-{table}"'):]
     m = re.search(r"<tr><td[^>]*>" + re.escape(first_cell) + r"</td>(.*?)</tr>", page)
     assert m, f"no table row for {first_cell}"
     return re.findall(r"<td[^>]*>(.*?)</td>", m.group(1))
@@ -87,16 +90,19 @@ def test_table2_numbers_in_html_are_the_runs_metrics(built):
     assert set(runs) == {"C1-high", "C1-low", "C2", "C4", "C5"}
     for name, run in runs.items():
         m = run.metrics()
-        cells = _row_cells(page, name)
+        cells = _row_cells(page, name, "table2")
         # the table shows lengths in mm (one unit per quantity), the JSON keeps SI
         assert cells[0] == fmt_number(1e3 * m["e_max_m"], 3)
         assert cells[4] == fmt_number(m["e_1_mm_s"], 3)
         assert cells[8] == fmt_number(1e3 * m["e_s_m"], 3)
     rows = json.loads((built.out / "results" / "table2.json").read_text())["rows"]
     for r in rows:  # each cell's verdict beside its numbers
-        cells = _row_cells(page, r["controller"])
-        assert [cells[3], cells[7], cells[11]] == [r["verdict"][k] for k in
+        cells = _row_cells(page, r["controller"], "table2")
+        assert [cells[3], cells[7], cells[12]] == [r["verdict"][k] for k in
                                                    ("e_max_m", "e_1_m_s", "e_s_m")]
+        # the spread of the one-sample e_s beside it
+        lo, hi = r["spread"]["e_s_m"]
+        assert cells[9] == f"{fmt_number(1e3 * lo, 2)} to {fmt_number(1e3 * hi, 2)}"
         assert r["e_F_m"] == runs[r["controller"]].metrics()["e_F_m"]
     assert rows[0]["e_max_m"] == runs["C1-high"].metrics()["e_max_m"]
     assert rows[0]["duration_s"] == pytest.approx(3.0)

@@ -6,13 +6,32 @@ ranking the paper claims, and :func:`assess` gives every cell a verdict from
 measured diagnostics:
 
 ``matches``
-    ours is within a factor :data:`FACTOR` (1.25) of the paper's;
+    ours is within a factor :data:`FACTOR` (1.25) of the paper's (for ||e||_s,
+    one sample, its whole spread over :data:`PERTURBATIONS` is);
 ``explained``
-    a named diagnostic run brings the cell within that factor, or shows its
-    cause: a stated mechanism predicts our value within :data:`CAUSE_TOL`
-    (10 %) from the run itself;
+    one named change of one assumption (a *row diagnostic*: a run of the
+    whole row with that change) brings every cell of the row within that
+    factor together;
+``partly explained``
+    a row diagnostic brings this cell within the factor but leaves another
+    cell of the row outside it (both numbers are given);
+``inconclusive``
+    ||e||_s only: its spread over the perturbations straddles the factor;
 ``open``
-    neither; the evidence gathered is given with the verdict.
+    none of these; the evidence gathered is given with the verdict.
+
+A cause that predicts *our* value (the ADRC's tracking-differentiator lag
+predicts C5's ||e||_max within 0.14 %) says why our cell is where it is, not
+why the paper's is elsewhere: it is evidence, not a verdict. A diagnostic that
+shows a cause the paper's own data implies would explain a cell; none of ours
+does (C4's D_p is implied by the paper's ||e||_max but fixes that cell only).
+
+Rankings (:func:`robust_claim`) are claims about the order of the rows: one
+holds only if it holds under every perturbation of :data:`PERTURBATIONS` (a
+one-sample time shift either way, sensor noise with two seeds) and with each
+cell moved to the end of its spread that works against it; it fails only if
+it fails under all of them and with each cell moved in its favour; otherwise
+it is ``inconclusive``, with the perturbation that flips it.
 
 :func:`assess` also measures what happens before the move (the pre-move
 maximum of |z1| and the pump-speed swing of every controller, on our reading
@@ -31,6 +50,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from eha_analysis.analysis import events, x5_fraction
 from eha_analysis.analysis.energy import MotorParams, run_energy
 from eha_analysis.analysis.printed import TABLE2, paper_row
 from eha_analysis.core.params import Config, PlantParams, allows
@@ -38,16 +58,21 @@ from eha_analysis.core.scenario import reference_array, scenario_vector
 from eha_analysis.infra.parallel import progress_bar
 from eha_analysis.infra.units import fmt, fmt_quantity
 from eha_analysis.simulation.controllers import CONTROLLERS, controller_name, paper_gains
+from eha_analysis.simulation.results import tracking_metrics
 from eha_analysis.simulation.run import simulator
 from eha_analysis.simulation.sensors import SensorParams
 
 KEYS = ("e_max_m", "e_1_m_s", "e_s_m")
-#: Our value within this factor of the paper's: ``matches``; a diagnostic run that brings
-#: it within: ``explained``.
+#: Our value within this factor of the paper's: ``matches``; a row diagnostic that brings
+#: every cell of the row within it: ``explained`` (ours: a quarter either way, while the
+#: trajectory, the shock and D_p are our assumptions; C2's row agrees within 9 %).
 FACTOR = 1.25
-#: A cause "accounts for" our value when its prediction is within this relative tolerance.
-CAUSE_TOL = 0.10
-VERDICTS = ("matches", "explained", "open")
+VERDICTS = ("matches", "explained", "partly explained", "inconclusive", "open")
+#: The perturbations rankings must survive and over which each cell's spread is taken.
+PERTURBATIONS = ("nominal", "time shift -1 sample", "time shift +1 sample", "noise seed 1",
+                 "noise seed 2")
+#: Seeds of the sensor-noise perturbations (sensor noise :data:`NOISE_CHECK`).
+NOISE_SEEDS = (1, 2)
 #: Oscillation index [rad/s] above which the retraction's pump speed counts as a limit
 #: cycle, as a fraction of the feedforward pump speed at the reference's peak speed.
 LIMIT_CYCLE_FRACTION = 0.02
@@ -179,12 +204,15 @@ def energy_columns(run, motor: MotorParams | None = None) -> dict:
             "relative_residual": en.balance.relative_residual}
 
 
-def ranking(rows) -> dict:
+def ranking(rows, perturbations=None) -> dict:
     """The paper's claims checked on our rows.
 
     Returns, per metric (and for the alternative final error ``e_F_m``), the
     order best to worst, whether C1-high is best, whether C1-low is second
-    best, and whether C4 is worst on ||e||_max.
+    best, and whether C4 is worst on ||e||_max. With ``perturbations``
+    ({controller: {perturbation: metrics}}, :func:`perturbed_metrics`) also
+    ``robust``: per metric the claim "C1-high is best" and, for ||e||_max,
+    "C4 is worst", each through :func:`robust_claim`.
     """
     out = {}
     for key in KEYS + ("e_F_m",):
@@ -196,7 +224,90 @@ def ranking(rows) -> dict:
     paper_order = {k: [n for n, _ in sorted(((r["controller"], r["paper"][k]) for r in rows),
                                             key=lambda p: p[1])] for k in KEYS}
     out["paper_order"] = paper_order
+    if perturbations:
+        names = [r["controller"] for r in rows]
+        rb = {}
+        for key in KEYS + ("e_F_m",):
+            vals = {p: {n: perturbations[n][p][key] for n in names}
+                    for p in perturbations[names[0]]}
+            if "C1-high" in names:
+                rb[f"C1_high_best.{key}"] = robust_claim(vals, "C1-high", best=True)
+            if key == "e_max_m" and "C4" in names:
+                rb["C4_worst.e_max_m"] = robust_claim(vals, "C4", best=False)
+        out["robust"] = rb
     return out
+
+
+def robust_claim(values: dict, who: str, best=True) -> dict:
+    """Whether "``who`` has the smallest (``best``) / largest value" survives perturbations.
+
+    ``values`` is ``{perturbation: {controller: value}}`` with a ``"nominal"`` entry.
+    The claim ``holds`` if it is true under every perturbation and with every
+    value moved to the end of its spread (its range over the perturbations) that
+    works against it (``who`` at its worst, the others at their best); it
+    ``fails`` if it is false under every perturbation and with every value moved
+    in its favour; otherwise it is ``inconclusive``, and ``flipped_by`` names the
+    first perturbation whose verdict differs from the nominal one, or "each cell
+    moved by its spread".
+    """
+
+    def claim(v):
+        others = [x for c, x in v.items() if c != who]
+        return v[who] < min(others) if best else v[who] > max(others)
+
+    per = {p: bool(claim(v)) for p, v in values.items()}
+    names = list(values["nominal"])
+    lo = {c: min(v[c] for v in values.values()) for c in names}
+    hi = {c: max(v[c] for v in values.values()) for c in names}
+    worst, good = (hi, lo) if best else (lo, hi)
+    against = {c: worst[c] if c == who else good[c] for c in names}
+    favour = {c: good[c] if c == who else worst[c] for c in names}
+    nominal = per["nominal"]
+    flip = next((p for p, v in per.items() if v != nominal), None)
+    if nominal and flip is None and claim(against):
+        verdict = "holds"
+    elif not nominal and flip is None and not claim(favour):
+        verdict = "fails"
+    else:
+        verdict = "inconclusive"
+        flip = flip or "each cell moved by its spread"
+    return {"claim": f"{who} has the {'smallest' if best else 'largest'} value",
+            "verdict": verdict, "nominal": nominal, "per_perturbation": per,
+            "flipped_by": flip if verdict == "inconclusive" else None,
+            "spread": {c: [lo[c], hi[c]] for c in names}}
+
+
+def shifted_metrics(run, shift: int) -> dict:
+    """The Table 2 metrics of ``run`` read one sample off: z1[k] = x1[k + shift] - x1d[k]
+    (a logger that samples the piston ``shift`` samples late, or early), over the samples
+    where both exist; ||e||_s then falls on the last of them."""
+    t = np.asarray(run.time, float)
+    x1 = np.asarray(run.signals["x1"], float)
+    x1d = np.asarray(run.signals["x1d"], float)
+    if shift >= 0:
+        return tracking_metrics(t[:t.size - shift], x1[shift:] - x1d[:x1d.size - shift])
+    return tracking_metrics(t[-shift:], x1[:shift] - x1d[-shift:])
+
+
+def perturbed_metrics(runs: dict, noisy: dict) -> dict:
+    """{controller: {perturbation: metrics}} over :data:`PERTURBATIONS`: the run itself, its
+    one-sample time shifts (:func:`shifted_metrics`) and the runs with sensor noise
+    (``noisy``: {(controller, seed): RunResult})."""
+    out = {}
+    for n, res in runs.items():
+        d = {"nominal": res.metrics(), "time shift -1 sample": shifted_metrics(res, -1),
+             "time shift +1 sample": shifted_metrics(res, 1)}
+        for seed in NOISE_SEEDS:
+            if (n, seed) in noisy:
+                d[f"noise seed {seed}"] = noisy[(n, seed)].metrics()
+        out[n] = d
+    return out
+
+
+def spread(pert: dict) -> dict:
+    """{controller: {metric: [min, max]}} over the perturbations of :func:`perturbed_metrics`."""
+    return {n: {k: [min(m[k] for m in d.values()), max(m[k] for m in d.values())]
+                for k in KEYS + ("e_F_m",)} for n, d in pert.items()}
 
 
 def _div(a, b):
@@ -210,24 +321,17 @@ def within(ratio, factor=FACTOR) -> bool:
 
 
 # ----------------------------------------------------------------------------- signals
-def event_windows(cfg: Config, width=1.0):
-    """Time windows [s] after the scenario's events: the onset of the load and mismatch
-    terms (with the move), the load jump, the shock."""
-    scn = cfg.scenario
-    ev = [max(scn.onset.time, scn.load.t_on), scn.load.t_switch] + (
-        [scn.shock.time] if scn.shock.enabled else [])
-    return [(t, t + width) for t in ev]
+def event_windows(cfg: Config, width=events.TRACKING_SETTLE_S):
+    """Time windows [s] of the tracking-error diagnostics: the scenario's events
+    (:func:`eha_analysis.analysis.events.scenario_events`: the disturbance onset with the move,
+    the load step, the shock pulse), each to ``width`` after its end."""
+    return [(a, b) for a, b, _ in events.windows(cfg, width)]
 
 
 def event_mask(cfg: Config, t) -> np.ndarray:
-    """True at the samples ``t`` [s] inside an event window (:func:`event_windows`) or
-    before the first event (the start-up)."""
-    t = np.asarray(t, float)
-    windows = event_windows(cfg)
-    inside = t < windows[0][0]
-    for lo, hi in windows:
-        inside |= (t >= lo) & (t < hi)
-    return inside
+    """True at the samples ``t`` [s] inside an event window (:func:`event_windows`) or in
+    the start-up."""
+    return events.inside(cfg, t, events.TRACKING_SETTLE_S)
 
 
 def error_by_window(cfg: Config, run_result) -> dict:
@@ -335,6 +439,7 @@ class Assessment:
     cells : list of CellVerdict
     ranking : dict
     diagnostics : dict of Diagnostic
+        Every row diagnostic (``knobs`` names those of each row).
     variants : list of dict
         C2 and C2-plain (without robust terms) on both readings of the
         scenario: metrics, where ||e||_max is reached and the pre-move numbers.
@@ -357,6 +462,10 @@ class Assessment:
     #: Rows of controllers that are not in the paper (user controllers, :func:`extra_rows`):
     #: ours only, no paper value or verdict; printed below the paper's rows.
     extra: list = field(default_factory=list)
+    #: {controller: {perturbation: metrics}} (:func:`perturbed_metrics`).
+    perturbations: dict = field(default_factory=dict)
+    #: {controller: [names of its row diagnostics]} (the entries of ``diagnostics``).
+    knobs: dict = field(default_factory=dict)
 
     def counts(self) -> dict:
         """Number of cells per verdict."""
@@ -368,12 +477,17 @@ class Assessment:
                 "verdict_counts": self.counts(),
                 "diagnostics": {k: dataclasses.asdict(d) for k, d in self.diagnostics.items()},
                 "variants": self.variants, "onset_s": self.onset_s, "move_s": self.move_s,
-                "extra_rows": self.extra,
-                "rules": {"matches": f"ours within a factor {FACTOR:g} of the paper's",
-                          "explained": f"a named diagnostic run brings it within {FACTOR:g}x, "
-                                       f"or a stated cause predicts our value within "
-                                       f"{100 * CAUSE_TOL:g} %",
-                          "open": "neither"}}
+                "extra_rows": self.extra, "perturbations": self.perturbations,
+                "row_diagnostics": self.knobs,
+                "rules": {"matches": f"ours within a factor {FACTOR:g} of the paper's (e_s: "
+                                     f"its whole spread over the perturbations)",
+                          "explained": f"one named change of one assumption brings every cell "
+                                       f"of the row within {FACTOR:g}x together",
+                          "partly explained": f"a row diagnostic brings this cell within "
+                                              f"{FACTOR:g}x but leaves another outside",
+                          "inconclusive": f"e_s only: its spread straddles {FACTOR:g}x",
+                          "open": "none of these",
+                          "perturbations": list(PERTURBATIONS)}}
 
 
 def literal(cfg: Config) -> Config:
@@ -426,14 +540,21 @@ def assess(cfg: Config, runs: dict, diag_run=None, progress=None) -> Assessment:
             h0_fit[key] = h0
             jobs.append((("C5-h0", key), cfg, "C5",
                          {"gains": dataclasses.replace(g5, h0=h0), "duration": T}))
-    for n in ("C1-high", "C1-low"):
-        if n in by:
-            jobs.append((("noise", n), cfg, n, {"sensor": SensorParams(**NOISE_CHECK),
-                                                 "duration": T}))
+    for n in names:
+        for seed in NOISE_SEEDS:
+            jobs.append((("noise", n, seed), cfg, n,
+                         {"sensor": SensorParams(**{**NOISE_CHECK, "seed": seed}),
+                          "duration": T}))
     done = {}
     for key, c, n, kw in progress_bar(jobs, desc="diagnostic runs", unit="run",
                                       progress=progress):
         done[key] = run(c, n, **kw)
+    knobs = _row_diagnostics(cfg, by, runs, done, h0_fit, T)
+    for ks in knobs.values():
+        diag.update({d.name: d for d in ks})
+    pert = perturbed_metrics(runs, {(k[1], k[2]): v for k, v in done.items()
+                                    if k[0] == "noise"})
+    spr = spread(pert)
 
     # ---- pre-move behaviour and the C2 variants
     for r in rows:
@@ -465,12 +586,57 @@ def assess(cfg: Config, runs: dict, diag_run=None, progress=None) -> Assessment:
     for r in rows:
         n = r["controller"]
         r["verdict"] = {}
+        r["spread"] = spr[n]
         for key in KEYS:
-            cell = _cell(cfg, n, key, r, by, runs, done, diag, h0_fit, T)
+            cell = _cell(cfg, n, key, r, by, runs, knobs, spr, T)
             r["verdict"][key] = cell.verdict
             cells.append(cell)
-    return Assessment(rows, cells, ranking(rows), diag, variants, cfg.scenario.onset.time,
-                      t_move)
+    return Assessment(rows, cells, ranking(rows, pert), diag, variants, cfg.scenario.onset.time,
+                      t_move, perturbations=pert,
+                      knobs={n: [d.name for d in ks] for n, ks in knobs.items()})
+
+
+def _row_diagnostics(cfg, by, runs, done, h0_fit, T) -> dict:
+    """{controller: [Diagnostic]}: the named one-assumption changes run for each row (the
+    whole row's metrics in each). C4: the D_p its ||e||_max implies; C5: the TD filter factor
+    h0 that matches its ||e||_max, and the one that matches its ||e||_1; C1-high and C1-low:
+    the fraction of x5-hat fitted to both rows (:mod:`eha_analysis.analysis.x5_fraction`) and
+    sensor noise (:data:`NOISE_CHECK`, seed 1)."""
+    out = {}
+    dp_run = next(((k, v) for k, v in done.items() if k[0] == "C4-Dp"), None)
+    if dp_run is not None:
+        (_, dp), res = dp_run
+        tail = float(np.max(np.abs(res.z1[res.time >= res.time[-1] - 2.0])))
+        out["C4"] = [Diagnostic("C4 at the implied D_p",
+                                f"plant.D_p = {fmt(dp, 3)} m^3/rad (ours {fmt(cfg.plant.D_p, 3)}):"
+                                f" the value at which C4's ||e||_max, which scales as 1/D_p, "
+                                f"equals the paper's", res.metrics(),
+                                {"D_p_m3_rad": dp, "tail_max_m": tail})]
+    g5 = paper_gains("C5")
+    for key, h0 in h0_fit.items():
+        out.setdefault("C5", []).append(Diagnostic(
+            f"C5 TD lag (h0 = {fmt(h0, 3)} s)",
+            f"controller.h0 = {fmt(h0, 3)} s (ours {g5.h0:g} s, the paper's h): the filter "
+            f"factor at which the TD lag equals the paper's {LABEL[key]}",
+            done[("C5-h0", key)].metrics(),
+            {"h0_s": h0, "fitted_to": key, "predicted_lag": _td_lag(cfg, runs["C5"], g5.h0)}))
+    c1 = [n for n in x5_fraction.ROWS if n in by]
+    if len(c1) == len(x5_fraction.ROWS) and all(by[n]["e_max_m"] > 0 for n in c1):
+        xd = x5_fraction.diagnostic(cfg, duration=T)
+        for n in c1:
+            out.setdefault(n, []).append(Diagnostic(
+                f"C1 with {fmt(100 * xd['fraction'], 3)} % of x5-hat",
+                f"the law of eq. (17) compensates a fraction {fmt(xd['fraction'], 4)} of "
+                f"x5-hat (C1: 1), fitted by calibrate to the ||e||_max and ||e||_1 cells of "
+                f"both C1 rows", xd["metrics"][n],
+                {k: v for k, v in xd.items() if k not in ("metrics", "calibration")}))
+    for n in c1:
+        if ("noise", n, NOISE_SEEDS[0]) in done:
+            out.setdefault(n, []).append(Diagnostic(
+                f"{n} with sensor noise", f"sensor noise 1 um, 0.1 mm/s, 2 kPa (seed "
+                                          f"{NOISE_SEEDS[0]})",
+                done[("noise", n, NOISE_SEEDS[0])].metrics()))
+    return out
 
 
 #: Sensor noise of the check that noise does not explain the C1 ||e||_1 gap (1 um, 0.1 mm/s, 2 kPa).
@@ -493,7 +659,7 @@ def _shape(cfg, run, key, r, T) -> str:
         win = error_by_window(cfg, run)
         at = float(t[int(np.argmax(z))])
         near = [lo for lo, _ in event_windows(cfg) if lo <= at < lo + 1.0]
-        where = (" (at the load jump)" if near and near[0] == cfg.scenario.load.t_switch else
+        where = (" (at the load step)" if near and near[0] == cfg.scenario.load.t_switch else
                  f" (within 1 s of the event at {fmt(near[0], 3)} s)" if near else
                  " (away from the events)")
         return (f"Our maximum is reached at {fmt(at, 4)} s{where}; away from the events (1 s "
@@ -514,132 +680,135 @@ def _shape(cfg, run, key, r, T) -> str:
             f"{'hinges' if hinge else 'does not hinge'} on the instant.")
 
 
-def _cell(cfg, n, key, r, by, runs, done, diag, h0_fit, T) -> CellVerdict:
+def _side(lo, hi) -> str:
+    """Where the ratio range [lo, hi] lies against the factor: within, below, above or
+    straddling it."""
+    if 1.0 / FACTOR <= lo and hi <= FACTOR:
+        return "within"
+    if hi < 1.0 / FACTOR:
+        return "below"
+    if lo > FACTOR:
+        return "above"
+    return "straddles"
+
+
+def _cell(cfg, n, key, r, by, runs, knobs, spr, T) -> CellVerdict:
+    """The verdict of one cell (module docstring) with its evidence."""
     ours, paper, ratio = r[key], r["paper"][key], r["ratio"][key]
-    lab = LABEL[key]
-    head = (f"{n} {lab}: ours {_fmt(key, ours)}, paper {_fmt(key, paper)} (ratio "
+    head = (f"{n} {LABEL[key]}: ours {_fmt(key, ours)}, paper {_fmt(key, paper)} (ratio "
             f"{fmt(ratio, 3)})")
 
     def cell(verdict, name, text):
         return CellVerdict(n, key, ours, paper, ratio, verdict, name, f"{head}. {text}")
 
-    if within(ratio):
-        extra = ""
-        if n == "C2":
-            extra = (" C2 is the backstepping law with its robust terms and without observer "
-                     "compensation (controllers module docstring).")
-        return cell("matches", None, f"Within {FACTOR:g}× of the paper's.{extra}")
+    lo, hi = spr.get(n, {}).get(key, (ours, ours))
+    rlo, rhi = _div(lo, paper), _div(hi, paper)
+    text = _evidence(cfg, n, key, r, by, runs, {d.name: d for d in knobs.get(n, [])}, T)
+    if key == "e_s_m":
+        text += (f" $\\|e\\|_{{s}}$ is one sample: over the perturbations (a one-sample time "
+                 f"shift either way, sensor noise with seeds {NOISE_SEEDS[0]} and "
+                 f"{NOISE_SEEDS[1]}) it lies between {_fmt(key, lo)} and {_fmt(key, hi)} "
+                 f"(ratios {fmt(rlo, 3)} to {fmt(rhi, 3)}).")
+        if _side(rlo, rhi) == "straddles":
+            return cell("inconclusive", None, text + f" That spread straddles {FACTOR:g}× of "
+                                                     f"the paper's value.")
+    if within(ratio) and (key != "e_s_m" or _side(rlo, rhi) == "within"):
+        return cell("matches", None, text + f" Within {FACTOR:g}× of the paper's.")
+    ratios = {d.name: {k: _div(d.metrics[k], r["paper"][k]) for k in KEYS}
+              for d in knobs.get(n, [])}
+    if ratios:
+        text += (" Row diagnostics (one change each, the whole row; ratios ours/paper): "
+                 + "; ".join(f"'{nm}': " + ", ".join(f"{LABEL[k]} {fmt(q[k], 3)}" for k in KEYS)
+                             for nm, q in ratios.items()) + ".")
+    full = [nm for nm, q in ratios.items() if all(within(q[k]) for k in KEYS)]
+    if full:
+        return cell("explained", full[0], text + f" '{full[0]}' brings every cell of the row "
+                                                 f"within {FACTOR:g}×.")
+    part = [nm for nm, q in ratios.items() if within(q[key])]
+    if part:
+        q = ratios[part[0]]
+        off = [k for k in KEYS if not within(q[k])]
+        return cell("partly explained", part[0], text + (
+            f" '{part[0]}' brings this cell to {fmt(q[key], 3)}× but leaves "
+            + " and ".join(f"{LABEL[k]} at {fmt(q[k], 3)}×" for k in off)
+            + f": one change does not fix the row."))
+    return cell("open", None, text + f" No row diagnostic brings it within {FACTOR:g}×.")
 
-    dp_run = next(((k, v) for k, v in done.items() if k[0] == "C4-Dp"), None)
-    if n == "C4" and dp_run is not None:
-        (_, dp), res = dp_run
-        m = res.metrics()
-        name = "C4 at the implied D_p"
-        diag[name] = Diagnostic(name, f"plant.D_p = {fmt(dp, 3)} m^3/rad (ours "
-                                      f"{fmt(cfg.plant.D_p, 3)}): the value at which C4's "
-                                      f"||e||_max, which scales as 1/D_p, equals the paper's",
-                                m, {"D_p_m3_rad": dp})
+
+def _evidence(cfg, n, key, r, by, runs, knobs, T) -> str:
+    """What our runs show about one cell: its shape and the mechanisms we measured."""
+    ours, paper = r[key], r["paper"][key]
+    lab = LABEL[key]
+    if n == "C2":
+        return ("C2 is the backstepping law with its robust terms and without observer "
+                "compensation (controllers module docstring).")
+    dpk = knobs.get("C4 at the implied D_p")
+    if n == "C4" and dpk is not None:
+        m, dp = dpk.metrics, dpk.values["D_p_m3_rad"]
         kP = paper_gains("C4").kP
-        r2 = _div(m[key], paper)
         if key == "e_max_m":
-            why = (f"The PID acts on the pump speed, so its position-loop gain is "
-                   f"$k_{{P}} D_{{p}}/A_{{1}}$ = {fmt(kP * cfg.plant.D_p / cfg.plant.A_1, 3)} 1/s "
-                   f"with our $D_{{p}}$ = {fmt_quantity(cfg.plant.D_p, 'm^3/rad')}, which the "
-                   f"paper does not give; $\\|e\\|_{{\\max}}$ scales as $1/D_{{p}}$. Diagnostic "
-                   f"'{name}': at $D_{{p}}$ = {fmt_quantity(dp, 'm^3/rad')} the same run gives "
-                   f"{_fmt(key, m[key])} (ratio {fmt(r2, 3)}).")
-        elif key == "e_1_m_s":
-            why = (f"Diagnostic '{name}' (the $D_{{p}}$ = {fmt_quantity(dp, 'm^3/rad')} that "
-                   f"matches C4's $\\|e\\|_{{\\max}}$): $\\|e\\|_{{1}}$ becomes "
-                   f"{_fmt(key, m[key])} (ratio {fmt(r2, 3)}). With the maximum matched, the "
-                   f"integral tells how long the error stays near it: "
-                   + _shape(cfg, runs[n], key, r, T))
-        else:
-            tail = float(np.max(np.abs(res.z1[res.time >= res.time[-1] - 2.0])))
-            why = (f"At rest after the retraction the PID's integrator ($k_{{i}}$ = "
-                   f"{fmt(paper_gains('C4').ki, 3)}) pulls $z_{{1}}$ back; diagnostic "
-                   f"'{name}' gives $\\|e\\|_{{s}}$ = {_fmt(key, m[key])} (ratio {fmt(r2, 3)}), "
-                   f"at most {_fmt(key, tail)} over its last 2 s.")
-        if within(r2):
-            return cell("explained", name, why + f" That is within {FACTOR:g}×.")
-        return cell("open", name, why + f" That is still outside {FACTOR:g}×"
-                    + (": no single $D_{p}$ gives both this cell and C4's "
-                       r"$\|e\|_{\max}$." if key != "e_max_m" else "."))
-
-    if n == "C5" and key in h0_fit:
+            return (f"The PID acts on the pump speed, so its position-loop gain is "
+                    f"$k_{{P}} D_{{p}}/A_{{1}}$ = {fmt(kP * cfg.plant.D_p / cfg.plant.A_1, 3)} "
+                    f"1/s with our $D_{{p}}$ = {fmt_quantity(cfg.plant.D_p, 'm^3/rad')}, which "
+                    f"the paper does not give; $\\|e\\|_{{\\max}}$ scales as $1/D_{{p}}$, and the "
+                    f"paper's value implies $D_{{p}}$ = {fmt_quantity(dp, 'm^3/rad')}.")
+        if key == "e_1_m_s":
+            return _shape(cfg, runs[n], key, r, T)
+        return (f"At rest after the retraction the PID's integrator ($k_{{i}}$ = "
+                f"{fmt(paper_gains('C4').ki, 3)}) pulls $z_{{1}}$ back; at the implied "
+                f"$D_{{p}}$ it is at most {_fmt(key, dpk.values['tail_max_m'])} over the last "
+                f"2 s.")
+    if n == "C5" and key in ("e_max_m", "e_1_m_s"):
         g5 = runs[n].gains
         pred = _td_lag(cfg, runs[n], g5.h0)
-        h0 = h0_fit[key]
-        m = done[("C5-h0", key)].metrics()
-        name = f"C5 TD lag (h0 = {fmt(h0, 3)} s)"
         rel = _div(pred[key], ours) - 1
-        other = "e_1_m_s" if key == "e_max_m" else "e_max_m"
-        diag[name] = Diagnostic(name, f"controller.h0 = {fmt(h0, 3)} s (ours {g5.h0:g} s, the "
-                                      f"paper's h): the filter factor at which the TD lag "
-                                      f"equals the paper's {lab}", m,
-                                {"h0_s": h0, "predicted_lag": pred})
-        lag = (f"The tracking differentiator (fhan, filter factor $h_{{0}}$ = {g5.h0:g} s, our "
-               f"reading of the paper's $h$) lags the reference by $2 h_{{0}} \\dot{{x}}_{{1d}}$; "
-               f"that predicts {lab} = {_fmt(key, pred[key])}, {fmt(100 * rel, 2)} % from ours "
-               f"(the ESO and the feedback barely matter).")
-        if key == "e_max_m":
-            text = (lag + f" Diagnostic '{name}': with $h_{{0}}$ = {fmt(h0, 3)} s the run gives "
-                    f"{lab} = {_fmt(key, m[key])} (ratio {fmt(_div(m[key], paper), 3)}) but "
-                    f"{LABEL[other]} = {_fmt(other, m[other])} (ratio "
-                    f"{fmt(_div(m[other], r['paper'][other]), 3)}).")
-        else:
-            text = (lag + f" Diagnostic '{name}': the $h_{{0}}$ that matches this cell gives "
-                    f"{_fmt(key, m[key])}, but {LABEL[other]} {_fmt(other, m[other])}. No single "
-                    f"$h_{{0}}$ gives both: the paper's $\\|e\\|_{{1}}/\\|e\\|_{{\\max}}$ = "
-                    f"{fmt(r['paper']['e_1_m_s'] / r['paper']['e_max_m'], 3)} s against "
-                    f"{fmt(_div(pred['distance_m'], pred['peak_speed_m_s']), 3)} s for a pure lag "
-                    f"on our trajectory (distance/peak speed), so the paper's trajectory (only "
-                    f"described, Figure 3) has a lower peak speed for its distance.")
-        ok = within(_div(m[key], paper)) or abs(rel) <= CAUSE_TOL
-        return cell("explained" if ok else "open", name, text)
-
-    if n == "C5" and key == "e_s_m":
-        return cell("open", None, (
-            f"At rest the ADRC's ESO acts as an integrator and drives $z_{{1}}$ to "
-            f"{_fmt(key, ours)} by $t$ = {fmt(T, 3)} s ($e_{{F}}$, the maximum over the last "
-            f"2 s, is {_fmt(key, r['e_F_m'])}). Nothing in our model leaves the paper's "
-            f"{_fmt(key, paper)} at rest; the paper's ESO and feedback gains are not given."))
-
+        text = (f"The tracking differentiator (fhan, filter factor $h_{{0}}$ = {g5.h0:g} s, our "
+                f"reading of the paper's $h$) lags the reference by "
+                f"$2 h_{{0}} \\dot{{x}}_{{1d}}$; that predicts our {lab}, "
+                f"{_fmt(key, pred[key])}, within {fmt(100 * abs(rel), 2)} % (the ESO and the "
+                f"feedback barely matter): a cause of our value, not of the paper's.")
+        if key == "e_1_m_s":
+            text += (f" The paper's $\\|e\\|_{{1}}/\\|e\\|_{{\\max}}$ is "
+                     f"{fmt(r['paper']['e_1_m_s'] / r['paper']['e_max_m'], 3)} s against "
+                     f"{fmt(_div(pred['distance_m'], pred['peak_speed_m_s']), 3)} s for a pure "
+                     f"lag on our trajectory (distance/peak speed): the paper's trajectory (only "
+                     f"described, Figure 3) would have a lower peak speed for its distance.")
+        return text
+    if n == "C5":
+        return (f"At rest the ADRC's ESO acts as an integrator and drives $z_{{1}}$ to "
+                f"{_fmt(key, ours)} by $t$ = {fmt(T, 3)} s ($e_{{F}}$, the maximum over the "
+                f"last 2 s, is {_fmt(key, r['e_F_m'])}). Nothing in our model leaves the "
+                f"paper's {_fmt(key, paper)} at rest; the paper's ESO and feedback gains are "
+                f"not given.")
     shape = _shape(cfg, runs[n], key, r, T)
-    if n.startswith("C1"):
-        hi = by.get("C1-high")
-        noise = done.get(("noise", n))
-        nm = noise.metrics() if noise is not None else None
-        if key == "e_1_m_s" and nm is not None:
-            name = f"{n} with sensor noise"
-            diag[name] = Diagnostic(name, "sensor noise 1 um, 0.1 mm/s, 2 kPa (seed 1)", nm)
-            return cell("open", name, (
-                shape + f" Diagnostic '{name}': $\\|e\\|_{{1}}$ = {_fmt(key, nm['e_1_m_s'])} "
-                f"(ratio {fmt(_div(nm['e_1_m_s'], paper), 3)}); noise does not close the gap."))
-        if key == "e_max_m" and n == "C1-low" and hi is not None:
-            win, wh = error_by_window(cfg, runs[n]), error_by_window(cfg, runs["C1-high"])
-            return cell("open", None, (
-                f"Away from the scenario's events (1 s after the move's start, the load jump "
-                f"and the shock) C1-low's max $|z_{{1}}|$ is "
+    if key == "e_1_m_s":
+        d = _td_lag(cfg, runs[n], 0.0)["distance_m"]
+        shape += (f" A one-sample offset between the piston and the reference (a logger one "
+                  f"sample off) adds about distance × dt = {_fmt(key, d * cfg.simulation.dt)} "
+                  f"to $\\|e\\|_{{1}}$ (the perturbations' spread).")
+    hi = by.get("C1-high")
+    if n == "C1-low" and key == "e_max_m" and hi is not None:
+        win, wh = error_by_window(cfg, runs[n]), error_by_window(cfg, runs["C1-high"])
+        return (f"Away from the scenario's events ({events.TRACKING_SETTLE_S:g} s after the "
+                f"move's start, the load step and the shock) C1-low's max $|z_{{1}}|$ is "
                 f"{fmt(_div(win['smooth_m'], wh['smooth_m']), 3)}× C1-high's "
                 f"({_fmt(key, win['smooth_m'])} against {_fmt(key, wh['smooth_m'])}), the "
                 f"paper's $\\|e\\|_{{\\max}}$ ratio is "
                 f"{fmt(r['paper']['e_max_m'] / hi['paper']['e_max_m'], 3)}×; at the events the "
                 f"ratio is {fmt(_div(win['events_m'], wh['events_m']), 3)}× and our maxima are "
-                f"set there. The gain reduction costs what the paper reports where the error is "
-                f"smooth, but our level is lower throughout."))
-        if key == "e_s_m" and n == "C1-low" and hi is not None:
-            return cell("open", None, shape + (
-                f" C1-high ends at {_fmt(key, hi['e_s_m'])}, so the lower gains leave "
-                f"{fmt(_div(ours, hi['e_s_m']), 3)}× its final error (the paper: "
-                f"{fmt(_div(paper, hi['paper']['e_s_m']), 3)}×)."))
-    return cell("open", None, shape + f" No diagnostic run brings it within {FACTOR:g}×.")
+                f"set there.")
+    if n == "C1-low" and key == "e_s_m" and hi is not None:
+        return shape + (f" C1-high ends at {_fmt(key, hi['e_s_m'])}, so the lower gains leave "
+                        f"{fmt(_div(ours, hi['e_s_m']), 3)}× its final error (the paper: "
+                        f"{fmt(_div(paper, hi['paper']['e_s_m']), 3)}×).")
+    return shape
 
 
 def format_table(a: Assessment) -> str:
     """The CLI's Table 2: ours, paper, ratio and verdict per cell; then the pre-move and
     retraction columns and the ranking."""
-    sym = {"matches": "=", "explained": "e", "open": "?"}
+    sym = {"matches": "=", "explained": "e", "partly explained": "p", "inconclusive": "~",
+           "open": "?"}
     lines = [f"{'controller':<9} {'e_max [m]':>10} {'paper':>8} {'ratio':>6}   "
              f"{'e_1 [mm s]':>10} {'paper':>8} {'ratio':>6}   {'e_s [m]':>9} {'paper':>8} "
              f"{'ratio':>8}   {'e_F [m]':>9}"]
@@ -658,7 +827,8 @@ def format_table(a: Assessment) -> str:
             f"{'':>8}   {r['e_F_m']:>9.3e}   (not in the paper)")
     c = a.counts()
     lines.append(f"verdicts: = matches (within {FACTOR:g}x) {c['matches']}, e explained "
-                 f"{c['explained']}, ? open {c['open']}")
+                 f"{c['explained']}, p partly explained {c['partly explained']}, ~ inconclusive "
+                 f"{c['inconclusive']}, ? open {c['open']}")
     lines.append("")
     lines.append(f"before the move (t < {a.move_s:g} s; disturbances from {a.onset_s:g} s, "
                  f"'literal': from t = 0) and in the retraction:")
@@ -683,13 +853,24 @@ def _range(pm):
 
 
 def format_ranking(rank: dict) -> str:
+    rb = rank.get("robust", {})
+
+    def robust(rid):
+        x = rb.get(rid)
+        if x is None:
+            return ""
+        return f"; under the perturbations: {x['verdict']}" + (
+            f" (flipped by {x['flipped_by']})" if x["flipped_by"] else "")
+
     out = []
     for key in KEYS + ("e_F_m",):
         rk = rank[key]
         out.append(f"ranking {key:<8}: {' < '.join(rk['order'])}"
-                   f"  (C1-high best: {'yes' if rk['C1_high_best'] else 'NO'}, "
+                   f"  (C1-high best: {'yes' if rk['C1_high_best'] else 'NO'}"
+                   f"{robust(f'C1_high_best.{key}')}; "
                    f"C1-low second: {'yes' if rk['C1_low_second'] else 'NO'})")
-    out.append(f"C4 worst on e_max: {'yes' if rank['C4_worst_e_max'] else 'NO'}")
+    out.append(f"C4 worst on e_max: {'yes' if rank['C4_worst_e_max'] else 'NO'}"
+               f"{robust('C4_worst.e_max_m')}")
     return "\n".join(out)
 
 

@@ -26,8 +26,11 @@ GAINS_HELP = ("override one gain of the chosen controller, e.g. --gain k1=20 or 
               "C5 r h0 delta omega_o omega_c). A [controller] table in --params does the same.")
 
 
-#: Diagnostic runs of table2 on the fast engine, for the size estimate (about 14 of 30 s).
-TABLE2_DIAGNOSTIC_RUNS = 14
+#: Diagnostic runs of table2 on the fast engine, for the size estimate: the literal reading
+#: (6), C2-plain, C4 at the implied D_p, C5 at two h0, sensor noise with two seeds (10) and
+#: the fit of the x5 fraction (both sides of f = 1, about 10 evaluations of the two C1 rows
+#: each, and the rows at the fit: 42), about 62 of 30 s.
+TABLE2_DIAGNOSTIC_RUNS = 62
 
 
 def check_w_max(w_max):

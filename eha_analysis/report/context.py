@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from eha_analysis.analysis import margins, theorem1, theorem2
+from eha_analysis.analysis import margins, robustness, theorem1, theorem2
 from eha_analysis.analysis.table2 import assess, run_all
 from eha_analysis.infra.files import csv_text, write_json, write_text
 from eha_analysis.infra.plotting import save_figure
@@ -174,6 +174,13 @@ class Context:
             run = self.runs()["C1-high"]
             return theorem1.theorem1_check(run), theorem2.theorem2_check(run)
         return self.cached("theorem_checks", compute)
+
+    def robustness(self):
+        """Every Table 2 cell and ranking over the scenario assumptions
+        (:func:`eha_analysis.analysis.robustness.study`, fast engine; in this process: the
+        report builds its other studies in a second one)."""
+        return self.cached("robustness", lambda: robustness.study(
+            self.cfg, duration=self.duration, workers=1, progress=self.bars()))
 
     def loops(self):
         """The linearized sampled-data loops of C1-high, C1-low, C2 and C4 (margins)."""

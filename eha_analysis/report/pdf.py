@@ -201,7 +201,7 @@ def _source(sections, title, subtitle, results_rel, results_dir) -> str:
     head = PREAMBLE.replace("TITLE", string(title))
     front = (f"#align(center)[#text(size: 17pt, weight: \"bold\")[#{string(title)}]\n\n"
              f"#text(size: 10pt)[{inline(subtitle)}]]\n\n"
-             f"#outline(depth: 1)\n\n")
+             f"#block[#set text(size: 8pt)\n#outline(depth: 1)]\n\n")
     return head + front + "\n".join(_section(s, results_rel, results_dir)
                                           for s in sections)
 

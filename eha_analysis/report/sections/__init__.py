@@ -24,6 +24,7 @@ from eha_analysis.report.sections import (  # noqa: F401
     notebooks,
     observer_poles,
     provenance,
+    robustness,
     sensitivity,
     table2,
     theorems,
@@ -31,7 +32,8 @@ from eha_analysis.report.sections import (  # noqa: F401
 
 #: The order of the sections in the report: the findings first, provenance last. Both are
 #: built after the others (they read their results and build times; builder.py).
-ORDER = ("findings", "table2", "theorems", "figures", "adrc", "linear", "observer_poles",
+ORDER = ("findings", "table2", "robustness", "theorems", "figures", "adrc", "linear",
+         "observer_poles",
          "sensitivity", "depth", "montecarlo", "model", "assumptions", "notebooks", "provenance")
 
 _by_id = {s.id: s for s in SECTIONS}

@@ -1,12 +1,13 @@
-"""Section 'findings': every claim of the paper the workbench checks, with a verdict, and the five
-things a reader should take away. Shown first, built last (it reads the other sections' results:
-Table 2's assessment, the theorem checks, the loop study; nothing is computed twice)."""
+"""Section 'findings': the executive summary, every claim the workbench checks with a verdict
+(the paper's claims apart from the checks we add), and what a reader should take away. Shown
+first, built last (it reads the other sections' results: Table 2's assessment, the theorem
+checks, the loop study, the study of the scenario assumptions; nothing is computed twice)."""
 
 from __future__ import annotations
 
 from eha_analysis.analysis import claims as claims_mod
-from eha_analysis.analysis.table2 import FACTOR
-from eha_analysis.infra.units import fmt_quantity
+from eha_analysis.analysis.table2 import FACTOR, KEYS
+from eha_analysis.infra.units import fmt, fmt_quantity
 from eha_analysis.report.blocks import Column, Items, Section, Table, Text
 from eha_analysis.report.context import section
 
@@ -23,38 +24,97 @@ def _value(v, unit):
     return fmt_quantity(v, unit)
 
 
+def all_claims(ctx):
+    """Every claim with its verdict and robustness, from the build's shared results."""
+    t1, t2 = ctx.theorem_checks()
+    return claims_mod.claims(ctx.cfg, ctx.assessment(), ctx.runs(), t1, t2, ctx.loops(),
+                             ctx.robustness())
+
+
+def _table(tid, caption, cl, paper):
+    cols = [Column("claim" + (" (where)" if paper else "")), Column("ours", align="right")]
+    if paper:
+        cols.append(Column("paper prints", align="right"))
+    cols += [Column("verdict"), Column("robustness"),
+             Column("how we decided (ours)" if paper else "criterion, threshold and why (ours)"),
+             Column("details and evidence")]
+    rows = []
+    for c in cl:
+        r = [c.claim + (f" ({c.where})" if paper and c.where else ""), _value(c.ours, c.unit)]
+        if paper:
+            r.append(_value(c.paper, c.unit))
+        r += [f"**{c.verdict}**", c.robustness or "–", c.criterion,
+              (f"{c.note}; " if c.note else "")
+              + f"[{_LABEL.get(c.evidence, c.evidence)}](#{c.evidence})"]
+        rows.append(r)
+    return Table(tid, caption, cols, rows)
+
+
+def _glance(cl, a) -> Table:
+    """Table 2's 15 cells as one small table: ratio, verdict and robustness per cell."""
+    by = {c.id: c for c in cl}
+    rows = []
+    for r in a.rows:
+        n = r["controller"]
+        row = [n]
+        for k in KEYS:
+            c = by[f"table2.{n}.{k}"]
+            row.append(f"{fmt(r['ratio'][k], 3)}× **{c.verdict}**; {c.robustness or '–'}")
+        rows.append(row)
+    return Table("findings_table2", f"The paper's Table 2 (its printed values), cell by cell: "
+                 f"ours / paper, the verdict (within {FACTOR:g}×: holds) and its robustness "
+                 f"over our assumptions ([Table 2](#tab-table2) has the values and the "
+                 f"evidence).", [Column("controller")] + [Column(_LABELS[k]) for k in KEYS],
+                 rows)
+
+
+_LABELS = {"e_max_m": r"$\|e\|_{\max}$", "e_1_m_s": r"$\|e\|_{1}$", "e_s_m": r"$\|e\|_{s}$"}
+
+
 @section("findings", "Findings: the paper's claims checked", last=True)
 def build_findings(ctx):
     runs = ctx.runs()
     a = ctx.assessment()
     t1, t2 = ctx.theorem_checks()
     loops = ctx.loops()
-    cl = claims_mod.claims(ctx.cfg, a, runs, t1, t2, loops)
-    found = claims_mod.findings(ctx.cfg, a, runs, cl, t1, t2, loops)
-    ctx.save_json("findings", {"claims": [vars(c) for c in cl], "findings": found,
+    study = ctx.robustness()
+    cl = all_claims(ctx)
+    found = claims_mod.findings(ctx.cfg, a, runs, cl, t1, t2, loops, study)
+    summary = claims_mod.summary(ctx.cfg, a, runs, cl, t1, study)
+    head = claims_mod.headline(cl)
+    ctx.save_json("findings", {"summary": summary, "headline": head,
+                               "claims": [vars(c) for c in cl], "findings": found,
                                "counts": claims_mod.counts(cl),
+                               "counts_by_kind": {k: claims_mod.counts(cl, k)
+                                                  for k in claims_mod.KINDS},
                                "verdict_rules": claims_mod.__doc__})
-    n = claims_mod.counts(cl)
-    rows = [[c.topic, c.claim, _value(c.ours, c.unit), _value(c.paper, c.unit),
-             f"**{c.verdict}**", f"[{_LABEL.get(c.evidence, c.evidence)}](#{c.evidence})",
-             c.note] for c in cl]
     blocks = []
     if ctx.quick:
         blocks.append(Text(f"**Quick build:** {ctx.duration:g} s runs; the verdicts below are "
                            f"not comparable with the paper's 30 s runs."))
+    paper = [c for c in cl if c.kind == "paper" and c.topic != "Table 2"]
+    ours = [c for c in cl if c.kind == "ours"]
     blocks += [
-        Text(f"**{len(cl)} claims of the paper checked: {n['holds']} hold, {n['fails']} fail, "
-             f"{n['explained']} are explained, {n['open']} are open.** A claim holds when it is "
-             f"true of our model (a Table 2 cell within {FACTOR:g}× of the paper's, a property "
-             f"that is true, a magnitude stated as \"about X\" within {claims_mod.ABOUT:g}× of "
-             f"X); it fails when a property is false; a Table 2 cell off the paper's is "
-             f"explained when a named diagnostic shows why, and open otherwise."),
+        Text(summary),
+        Text(f"**{head}** A claim holds when it is true of our model (a Table 2 cell within "
+             f"{FACTOR:g}× of the paper's, a ranking under every perturbation, a bound or a "
+             f"stability statement that is true, a magnitude stated as \"about X\" within "
+             f"{claims_mod.ABOUT:g}× of X) and fails when it is false; a Table 2 cell off the "
+             f"paper's is explained when one change of one assumption brings its whole row "
+             f"within {FACTOR:g}×, partly explained when such a change fixes the cell but not "
+             f"its row, open otherwise. Factors, windows and thresholds are ours and stated "
+             f"with each claim; \"paper prints\" holds only numbers the paper prints "
+             f"(`docs/paper-excerpts.md`); robustness says whether a conclusion survives each "
+             f"assumption of ours over its documented range ([the study](#sec-robustness))."),
+        _glance(cl, a),
+        _table("findings", "The paper's other claims: where the paper makes them, our value, "
+               "the number it prints (– where none), the verdict, its robustness, and how we "
+               "decided (our criterion) with the evidence.", paper, True),
+        _table("findings_ours", "Checks this workbench adds: our value, the verdict, its "
+               "robustness, the criterion with its threshold and why, and the evidence.",
+               ours, False),
+        Text("**In more detail:**"),
         Items(found),
-        Table("findings", "The paper's claims, our value, the paper's and the verdict; the "
-              "last column links to the evidence.",
-              [Column("topic"), Column("claim"), Column("ours", align="right"),
-               Column("paper", align="right"), Column("verdict"), Column("evidence"),
-               Column("how we checked")], rows),
     ]
     return Section("findings", "Findings: the paper's claims checked", blocks,
-                   verdict=claims_mod.verdict_of(cl))
+                   verdict=claims_mod.verdict_of([c for c in cl if c.kind == "paper"]))

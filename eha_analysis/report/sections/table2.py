@@ -17,6 +17,7 @@ from eha_analysis.report.blocks import (
     Items,
     Table,
     Text,
+    fmt_number,
 )
 from eha_analysis.report.context import section
 from eha_analysis.simulation.results import gains_to_dict
@@ -66,31 +67,40 @@ def _table2_blocks(ctx, cfg, runs, a, tag: str, title: str) -> list:
 
     rows = a.rows
     T = rows[0]["duration_s"] if rows else float("nan")
-    mark = {"matches": "matches", "explained": "explained", "open": "open"}
     table = []
     for r in rows:
         p, q, v = r["paper"], r["ratio"], r["verdict"]
+        es = r.get("spread", {}).get("e_s_m", [r["e_s_m"], r["e_s_m"]])
         table.append([r["controller"], r["e_max_m"], p["e_max_m"], q["e_max_m"],
-                      mark[v["e_max_m"]], r["e_1_mm_s"], p["e_1_as_printed"], q["e_1_m_s"],
-                      mark[v["e_1_m_s"]], r["e_s_m"], p["e_s_m"], q["e_s_m"],
-                      mark[v["e_s_m"]]])
+                      v["e_max_m"], r["e_1_mm_s"], p["e_1_as_printed"], q["e_1_m_s"],
+                      v["e_1_m_s"], r["e_s_m"],
+                      f"{fmt_number(1e3 * es[0], 2)} to {fmt_number(1e3 * es[1], 2)}",
+                      p["e_s_m"], q["e_s_m"], v["e_s_m"]])
     cols = [Column("controller"),
             Column(r"$\|e\|_{\max}$", "m", 3), Column("paper", "m", 3), Column("ratio", "", 3),
             Column("verdict"),
             Column(r"$\|e\|_{1}$", "mm s", 3), Column("paper", "mm s", 4),
             Column("ratio", "", 3), Column("verdict"),
-            Column(r"$\|e\|_{s}$", "m", 3), Column("paper", "m", 3), Column("ratio", "", 3),
+            Column(r"$\|e\|_{s}$", "m", 3), Column("spread [mm]"),
+            Column("paper", "m", 3), Column("ratio", "", 3),
             Column("verdict")]
     c = a.counts()
+    rules = a.to_dict()["rules"]
     blocks = [
         Text(f"**Verdicts ({title}):** {c['matches']} of {len(a.cells)} cells match the paper "
-             f"within {comparison.FACTOR:g}×, {c['explained']} are explained by a named "
-             f"diagnostic, {c['open']} are open. Rules: matches = ours within a factor "
-             f"{comparison.FACTOR:g} of the paper's; explained = a named diagnostic run "
-             f"brings the cell within {comparison.FACTOR:g}×, or a stated cause predicts our "
-             f"value within {100 * comparison.CAUSE_TOL:g} %; open = neither."),
+             f"within {comparison.FACTOR:g}×, {c['explained']} are explained, "
+             f"{c['partly explained']} partly explained, {c['inconclusive']} inconclusive, "
+             f"{c['open']} open. Rules (ours): matches = {rules['matches']}; explained = "
+             f"{rules['explained']}; partly explained = {rules['partly explained']}; "
+             f"inconclusive = {rules['inconclusive']}; open = {rules['open']}. The row "
+             f"diagnostics are runs of the whole row with one change (named in the evidence); "
+             f"a cause that predicts our own value is evidence, not a verdict. "
+             f"$\\|e\\|_{{s}}$ is one sample: its spread is over "
+             f"{', '.join(comparison.PERTURBATIONS[1:])}."),
         Table(f"table2{tag}", f"Table 2 of the paper beside ours ({title}, {T:g} s runs): "
-              f"maximum, integral and final tracking error, with the verdict of each cell.",
+              f"maximum, integral and final tracking error, with the verdict of each cell; "
+              f"spread: the range of the one-sample $\\|e\\|_{{s}}$ over the "
+              f"perturbations.",
               cols, table),
     ]
     blocks += _energy_blocks(rows, tag, title)
@@ -122,20 +132,56 @@ def _table2_blocks(ctx, cfg, runs, a, tag: str, title: str) -> list:
              for v in a.variants]))
     order = []
     rank = a.ranking
+    rb = rank.get("robust", {})
+
+    def robust(rid):
+        x = rb.get(rid)
+        if x is None:
+            return "–"
+        return x["verdict"] + (f" (flipped by {x['flipped_by']})" if x["flipped_by"] else "")
+
     for key, label in (("e_max_m", r"$\|e\|_{\max}$"), ("e_1_m_s", r"$\|e\|_{1}$"),
-                       ("e_s_m", r"$\|e\|_{s}$")):
+                       ("e_s_m", r"$\|e\|_{s}$"), ("e_F_m", "$e_{F}$")):
         o = rank[key]
-        order.append([label, " < ".join(o["order"]), " < ".join(rank["paper_order"][key]),
-                      o["C1_high_best"], o["C1_low_second"]])
-    o = rank["e_F_m"]
-    order.append(["$e_{F}$", " < ".join(o["order"]), "–", o["C1_high_best"], o["C1_low_second"]])
-    blocks.append(Table(f"ranking{tag}", "Ranking, best to worst, ours and the paper's; the "
-                        "paper's claims checked on ours.",
+        order.append([label, " < ".join(o["order"]),
+                      " < ".join(rank["paper_order"][key]) if key in rank["paper_order"]
+                      else "–", o["C1_high_best"], robust(f"C1_high_best.{key}"),
+                      o["C1_low_second"]])
+    blocks.append(Table(f"ranking{tag}", "Ranking, best to worst, ours and the paper's; "
+                        "whether C1-high is best at the nominal run and under the "
+                        "perturbations (a one-sample time shift either way, sensor noise with "
+                        "two seeds, each cell moved by its spread: holds, fails, or "
+                        "inconclusive with the perturbation that flips it).",
                         [Column("metric"), Column("ours"), Column("paper"),
-                         Column("C1-high best"), Column("C1-low second")], order))
-    verdict = "holds" if rank["C4_worst_e_max"] else "fails"
+                         Column("C1-high best"), Column("under the perturbations"),
+                         Column("C1-low second")], order))
     blocks.append(Text(f"The paper's claim that the PID (C4) has the largest "
-                       f"$\\|e\\|_{{\\max}}$ **{verdict}** for our runs."))
+                       f"$\\|e\\|_{{\\max}}$: **{robust('C4_worst.e_max_m')}** "
+                       f"(nominal: {'yes' if rank['C4_worst_e_max'] else 'no'})."))
+    x5 = next((d for n, d in a.diagnostics.items() if n.startswith("C1 with ")), None)
+    if x5 is not None:
+        v = x5.values
+        sides = "; ".join(f"{s}: f = {fmt(x['fraction'], 4)} (95 % interval "
+                          f"{fmt(x['ci95'][0], 4)} to {fmt(x['ci95'][1], 4)}, cost "
+                          f"{fmt(x['cost'], 3)})" if x["ci95"] else
+                          f"{s}: f = {fmt(x['fraction'], 4)}" for s, x in v["sides"].items())
+        n_in = sum(comparison.within(v["ratio"][n][k]) for n in v["ratio"]
+                   for k in comparison.KEYS)
+        full = [n for n in v["ratio"] if all(comparison.within(v["ratio"][n][k])
+                                             for k in comparison.KEYS)]
+        rat = "; ".join(f"{n} " + ", ".join(f"{comparison.LABEL[k]} {fmt(v['ratio'][n][k], 3)}×"
+                                           for k in comparison.KEYS) for n in v["ratio"])
+        blocks.append(Text(
+            f"**The x5-compensation lead, tested** (`eha_analysis.analysis.x5_fraction`): C1's law "
+            f"with a fraction f of the compensator-disturbance estimate $\\hat{{x}}_{{5}}$ in "
+            f"eq. (17), one f for both gain sets, fitted by `calibrate` to the "
+            f"$\\|e\\|_{{\\max}}$ and $\\|e\\|_{{1}}$ cells of both C1 rows, on each "
+            f"side of f = 1 ({sides}). At the better fit, f = {fmt(v['fraction'], 4)}: {rat}. "
+            f"It brings {n_in} of the {len(v['ratio']) * len(comparison.KEYS)} C1 cells within "
+            f"{comparison.FACTOR:g}×; "
+            + (f"every cell of {' and '.join(full)}, which it explains"
+               if full else "not every cell of either row, so it explains no row")
+            + ": a lead whose mechanism is a guess."))
     blocks.append(Text("Evidence per cell (the diagnostic named in each item is a run with "
                        "one change, on the fast engine):"))
     blocks.append(Items([f"**{x.controller}, {comparison.LABEL[x.metric]}: {x.verdict}.** "

@@ -83,6 +83,23 @@ def add_duration_option(parser, what="the run"):
                              "whole scenario, simulation.duration)")
 
 
+def add_out_json_options(parser, writes):
+    """The common ``--out DIR`` (what the command ``writes`` there) and ``--json`` options."""
+    parser.add_argument("--out", metavar="DIR", default=None, help=f"write {writes} to DIR")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def checked_config(args):
+    """``--out`` checked before any work (the command must not end in an error there), then
+    the parameter set of ``--params``."""
+    from eha_analysis.core.params import load_config
+    from eha_analysis.infra.files import check_output
+
+    if args.out is not None:
+        check_output(args.out, "dir")
+    return load_config(args.params)[0]
+
+
 def add_substeps_option(parser):
     """The common ``--substeps N`` option (overrides ``[simulation] substeps``)."""
     parser.add_argument("--substeps", type=int, default=None, metavar="N", help=SUBSTEPS_HELP)

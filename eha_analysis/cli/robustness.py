@@ -5,16 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from eha_analysis.cli import (
-    add_duration_option,
-    add_executor_options,
-    add_params_option,
-    executor_from,
-    print_json,
-)
+from eha_analysis import cli
 from eha_analysis.cli.foundation import add_yes_large_option, check_work
-from eha_analysis.core.params import load_config
-from eha_analysis.infra.files import check_output, write_json
+from eha_analysis.infra.files import write_json
 
 
 def add_commands(sub):
@@ -27,25 +20,21 @@ def add_commands(sub):
                     "time, on the fast engine, and mark each Table 2 cell (within 1.25x of the "
                     "paper's value, below or above) and each ranking claim 'robust' or "
                     "'depends on' the assumptions that change it.")
-    add_params_option(p)
-    add_duration_option(p, "each run")
-    add_executor_options(p)
-    p.add_argument("--out", metavar="DIR", default=None,
-                   help="write the tornado figure (SVG + PNG) and robustness.json to DIR")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    cli.add_params_option(p)
+    cli.add_duration_option(p, "each run")
+    cli.add_executor_options(p)
+    cli.add_out_json_options(p, "the tornado figure (SVG + PNG) and robustness.json")
     add_yes_large_option(p)
     p.set_defaults(func=cmd_unknowns)
 
 
 def cmd_unknowns(args):
-    if args.out is not None:  # before any work: it must not end in an error
-        check_output(args.out, "dir")
+    cfg = cli.checked_config(args)
     from eha_analysis.analysis import robustness
 
-    cfg, _ = load_config(args.params)
     n = sum(len(a.levels) for a in robustness.ASSUMPTIONS) + 1
     check_work(args, cfg, "unknowns", args.duration, runs=5 * n, engine="fast")
-    st = robustness.study(cfg, duration=args.duration, executor=executor_from(args),
+    st = robustness.study(cfg, duration=args.duration, executor=cli.executor_from(args),
                           progress=None)
     doc = st.to_dict()
     if args.out:
@@ -54,7 +43,7 @@ def cmd_unknowns(args):
         doc["figures"] = plot_tornado(st, args.out)
         doc["json_file"] = str(write_json(Path(args.out) / "robustness.json", doc))
     if args.json:
-        print_json(doc)
+        cli.print_json(doc)
         return 0
     c = st.counts()
     print(f"{st.runs} runs in {st.wall_s:.3g} s on {st.workers} worker(s): {c['robust']} "

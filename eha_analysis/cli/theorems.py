@@ -12,11 +12,17 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from eha_analysis.cli import add_duration_option, add_engine_option, add_params_option, print_json
+from eha_analysis.cli import (
+    add_duration_option,
+    add_engine_option,
+    add_out_json_options,
+    add_params_option,
+    checked_config,
+    print_json,
+)
 from eha_analysis.cli.foundation import add_yes_large_option, check_work
 from eha_analysis.core.catalog import ESO_CONTROLLERS
-from eha_analysis.core.params import load_config
-from eha_analysis.infra.files import check_output, write_json
+from eha_analysis.infra.files import write_json
 
 
 def _float_list(text):
@@ -66,9 +72,7 @@ def add_commands(sub):
                    metavar="LIST", help="gain-study alpha2 values (default 10,20.8,50)")
     p.add_argument("--study-eps", type=_float_list, default=(0.005, 0.01, 0.02), metavar="LIST",
                    help="gain-study eps1 values [s] (default 0.005,0.01,0.02)")
-    p.add_argument("--out", metavar="DIR", default=None,
-                   help="write figures (SVG + PNG) and theorem1.json to DIR")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_out_json_options(p, "the figures (SVG + PNG) and theorem1.json")
     add_yes_large_option(p)
     p.set_defaults(func=cmd_theorem1)
 
@@ -83,9 +87,7 @@ def add_commands(sub):
     add_params_option(p)
     add_duration_option(p, "the run")
     add_engine_option(p)
-    p.add_argument("--out", metavar="DIR", default=None,
-                   help="write the figure (SVG + PNG) and theorem2.json to DIR")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_out_json_options(p, "the figure (SVG + PNG) and theorem2.json")
     add_yes_large_option(p)
     p.set_defaults(func=cmd_theorem2)
 
@@ -120,8 +122,7 @@ def _check_options(args, cfg, obs):
 
 
 def cmd_theorem1(args):
-    if args.out is not None:  # before any work: it must not end in an error
-        check_output(args.out, "dir")
+    cfg = checked_config(args)
     from eha_analysis.analysis import eso_error, theorem1
     from eha_analysis.figures import theorems as theorem_figures
     from eha_analysis.simulation.controllers import paper_gains
@@ -133,7 +134,6 @@ def cmd_theorem1(args):
     obs = ESOGains(og.alpha1 if args.alpha1 is None else args.alpha1,
                    og.alpha2 if args.alpha2 is None else args.alpha2,
                    og.eps1 if args.eps is None else args.eps)
-    cfg, _ = load_config(args.params)
     _check_options(args, cfg, obs)
     gains = dataclasses.replace(base, observer=obs)
     rho = eso_error.discrete_spectral_radius(obs, cfg.simulation.dt)
@@ -242,12 +242,10 @@ def _theorem1_analytic(args, obs, dt, rho):
 
 
 def cmd_theorem2(args):
-    if args.out is not None:  # before any work: it must not end in an error
-        check_output(args.out, "dir")
+    cfg = checked_config(args)
     from eha_analysis.analysis import theorem2
     from eha_analysis.figures import theorems as theorem_figures
 
-    cfg, _ = load_config(args.params)
     check_work(args, cfg, f"theorem2 {args.controller}", args.duration, engine=args.engine)
     from eha_analysis.simulation.run import simulator
 

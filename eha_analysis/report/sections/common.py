@@ -6,12 +6,21 @@ from __future__ import annotations
 import re
 
 from eha_analysis.report.blocks import (
+    Text,
     fmt_number,
 )
 from eha_analysis.simulation.run import simulator
 
 #: eps1 values of the closed-loop tracking tradeoff [s] (as ``observer-poles --tracking``).
 EPS_VALUES = (0.004, 0.005, 0.0075, 0.01, 0.02)
+
+
+def quick_note(ctx, what="these values") -> list:
+    """The note of a ``--quick`` build (one Text: its runs are short), none for a full build."""
+    if not ctx.quick:
+        return []
+    return [Text(f"**Quick build:** {ctx.duration:g} s runs, so {what} are not comparable "
+                 f"with the paper's 30 s runs.")]
 
 
 def fast_runner():

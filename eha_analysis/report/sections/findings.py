@@ -10,6 +10,7 @@ from eha_analysis.analysis.table2 import FACTOR, KEYS
 from eha_analysis.infra.units import fmt, fmt_quantity
 from eha_analysis.report.blocks import Column, Items, Section, Table, Text
 from eha_analysis.report.context import section
+from eha_analysis.report.sections.common import quick_note
 
 #: Where each topic's evidence is (the anchor of a section, a table or a figure).
 _LABEL = {"tab-table2": "Table 2", "tab-ranking": "ranking", "sec-theorems": "theorems",
@@ -88,10 +89,7 @@ def build_findings(ctx):
                                "counts_by_kind": {k: claims_mod.counts(cl, k)
                                                   for k in claims_mod.KINDS},
                                "verdict_rules": claims_mod.__doc__})
-    blocks = []
-    if ctx.quick:
-        blocks.append(Text(f"**Quick build:** {ctx.duration:g} s runs; the verdicts below are "
-                           f"not comparable with the paper's 30 s runs."))
+    blocks = quick_note(ctx, "the verdicts below")
     paper = [c for c in cl if c.kind == "paper" and c.topic != "Table 2"]
     ours = [c for c in cl if c.kind == "ours"]
     blocks += [

@@ -8,7 +8,7 @@ from eha_analysis.figures.robustness import plot_tornado
 from eha_analysis.infra.units import fmt, fmt_quantity
 from eha_analysis.report.blocks import Column, Figure, Table, Text
 from eha_analysis.report.context import section
-from eha_analysis.report.sections.common import svg_stem
+from eha_analysis.report.sections.common import quick_note, svg_stem
 
 _METRIC = {"e_max_m": r"$\|e\|_{\max}$", "e_1_m_s": r"$\|e\|_{1}$", "e_s_m": r"$\|e\|_{s}$",
            "e_F_m": "$e_{F}$"}
@@ -33,10 +33,7 @@ def build_robustness(ctx):
     st = ctx.robustness()
     ctx.save_json("robustness", st.to_dict())
     n = st.counts()
-    blocks = []
-    if ctx.quick:
-        blocks.append(Text(f"**Quick build:** {ctx.duration:g} s runs; the conclusions are "
-                           f"not those of the 30 s runs."))
+    blocks = quick_note(ctx, "the conclusions")
     blocks.append(Text(
         f"The paper describes its trajectory without giving it, does not size its shock, does "
         f"not say where its disturbances enter, does not give the pump displacement, and reads "

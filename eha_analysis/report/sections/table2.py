@@ -20,6 +20,7 @@ from eha_analysis.report.blocks import (
     fmt_number,
 )
 from eha_analysis.report.context import section
+from eha_analysis.report.sections.common import quick_note
 from eha_analysis.simulation.results import gains_to_dict
 
 
@@ -198,11 +199,8 @@ def build_table2(ctx):
     histories = save_time_histories(ctx, runs)
     cc = ctx.cross_check()
     ctx.save_json("engine_cross_check", cc)
-    blocks = []
     T = a.rows[0]["duration_s"] if a.rows else float("nan")
-    if ctx.quick:
-        blocks.append(Text(f"**Quick build:** the runs are {T:g} s long, so these values are "
-                           f"not comparable with the paper's 30 s runs."))
+    blocks = quick_note(ctx)
     blocks.append(Text(
         f"All five controllers on the paper scenario ({T:g} s, paper gains, ideal sensors). "
         f"Ratios are ours / paper's; the paper's $\\|e\\|_{{1}}$ column is read as mm s (see "

@@ -196,8 +196,9 @@ def cmd_theorem1(args):
         th, im = vd.get("theorem"), vd["implementation"]
         if th is not None:
             print(f"  {o.name}: the theorem {'holds' if th['holds'] else 'fails'} (segment "
-                  f"{th['segment'] + 1}: {th['measured']:.4g} against {th['bound']:.4g}; halving "
-                  f"the fine step moves sup|e| by {100 * th['halving_change']:.2g} %)")
+                  f"{th['segment'] + 1}: {th['measured']:.4g} against {th['bound']:.4g}, "
+                  f"margin bound/measured {th['margin']:.6g}; halving the fine step moves "
+                  f"sup|e| by {100 * th['halving_change']:.2g} %)")
         print(f"  {o.name}: the {1 / res.dt:g} Hz implementation "
               f"{'holds' if im['holds'] else 'fails'} against the formula (segment "
               f"{im['segment'] + 1}: {im['ratio']:.4g}x); its rigorous bound "

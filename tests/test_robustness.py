@@ -117,3 +117,18 @@ def test_study_rejects_a_level_outside_the_parameter_range():
     bad = dataclasses.replace(robustness.ASSUMPTIONS[-1], levels=(-1.0,))
     with pytest.raises(Exception, match="assumption D_p = -1"):
         robustness.study(Config(), assumptions=(bad,), duration=0.01, workers=1)
+
+
+def test_the_findings_read_the_study_back_from_the_other_build_process(tmp_path, dp_study):
+    """The builder gives the study's section the second process; the findings (built last, in
+    the first) read it back from results/robustness.json: the same conclusions."""
+    from eha_analysis.infra.files import write_json
+    from eha_analysis.report.context import Context
+
+    back = robustness.Study.from_dict(json.loads(json.dumps(dp_study.to_dict())))
+    assert back.conclusions == dp_study.conclusions and back.runs == dp_study.runs
+    ctx = Context(Config(), tmp_path, progress=False)
+    write_json(ctx.results / "robustness.json", dp_study.to_dict())
+    got = ctx.robustness()
+    assert {c: got.conclusion(c) for c in got.conclusions} == \
+        {c: dp_study.conclusion(c) for c in dp_study.conclusions}

@@ -191,6 +191,18 @@ class Study:
             n["depends" if c["depends_on"] else "robust"] += 1
         return n
 
+    @classmethod
+    def from_dict(cls, d) -> "Study":
+        """The study of a :meth:`to_dict` document (the assumptions by key from
+        :data:`ASSUMPTIONS`), concluded again from its runs' metrics."""
+        by = {a.key: a for a in ASSUMPTIONS}
+        st = cls(tuple(by[a["key"]] for a in d["assumptions"]), tuple(d["controllers"]),
+                 d["nominal"], {k: [(x["value"], x["metrics"]) for x in v]
+                                for k, v in d["levels"].items()},
+                 d["wall_s"], d["workers"])
+        st.conclude()
+        return st
+
     def to_dict(self) -> dict:
         return to_jsonable({
             "assumptions": [{"key": a.key, "label": a.label, "unit": a.unit,

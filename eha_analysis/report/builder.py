@@ -157,8 +157,9 @@ def build_section(spec, ctx: Context) -> Section:
 
 
 #: Sections built in a second process while this one builds the others (when the machine has
-#: two or more cores): studies that share no computation with the rest of the report.
-PARALLEL = ("adrc", "sensitivity", "depth", "montecarlo")
+#: two or more cores): studies that share no computation with the rest of the report (the
+#: findings read the robustness study back from its results/robustness.json).
+PARALLEL = ("adrc", "sensitivity", "depth", "montecarlo", "robustness")
 
 
 def _build_elsewhere(cfg, out, quick, params_path, notebooks, ids) -> list:

@@ -10,6 +10,7 @@ whose part was not requested raises :class:`Unavailable`; that is shown as
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -177,10 +178,16 @@ class Context:
 
     def robustness(self):
         """Every Table 2 cell and ranking over the scenario assumptions
-        (:func:`eha_analysis.analysis.robustness.study`, fast engine; in this process: the
-        report builds its other studies in a second one)."""
-        return self.cached("robustness", lambda: robustness.study(
-            self.cfg, duration=self.duration, workers=1, progress=self.bars()))
+        (:func:`eha_analysis.analysis.robustness.study`, fast engine, one worker: the
+        builder gives its section the second process). Built in another process of the
+        same build, it is read back from its ``results/robustness.json``."""
+        def compute():
+            done = self.results / "robustness.json"
+            if done.exists():
+                return robustness.Study.from_dict(json.loads(done.read_text(encoding="utf-8")))
+            return robustness.study(self.cfg, duration=self.duration, workers=1,
+                                    progress=self.bars())
+        return self.cached("robustness", compute)
 
     def loops(self):
         """The linearized sampled-data loops of C1-high, C1-low, C2 and C4 (margins)."""

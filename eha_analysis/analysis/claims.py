@@ -605,8 +605,9 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
                 cells.append(f"{r} " + "; ".join(f"{_join(ms)} on {_join(list(g))}"
                                                  for g, ms in groups.items()))
         txt += (f"**What cannot be checked without the paper's missing data:** "
-                f"{cnt['depends']} of {cnt['depends'] + cnt['robust']} Table 2 cells and "
-                f"rankings change within the documented range of an assumption of ours ("
+                f"{cnt['depends']} of the {cnt['depends'] + cnt['robust']} conclusions we "
+                f"studied (the Table 2 cells, the rankings, Figure 5's claim) change within "
+                f"the documented range of an assumption of ours ("
                 + _join([f"{labs[k]} {len(deps[k])}" for k in top]) + "): "
                 + "; ".join(cells) + ".")
         miss = {a.missing: None for a in study.assumptions if a.missing and a.key in deps}

@@ -12,6 +12,11 @@ with the others at our values (fast engine, in parallel on an executor of
 * a Table 2 cell: where ours lies against the paper's value -- within
   :data:`~eha_analysis.analysis.table2.FACTOR` (1.25x), below or above it;
 * a ranking claim (:func:`eha_analysis.analysis.table2.ranking`): true or false;
+* Figure 5's claim that C2's pump speed "fluctuates wildly" after the shock
+  while C1's converges (:func:`eha_analysis.analysis.claims.shock_response`, C2's
+  excursion at least :data:`~eha_analysis.analysis.claims.WILD_FACTOR` times
+  C1-high's): true or false (C1-high and C2 run again, recorded, to the end of
+  the shock's window);
 
 ``robust`` if no level of any assumption changes it, else ``depends on X``
 naming the assumptions that do (:meth:`Study.conclusion`; the claims' ids of
@@ -25,6 +30,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+from eha_analysis.analysis.claims import SHOCK_WINDOW_S, WILD_FACTOR, shock_response
 from eha_analysis.analysis.table2 import FACTOR, KEYS, paper_row
 from eha_analysis.core.catalog import CONTROLLERS
 from eha_analysis.infra.errors import ParameterError
@@ -135,6 +141,8 @@ class Study:
     wall_s: float = 0.0
     workers: int = 1
     conclusions: dict = field(default_factory=dict)
+    #: Figure 5's excursion ratio C2 / C1-high: {"nominal": r, assumption key: [(value, r)]}.
+    figure5: dict = field(default_factory=dict)
 
     @property
     def runs(self) -> int:
@@ -171,6 +179,13 @@ class Study:
                 if moved:
                     dep[a.key] = {"values": moved}
             out[cid] = {"nominal": base, "depends_on": dep}
+        if self.figure5:
+            base = bool(self.figure5["nominal"] >= WILD_FACTOR)
+            dep = {a.key: {"values": [v for v, r in self.figure5[a.key]
+                                      if bool(r >= WILD_FACTOR) != base]}
+                   for a in self.assumptions}
+            out["figure5.shock"] = {"nominal": base, "ratio": self.figure5["nominal"],
+                                    "depends_on": {k: d for k, d in dep.items() if d["values"]}}
         self.conclusions = out
         return out
 
@@ -196,10 +211,13 @@ class Study:
         """The study of a :meth:`to_dict` document (the assumptions by key from
         :data:`ASSUMPTIONS`), concluded again from its runs' metrics."""
         by = {a.key: a for a in ASSUMPTIONS}
+        fig5 = d.get("figure5") or {}
         st = cls(tuple(by[a["key"]] for a in d["assumptions"]), tuple(d["controllers"]),
                  d["nominal"], {k: [(x["value"], x["metrics"]) for x in v]
                                 for k, v in d["levels"].items()},
-                 d["wall_s"], d["workers"])
+                 d["wall_s"], d["workers"],
+                 figure5={k: (v if k == "nominal" else [tuple(x) for x in v])
+                          for k, v in fig5.items()})
         st.conclude()
         return st
 
@@ -214,7 +232,7 @@ class Study:
             "workers": self.workers, "nominal": self.nominal,
             "levels": {k: [{"value": v, "metrics": m} for v, m in vals]
                        for k, vals in self.levels.items()},
-            "conclusions": self.conclusions,
+            "conclusions": self.conclusions, "figure5": self.figure5,
             "verdicts": {cid: self.conclusion(cid) for cid in self.conclusions},
             "rule": f"a Table 2 cell's side of the paper's value (within {FACTOR:g}x, below, "
                     f"above) or a ranking's truth at every level of every assumption: robust "
@@ -258,6 +276,7 @@ def study(cfg, controllers=CONTROLLERS, assumptions=ASSUMPTIONS, duration=None, 
                 cases.append(engine.prepare(c, name, duration=duration))
                 keys.append((a.key, v, name))
     got = engine.batch_metrics(cases, workers=workers, executor=executor, progress=progress)
+    fig5 = _figure5(cfg, assumptions, controllers, duration)
     nominal, levels = {}, {a.key: {} for a in assumptions}
     for (key, v, name), m in zip(keys, got):
         if key is None:
@@ -268,6 +287,27 @@ def study(cfg, controllers=CONTROLLERS, assumptions=ASSUMPTIONS, duration=None, 
                {k: sorted(d.items()) for k, d in levels.items()},
                time.perf_counter() - t0,
                executor.workers if executor is not None else
-               (default_workers() if workers is None else workers))
+               (default_workers() if workers is None else workers), figure5=fig5)
+    st.wall_s = time.perf_counter() - t0
     st.conclude()
     return st
+
+
+def _figure5(cfg, assumptions, controllers, duration) -> dict:
+    """Figure 5's ratio of C2's to C1-high's pump-speed excursion after the shock at our
+    assumptions and at every level ({} when the runs do not reach the shock's window)."""
+    sh = cfg.scenario.shock
+    end = sh.time + SHOCK_WINDOW_S
+    if not (sh.enabled and {"C1-high", "C2"} <= set(controllers)
+            and (duration is None or duration >= end)):
+        return {}
+
+    def ratio(c):
+        r = {n: shock_response(engine.simulate(c, n, duration=end), c.scenario.shock.time)
+             for n in ("C1-high", "C2")}
+        return r["C2"]["excursion_rad_s"] / r["C1-high"]["excursion_rad_s"]
+
+    out = {"nominal": ratio(cfg)}
+    for a in assumptions:
+        out[a.key] = [(v, ratio(cfg.with_overrides(a.overrides(cfg, v)))) for v in a.levels]
+    return out

@@ -20,6 +20,8 @@ def _levels(a) -> str:
 
 
 def _label(cid) -> str:
+    if cid == "figure5.shock":
+        return "Figure 5: C2's pump speed at the shock fluctuates ≥ 2× C1-high's"
     parts = cid.split(".")
     if parts[0] == "table2":
         return f"{parts[1]} {_METRIC[parts[2]]}"
@@ -39,10 +41,12 @@ def build_robustness(ctx):
         f"not say where its disturbances enter, does not give the pump displacement, and reads "
         f"its load's onset from (t - 1) shifts. Each is an assumption of ours. The study runs "
         f"all five controllers at every level below, one assumption at a time with the others "
-        f"at our values ({st.runs} runs on the fast engine in {fmt(st.wall_s, 3)} s on "
-        f"{st.workers} worker process{'es' if st.workers > 1 else ''}), and marks each Table 2 "
-        f"cell (within {FACTOR:g}× of the paper's value, below or above it) and each ranking "
-        f"claim (true or false) **robust** if no level changes it, else **depends on** the "
+        f"at our values ({st.runs} runs on the fast engine"
+        + (f", and C1-high and C2 again to the end of the shock's window" if st.figure5 else "")
+        + f", in {fmt(st.wall_s, 3)} s on {st.workers} worker "
+        f"process{'es' if st.workers > 1 else ''}), and marks each Table 2 cell (within "
+        f"{FACTOR:g}× of the paper's value, below or above it), each ranking claim and Figure "
+        f"5's claim (true or false) **robust** if no level changes it, else **depends on** the "
         f"assumptions that do. **{n['robust']} of {n['robust'] + n['depends']} conclusions "
         f"are robust, {n['depends']} depend on an assumption.**"))
     blocks.append(Table(

@@ -157,10 +157,10 @@ def ranking_claims(a) -> list:
             " < ".join(rank["paper_order"][key]) if paper else None, "",
             verdict(f"{rid}", rank[key]["C1_high_best"]), "tab-ranking",
             crit if paper else crit + f"; {label} = max |z1| over the last 2 s, less sensitive "
-                                      f"to the instant than ||e||_s (one sample)",
+                                      f"to the instant than $\\|e\\|_{{s}}$ (one sample)",
             _robust_note(rb[rid]) if rid in rb else "", short=f"C1-high best on {label}"))
     out.append(Claim("ranking.C4_worst.e_max_m", "Table 2 ranking", "paper",
-                     "Table 2 (the largest printed ||e||_max)",
+                     r"Table 2 (its largest printed $\|e\|_{\max}$)",
                      r"the PID (C4) has the largest $\|e\|_{\max}$",
                      " < ".join(rank["e_max_m"]["order"]),
                      " < ".join(rank["paper_order"]["e_max_m"]), "",
@@ -187,7 +187,7 @@ def x5_claim(a):
         "brings both C1 rows within 1.25× together", f"f = {fmt(v['fraction'], 4)}", None, "",
         "holds" if ok else "fails", "tab-table2",
         f"every cell of both C1 rows within {FACTOR:g}× at the f that calibrate fits to their "
-        f"||e||_max and ||e||_1 (ours: a lead; the mechanism is a guess)",
+        f"$\\|e\\|_{{\\max}}$ and $\\|e\\|_{{1}}$ (ours: a lead; the mechanism is a guess)",
         "; ".join(f"{n}: " + ", ".join(f"{_METRIC[k][0]} {fmt(ratios[n][k], 3)}×" for k in KEYS)
                   for n in ratios)
         + f"; worst: {worst[0]} {_METRIC[worst[1]][0]}; both sides of f = 1: "

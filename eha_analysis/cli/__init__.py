@@ -24,6 +24,7 @@ COMMAND_MODULES = [
     "eha_analysis.cli.batch",
     "eha_analysis.cli.linear",
     "eha_analysis.cli.theorems",
+    "eha_analysis.cli.robustness",
     "eha_analysis.cli.calibrate",
     "eha_analysis.cli.export",
     "eha_analysis.cli.depth",
@@ -80,6 +81,23 @@ def add_duration_option(parser, what="the run"):
     parser.add_argument("--duration", type=float, default=None, metavar="T",
                         help=f"simulate only the first T seconds of {what} [s] (default: the "
                              "whole scenario, simulation.duration)")
+
+
+def add_out_json_options(parser, writes):
+    """The common ``--out DIR`` (what the command ``writes`` there) and ``--json`` options."""
+    parser.add_argument("--out", metavar="DIR", default=None, help=f"write {writes} to DIR")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def checked_config(args):
+    """``--out`` checked before any work (the command must not end in an error there), then
+    the parameter set of ``--params``."""
+    from eha_analysis.core.params import load_config
+    from eha_analysis.infra.files import check_output
+
+    if args.out is not None:
+        check_output(args.out, "dir")
+    return load_config(args.params)[0]
 
 
 def add_substeps_option(parser):

@@ -10,6 +10,7 @@ whose part was not requested raises :class:`Unavailable`; that is shown as
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -18,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from eha_analysis.analysis import margins, theorem1, theorem2
+from eha_analysis.analysis import margins, robustness, theorem1, theorem2
 from eha_analysis.analysis.table2 import assess, run_all
 from eha_analysis.infra.files import csv_text, write_json, write_text
 from eha_analysis.infra.plotting import save_figure
@@ -174,6 +175,19 @@ class Context:
             run = self.runs()["C1-high"]
             return theorem1.theorem1_check(run), theorem2.theorem2_check(run)
         return self.cached("theorem_checks", compute)
+
+    def robustness(self):
+        """Every Table 2 cell and ranking over the scenario assumptions
+        (:func:`eha_analysis.analysis.robustness.study`, fast engine, one worker: the
+        builder gives its section the second process). Built in another process of the
+        same build, it is read back from its ``results/robustness.json``."""
+        def compute():
+            done = self.results / "robustness.json"
+            if done.exists():
+                return robustness.Study.from_dict(json.loads(done.read_text(encoding="utf-8")))
+            return robustness.study(self.cfg, duration=self.duration, workers=1,
+                                    progress=self.bars())
+        return self.cached("robustness", compute)
 
     def loops(self):
         """The linearized sampled-data loops of C1-high, C1-low, C2 and C4 (margins)."""

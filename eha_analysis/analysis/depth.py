@@ -119,7 +119,8 @@ def check_depths(depths, option="--depths") -> tuple:
             raise ParameterError(f"{option}: depth {d:g} m must be in [0, "
                                  f"{envmod.MAX_DEPTH:g}] m (sea surface to full ocean depth)")
     if len(set(vals)) != len(vals):
-        raise ParameterError(f"{option}: depth listed twice ({', '.join(f'{d:g}' for d in vals)} m)")
+        listed = ", ".join(f"{d:g}" for d in vals)
+        raise ParameterError(f"{option}: depth listed twice ({listed} m)")
     return tuple(sorted(vals))
 
 
@@ -243,6 +244,12 @@ def plant_at_depth(cfg: Config, depth, env: EnvironmentParams, oil: OilParams,
         G_v=cfg.plant.G_v * (mu if valve == "orifice" else 1.0))
 
 
+def friction(pp) -> float:
+    """The plant's friction coefficient B_m (its viscous part scaled) [N s/m]
+    (:func:`eha_analysis.core.model.friction` on the plant's numbers)."""
+    return float(model.friction(vars(pp)))
+
+
 def rest_modulus(pp) -> float:
     """The circuit's modulus at the chambers' rest pressure P_s0 + dp_c0 [Pa]."""
     return float(oilmod.plant_bulk_modulus(pp, pp.P_s0 + pp.dp_c0))
@@ -277,10 +284,9 @@ def config_at_depth(cfg: Config, depth, env: EnvironmentParams | None = None,
     out = cfg.replace(plant=pp)
     if policy == "scheduled":
         f_beta, f_B = cfg.mismatch.beta_e_factor, cfg.mismatch.B_m_factor
-        friction = float(model.friction(dataclasses.asdict(pp)))
         mm = {"beta_e_factor": f_beta * rest_modulus(pp) / pp.beta_e}
         if pp.B_m > 0:
-            mm["B_m_factor"] = f_B * friction / pp.B_m
+            mm["B_m_factor"] = f_B * friction(pp) / pp.B_m
         out = out.with_overrides({"mismatch": mm})
     return out
 
@@ -396,7 +402,7 @@ def depth_row(cfg: Config, depth, env: EnvironmentParams, oil: OilParams, design
             "beta_P1_Pa": float(oilmod.plant_bulk_modulus(pp, float(x[2]))),
             "beta_P2_Pa": float(oilmod.plant_bulk_modulus(pp, float(x[3]))),
             "beta_ratio_fixed": beta_rest / c.controller_model.beta_e,
-            "mu_ratio": pp.mu_ratio, "B_m_eff_N_s_m": float(model.friction(dataclasses.asdict(pp))),
+            "mu_ratio": pp.mu_ratio, "B_m_eff_N_s_m": friction(pp),
             "C_i_eff": pp.C_i / pp.mu_ratio, "G_v_eff": pp.G_v / pp.mu_ratio,
             "oil_kinematic_viscosity_m2_s": float(oilmod.kinematic_viscosity(oil, T, pp.P_s0)),
             "wn_rad_s": None if wn is None else float(wn),
@@ -477,7 +483,7 @@ def _viscous_plant(pp, **changes):
     """``pp`` with the property models off, its depth's viscous coefficients kept (B_m's
     friction, C_i, C_e, C_p, G_v scaled by ``mu_ratio``) and ``changes`` applied."""
     vf = pp.mu_ratio
-    return dataclasses.replace(pp, oil_model=0.0, B_m=float(model.friction(dataclasses.asdict(pp))),
+    return dataclasses.replace(pp, oil_model=0.0, B_m=friction(pp),
                                C_i=pp.C_i / vf, C_e=pp.C_e / vf, C_p=pp.C_p / vf,
                                G_v=pp.G_v / vf, mu_ratio=1.0, **changes)
 
@@ -490,10 +496,10 @@ def diagnosis_changes(cfg: Config, c: Config, policy) -> list:
     pp, mm = c.plant, cfg.mismatch
     out = []
     if policy == "fixed":
-        friction = float(model.friction(dataclasses.asdict(pp)))
         out.append(("the controller's model scheduled to the depth", c.with_overrides(
             {"mismatch": {"beta_e_factor": mm.beta_e_factor * rest_modulus(pp) / pp.beta_e,
-                          "B_m_factor": mm.B_m_factor * friction / pp.B_m if pp.B_m else 1.0}})))
+                          "B_m_factor": mm.B_m_factor * friction(pp) / pp.B_m if pp.B_m
+                          else 1.0}})))
     out.append(("the oil's viscosity of the design point",
                 c.replace(plant=dataclasses.replace(pp, mu_ratio=1.0))))
     out.append(("the valve's conductance of the design point",

@@ -222,7 +222,8 @@ def _text(study, summ):
                 print(f"      oil models off, its runs work for beta_plant/beta_ctrl from "
                       f"{rng(b['sim_lower'], b['sim_upper'])} (its linearized loop at x1 = "
                       f"0.05/0.15/0.25 m from {rng(b['linear_lower'], b['linear_upper'])});"
-                      f" the fixed model sees {bd['ratio_range'][0]:.3g}-{bd['ratio_range'][1]:.3g}"
+                      f" the fixed model sees {bd['ratio_range'][0]:.3g}-"
+                      f"{bd['ratio_range'][1]:.3g}"
                       f" over {bd['depths_m_range'][0]:g}-{bd['depths_m_range'][1]:g} m"
                       + ("".join(f"; crosses the simulated {k.split('_')[1]} limit at "
                                  + ", ".join(f"{z:.0f} m" for z in bd[k])
@@ -248,7 +249,8 @@ def _text(study, summ):
     stable = [r for r in study.run_rows if r["status"] == "stable" and r.get("pressures")]
     if stable:
         worst = max(stable, key=lambda r: r["pressures"]["worst_below_sea_Pa"])
-        risk = sorted({r["depth_m"] for r in stable if r["pressures"]["ingress"] == "ingress risk"})
+        risk = sorted({r["depth_m"] for r in stable
+                       if r["pressures"]["ingress"] == "ingress risk"})
         print(f"  chambers: the lowest falls {worst['pressures']['worst_below_sea_Pa'] / 1e3:.3g} "
               f"kPa below the sea ({worst['controller']} {worst['policy']} at "
               f"{worst['depth_m']:g} m); ingress risk (seal margin "
@@ -271,10 +273,11 @@ def _text(study, summ):
     for r in study.run_rows:
         pr = r.get("pressures") or {}
         tail = r.get("motor_verdict") if r["status"] == "stable" else r.get("cause", "")
+        below = pr.get("worst_below_sea_Pa")
         print(f"  {r['policy']:>9} {r['controller']:>10} {r['depth_m']:8.1f} {r['status']:>12} "
               f"{_f(r.get('e_max_m')):>9} {_f(r.get('energy_drawn_J'), '{:.4g}'):>8} "
               f"{_f(r.get('torque_rms_Nm')):>9} {_f(r.get('torque_peak_Nm')):>8} "
-              f"{_f(pr.get('worst_below_sea_Pa') and pr['worst_below_sea_Pa'] / 1e3, '{:.3g}'):>13}"
+              f"{_f(below and below / 1e3, '{:.3g}'):>13}"
               f"  {tail}")
 
 

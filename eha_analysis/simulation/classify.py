@@ -231,6 +231,7 @@ def classify(run) -> RunClass:
 
 
 def diverged(exc) -> RunClass:
-    """The class of a run the plant stopped (a :class:`~eha_analysis.infra.errors.SimulationDiverged`)."""
+    """The class of a run the plant stopped
+    (a :class:`~eha_analysis.infra.errors.SimulationDiverged`)."""
     return RunClass(kind="diverged", reasons=(str(exc),),
                     t_diverged_s=float(getattr(exc, "time", math.nan)))

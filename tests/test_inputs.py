@@ -54,18 +54,56 @@ def test_params_directory_and_empty_path(run_cli, tmp_path):
 
 
 def test_params_unreadable_file(run_cli, toml_file, monkeypatch):
+    from eha_analysis.infra import files
+
     path = toml_file("[plant]\nK_x = 6200.0\n")
-    # root reads a chmod-000 file anyway: the denial is raised where the file is read
-    real = type(path).read_bytes
+    # root reads a chmod-000 file anyway: the denial is raised where the file is opened
+    real = files.os.open
 
-    def denied(self):
-        if self == path:
-            raise PermissionError(13, "Permission denied", str(self))
-        return real(self)
+    def denied(name, *a, **kw):
+        if str(name) == str(path):
+            raise PermissionError(13, "Permission denied", str(name))
+        return real(name, *a, **kw)
 
-    monkeypatch.setattr(type(path), "read_bytes", denied)
+    monkeypatch.setattr(files.os, "open", denied)
     one_line_error(run_cli("params", "--params", path), "--params", "not readable",
                    "permission denied")
+
+
+@pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
+def test_params_dev_zero_grows_without_end(run_cli, device):
+    # read to the end, /dev/zero grew the process to 8.4 GB: a device is never read
+    one_line_error(run_cli("params", "--params", device), f"--params '{device}'",
+                   "is a character device", "not a file")
+
+
+def test_params_fifo_blocks_forever(run_cli, tmp_path):
+    import os
+    import time
+
+    fifo = tmp_path / "params.toml"
+    os.mkfifo(fifo)
+    t0 = time.perf_counter()
+    one_line_error(run_cli("simulate", "--params", fifo), "--params", "named pipe (FIFO)")
+    assert time.perf_counter() - t0 < 10.0  # refused before reading, nothing waits for a writer
+
+
+def test_params_larger_than_the_limit(run_cli, tmp_path):
+    from eha_analysis.infra.files import PARAMS_MAX_BYTES
+
+    path = tmp_path / "big.toml"
+    path.write_bytes(b"# padding\n" * (PARAMS_MAX_BYTES // 10 + 1))
+    one_line_error(run_cli("params", "--params", path), "larger than the 1 MB read at most")
+
+
+@pytest.mark.parametrize("text", ["a = " + "[" * 5000 + "]" * 5000 + "\n",
+                                  "a = " + "{b = " * 3000 + "1" + "}" * 3000 + "\n",
+                                  "[plant]\nK_x = " + "[" * 9 + "1" + "]" * 9 + "\n"])
+def test_deeply_nested_toml_recursion_error(run_cli, toml_file, text):
+    path = toml_file(text)
+    one_line_error(run_cli("params", "--params", path), "--params", "nested")
+    with pytest.raises(ParameterError, match="nested"):  # eha.load too
+        load_config(path)
 
 
 @pytest.mark.parametrize("text, words", [
@@ -355,3 +393,15 @@ def test_calibrate_estimates_its_work_before_the_fit(run_cli, tmp_path):
     code, out, err = run_cli("calibrate", "--fit", "D_p=1e-8:1e-5", "--params", path)
     assert code == 2 and out == "" and err.count("\n") == 1, err
     assert err.startswith("error: calibrate: 300 runs of 3e+08 samples") and "--yes-large" in err
+
+
+@pytest.mark.parametrize("argv", [("calibrate", "--fit", "D_p=1e-8:1e-5", "--controller", "C4",
+                                   "--data"), ("depth", "--temperature-profile")])
+def test_data_files_fifo_and_device_are_never_read(run_cli, tmp_path, argv):
+    import os
+
+    fifo = tmp_path / "rig.csv"
+    os.mkfifo(fifo)
+    one_line_error(run_cli(*argv, fifo), "named pipe (FIFO)")
+    one_line_error(run_cli(*argv[:-1], argv[-1], "/dev/zero"),
+                   "/dev/zero" if argv[0] == "depth" else "unknown file type")

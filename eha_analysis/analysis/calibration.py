@@ -79,7 +79,14 @@ from eha_analysis import __version__
 from eha_analysis.analysis.table2 import paper_row
 from eha_analysis.core.params import Config, load_config
 from eha_analysis.infra.errors import ParameterError, SimulationDiverged
-from eha_analysis.infra.files import check_writable, toml_dumps, write_atomic
+from eha_analysis.infra.files import (
+    DATA_MAX_BYTES,
+    check_regular_file,
+    check_writable,
+    read_limited,
+    toml_dumps,
+    write_atomic,
+)
 from eha_analysis.infra.parallel import progress_bar, run_tasks
 from eha_analysis.infra.provenance import git_commit
 from eha_analysis.simulation import engine, user
@@ -425,11 +432,15 @@ def _load_table(path: Path) -> dict:
         raise ParameterError(f"--data {path}: file not found")
     if path.is_dir():
         raise ParameterError(f"--data {path}: is a directory, not a CSV or netCDF file")
+    need = "a measured series is a CSV or netCDF file"
     if suffix == ".csv":
+        import io
+
         import pandas as pd
 
+        data = read_limited(path, "--data", DATA_MAX_BYTES, need)
         try:
-            df = pd.read_csv(path, comment="#", skipinitialspace=True)
+            df = pd.read_csv(io.BytesIO(data), comment="#", skipinitialspace=True)
         except (ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
             text = " ".join(str(exc).split())
             raise ParameterError(f"--data {path}: not a readable CSV file ({text})") from None
@@ -445,6 +456,8 @@ def _load_table(path: Path) -> dict:
         return cols
     if suffix in (".nc", ".nc4", ".netcdf"):
         import xarray as xr
+
+        check_regular_file(path, "--data", DATA_MAX_BYTES, need)
 
         try:
             with xr.open_dataset(path, engine="h5netcdf", decode_times=False) as ds:

@@ -96,7 +96,7 @@ from eha_analysis import __version__
 from eha_analysis.core.params import Config
 from eha_analysis.infra.budget import available_memory, fmt_bytes, fmt_seconds
 from eha_analysis.infra.errors import ParameterError
-from eha_analysis.infra.files import write_json
+from eha_analysis.infra.files import check_regular_file, read_limited, write_json
 from eha_analysis.infra.parallel import LocalExecutor, progress_bar, run_tasks
 from eha_analysis.infra.provenance import version
 from eha_analysis.simulation import engine, user
@@ -427,6 +427,16 @@ MAX_TASKS = 20000
 STALE_EMPTY_LOCK_S = 60.0
 #: Warning lines about damaged rows printed one by one (the rest in the summary line).
 MAX_DAMAGE_LINES = 20
+#: Largest study.json or lock file read [B].
+STUDY_MAX_BYTES = 10_000_000
+#: Largest row of runs.jsonl a study may hold [B] (a row of the defaults is about 700 B).
+ROW_MAX_BYTES = 64_000
+_RUNS_NEED = f"{RUNS_FILE} holds one JSON row per run"
+
+
+def runs_limit(n) -> int:
+    """Largest runs.jsonl read for a study of ``n`` runs [B] (None: any study, 10 GB)."""
+    return 10_000_000_000 if n is None else max(STUDY_MAX_BYTES, int(n) * ROW_MAX_BYTES)
 
 
 def _stderr(line: str):
@@ -540,10 +550,18 @@ class StudyLock:
         """(content dict or None, age in s) of the existing lock file; None if it is gone."""
         try:
             age = _time.time() - self.path.stat().st_mtime
-            info = json.loads(self.path.read_text())
         except FileNotFoundError:
             return None
-        except (OSError, ValueError):
+        try:  # refuses a FIFO or device in its place (reading it would block)
+            info = json.loads(read_limited(self.path, "lock file", STUDY_MAX_BYTES,
+                                           f"remove it if no process uses {self.dir}"))
+        except ParameterError:
+            if not os.path.lexists(self.path):
+                return None
+            if not self.path.is_file():
+                raise
+            return {}, age
+        except ValueError:
             return {}, age
         return (info if isinstance(info, dict) else {}), age
 
@@ -620,11 +638,9 @@ def _read_study(path: Path) -> dict:
     fix = (f"restore it, or remove {path.parent} (or its {RUNS_FILE}) to start the study "
            "again")
     try:
-        text = path.read_text()
+        text = read_limited(path, "study file", STUDY_MAX_BYTES, fix).decode()
     except UnicodeDecodeError:
         raise ParameterError(f"{path}: not UTF-8 text (damaged); {fix}") from None
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read ({exc.strerror or exc})") from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -748,6 +764,7 @@ def scan_runs(path: Path, n: int, sid: str, paths) -> RunsScan:
     dups = {}
     lineno = 0
     if path.exists():
+        check_regular_file(path, "runs file", runs_limit(n), _RUNS_NEED)
         with open(path, "rb") as fh:
             for lineno, raw in enumerate(fh, 1):
                 if not raw.endswith(b"\n"):
@@ -848,6 +865,7 @@ def read_rows(path: Path) -> dict:
     rows = {}
     if not Path(path).exists():
         return rows
+    check_regular_file(path, "runs file", runs_limit(None), _RUNS_NEED)
     with open(path, "rb") as fh:
         for raw in fh:
             if not raw.endswith(b"\n"):

@@ -78,12 +78,11 @@ def parse_list(text, option, convert=str):
 
 def read_profile(path):
     """(depths [m], temperatures [C]) from a two-column CSV (module ``--help``)."""
-    try:
-        text = Path(path).read_text()
-    except FileNotFoundError:
-        raise ParameterError(f"--temperature-profile {path}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"--temperature-profile {path}: cannot be read ({exc})") from None
+    from eha_analysis.core.params import read_text_file
+    from eha_analysis.infra.files import DATA_MAX_BYTES
+
+    text = read_text_file(path, "--temperature-profile", "a profile is a UTF-8 CSV of depth "
+                          "[m] and temperature [C]", DATA_MAX_BYTES)
     depths, temps = [], []
     for n, line in enumerate(text.splitlines(), 1):
         line = line.split("#", 1)[0].strip()

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from eha_analysis.infra.errors import ParameterError
+from eha_analysis.infra.files import PARAMS_MAX_BYTES, read_limited
 
 #: Paper's range for the leakage coefficients L_1, L_2, L_p (section 2.1.3) [m^3/(s Pa)].
 PAPER_LEAKAGE_RANGE = (0.0, 2.4e-11)
@@ -639,28 +640,19 @@ def _apply(cfg: Config, overrides: dict) -> Config:
 FILE_REQUIRED = "a parameter file must be UTF-8 text in TOML"
 
 
-def read_text_file(path, what: str, required: str = FILE_REQUIRED) -> str:
+def read_text_file(path, what: str, required: str = FILE_REQUIRED,
+                   limit: int = PARAMS_MAX_BYTES) -> str:
     """The text of ``path`` as UTF-8; every failure a :class:`ParameterError` of one line.
 
     ``what`` names the item (``--params``); ``required`` ends the message with what
-    is required. An empty path, a directory, a missing or unreadable file, and bytes
-    that are not UTF-8 (Latin-1, UTF-16, binary) are each named as such; a UTF-8
+    is required. An empty path, a directory, a named pipe or a device (never read: a
+    FIFO would block, ``/dev/zero`` never ends), a file above ``limit`` bytes
+    (:func:`eha_analysis.infra.files.read_limited`), a missing or unreadable file, and
+    bytes that are not UTF-8 (Latin-1, UTF-16, binary) are each named as such; a UTF-8
     byte-order mark is accepted.
     """
     shown = f"{what} {str(path)!r}"
-    if str(path).strip() == "":
-        raise ParameterError(f"{shown}: empty path ({required})")
-    p = Path(path)
-    try:
-        data = p.read_bytes()
-    except FileNotFoundError:
-        raise ParameterError(f"{shown}: file not found ({required})") from None
-    except IsADirectoryError:
-        raise ParameterError(f"{shown}: is a directory, not a file ({required})") from None
-    except PermissionError:
-        raise ParameterError(f"{shown}: not readable (permission denied; {required})") from None
-    except OSError as exc:
-        raise ParameterError(f"{shown}: cannot read ({exc.strerror or exc}; {required})") from None
+    data = read_limited(path, what, limit, required)
     if data[:2] in (b"\xff\xfe", b"\xfe\xff") or (len(data) >= 2 and b"\x00" in data[:2]):
         raise ParameterError(f"{shown}: looks like UTF-16 text, not UTF-8 ({required}; "
                              f"convert it, e.g. iconv -f UTF-16 -t UTF-8)")
@@ -675,12 +667,42 @@ def read_text_file(path, what: str, required: str = FILE_REQUIRED) -> str:
     return text
 
 
+#: Deepest nesting of tables and arrays a parameter file may have (``[scenario.load]``
+#: is 2 levels; a [montecarlo] distribution's inline table 2, a [calibrate] fit's bounds 3).
+MAX_TOML_DEPTH = 8
+
+
+def _depth(obj, limit, level=0) -> int:
+    """Levels of tables and arrays below ``obj`` (a scalar: 0), counted up to ``limit + 1``."""
+    if level > limit:
+        return level
+    if isinstance(obj, dict):
+        items = obj.values()
+    elif isinstance(obj, list):
+        items = obj
+    else:
+        return level
+    return max((_depth(v, limit, level + 1) for v in items), default=level + 1)
+
+
 def _read_toml(path: Path, what: str) -> dict:
+    """The parsed TOML of ``path``; invalid TOML and nesting deeper than
+    :data:`MAX_TOML_DEPTH` (thousands of nested arrays or inline tables exhaust the
+    parser's recursion) are one-line errors."""
     text = read_text_file(path, what)
     try:
-        return tomllib.loads(text)
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{what} {path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ParameterError(f"{what} {path}: tables or arrays nested too deeply for the TOML "
+                             f"parser (a parameter file nests at most {MAX_TOML_DEPTH} "
+                             "levels)") from None
+    if max((_depth(v, MAX_TOML_DEPTH) for v in data.values()), default=0) > MAX_TOML_DEPTH:
+        raise ParameterError(f"{what} {path}: tables or arrays nested more than "
+                             f"{MAX_TOML_DEPTH} levels deep (a parameter file nests at most "
+                             f"{MAX_TOML_DEPTH}: [scenario.load] is 2)")
+    return data
 
 
 def _preset_data(name: str, seen=()) -> dict:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import stat
 import sys
 import tempfile
 from pathlib import Path
@@ -265,6 +266,104 @@ def check_writable(path, option) -> Path:
         raise ParameterError(f"{option} {path}: cannot create {path.parent} "
                              f"({_reason(exc)})") from None
     return path
+
+
+# ---------------------------------------------------------------------------- reading
+#: Largest parameter file read [B] (presets and parameter files are a few kB).
+PARAMS_MAX_BYTES = 1_000_000
+#: Largest measured series or profile read [B] (30 s at 10 kHz with five signals is
+#: about 20 MB of CSV).
+DATA_MAX_BYTES = 200_000_000
+
+_KINDS = ((stat.S_ISDIR, "is a directory, not a file"),
+          (stat.S_ISFIFO, "is a named pipe (FIFO), not a file: it is never read, since "
+                          "reading would wait for a writer"),
+          (stat.S_ISCHR, "is a character device (e.g. /dev/zero), not a file"),
+          (stat.S_ISBLK, "is a block device, not a file"),
+          (stat.S_ISSOCK, "is a socket, not a file"))
+
+
+def _kind_problem(mode) -> str | None:
+    for test, text in _KINDS:
+        if test(mode):
+            return text
+    return None if stat.S_ISREG(mode) else "is not a regular file"
+
+
+def _size_text(n: float) -> str:
+    return f"{n / 1e6:g} MB" if n >= 1e6 else f"{n / 1e3:g} kB"
+
+
+def check_regular_file(path, what: str, limit: int, required: str) -> int:
+    """The size [B] of ``path`` if it is a regular file of at most ``limit`` bytes; else a
+    one-line :class:`~eha_analysis.infra.errors.ParameterError` (``what`` names the item,
+    ``required`` ends the message). For readers that open the file themselves (netCDF)."""
+    shown = f"{what} {str(path)!r}"
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise ParameterError(f"{shown}: file not found ({required})") from None
+    except OSError as exc:
+        raise ParameterError(f"{shown}: cannot read ({_reason(exc)}; {required})") from None
+    problem = _kind_problem(st.st_mode)
+    if problem:
+        raise ParameterError(f"{shown}: {problem} ({required})")
+    if st.st_size > limit:
+        raise ParameterError(f"{shown}: {_size_text(st.st_size)}, larger than the "
+                             f"{_size_text(limit)} read at most ({required})")
+    return st.st_size
+
+
+def read_limited(path, what: str, limit: int, required: str) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit``; every failure a one-line
+    :class:`~eha_analysis.infra.errors.ParameterError` naming ``what`` and the path.
+
+    The file is opened without blocking and checked before anything is read: a
+    directory, a named pipe (FIFO: reading would wait forever for a writer), a device
+    (``/dev/zero`` would be read without end) or a socket is refused, and so is a file
+    larger than ``limit`` (also one that grows while it is read). An empty path, a
+    missing or unreadable file are named as such; ``required`` ends each message.
+    """
+    shown = f"{what} {str(path)!r}"
+    if str(path).strip() == "":
+        raise ParameterError(f"{shown}: empty path ({required})")
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise ParameterError(f"{shown}: file not found ({required})") from None
+    except IsADirectoryError:
+        raise ParameterError(f"{shown}: is a directory, not a file ({required})") from None
+    except PermissionError:
+        raise ParameterError(f"{shown}: not readable (permission denied; {required})") from None
+    except (OSError, ValueError) as exc:
+        reason = _reason(exc) if isinstance(exc, OSError) else str(exc)
+        raise ParameterError(f"{shown}: cannot read ({reason}; {required})") from None
+    try:
+        st = os.fstat(fd)
+        problem = _kind_problem(st.st_mode)
+        if problem:
+            raise ParameterError(f"{shown}: {problem} ({required})")
+        if st.st_size > limit:
+            raise ParameterError(f"{shown}: {_size_text(st.st_size)}, larger than the "
+                                 f"{_size_text(limit)} read at most ({required})")
+        chunks, total = [], 0
+        while True:
+            chunk = os.read(fd, min(1 << 20, limit + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > limit:
+                raise ParameterError(f"{shown}: grows beyond the {_size_text(limit)} read at "
+                                     f"most ({required})")
+    except IsADirectoryError:
+        raise ParameterError(f"{shown}: is a directory, not a file ({required})") from None
+    except OSError as exc:
+        raise ParameterError(f"{shown}: cannot read ({_reason(exc)}; {required})") from None
+    finally:
+        os.close(fd)
+    return b"".join(chunks)
 
 
 # ---------------------------------------------------------------------------- TOML

@@ -21,7 +21,7 @@ import numpy as np
 from eha_analysis.core.params import Config, merge_overrides
 from eha_analysis.core.variables import STATE_NAMES
 from eha_analysis.infra.errors import ParameterError
-from eha_analysis.infra.files import check_output, output_error, write_atomic
+from eha_analysis.infra.files import check_output, check_regular_file, output_error, write_atomic
 from eha_analysis.infra.provenance import library_versions
 from eha_analysis.simulation import controllers
 from eha_analysis.simulation.truth import lumped_disturbances
@@ -46,6 +46,10 @@ SIGNALS = {
     "adrc_z1": ("m", "C5 ESO position"), "adrc_z2": ("m/s", "C5 ESO total disturbance"),
 }
 REFERENCE_NAMES = ("x1d", "v1d", "a1d", "j1d")
+
+
+#: Largest run file :meth:`RunResult.load` reads [B] (a 30 s run is about 10 MB).
+RUN_MAX_BYTES = 10_000_000_000
 
 
 def gains_to_dict(gains) -> dict:
@@ -221,6 +225,8 @@ class RunResult:
         path = Path(path)
         if not path.exists():
             raise ParameterError(f"{path}: file not found")
+        check_regular_file(path, "run file", RUN_MAX_BYTES, "a run file is netCDF-4 written "
+                           "by RunResult.save")
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             attrs = {k: json.loads(v) for k, v in ds.attrs.items()}
             signals = {k: ds[k].values.copy() for k in ds.data_vars if k != "z1"}

@@ -110,6 +110,7 @@ from eha_analysis.core.params import (
 from eha_analysis.core.scenario import scenario_vector
 from eha_analysis.core.variables import param_vector
 from eha_analysis.infra.errors import ParameterError
+from eha_analysis.infra.stops import deferred_signals
 
 RPM = 2.0 * math.pi / 60.0  # rad/s per r/min
 SERVO = ("typical of the 1 kW, 3000 r/min, 200 V-class permanent-magnet AC servo motors in "
@@ -357,9 +358,10 @@ def _endpoint_values(run, k0, k1):
     evaluated in one compiled loop (``plant_endpoint_series``)."""
     fn = generated.compiled()
     X = np.ascontiguousarray(run.states, float)
-    ua, aa, ub, ab = fn.plant_endpoint_series(
-        np.asarray(run.time, float), X, np.asarray(run.signals["w"], float), k0, k1,
-        param_vector(run.config.plant), scenario_vector(run.config.scenario))
+    with deferred_signals():  # a tuple of arrays: boxed with no handler pending (infra.stops)
+        ua, aa, ub, ab = fn.plant_endpoint_series(
+            np.asarray(run.time, float), X, np.asarray(run.signals["w"], float), k0, k1,
+            param_vector(run.config.plant), scenario_vector(run.config.scenario))
     return {"a": (X[:, k0:k1], ua, aa), "b": (X[:, k0 + 1:k1 + 1], ub, ab)}
 
 

@@ -4,7 +4,9 @@ Each command lives in a module that provides ``add_commands(subparsers)``;
 the modules are listed in :data:`COMMAND_MODULES`. Commands return a process
 exit code. Errors derived from :class:`~eha_analysis.infra.errors.EHAError` are
 printed as one line on stderr (``error: ...``) with exit code 2, never as a
-traceback.
+traceback. Ctrl-C (SIGINT) and SIGTERM, also inside a compiled run, end a command
+with ``error: interrupted`` and exit code 130 or 143 after its cleanup
+(:mod:`eha_analysis.infra.stops`).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import importlib
 import os
 import sys
 
+from eha_analysis.infra import stops
 from eha_analysis.infra.errors import EHAError
 from eha_analysis.infra.files import json_dumps
 
@@ -118,6 +121,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    with stops.terminate_as_interrupt():  # SIGTERM cleans up as Ctrl-C does (infra.stops)
+        try:
+            return _main(argv)
+        except KeyboardInterrupt as exc:  # also during the parsing and the imports
+            print("error: interrupted", file=sys.stderr)
+            return stops.exit_code(exc)
+
+
+def _main(argv) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -128,9 +140,9 @@ def main(argv=None) -> int:
     except EHAError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C (130) or SIGTERM (143); cleanup has run
         print("error: interrupted", file=sys.stderr)
-        return 130
+        return stops.exit_code(exc)
     except BrokenPipeError:  # the reader went away (e.g. piped into head): not an error
         try:
             sys.stdout = open(os.devnull, "w")  # nothing more to flush at exit

@@ -119,8 +119,11 @@ def compile_module(tag, build, sources=(), extra=(), *, header="import math\n", 
     own = [n for n, f in vars(mod).items()
            if jit and inspect.isfunction(f) and f.__module__ == modname]
     inline = set(getattr(mod, "INLINE", ()))  # names the generated source asks to inline
+    nogil = set(getattr(mod, "NOGIL", ()))  # ... to compile without the GIL (infra.stops)
     for fname in own:
         opts = {"inline": "always"} if fname in inline else {}
+        if fname in nogil:
+            opts["nogil"] = True
         setattr(mod, fname, njit(getattr(mod, fname), **opts))
     _loaded[modname] = mod
     return mod

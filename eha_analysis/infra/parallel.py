@@ -36,17 +36,62 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _worker_init(warmup):
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # terminate() ends a worker at once
-    try:  # Linux: end with the parent, never run on as an orphan
+#: How often a worker process checks that its parent still runs [s] (:func:`watch_parent`).
+PARENT_CHECK_S = 0.5
+
+
+def watch_parent(parent: int) -> None:
+    """End this (child) process when process ``parent`` ends, ``kill -9`` included.
+
+    Linux ends it at once (``PR_SET_PDEATHSIG``, SIGKILL); everywhere a daemon thread
+    checks every :data:`PARENT_CHECK_S` whether this process was handed to another
+    parent (the parent died), which also covers a parent gone before the call and the
+    case where the thread that started this process ended while its process runs on.
+    Without it a killed parent left its workers running (the report's second process
+    held 363 MB for more than 30 minutes, waiting on the dead parent's pipes).
+    """
+    import threading
+    import time
+
+    try:
         import ctypes
 
-        ctypes.CDLL(None).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):  # pragma: no cover  other systems
         pass
+    if os.getppid() != parent:
+        os._exit(1)
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="eha-watch-parent", daemon=True).start()
+
+
+def worker_init(warmup=None, parent=None):
+    """Initializer of every worker process: Ctrl-C ignored (the parent handles it and ends
+    the workers), SIGTERM ends it at once, it ends with its parent (:func:`watch_parent`;
+    ``parent``: the parent's PID, default the current parent), then ``warmup()``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # terminate() ends a worker at once
+    watch_parent(os.getppid() if parent is None else parent)
     if warmup is not None:
         warmup()
+
+
+def stop_pool(pool) -> None:
+    """End a :class:`concurrent.futures.ProcessPoolExecutor`'s processes at once (on an
+    error or an interruption; ``shutdown`` alone waits for the running tasks)."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            proc.kill()
+        except (OSError, ValueError, AttributeError):
+            pass
+    # the executor's thread sees the process gone, fails its futures and closes its queues
+    # (their semaphores released, so the resource tracker has nothing to warn about)
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 class LocalExecutor:
@@ -83,8 +128,8 @@ class LocalExecutor:
 
             self._warmup()
             method = "fork" if "fork" in mp.get_all_start_methods() else None
-            self._pool = mp.get_context(method).Pool(self.workers, initializer=_worker_init,
-                                                     initargs=(self.warmup,))
+            self._pool = mp.get_context(method).Pool(self.workers, initializer=worker_init,
+                                                     initargs=(self.warmup, os.getpid()))
         return self._pool
 
     def map_unordered(self, fn, tasks: dict):

@@ -54,6 +54,7 @@ from eha_analysis.infra.files import (
     write_json,
     write_text,
 )
+from eha_analysis.infra.parallel import stop_pool, worker_init
 from eha_analysis.infra.plotting import figure_formats
 from eha_analysis.report import html, pdf
 from eha_analysis.report import sections as _sections  # noqa: F401  (registers the sections)
@@ -194,7 +195,9 @@ def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
         import concurrent.futures as cf
         import multiprocessing as mp
 
-        pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+        # its process ignores Ctrl-C and ends with this one, kill -9 included (parallel)
+        pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"),
+                                      initializer=worker_init, initargs=(None, os.getpid()))
         future = pool.submit(_build_elsewhere, ctx.cfg, ctx.out, ctx.quick, ctx.params_path,
                              ctx.notebooks, tuple(s.id for s in away))
         if ctx.progress:
@@ -202,6 +205,7 @@ def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
                   file=sys.stderr, flush=True)
     else:
         here, away = order, []
+    done = False
     try:
         i = 0
         for spec in here:
@@ -219,9 +223,13 @@ def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
                       f"({sec.elapsed_s:.1f} s)", file=sys.stderr, flush=True)
         if future is not None:
             _collect(future, away, built, ctx)
+        done = True
     finally:
         if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+            if done:
+                pool.shutdown(wait=True, cancel_futures=True)
+            else:  # an error, Ctrl-C or SIGTERM: end the second process now
+                stop_pool(pool)
     return [built[s.id] for s in specs]
 
 

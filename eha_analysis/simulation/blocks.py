@@ -258,7 +258,7 @@ def user_controller_block(cfg: Config, uc, gains, wm=math.inf):
     sv = scenario_vector(cfg.scenario)
     dt = cfg.simulation.dt
     eso = uc.uses_observers
-    step = uc.step
+    step = user.nogil_step(uc)  # the GIL released: closedloop runs it in a helper thread
     zeros = np.zeros(4)
 
     def call(t, x, u):

@@ -25,6 +25,7 @@ import numpy as np
 
 from eha_analysis.core.params import Config
 from eha_analysis.core.scenario import reference_array, scenario_vector
+from eha_analysis.infra import stops
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation import stiffness, user
 from eha_analysis.simulation.blocks import (
@@ -109,7 +110,7 @@ def initial_loop_state(cfg: Config, loop, gains):
 
 
 def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(), w_max=None,
-             duration=None, one_pass=True, torque_limit=None) -> RunResult:
+             duration=None, one_pass=True, torque_limit=None, step_timeout=None) -> RunResult:
     """Run one closed-loop simulation of the paper scenario through python-control.
 
     Parameters
@@ -129,6 +130,10 @@ def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(
         (:class:`~eha_analysis.simulation.controllers.TorqueLimit`; default: none).
     duration : float, optional
         Simulate only the first ``duration`` seconds (default: ``cfg.simulation.duration``).
+    step_timeout : float, optional
+        A user controller's run is abandoned after this many seconds
+        (:func:`eha_analysis.simulation.user.time_limit`; default: 60 s plus 20 times the
+        run's estimated time); not used for the paper's controllers.
 
     Returns
     -------
@@ -153,7 +158,18 @@ def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(
                       torque_limit=torque_limit)
     X0 = initial_loop_state(cfg, loop, gains)
     t0 = _time.perf_counter()
-    resp = ct.input_output_response(loop, T, np.zeros((3, n + 1)), X0, t_eval=T)
+    uc = user.for_gains(gains)
+    if uc is None:
+        resp = ct.input_output_response(loop, T, np.zeros((3, n + 1)), X0, t_eval=T)
+    else:  # the user's step under its time limit, in a helper thread (infra.stops)
+        limit = user.time_limit(n, stiffness.for_config(cfg).substeps, "python-control",
+                                step_timeout)
+        try:
+            resp = stops.run_stoppable(lambda stop: ct.input_output_response(
+                loop, T, np.zeros((3, n + 1)), X0, t_eval=T), (), timeout=limit,
+                what=f"controller {uc.label}: the run of {n * dt:g} s")
+        except stops.TimeLimitExceeded as exc:
+            raise user.ControllerError(user.time_limit_message(exc)) from None
     wall = _time.perf_counter() - t0
     run = _result(cfg, controller, gains, sensor, w_max, T, loop, resp, wall)
     if torque_limit is not None:

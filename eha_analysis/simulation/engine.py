@@ -84,6 +84,7 @@ from eha_analysis.core.params import Config
 from eha_analysis.core.scenario import input_key, reference
 from eha_analysis.infra import gencache
 from eha_analysis.infra import jit as _jit
+from eha_analysis.infra import stops
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.parallel import default_workers, progress_bar, run_tasks
 from eha_analysis.simulation import stiffness, user
@@ -151,10 +152,11 @@ def record_plant(rec, k, yp, w, y1, y2, y3, P1m, P2m, ref):
 def _make_loop(salt):
     """The closed loop as one compiled function (a closure over ``salt`` only; see module doc)."""
 
-    @_jit.njit
+    @_jit.njit(nogil=True)
     def closed_loop(x0, c0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, g, wm, tl, rec,
-                    z1, tab):
-        """Run samples 0..n; return (k_fail, state, last): k_fail = -1 if the run completed.
+                    z1, tab, stop):
+        """Run samples 0..n; return (k_fail, state, last): k_fail = -1 if the run completed,
+        -2 if ``stop[0]`` was set (read before each sample: infra.stops.run_stoppable).
 
         x0 (5,) plant state; c0 (4,) observer/controller state (C1/C2: x2h, x4h,
         x3h, x5h; C4: ie; C5: v1, v2, z1, z2); p, cmp plant and controller-model
@@ -177,6 +179,8 @@ def _make_loop(salt):
         wprev = 0.0  # the speed the pump had (the motor starts at rest)
         robust = g[5] > 0.5
         for k in range(n + 1):
+            if stop[0] != 0:  # Ctrl-C, SIGTERM or a time limit (infra.stops)
+                return -2, np.array(x), np.zeros(6)
             t = k * dt
             yp = _PLANT_OUT(x, p)  # a tuple
             y1, y2, y3, P1m, P2m = measure(yp[0], yp[1], yp[3], yp[4], noise[k], sens[0],
@@ -221,7 +225,7 @@ def _make_loop(salt):
 
 
 def user_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, eso, eg, g, wm, rec,
-              urec, z1, tab):
+              urec, z1, tab, stop):
     """The closed loop of a user controller (:mod:`eha_analysis.simulation.user`): the source
     of the compiled loop :func:`user_kernel` builds, calling the user's ``step`` (``_USER_STEP``).
 
@@ -234,7 +238,8 @@ def user_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, eso, eg,
 
     Run samples 0..n; return (k_fail, code, state, last). code 0: completed; 1: the
     plant diverged (state, last as in closed_loop); 2: the step returned a non-finite
-    w (last[5]); 3: a non-finite state (returned in state). c0 (n_u,) the user state,
+    w (last[5]); 3: a non-finite state (returned in state); 4: ``stop[0]`` was set
+    (read before each sample, as in closed_loop). c0 (n_u,) the user state,
     e0 (4,) the ESO states (x2h, x4h, x3h, x5h), eg = (l1, l2, m_L, B_m, D_p) of the
     controller model, g the user's parameter vector.
     """
@@ -245,6 +250,8 @@ def user_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, eso, eg,
     record = rec.shape[1] > 0
     nu = c.shape[0]
     for k in range(n + 1):
+        if stop[0] != 0:
+            return k, 4, np.array(x), np.zeros(6)
         t = k * dt
         yp = _PLANT_OUT(x, p)
         y1, y2, y3, P1m, P2m = measure(yp[0], yp[1], yp[3], yp[4], noise[k], sens[0],
@@ -315,7 +322,8 @@ def user_kernel(uc):
             "_engine._bind()\n"
             "_STEP, _PLANT_OUT = _engine._STEP, _engine._PLANT_OUT\n"
             "_CM_ALPHA, _CM_BETA = _engine._CM_ALPHA, _engine._CM_BETA\n"
-            f"_USER_STEP = _user.resolve({(uc.spec or uc.name)!r}).step\n\n\n"
+            f"_USER_STEP = _user.resolve({(uc.spec or uc.name)!r}).step\n"
+            "NOGIL = ('user_loop',)  # run in a helper thread (infra.stops.run_stoppable)\n\n\n"
             + inspect.getsource(user_loop))
     mod = gencache.compile_module("userloop", lambda: [text], sources=sources,
                                   extra=(_salt(fn), uc.spec or uc.name, hashlib.sha256(code)
@@ -394,6 +402,9 @@ class Case:
     #: The motor's torque limit (:meth:`~eha_analysis.simulation.controllers.TorqueLimit.vector`;
     #: None: no limit).
     tvec: np.ndarray | None = None
+    #: A user controller's run is abandoned after this time [s] (:func:`~eha_analysis.
+    #: simulation.user.time_limit`); None for the paper's controllers.
+    time_limit_s: float | None = None
 
     @property
     def time(self) -> np.ndarray:
@@ -435,7 +446,7 @@ def _gain_vector(cfg: Config, gains, kind) -> np.ndarray:
 
 
 def prepare(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(), w_max=None,
-            duration=None, torque_limit=None) -> Case:
+            duration=None, torque_limit=None, step_timeout=None) -> Case:
     """Numeric description of one run (arguments as :func:`simulate`)."""
     if gains is None:
         gains = paper_gains(controller)
@@ -444,7 +455,7 @@ def prepare(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams()
         if torque_limit is not None:
             raise ParameterError(f"{controller}: a torque limit is available for the paper's "
                                  "controllers only (not for user controllers)")
-        return _prepare_user(cfg, uc, controller, gains, sensor, w_max, duration)
+        return _prepare_user(cfg, uc, controller, gains, sensor, w_max, duration, step_timeout)
     kind = _kind(gains)
     dur = cfg.run_duration(duration)
     dt = cfg.simulation.dt
@@ -468,7 +479,7 @@ def prepare(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams()
                 tvec=None if torque_limit is None else torque_limit.vector(pp.D_p))
 
 
-def _prepare_user(cfg, uc, controller, gains, sensor, w_max, duration) -> Case:
+def _prepare_user(cfg, uc, controller, gains, sensor, w_max, duration, step_timeout) -> Case:
     """:func:`prepare` for a user controller: its parameter vector checked by one Python
     call of its step (:func:`eha_analysis.simulation.user.check`)."""
     dur = cfg.run_duration(duration)
@@ -478,11 +489,12 @@ def _prepare_user(cfg, uc, controller, gains, sensor, w_max, duration) -> Case:
     labels = controller_states(gains)
     eso_labels = labels[:4] if uc.uses_observers else ()
     pvec_u = uc.parameter_vector(cfg, gains)
-    user.check(uc, cfg, gains, pvec_u)
+    st = stiffness.for_config(cfg, pm)
+    limit = user.time_limit(dur / dt, st.substeps, "fast", step_timeout)
+    user.check(uc, cfg, gains, pvec_u, timeout=limit)
     cm = cfg.controller_model
     o = uc.observer_gains(gains)
     pp = cfg.plant
-    st = stiffness.for_config(cfg, pm)
     e0 = state_vector(states, eso_labels) if eso_labels else np.zeros(4)
     return Case(controller=controller, kind=KIND_USER, x0=state_vector(states, PLANT_STATES),
                 c0=state_vector(states, uc.state_labels()), pvec=pm.pvec, svec=pm.svec,
@@ -495,7 +507,7 @@ def _prepare_user(cfg, uc, controller, gains, sensor, w_max, duration) -> Case:
                 substeps_stiff=st.substeps_stiff, substeps_configured=st.configured,
                 user_spec=uc.spec or uc.name, e0=e0,
                 eso_g=np.array([o.l1, o.l2, cm.m_L, cm.B_m, cm.D_p], dtype=float),
-                uses_eso=bool(uc.uses_observers))
+                uses_eso=bool(uc.uses_observers), time_limit_s=limit)
 
 
 #: The compiled loop's torque-limit argument without a limit.
@@ -533,10 +545,10 @@ def _run(case: Case, record: bool):
     rec = np.empty((len(RECORDED), case.n + 1 if record else 0))
     z1 = np.empty(case.n + 1)
     t0 = _time.perf_counter()
-    k_fail, state, last = loop(case.x0, case.c0, case.pvec, case.svec, case.cmvec, noise,
-                               case.sens, case.dt, case.substeps, case.substeps_stiff, case.n,
-                               case.kind, case.gvec, case.w_max,
-                               _TORQUE_OFF if case.tvec is None else case.tvec, rec, z1, tab)
+    k_fail, state, last = stops.run_stoppable(loop, (
+        case.x0, case.c0, case.pvec, case.svec, case.cmvec, noise, case.sens, case.dt,
+        case.substeps, case.substeps_stiff, case.n, case.kind, case.gvec, case.w_max,
+        _TORQUE_OFF if case.tvec is None else case.tvec, rec, z1, tab))
     return int(k_fail), state, last, rec, z1, _time.perf_counter() - t0
 
 
@@ -553,10 +565,13 @@ def _run_user(case: Case, record: bool):
     z1 = np.empty(case.n + 1)
     t0 = _time.perf_counter()
     try:
-        k_fail, code, state, last = loop(case.x0, case.c0, case.e0, case.pvec, case.svec,
-                                         case.cmvec, noise, case.sens, case.dt, case.substeps,
-                                         case.substeps_stiff, case.n, case.uses_eso,
-                                         case.eso_g, case.gvec, case.w_max, rec, urec, z1, tab)
+        k_fail, code, state, last = stops.run_stoppable(loop, (
+            case.x0, case.c0, case.e0, case.pvec, case.svec, case.cmvec, noise, case.sens,
+            case.dt, case.substeps, case.substeps_stiff, case.n, case.uses_eso, case.eso_g,
+            case.gvec, case.w_max, rec, urec, z1, tab), timeout=case.time_limit_s,
+            what=f"controller {uc.label}: the run of {case.n * case.dt:g} s")
+    except stops.TimeLimitExceeded as exc:
+        raise user.ControllerError(user.time_limit_message(exc)) from None
     except user.ControllerError:
         raise
     except Exception as exc:  # the user's step raised, or numba could not compile it
@@ -585,7 +600,7 @@ def _diverged(case: Case, k_fail, state, last, where):
 
 # ----------------------------------------------------------------------------- one run
 def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(), w_max=None,
-             duration=None, torque_limit=None) -> RunResult:
+             duration=None, torque_limit=None, step_timeout=None) -> RunResult:
     """One closed-loop run in the compiled loop; drop-in for :func:`closedloop.simulate`.
 
     Parameters and result as :func:`eha_analysis.simulation.closedloop.simulate`; the
@@ -601,7 +616,7 @@ def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(
     """
     if gains is None:
         gains = paper_gains(controller)
-    case = prepare(cfg, controller, gains, sensor, w_max, duration, torque_limit)
+    case = prepare(cfg, controller, gains, sensor, w_max, duration, torque_limit, step_timeout)
     k_fail, state, last, rec, _, wall = _run(case, record=True)
     if k_fail >= 0:
         raise _diverged(case, k_fail, state, last, f"controller {controller}")

@@ -30,6 +30,7 @@ import numpy as np
 from eha_analysis.core import generated, variables
 from eha_analysis.core.params import Config
 from eha_analysis.core.scenario import scenario_vector
+from eha_analysis.infra.stops import deferred_signals
 from eha_analysis.simulation.plant import PlantModel
 
 
@@ -62,8 +63,9 @@ def lumped_disturbances(cfg: Config, time, states, w) -> dict:
     x1, x2, P1, P2 = states[0], states[1], states[2], states[3]
     x3 = variables.load_force_x3(P1, P2, pp.P_s0, pp.A_1, pp.A_2)
     x3_dot = pp.A_1 * d[2] - pp.A_2 * d[3]
-    alpha, beta = generated.compiled().controller_model_series(
-        np.ascontiguousarray(x1, float), variables.param_vector(cm))
+    with deferred_signals():  # a tuple of arrays: boxed with no handler pending (infra.stops)
+        alpha, beta = generated.compiled().controller_model_series(
+            np.ascontiguousarray(x1, float), variables.param_vector(cm))
     x4 = (x3 - cm.B_m * x2) / cm.m_L - d[1]
     x5 = -alpha * x2 + beta * cm.D_p * np.asarray(w) - x3_dot
     return {"x4": x4, "x5": x5, "x2_dot": d[1], "x3_dot": x3_dot}

@@ -124,6 +124,7 @@ from eha_analysis.core.params import (
 )
 from eha_analysis.core.scenario import reference, scenario_vector
 from eha_analysis.infra import jit as _jit
+from eha_analysis.infra import stops
 from eha_analysis.infra.errors import EHAError, ParameterError
 from eha_analysis.simulation.observers import ESOGains
 
@@ -138,6 +139,51 @@ EST_NAMES = ("x2h", "x4h", "x3h", "x5h")
 
 class ControllerError(EHAError):
     """A user controller failed (import, signature, exception, non-finite output); one line."""
+
+
+# ----------------------------------------------------------------------------- time limit
+#: A run of a user controller is abandoned after STEP_TIMEOUT_BASE_S [s] plus
+#: STEP_TIMEOUT_FACTOR times the run's estimated time (:mod:`eha_analysis.infra.budget`),
+#: unless ``--step-timeout`` (:func:`set_step_timeout`) or ``step_timeout=`` sets it:
+#: about 64 s for a 30 s run on the fast engine, 780 s on python-control's.
+STEP_TIMEOUT_BASE_S, STEP_TIMEOUT_FACTOR = 60.0, 20.0
+_STEP_TIMEOUT = {"s": None}
+
+
+def check_step_timeout(seconds, option="--step-timeout"):
+    """``seconds`` if it is a finite number > 0 or None (the default rule); else one line."""
+    if seconds is None:
+        return None
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) \
+            or not math.isfinite(seconds) or seconds <= 0:
+        raise ParameterError(f"{option} {seconds!r}: must be a finite number > 0 [s] (the time "
+                             "limit of one run of a user controller)")
+    return float(seconds)
+
+
+def set_step_timeout(seconds) -> None:
+    """The time limit [s] of every user-controller run of this process from now on (None:
+    the default rule, :data:`STEP_TIMEOUT_BASE_S`); worker processes forked later inherit it."""
+    _STEP_TIMEOUT["s"] = check_step_timeout(seconds)
+
+
+def time_limit(steps, substeps, engine="fast", step_timeout=None) -> float:
+    """The time limit [s] of one run of ``steps`` samples: ``step_timeout``, else the
+    process's (:func:`set_step_timeout`), else the default rule (:data:`STEP_TIMEOUT_BASE_S`)."""
+    from eha_analysis.infra import budget
+
+    given = check_step_timeout(step_timeout, "step_timeout")
+    given = _STEP_TIMEOUT["s"] if given is None else given
+    if given is not None:
+        return given
+    est = budget.estimate("run", steps, substeps, engine)
+    return STEP_TIMEOUT_BASE_S + STEP_TIMEOUT_FACTOR * est.seconds
+
+
+def time_limit_message(exc) -> str:
+    """The one-line error of a run past its time limit."""
+    return (f"{exc} (the time limit of a user controller's run): its step function may never "
+            "return; fix it, or give a longer limit with --step-timeout S (step_timeout=S)")
 
 
 # ----------------------------------------------------------------------------- gains
@@ -371,20 +417,49 @@ def _check_signature(name, step):
 
 
 # ----------------------------------------------------------------------------- checks
-def check(ctrl: UserController, cfg: Config, gains, params=None) -> None:
+def check(ctrl: UserController, cfg: Config, gains, params=None, timeout=None) -> None:
     """Run the step once in plain Python on the run's first inputs; one-line errors.
 
     Catches an exception, a wrong return (not ``(array of n_states, number)``) or a
-    non-finite output before the run, with the controller's name. The engines
-    check every later sample themselves.
+    non-finite output before the run, with the controller's name; a step that does not
+    return within ``timeout`` [s] (default: :func:`time_limit` of one sample) too. The
+    engines check every later sample themselves.
     """
     p = ctrl.parameter_vector(cfg, gains) if params is None else params
     c0 = ctrl.initial(cfg, gains)
     ref = np.array(reference(0.0, scenario_vector(cfg.scenario)), dtype=float)
     x1 = ref[0]
     meas = np.array([x1, 0.0, 0.0, cfg.plant.P_s0, cfg.plant.P_s0])
-    out = call_step(ctrl, ctrl_py(ctrl), c0, meas, ref, np.zeros(4), p, cfg.simulation.dt, 0.0)
-    del out
+    limit = time_limit(1, 1) if timeout is None else timeout
+    try:
+        stops.run_stoppable(lambda stop: call_step(ctrl, ctrl_py(ctrl), c0, meas, ref,
+                                                    np.zeros(4), p, cfg.simulation.dt, 0.0),
+                            (), timeout=limit,
+                            what=f"controller {ctrl.label}: its step in plain Python (the check "
+                                 "before the run)")
+    except stops.TimeLimitExceeded as exc:
+        raise ControllerError(time_limit_message(exc)) from None
+
+
+def nogil_step(ctrl: UserController):
+    """The step compiled to release the GIL while it runs (the python-control block's:
+    its run goes on in a helper thread, :func:`eha_analysis.infra.stops.run_stoppable`,
+    which the main thread can abandon at the time limit). The user's options stay
+    (``fastmath`` and the like), so the arithmetic, and the run, are bitwise the same."""
+    step = ctrl.step
+    if not hasattr(step, "py_func") or step.targetoptions.get("nogil"):
+        return step
+    hit = _NOGIL.get(id(step))
+    if hit is None or hit[0] is not step:
+        import numba
+
+        opts = {k: v for k, v in step.targetoptions.items() if k not in ("nopython", "cache")}
+        # not cached on disk: numba's cache index does not tell nogil twins apart
+        hit = _NOGIL[id(step)] = (step, numba.njit(**opts, nogil=True, cache=False)(step.py_func))
+    return hit[1]
+
+
+_NOGIL: dict = {}
 
 
 def ctrl_py(ctrl):

@@ -78,6 +78,16 @@ def executor_from(args):
     return make_executor(args.workers, args.dask_scheduler, warmup=engine.warmup)
 
 
+def add_step_timeout_option(parser):
+    """The common ``--step-timeout S`` option: the time limit of a user controller's run."""
+    parser.add_argument("--step-timeout", type=float, default=None, metavar="S",
+                        help="time limit of each run of a user controller [s]: a step function "
+                             "that never returns ends the run with one line after S seconds "
+                             "(default: 60 s plus 20 times the run's estimated time, about 64 "
+                             "s for a 30 s run on the fast engine); see "
+                             "eha_analysis.simulation.user")
+
+
 def add_duration_option(parser, what="the run"):
     """The common ``--duration T`` option: simulate only the first T seconds."""
     parser.add_argument("--duration", type=float, default=None, metavar="T",
@@ -135,7 +145,12 @@ def _main(argv) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    limit = getattr(args, "step_timeout", None)
     try:
+        if limit is not None:
+            from eha_analysis.simulation import user  # deferred: numpy
+
+            user.set_step_timeout(limit)
         return int(args.func(args) or 0)
     except EHAError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -153,6 +168,9 @@ def _main(argv) -> int:
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
         print(f"error: cannot access{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    finally:
+        if limit is not None and "eha_analysis.simulation.user" in sys.modules:
+            sys.modules["eha_analysis.simulation.user"].set_step_timeout(None)
 
 
 if __name__ == "__main__":  # pragma: no cover

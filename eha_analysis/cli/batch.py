@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import signal
 from pathlib import Path
 
 from eha_analysis.cli import (
     add_duration_option,
     add_executor_options,
     add_params_option,
+    add_step_timeout_option,
     add_substeps_option,
     executor_from,
     print_json,
@@ -54,6 +54,7 @@ def add_commands(sub):
     p.add_argument("--yes-large", action="store_true",
                    help="run a study whose estimate exceeds the machine (more than "
                         "MAX_STUDY_HOURS = 24 h, the free disk or the available memory)")
+    add_step_timeout_option(p)
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_montecarlo)
@@ -88,18 +89,6 @@ def _check_run_size(args, spec):
                runs=min(workers, spec.n), engine="fast-batch", workers=workers)
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
-def _sigterm_as_interrupt():
-    """Treat SIGTERM like Ctrl-C (rows on disk stay, workers stop); returns the old handler."""
-    try:
-        return signal.signal(signal.SIGTERM, _interrupt)
-    except ValueError:  # not the main thread
-        return None
-
-
 def cmd_montecarlo(args):
     from eha_analysis.analysis.montecarlo import (
         RUNS_FILE,
@@ -115,9 +104,8 @@ def cmd_montecarlo(args):
     spec = _spec(args)
     _check_run_size(args, spec)
     executor = executor_from(args)
-    old = _sigterm_as_interrupt()
     out = Path(args.out)
-    try:
+    try:  # SIGTERM raises like Ctrl-C (cli.main): rows on disk stay, the workers stop
         with StudyLock(out) as lock:  # held over the figures too; removed on any exit
             summary = run_study(spec, out, executor=executor, resume=args.resume,
                                 progress=True, allow_large=args.yes_large, lock=lock)
@@ -132,8 +120,6 @@ def cmd_montecarlo(args):
                 write_json(out / SUMMARY_FILE, summary)
     finally:
         executor.close()
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
     if args.json:
         print_json(summary)
     else:

@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from eha_analysis.cli import add_executor_options, add_params_option, executor_from, print_json
+from eha_analysis.cli import (
+    add_executor_options,
+    add_params_option,
+    add_step_timeout_option,
+    executor_from,
+    print_json,
+)
 from eha_analysis.cli.foundation import add_yes_large_option, check_work
 from eha_analysis.core.params import load_config
 from eha_analysis.infra.errors import ParameterError
@@ -97,6 +103,7 @@ def add_commands(sub):
                    help="Table 2 only: simulate the first T seconds [s] (default: the whole "
                         "scenario)")
     add_executor_options(p)
+    add_step_timeout_option(p)
     add_yes_large_option(p)
     p.add_argument("--out", metavar="DIR", default=None,
                    help="write DIR/calibration.json and the figure (SVG and PNG)")

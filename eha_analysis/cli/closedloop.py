@@ -9,6 +9,7 @@ from eha_analysis.cli import (
     add_duration_option,
     add_engine_option,
     add_params_option,
+    add_step_timeout_option,
     add_substeps_option,
     print_json,
     with_substeps,
@@ -103,6 +104,7 @@ def add_commands(sub):
                    help="save the run (all signals, truth, estimates, metadata) as netCDF-4")
     add_engine_option(p)
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    add_step_timeout_option(p)
     add_yes_large_option(p)
     p.set_defaults(func=cmd_simulate)
 
@@ -134,6 +136,7 @@ def add_commands(sub):
     add_engine_option(p)
     p.add_argument("--json", action="store_true",
                    help="print {'rows': [...], 'cells': [...], ...} as JSON")
+    add_step_timeout_option(p)
     add_yes_large_option(p)
     p.set_defaults(func=cmd_table2)
 

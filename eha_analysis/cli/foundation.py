@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from eha_analysis.cli import add_params_option, print_json
+from eha_analysis.cli import add_params_option, add_step_timeout_option, print_json
 from eha_analysis.core.catalog import controller_option
 from eha_analysis.core.params import load_config
 from eha_analysis.infra.errors import ParameterError
@@ -61,6 +61,7 @@ def add_commands(sub):
                    help="a user controller (package.module:NAME, file.py:NAME or an entry "
                         "point of eha_analysis.controllers) run on the paper scenario and shown "
                         "beside Table 2 (not in the paper: no verdict); repeatable")
+    add_step_timeout_option(p)
     add_yes_large_option(p)
     p.set_defaults(func=cmd_report)
 

@@ -15,6 +15,7 @@ from eha_analysis.cli import (
     add_engine_option,
     add_executor_options,
     add_params_option,
+    add_step_timeout_option,
     executor_from,
     print_json,
 )
@@ -161,6 +162,7 @@ def add_commands(sub):
     add_executor_options(p)
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.add_argument("--out", metavar="DIR", default=None, help="write the figure and JSON here")
+    add_step_timeout_option(p)
     add_yes_large_option(p)
     p.set_defaults(func=cmd_sensitivity)
 

@@ -38,6 +38,7 @@ def default_workers() -> int:
 
 #: How often a worker process checks that its parent still runs [s] (:func:`watch_parent`).
 PARENT_CHECK_S = 0.5
+_EXIT = os._exit  # bound now: user code may have os._exit replaced while it runs
 
 
 def watch_parent(parent: int) -> None:
@@ -60,12 +61,12 @@ def watch_parent(parent: int) -> None:
     except (OSError, AttributeError):  # pragma: no cover  other systems
         pass
     if os.getppid() != parent:
-        os._exit(1)
+        _EXIT(1)
 
     def watch():
         while os.getppid() == parent:
             time.sleep(PARENT_CHECK_S)
-        os._exit(1)
+        _EXIT(1)
 
     threading.Thread(target=watch, name="eha-watch-parent", daemon=True).start()
 

@@ -50,8 +50,10 @@ EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 #: How often the waiting main thread wakes to run signal handlers and check the time [s]
 #: (the wait returns at once when the run ends).
 POLL_S = 0.05
-#: How long an interrupted loop may take to notice its stop flag [s] (a sample is microseconds).
-STOP_WAIT_S = 5.0
+#: How long an interrupted run may take to stop [s]: a loop notices its flag within a sample
+#: (microseconds), Python code the raised exception at its next bytecode; a run stuck in
+#: compiled user code is abandoned after this.
+STOP_WAIT_S = 1.0
 _SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None), getattr(signal, "SIGTERM", None))
                  if s is not None)
 

@@ -61,6 +61,30 @@ Selecting a controller
 Then ``simulate``, ``table2 --controller`` (an extra row beside the paper's),
 ``montecarlo``, ``sensitivity`` and the Python API run it.
 
+Selecting a controller runs its code
+------------------------------------
+Naming a module or a file imports it, and importing a Python module **runs the
+code in it**, with your rights, as ``python file.py`` would; so do its
+``parameters`` and ``initial_state`` functions and its step. Only name modules
+you trust. Code that ends the process while it runs -- ``sys.exit(3)`` or
+``os._exit(0)`` at import, in ``parameters()``, ``initial_state`` or the step's
+plain-Python check -- is stopped with one line naming the controller instead
+of ending the command silently (:func:`running_user_code`); code that ends it
+otherwise (``os.kill``, a C extension) cannot be stopped from inside the process.
+
+Time limit
+----------
+Each run of a user controller has a time limit (:func:`time_limit`: 60 s plus 20
+times the run's estimated time, about 64 s for a 30 s run on the fast engine and
+13 minutes on python-control's; ``--step-timeout S`` or ``step_timeout=S`` sets
+it): a step that never returns ends the run with one line naming the controller
+and the limit, and Ctrl-C stops such a run too. The run happens in a helper
+thread (:func:`eha_analysis.infra.stops.run_stoppable`; the python-control block
+calls the step compiled to release the GIL, :func:`nogil_step`); a step stuck in
+compiled code cannot be stopped inside the process, so its thread is left
+running until the process ends -- at once on the command line; in a notebook,
+restart the kernel.
+
 Worked example
 --------------
 A proportional-derivative law with velocity feedforward (the shipped
@@ -106,6 +130,7 @@ import inspect
 import math
 import os
 import sys
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -348,7 +373,8 @@ class UserController:
     def parameter_vector(self, cfg: Config, gains) -> np.ndarray:
         """``parameters(cfg, gains)`` as a finite 1-D float64 array (errors name the controller)."""
         try:
-            p = self.parameters(cfg, gains)
+            with running_user_code(f"controller {self.label}: parameters(cfg, gains)"):
+                p = self.parameters(cfg, gains)
         except EHAError:
             raise
         except Exception as exc:  # the user's code
@@ -374,7 +400,8 @@ class UserController:
         """The controller's state at t = 0, checked."""
         fn = self.initial_state or (lambda c, g: _zeros(c, g, self.n_states))
         try:
-            x = np.array(fn(cfg, gains), dtype=float).reshape(-1)
+            with running_user_code(f"controller {self.label}: initial_state(cfg, gains)"):
+                x = np.array(fn(cfg, gains), dtype=float).reshape(-1)
         except EHAError:
             raise
         except Exception as exc:
@@ -392,6 +419,33 @@ class UserController:
     def signal_names(self) -> tuple:
         """Names of the recorded controller states in a RunResult (``u_<name>``)."""
         return tuple(f"u_{n}" for n in self.state_names)
+
+
+@contextmanager
+def running_user_code(what: str):
+    """Run a user's code (its module's import, ``parameters``, ``initial_state``, a step in
+    Python) so that ``sys.exit(...)`` or ``os._exit(...)`` in it is a one-line
+    :class:`ControllerError` naming ``what`` instead of the end of the command."""
+    real_exit = os._exit
+
+    def refuse(code=0, *args):
+        raise _Exited(f"{what} called os._exit({code!r})")
+
+    os._exit = refuse
+    try:
+        yield
+    except _Exited as exc:
+        raise ControllerError(f"{exc}; a controller's code must not end the process") from None
+    except SystemExit as exc:
+        raise ControllerError(f"{what} called sys.exit({exc.code!r}); a controller's code "
+                              "must not end the process") from None
+    finally:
+        os._exit = real_exit
+
+
+class _Exited(BaseException):
+    """os._exit called by user code (a BaseException: the user's ``except Exception`` keeps
+    out of its way, as it would for the real exit)."""
 
 
 def _exc_text(exc) -> str:
@@ -431,10 +485,12 @@ def check(ctrl: UserController, cfg: Config, gains, params=None, timeout=None) -
     x1 = ref[0]
     meas = np.array([x1, 0.0, 0.0, cfg.plant.P_s0, cfg.plant.P_s0])
     limit = time_limit(1, 1) if timeout is None else timeout
+    def once(stop):
+        with running_user_code(f"controller {ctrl.label}: its step"):
+            call_step(ctrl, ctrl_py(ctrl), c0, meas, ref, np.zeros(4), p, cfg.simulation.dt, 0.0)
+
     try:
-        stops.run_stoppable(lambda stop: call_step(ctrl, ctrl_py(ctrl), c0, meas, ref,
-                                                    np.zeros(4), p, cfg.simulation.dt, 0.0),
-                            (), timeout=limit,
+        stops.run_stoppable(once, (), timeout=limit,
                             what=f"controller {ctrl.label}: its step in plain Python (the check "
                                  "before the run)")
     except stops.TimeLimitExceeded as exc:
@@ -568,7 +624,11 @@ def resolve(text: str) -> UserController:
             raise ControllerError(f"--controller {text!r}: unknown (allowed: "
                                   f"{', '.join(allowed)})")
         try:
-            obj = eps[text].load()
+            with running_user_code(f"--controller {text}: loading entry point "
+                                   f"{eps[text].value}"):
+                obj = eps[text].load()
+        except EHAError:
+            raise
         except Exception as exc:
             raise ControllerError(f"--controller {text}: loading entry point "
                                   f"{eps[text].value} failed: {_exc_text(exc)}") from None
@@ -596,7 +656,8 @@ def resolve(text: str) -> UserController:
 
 def _import_module(name, text):
     try:
-        return importlib.import_module(name)
+        with running_user_code(f"--controller {text}: importing {name}"):
+            return importlib.import_module(name)
     except ModuleNotFoundError as exc:
         if exc.name is None or not name.startswith(exc.name):
             raise ControllerError(f"--controller {text}: importing {name} failed: "
@@ -605,7 +666,8 @@ def _import_module(name, text):
         if cwd not in sys.path:  # a console script does not put the working directory there
             sys.path.append(cwd)
             try:
-                return importlib.import_module(name)
+                with running_user_code(f"--controller {text}: importing {name}"):
+                    return importlib.import_module(name)
             except ModuleNotFoundError:
                 pass
         raise ControllerError(f"--controller {text}: no module named {name!r} (give "
@@ -629,7 +691,8 @@ def _import_file(path: Path, text):
     module = importlib.util.module_from_spec(spec)
     sys.modules[modname] = module  # before exec: dataclasses and pickling look it up
     try:
-        spec.loader.exec_module(module)
+        with running_user_code(f"--controller {text}: importing {path}"):
+            spec.loader.exec_module(module)
     except EHAError:
         del sys.modules[modname]
         raise

@@ -405,3 +405,39 @@ def test_data_files_fifo_and_device_are_never_read(run_cli, tmp_path, argv):
     one_line_error(run_cli(*argv, fifo), "named pipe (FIFO)")
     one_line_error(run_cli(*argv[:-1], argv[-1], "/dev/zero"),
                    "/dev/zero" if argv[0] == "depth" else "unknown file type")
+
+
+# ----------------------------------------------------------------------------- --workers
+def test_workers_has_no_cap_montecarlo_spawned_thousands(run_cli, tmp_path):
+    # montecarlo --n 100 --workers 100000 had 2531 worker processes after 70 s
+    import time
+
+    t0 = time.perf_counter()
+    line = one_line_error(run_cli("montecarlo", "--controller", "C4", "--n", "100",
+                                  "--workers", "100000", "--out", tmp_path / "mc"),
+                          "--workers 100000", "cores", "--yes-large")
+    assert time.perf_counter() - t0 < 10.0 and "never more than the tasks" in line
+    assert not (tmp_path / "mc").exists()
+    for cmd in (["sensitivity", "--param", "K_x", "--values", "3100,6200"],
+                ["calibrate", "--fit", "D_p=1e-8:1e-5", "--cells", "C4.e_max"]):
+        one_line_error(run_cli(*cmd, "--workers", "100000"), "--workers 100000", "cores")
+
+
+def test_workers_with_yes_large_capped_at_the_tasks():
+    from eha_analysis.infra.parallel import LocalExecutor, run_tasks
+
+    with pytest.raises(ParameterError, match="--workers 100000: more worker processes"):
+        LocalExecutor(100000)
+    ex = LocalExecutor(100000, allow_large=True)
+    with run_tasks(pow, {k: (k, 2) for k in range(3)}, ex) as results:
+        assert sorted(results) == [(0, 0), (1, 1), (2, 4)]
+        assert ex.workers == 3 and len(ex._pool._pool) == 3  # three processes, not 100000
+    ex.close()
+
+
+def test_montecarlo_plan_names_the_capped_workers(run_cli, tmp_path):
+    code, out, err = run_cli("montecarlo", "--controller", "C4", "--n", "3", "--workers",
+                             "100000", "--yes-large", "--duration", "1.0", "--out",
+                             tmp_path / "mc", "--no-figures", "--json")
+    assert code == 0, err
+    assert "3 to run) on 2 workers" in err, err  # the first here, the other 2 in 2 processes

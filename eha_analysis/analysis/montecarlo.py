@@ -1055,7 +1055,7 @@ def _run_locked(spec, out, executor, workers, resume, progress, chunk, on_chunk,
     n_todo = spec.n - len(rows)
     own = executor is None
     if own and n_todo:
-        executor = LocalExecutor(workers, warmup=engine.warmup)
+        executor = LocalExecutor(workers, warmup=engine.warmup, allow_large=allow_large)
     t0 = _time.perf_counter()
     setup = 0.0
     try:
@@ -1069,6 +1069,8 @@ def _run_locked(spec, out, executor, workers, resume, progress, chunk, on_chunk,
             t_run = _time.perf_counter() - t_run
             first_line = _row_line(first, sid, spec.n, paths)
             rest = todo[1:]
+            if hasattr(executor, "limit"):  # no more processes than runs
+                executor.limit(max(1, len(rest)))
             if chunk is None:
                 chunk = max(1, min(len(rest) // (4 * executor.workers) or 1,
                                    max(8, -(-len(rest) // MAX_TASKS))))

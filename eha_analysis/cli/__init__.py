@@ -62,7 +62,9 @@ def add_engine_option(parser):
 def add_executor_options(parser):
     """The common ``--workers K`` and ``--dask-scheduler ADDRESS`` options."""
     parser.add_argument("--workers", type=int, default=None, metavar="K",
-                        help="local worker processes (default: all cores; 1: this process)")
+                        help="local worker processes (default: all cores; 1: this process; "
+                             "more than the cores needs --yes-large; never more than the "
+                             "runs)")
     parser.add_argument("--dask-scheduler", default=None, metavar="ADDRESS",
                         help="run the tasks on a dask.distributed cluster, e.g. tcp://host:8786")
 
@@ -75,7 +77,8 @@ def executor_from(args):
 
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers {args.workers}: must be a whole number >= 1")
-    return make_executor(args.workers, args.dask_scheduler, warmup=engine.warmup)
+    return make_executor(args.workers, args.dask_scheduler, warmup=engine.warmup,
+                         allow_large=getattr(args, "yes_large", False))
 
 
 def add_step_timeout_option(parser):

@@ -95,23 +95,45 @@ def stop_pool(pool) -> None:
     pool.shutdown(wait=True, cancel_futures=True)
 
 
+def check_workers(workers, allow_large=False, option="--workers") -> int:
+    """``workers`` as an int: a whole number >= 1, and at most the cores available
+    (:func:`default_workers`) unless ``allow_large`` (``--yes-large``): a process per worker
+    each loads numpy and the compiled model (about 200 MB), so 100000 of them never fit."""
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ParameterError(f"{option} {workers!r}: must be a whole number >= 1")
+    cores = default_workers()
+    if workers > cores and not allow_large:
+        raise ParameterError(f"{option} {workers}: more worker processes than the {cores} "
+                             f"cores available to this process (each is about 200 MB and they "
+                             "share the cores); give at most {cores}, or pass --yes-large "
+                             "(allow_large=True) to start that many (never more than the "
+                             "tasks)")
+    return int(workers)
+
+
 class LocalExecutor:
     """Local processes (fork where available); ``workers=1`` runs in this process.
 
     If the consumer stops early (an error, Ctrl-C), :meth:`close` terminates
     the workers at once instead of letting them finish their tasks; workers
-    also end if this process dies.
+    also end if this process dies. ``workers`` is checked by :func:`check_workers`
+    (more than the cores needs ``allow_large``) and the pool never has more
+    processes than tasks (:meth:`limit`).
     """
 
-    def __init__(self, workers: int | None = None, warmup=None):
+    def __init__(self, workers: int | None = None, warmup=None, allow_large=False):
         workers = default_workers() if workers is None else workers
-        if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-            raise ParameterError(f"--workers {workers!r}: must be a whole number >= 1")
-        self.workers = int(workers)
+        self.workers = check_workers(workers, allow_large)
         self.warmup = warmup
         self._pool = None
         self._abort = False
         self._warm = False
+
+    def limit(self, tasks: int):
+        """No more worker processes than ``tasks`` (before they start; at least 1)."""
+        if self._pool is None:
+            self.workers = max(1, min(self.workers, int(tasks)))
+        return self
 
     def start(self):
         """Start the worker processes now (``warmup`` run first, here)."""
@@ -137,6 +159,7 @@ class LocalExecutor:
         """Iterator of ``(key, fn(*args))`` for ``tasks = {key: args tuple or single arg}``,
         in completion order. The pool starts and the tasks are submitted before this returns.
         """
+        self.limit(len(tasks))
         pool = self._ensure()
         if pool is None:
             return ((key, fn(*_args(arg))) for key, arg in tasks.items())
@@ -308,11 +331,12 @@ def _args(arg):
     return arg if isinstance(arg, tuple) else (arg,)
 
 
-def make_executor(workers=None, dask_scheduler=None, warmup=None):
-    """:class:`DaskExecutor` if an address is given, else :class:`LocalExecutor`."""
+def make_executor(workers=None, dask_scheduler=None, warmup=None, allow_large=False):
+    """:class:`DaskExecutor` if an address is given, else :class:`LocalExecutor`
+    (``allow_large``: more workers than cores, :func:`check_workers`)."""
     if dask_scheduler:
         return DaskExecutor(dask_scheduler)
-    return LocalExecutor(workers, warmup=warmup)
+    return LocalExecutor(workers, warmup=warmup, allow_large=allow_large)
 
 
 @contextmanager

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from eha_analysis.analysis import montecarlo as mc
 from eha_analysis.figures import studies as study_figures
-from eha_analysis.infra.parallel import LocalExecutor
+from eha_analysis.infra.parallel import LocalExecutor, default_workers
 from eha_analysis.report.assumptions import parameter_rows
 from eha_analysis.report.blocks import (
     Column,
@@ -51,7 +51,7 @@ def build_montecarlo(ctx):
     dists, cm = mc.parse_distributions(None, ctx.cfg)  # the defaults (no [montecarlo] table)
     root = ctx.results / "montecarlo"
     specs, summaries, rows = {}, {}, {}
-    executor = LocalExecutor(MC_WORKERS, warmup=engine.warmup)
+    executor = LocalExecutor(min(MC_WORKERS, default_workers()), warmup=engine.warmup)
     try:
         for c in MC_CONTROLLERS:
             spec = mc.StudySpec(controller=c, n=n, seed=MC_SEED, base=ctx.cfg, dists=dists,

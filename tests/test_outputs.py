@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 import pytest
+from test_inputs import one_line_error
 
 from eha_analysis.core.params import Config
 from eha_analysis.infra import files
@@ -441,10 +442,12 @@ def _internal_bug(ctx):
 
 
 def _previous_report(out: Path) -> dict:
+    """A report a previous build wrote (with the manifest a build writes)."""
     (out / "results").mkdir(parents=True)
     (out / "eha_report.html").write_text("OLD HTML")
     (out / "eha_report.pdf").write_bytes(b"%PDF old")
     (out / "results" / "old.csv").write_text("old")
+    builder.write_manifest(out)
     return _snapshot(out)
 
 
@@ -709,3 +712,65 @@ def test_half_built_dask_client_is_discarded_without_traceback(monkeypatch, capf
             c.close()
     err = capfd.readouterr().err
     assert "Client.__del__" not in err and "Traceback" not in err
+
+
+# ----------------------------------------------------------------------------- ownership
+def test_report_out_deletes_a_results_folder_the_user_had(run_cli, tmp_path):
+    # report --out DIR removed DIR/results of the user's (their files gone, exit 0)
+    mine = tmp_path / "results" / "my_measurements.csv"
+    mine.parent.mkdir()
+    mine.write_text("t,x\n0,0\n")
+    line = one_line_error(run_cli("report", "--quick", "--out", tmp_path),
+                          f"{tmp_path / 'results'} is not a report this command wrote",
+                          "results/my_measurements.csv", "nothing was changed")
+    assert "move it away" in line
+    assert mine.read_text() == "t,x\n0,0\n" and sorted(os.listdir(tmp_path)) == ["results"]
+
+
+def test_a_file_added_to_a_built_report_is_not_replaced(tmp_path):
+    res = build_report(Config(), tmp_path, progress=False, specs=[_spec("a", _ok)])
+    assert res.ok and (tmp_path / builder.MANIFEST).is_file()
+    note = tmp_path / "results" / "notes.txt"  # the user's, in the report's folder
+    note.write_text("mine")
+    with pytest.raises(OutputError, match="results/notes.txt is in no build's"):
+        build_report(Config(), tmp_path, progress=False, specs=[_spec("a", _ok)])
+    assert note.read_text() == "mine" and _dot_dirs(tmp_path) == []
+    note.unlink()
+    again = build_report(Config(), tmp_path, progress=False, specs=[_spec("a", _ok)])
+    assert again.ok and again.published  # its own previous report is replaced
+
+
+def test_user_folder_in_the_way_at_publish_is_refused(tmp_path, monkeypatch):
+    # something of the user's appearing during the build: checked again before publishing
+    def appear(ctx):
+        (tmp_path / "notebooks").mkdir()
+        (tmp_path / "notebooks" / "analysis.ipynb").write_text("{}")
+        return [Text("ok")]
+
+    real = builder.build_sections
+
+    def with_notebooks(ctx, specs=None, workers=None):
+        (ctx.out / "notebooks").mkdir()  # the build publishes notebooks/ too
+        (ctx.out / "notebooks" / "x.html").write_text("x")
+        return real(ctx, specs, workers)
+
+    monkeypatch.setattr(builder, "build_sections", with_notebooks)
+    with pytest.raises(OutputError, match="notebooks is not a report this command wrote"):
+        build_report(Config(), tmp_path, progress=False, specs=[_spec("a", appear)])
+    assert (tmp_path / "notebooks" / "analysis.ipynb").read_text() == "{}"
+    assert _dot_dirs(tmp_path) == []
+
+
+def test_report_from_before_manifests_is_replaced_and_a_users_failed_build_kept(tmp_path):
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "sections.json").write_text(json.dumps([{"id": "a"}]))
+    (tmp_path / "eha_report.html").write_text("OLD")
+    theirs = tmp_path / builder.FAILED_DIR / "keep.txt"
+    theirs.parent.mkdir()
+    theirs.write_text("mine")
+    with pytest.raises(OutputError, match="failed-build is not a report"):
+        build_report(Config(), tmp_path, progress=False, specs=[_spec("a", _ok)])
+    theirs.rename(tmp_path / "keep.txt")
+    (tmp_path / builder.FAILED_DIR).rmdir()
+    res = build_report(Config(), tmp_path, progress=False, specs=[_spec("a", _ok)])
+    assert res.ok and (tmp_path / "eha_report.html").read_text() != "OLD"

@@ -137,10 +137,14 @@ def _ok(ctx):
 
 
 def _previous_report(out: Path):
+    """A report a previous build wrote (with the manifest a build writes)."""
+    from eha_analysis.report.builder import write_manifest
+
     (out / "results").mkdir(parents=True)
     (out / "eha_report.html").write_text("OLD HTML")
     (out / "eha_report.pdf").write_bytes(b"%PDF old")
     (out / "results" / "old.csv").write_text("old")
+    write_manifest(out)
 
 
 def _assert_previous_intact(out: Path):

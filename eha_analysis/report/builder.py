@@ -28,7 +28,15 @@ and moved into place only after the HTML and the PDF have been rendered:
   build into the same ``out`` (only those whose owning process is gone, or,
   without an owner note, untouched for :data:`STALE_AGE_S`); a build running
   concurrently keeps its own. Publishing and this cleanup hold a lock on
-  ``out/.publish.lock``.
+  ``out/.publish.lock``;
+- a build replaces only what a build made: each writes :data:`MANIFEST`, the
+  list of every file it wrote, and publishes it with them (a failed build keeps
+  its own in ``failed-build/``). Anything in ``out`` under a name the build
+  publishes that the manifest does not list -- a ``results/`` folder of the
+  user's, a file they added to the report's ``results/`` -- is refused with one
+  line before the build starts and again before it publishes, and never
+  removed (:func:`check_owned`). A report written before manifests existed is
+  recognised by its ``results/sections.json``.
 """
 
 from __future__ import annotations
@@ -66,6 +74,10 @@ SUBTITLE = ("Reproduction and checks of Nie et al., Modeling and Extended State 
             "Observer-Based Backstepping Control of Underwater Electro Hydrostatic Actuator "
             "with Pressure Compensator and External Load, Electronics 2022, 11, 1286.")
 HTML_NAME, PDF_NAME, TYP_NAME = "eha_report.html", "eha_report.pdf", "eha_report.typ"
+#: The list of every file a build wrote, published with them (:func:`owned`).
+MANIFEST = "eha_report.manifest.json"
+#: What a build may publish into ``out`` (besides :data:`FAILED_DIR`).
+PUBLISHED = (HTML_NAME, PDF_NAME, TYP_NAME, MANIFEST, "results", "notebooks")
 #: Where a build with failed sections goes (inside ``out``), and its note.
 FAILED_DIR, FAILED_NOTE = "failed-build", "FAILED.txt"
 #: A build or ``.old-`` directory without an owner note is stale after this many seconds
@@ -445,6 +457,7 @@ def publish(build_dir: Path, out: Path) -> list[str]:
     nothing (module docstring). Names starting with a dot stay behind. Call with
     :func:`_publish_lock` held."""
     items = sorted(p.name for p in build_dir.iterdir() if not p.name.startswith("."))
+    check_owned(out, items)  # again: something may have appeared during the build
     had = [n for n in items if os.path.lexists(out / n)]
     aside = out / f".old-{os.getpid()}-{time.time_ns()}"
     journal = {**_owner(), "build": build_dir.name, "items": items, "had": had,
@@ -476,6 +489,82 @@ def publish(build_dir: Path, out: Path) -> list[str]:
     return items
 
 
+# ----------------------------------------------------------------------------- ownership
+def _files(folder: Path, names=None) -> list[str]:
+    """Relative paths (POSIX) of every file, link and special file under the entries
+    ``names`` of ``folder`` (default: all but dot-named ones), directories walked, links
+    not followed; a directory is listed only through its contents."""
+    out = []
+    for name in sorted(os.listdir(folder) if names is None else names):
+        if names is None and name.startswith("."):
+            continue
+        path = folder / name
+        if not os.path.lexists(path):
+            continue
+        if path.is_dir() and not path.is_symlink():
+            for root, dirs, files in os.walk(path):
+                dirs.sort()
+                rel = Path(root).relative_to(folder).as_posix()
+                out += [f"{rel}/{f}" for f in sorted(files)]
+                out += [f"{rel}/{d}" for d in dirs if Path(root, d).is_symlink()]
+        else:
+            out.append(name)
+    return out
+
+
+def write_manifest(folder: Path) -> Path:
+    """:data:`MANIFEST` of ``folder``: every file a build wrote there (itself included)."""
+    files = sorted(set(_files(folder)) | {MANIFEST})
+    return write_json(folder / MANIFEST, {"written_by": "eha-analysis report", "format": 1,
+                                          "files": files})
+
+
+def _listed(folder: Path):
+    """The files the manifest in ``folder`` lists (a set), or None without a readable one.
+    A report from before manifests (``results/sections.json``, a list of sections) counts
+    as listing what it holds under the published names."""
+    note = _read_note(folder / MANIFEST)
+    if isinstance(note, dict) and isinstance(note.get("files"), list):
+        return {f for f in note["files"] if isinstance(f, str)}
+    legacy = _read_note(folder / "results" / "sections.json")
+    if isinstance(legacy, list) and legacy and all(isinstance(x, dict) and "id" in x
+                                                  for x in legacy):
+        return set(_files(folder, PUBLISHED))
+    return None
+
+
+def owned(out: Path, name: str):
+    """Why ``out/name`` is not a build's (the first file no manifest lists), or None."""
+    path = out / name
+    if not os.path.lexists(path):
+        return None
+    if name == FAILED_DIR:  # a failed build keeps its own manifest inside
+        listed = _listed(path) if path.is_dir() and not path.is_symlink() else None
+        files = [f"{FAILED_DIR}/{f}" for f in _files(path)] if listed is not None else [name]
+        listed = {f"{FAILED_DIR}/{f}" for f in listed or ()}
+    else:
+        listed = _listed(out) or set()
+        files = _files(out, [name])
+    for f in files or [name]:
+        if f not in listed:
+            return f
+    return None
+
+
+def check_owned(out: Path, names=PUBLISHED + (FAILED_DIR,)) -> None:
+    """Refuse, in one line, when something under ``names`` in ``out`` is not a build's."""
+    out = Path(out)
+    if not out.is_dir():
+        return
+    for name in names:
+        foreign = owned(out, name)
+        if foreign is not None:
+            raise OutputError(
+                f"--out {out}: {out / name} is not a report this command wrote ({foreign} is "
+                f"in no build's {MANIFEST}); the report never replaces or removes what it did "
+                "not write: move it away, or choose another --out (nothing was changed)")
+
+
 def _failed_note(sections, out: Path) -> str:
     failed = [s for s in sections if s.status == "failed"]
     lines = [f"This build is incomplete: {len(failed)} section(s) failed, so it did not "
@@ -494,6 +583,8 @@ def _place_failed(build_dir: Path, out: Path, sections) -> Path:
     target = out / FAILED_DIR
     write_text(build_dir / FAILED_NOTE, _failed_note(sections, out))
     (build_dir / OWNER_NOTE).unlink(missing_ok=True)
+    write_manifest(build_dir)
+    check_owned(out, (FAILED_DIR,))
     try:  # mkdtemp made it 0o700; as a folder of the report it gets a directory's usual mode
         mask = os.umask(0o022)
         os.umask(mask)
@@ -524,6 +615,7 @@ def build_report(cfg, out, *, params_path=None, quick=False, notebooks=False, pr
     """
     t0 = time.perf_counter()
     out = check_output(out, "dir", option="--out", names=(HTML_NAME, PDF_NAME, TYP_NAME))
+    check_owned(out)  # before any work: nothing of the user's is in the way
     try:
         out.mkdir(parents=True, exist_ok=True)
         with _publish_lock(out):
@@ -548,9 +640,11 @@ def build_report(cfg, out, *, params_path=None, quick=False, notebooks=False, pr
         write_tables(ctx, sections)
         files = render(ctx, sections)
         if all(s.status != "failed" for s in sections):
+            write_manifest(build_dir)
             with _publish_lock(out):
                 publish(build_dir, out)
-                _remove(out / FAILED_DIR)  # superseded
+                if owned(out, FAILED_DIR) is None:  # superseded (if it is a build's)
+                    _remove(out / FAILED_DIR)
             location = out
         else:
             with _publish_lock(out):

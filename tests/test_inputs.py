@@ -344,9 +344,12 @@ def _unchecked(cfg, **plant):
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
-def test_linear_analyses_refuse_non_finite_numbers_themselves():
+def test_linear_analyses_refuse_non_finite_numbers_themselves(monkeypatch):
     from eha_analysis.analysis import linear, margins
 
+    # the entry check (core.validate.rebuilt) refuses such a set first (see the API tests
+    # below); switched off here, the analyses' own guards must still hold
+    monkeypatch.setattr(linear, "rebuilt", lambda obj: obj)
     tiny, huge = _unchecked(Config(), m_L=1e-300), _unchecked(Config(), m_L=1e300)
     with pytest.raises(ParameterError, match="linearize --model full at x1 = 0.15 m: the "
                                              "linear model has non-finite coefficients"):
@@ -441,3 +444,79 @@ def test_montecarlo_plan_names_the_capped_workers(run_cli, tmp_path):
                              tmp_path / "mc", "--no-figures", "--json")
     assert code == 0, err
     assert "3 to run) on 2 workers" in err, err  # the first here, the other 2 in 2 processes
+
+
+# ----------------------------------------------------------------------------- the API
+def test_linearize_full_with_a_huge_force_linalgerror(run_cli):
+    # two fuzz seeds hit a numpy LinAlgError traceback at --force 1e82 to 1e300
+    for force in ("1e82", "1e300", "-1e300"):
+        one_line_error(run_cli("linearize", "--position", "0.15", "--model", "full",
+                               f"--force={force}", "--json"), "--force", "within +-4.989e+04 N",
+                       "dP_relief")
+    code, out, err = run_cli("linearize", "--position", "0.15", "--model", "full", "--force",
+                             "4e4", "--json")
+    assert code == 0 and json.loads(out)["force_N"] == 4e4, err  # inside the relief limit
+
+
+def test_api_simulate_with_gains_of_another_controller_runs_it_under_the_wrong_name():
+    # eha.simulate(cfg, "C1-high", gains=eha.gains("C4")) ran C4 and labelled it C1-high
+    import eha_analysis as eha
+
+    for engine in ("fast", "python-control"):
+        with pytest.raises(ParameterError, match=r"gains = PIDGains\(\.\.\.\): the gains of C4, "
+                                                 r"not of C1-high \(which takes Backstepping"):
+            eha.simulate(Config(), "C1-high", gains=eha.gains("C4"), engine=engine,
+                         duration=0.1)
+    with pytest.raises(ParameterError, match="the gains of C1-high / C1-low / C2 / C2-plain, "
+                                             "not of C5"):
+        eha.MonteCarloStudy("C5", n=2, gains=eha.gains("C2"))
+    run = eha.simulate(Config(), "C1-high", gains=eha.gains("C1-low"), duration=0.1)
+    assert run.controller == "C1-high"  # the same type: C1-high run with other gains
+
+
+def test_api_open_loop_of_zero_duration_indexerror():
+    import eha_analysis as eha
+
+    with pytest.raises(ParameterError, match=r"duration = 0.0: must be a finite number > 0"):
+        eha.open_loop(Config(), 10, 0.0)
+    with pytest.raises(ParameterError, match=r"duration = 0.0005: must be at least one sample"):
+        eha.open_loop(Config(), 10, 0.0005)
+    with pytest.raises(ParameterError, match=r"speed = nan"):
+        eha.open_loop(Config(), math.nan, 1.0)
+
+
+def test_api_linearize_force_nan_returns_a_model_whose_summary_raises():
+    import eha_analysis as eha
+
+    for model_name in ("full", "control"):
+        with pytest.raises(ParameterError, match=r"force = nan: must be a finite number \[N\]"):
+            eha.linearize(Config(), 0.15, force=math.nan, model_name=model_name)
+
+
+@pytest.mark.parametrize("engine", ["fast", "python-control"])
+def test_api_w_max_nan_means_no_limit(engine):
+    # the command line refused --w-max nan; the API ran without a limit
+    import eha_analysis as eha
+
+    for w_max in (math.nan, math.inf, -5.0, 0.0):
+        with pytest.raises(ParameterError, match=rf"w_max = {w_max!r}: the motor speed limit "
+                                                 "must be a finite number > 0"):
+            eha.simulate(Config(), "C4", w_max=w_max, engine=engine, duration=0.1)
+
+
+def test_api_run_with_a_negative_mass_bypassing_validation_returns_results():
+    import copy
+
+    import eha_analysis as eha
+
+    cfg = copy.deepcopy(Config())
+    object.__setattr__(cfg.plant, "m_L", -100.0)  # past PlantParams' own check
+    for call in (lambda: eha.simulate(cfg, "C1-high", duration=0.1),
+                 lambda: eha.simulate(cfg, "C1-high", duration=0.1, engine="python-control"),
+                 lambda: eha.open_loop(cfg, 10.0, 0.1),
+                 lambda: eha.linearize(cfg, 0.15),
+                 lambda: eha.MonteCarloStudy("C4", n=2, base=cfg)):
+        with pytest.raises(ParameterError, match=r"plant.m_L = -100.0: must be a number > 0"):
+            call()
+    with pytest.raises(ParameterError, match="cfg = dict: expected a Config"):
+        eha.simulate({"plant": {}}, "C4", duration=0.1)

@@ -91,6 +91,7 @@ import sympy as sp
 
 from eha_analysis.core import generated, model, variables
 from eha_analysis.core.params import Config, PlantParams
+from eha_analysis.core.validate import check_number, rebuilt, shown
 from eha_analysis.infra import gencache
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation.plant import equilibrium_state
@@ -146,6 +147,20 @@ def check_direction(direction, option="--direction"):
     if direction not in DIRECTIONS:
         raise ParameterError(f"{option} {direction!r}: unknown (allowed: {', '.join(DIRECTIONS)})")
     return direction
+
+
+def check_force(force, plant: PlantParams, option="force") -> float:
+    """The load force [N] held at a rest point: a finite number within the force the
+    cylinder holds with the relief valves at their setting, +-dP_relief x max(A_1, A_2)
+    (50 kN at the paper's values); beyond it there is no rest point (the relief valves
+    open), and a force of 1e82 N left the full model's Jacobian non-finite (LinAlgError)."""
+    f = check_number(force, option, unit="N")
+    hold = plant.dP_relief * max(plant.A_1, plant.A_2)
+    if abs(f) > hold:
+        raise ParameterError(f"{shown(option, force)}: must be within +-{hold:.4g} N, the force the cylinder "
+                             f"holds at rest with the relief valves at plant.dP_relief = "
+                             f"{plant.dP_relief:g} Pa (beyond it the valves open: no rest point)")
+    return f
 
 
 def check_model(name, option="--model"):
@@ -409,7 +424,9 @@ def operating_point(plant: PlantParams, position: float, direction: str = "exten
                     force: float = 0.0) -> OperatingPoint:
     """Rest state at ``position`` [m] holding ``force`` [N], valve branch of ``direction``."""
 
+    rebuilt(plant)  # every value valid now (core.validate: also one set past the checks)
     x1 = check_position(position, plant)
+    force = check_force(force, plant)
     rod = rod_side_of(direction)
     x = np.asarray(equilibrium_state(plant, x1, float(force)), float)
     u = np.array([0.0, float(force), 0.0, 0.0])

@@ -94,13 +94,14 @@ import numpy as np
 
 from eha_analysis import __version__
 from eha_analysis.core.params import Config
+from eha_analysis.core.validate import check_config
 from eha_analysis.infra.budget import available_memory, fmt_bytes, fmt_seconds
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.files import check_regular_file, read_limited, write_json
 from eha_analysis.infra.parallel import LocalExecutor, progress_bar, run_tasks
 from eha_analysis.infra.provenance import version
 from eha_analysis.simulation import engine, user
-from eha_analysis.simulation.controllers import ALL_CONTROLLERS, paper_gains
+from eha_analysis.simulation.controllers import ALL_CONTROLLERS, check_gains, paper_gains
 from eha_analysis.simulation.results import gains_to_dict
 from eha_analysis.simulation.sensors import SensorParams
 
@@ -316,9 +317,11 @@ class StudySpec:
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
                 or self.seed < 0:
             raise ParameterError(f"--seed {self.seed!r}: must be a whole number >= 0")
+        check_config(self.base, "base")
         self.base.run_duration(self.duration, "--duration")
         if self.gains is None:
             object.__setattr__(self, "gains", paper_gains(self.controller))
+        check_gains(self.controller, self.gains)
 
     @classmethod
     def with_distributions(cls, controller, n, seed=0, base=None, table=None, **kw):

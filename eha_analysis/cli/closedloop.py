@@ -17,6 +17,7 @@ from eha_analysis.cli import (
 from eha_analysis.cli.foundation import add_yes_large_option, check_work
 from eha_analysis.core.catalog import CONTROLLER_HELP, controller_option
 from eha_analysis.core.params import load_config
+from eha_analysis.core.validate import check_w_max
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.files import check_output, write_json
 from eha_analysis.infra.units import plain_text
@@ -29,13 +30,6 @@ GAINS_HELP = ("override one gain of the chosen controller, e.g. --gain k1=20 or 
 
 #: Diagnostic runs of table2 on the fast engine, for the size estimate (about 14 of 30 s).
 TABLE2_DIAGNOSTIC_RUNS = 14
-
-
-def check_w_max(w_max):
-    """``--w-max``: a finite number > 0 [rad/s] or None (no limit)."""
-    if w_max is not None and (not math.isfinite(w_max) or w_max <= 0):
-        raise ParameterError(f"--w-max {w_max!r}: the motor speed limit must be a finite "
-                             "number > 0 [rad/s] (leave it out for no limit)")
 
 
 def _parse_gain(text):
@@ -169,7 +163,7 @@ def cmd_simulate(args):
     cfg, gains, sensor = _setup(args)
     if args.out and not args.out.endswith(".nc"):
         raise ParameterError(f"--out {args.out}: the run file must end in .nc (netCDF-4)")
-    check_w_max(args.w_max)
+    check_w_max(args.w_max, "--w-max")  # the API's rule (core.validate)
     torque = None
     if args.torque_max is not None:
         from eha_analysis.simulation.controllers import TorqueLimit

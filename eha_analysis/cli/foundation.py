@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 from pathlib import Path
 
 from eha_analysis.cli import add_params_option, add_step_timeout_option, print_json
 from eha_analysis.core.catalog import controller_option
 from eha_analysis.core.params import load_config
-from eha_analysis.infra.errors import ParameterError
 
 
 def add_commands(sub):
@@ -146,28 +144,11 @@ def cmd_params(args):
     return 0
 
 
-def _check_finite(name, value, positive=False):
-    if not math.isfinite(value) or (positive and value <= 0):
-        allowed = "a finite number > 0" if positive else "a finite number"
-        raise ParameterError(f"{name} {value!r}: must be {allowed}")
-
-
-#: Largest pump speed of an open-loop run [rad/s] (about 1e6 rpm; motors reach about 1e4).
-MAX_SPEED = 1e5
-
-
 def cmd_open_loop(args):
-    from eha_analysis.simulation.openloop import open_loop
+    from eha_analysis.simulation.openloop import check_arguments, open_loop
 
-    _check_finite("--speed", args.speed)
-    if abs(args.speed) > MAX_SPEED:
-        raise ParameterError(f"--speed {args.speed!r}: must be within +-{MAX_SPEED:g} rad/s "
-                             "(about 1e6 rpm, beyond any pump motor)")
-    _check_finite("--duration", args.duration, positive=True)
     cfg, _ = load_config(args.params)
-    if args.duration < cfg.simulation.dt:
-        raise ParameterError(f"--duration {args.duration!r}: must be at least one sample, "
-                             f"simulation.dt = {cfg.simulation.dt:g} s")
+    check_arguments(cfg, args.speed, args.duration, ("--speed", "--duration"))  # the API's
     check_work(args, cfg, f"open-loop --duration {args.duration:g}", args.duration,
                engine="open-loop")
     res = open_loop(cfg, args.speed, args.duration, with_scenario=not args.no_load)

@@ -179,7 +179,7 @@ def cmd_linearize(args):
     position = linear.check_position(args.position, cfg.plant)
     direction = linear.check_direction(args.direction)
     model_name = linear.check_model(args.model)
-    force = _num(args.force, "--force")
+    force = linear.check_force(_num(args.force, "--force"), cfg.plant, "--force")
     lm, out = linear.linearization_summary(cfg, position, direction, model_name, force)
     files = []
     if args.out:
@@ -306,6 +306,8 @@ def cmd_margins(args):
     for x in positions:
         linear.check_position(x, cfg.plant, "--positions")
     force = _num(args.force, "--force", allow_none=True)
+    if force is not None:
+        linear.check_force(force, cfg.plant, "--force")
     st = margins.loop_study(cfg, ctrls, positions, force)
     rows = [to_jsonable(r) for r in st.rows]
     files = []

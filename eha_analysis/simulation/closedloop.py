@@ -40,7 +40,7 @@ from eha_analysis.simulation.controllers import (
     PIDGains,
     paper_gains,
 )
-from eha_analysis.simulation.initial import initial_states, state_vector
+from eha_analysis.simulation.initial import check_run, initial_states, state_vector
 from eha_analysis.simulation.interconnect import ordered
 from eha_analysis.simulation.results import REFERENCE_NAMES, RunResult, assemble
 from eha_analysis.simulation.sensors import SensorParams
@@ -148,6 +148,7 @@ def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(
         whether the closed loop or the plant's integrator failed
         (:func:`eha_analysis.simulation.stiffness.diverged`).
     """
+    check_run(cfg, controller, gains, sensor, w_max, torque_limit)
     if gains is None:
         gains = paper_gains(controller)
     dur = cfg.run_duration(duration)

@@ -351,6 +351,26 @@ def controller_name(text) -> str:
     return user.resolve(text).name
 
 
+def check_gains(controller, gains):
+    """``gains`` if they are of ``controller``'s type (or None: its defaults); else a
+    one-line ParameterError: ``simulate(cfg, "C1-high", gains=eha.gains("C4"))`` would run
+    C4's PID labelled C1-high."""
+    if gains is None:
+        return None
+    want = type(paper_gains(controller))
+    if isinstance(gains, want):
+        return gains
+    uc = user.for_gains(gains)
+    if uc is not None:
+        owner = f"user controller {uc.name}"
+    else:
+        owner = " / ".join(n for n in ALL_CONTROLLERS if isinstance(gains, type(paper_gains(n))))
+        owner = owner or "no controller"
+    raise ParameterError(f"gains = {type(gains).__name__}(...): the gains of {owner}, not of "
+                         f"{controller} (which takes {want.__name__}); pass "
+                         f"gains=eha.gains({controller!r}, {{...}}) or leave gains out")
+
+
 def paper_gains(name):
     """The paper's gains for a controller name of :data:`ALL_CONTROLLERS`.
 

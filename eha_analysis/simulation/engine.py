@@ -105,6 +105,7 @@ from eha_analysis.simulation.controllers import (
 )
 from eha_analysis.simulation.initial import (
     PLANT_STATES,
+    check_run,
     controller_states,
     initial_states,
     state_vector,
@@ -447,7 +448,9 @@ def _gain_vector(cfg: Config, gains, kind) -> np.ndarray:
 
 def prepare(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(), w_max=None,
             duration=None, torque_limit=None, step_timeout=None) -> Case:
-    """Numeric description of one run (arguments as :func:`simulate`)."""
+    """Numeric description of one run (arguments as :func:`simulate`, checked:
+    :func:`eha_analysis.simulation.initial.check_run`)."""
+    check_run(cfg, controller, gains, sensor, w_max, torque_limit)
     if gains is None:
         gains = paper_gains(controller)
     uc = user.for_gains(gains)

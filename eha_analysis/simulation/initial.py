@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from eha_analysis.core.params import Config
+from eha_analysis.core.validate import check_config, check_w_max, rebuilt
 from eha_analysis.core.variables import STATE_NAMES, load_force_x3
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation import user
@@ -32,6 +33,26 @@ CONTROLLER_STATES = {
 }
 #: State labels of the plant block.
 PLANT_STATES = tuple(f"plant_{nm}" for nm in STATE_NAMES)
+
+
+def check_run(cfg, controller, gains, sensor, w_max, torque_limit=None):
+    """The arguments of a run (both engines' ``simulate``), checked by the command line's
+    rules: the parameter set's every value (:func:`eha_analysis.core.validate.check_config`),
+    gains of ``controller``'s own type, sensor settings and limits of their types and
+    ``w_max`` a finite number > 0 or None; a one-line ParameterError naming the argument."""
+    from eha_analysis.simulation.controllers import TorqueLimit, check_gains
+    from eha_analysis.simulation.sensors import SensorParams
+
+    check_config(cfg)
+    check_gains(controller, gains)
+    for name, value, cls in (("sensor", sensor, SensorParams),
+                             ("torque_limit", torque_limit, TorqueLimit)):
+        if value is not None:
+            if not isinstance(value, cls):
+                raise ParameterError(f"{name} = {type(value).__name__}: expected "
+                                     f"{cls.__name__} (or None)")
+            rebuilt(value)
+    check_w_max(w_max)
 
 
 def controller_states(gains) -> tuple:

@@ -9,7 +9,8 @@ import control as ct
 import numpy as np
 
 from eha_analysis.core.params import Config, D1Params, D2Params, LoadParams, ShockParams
-from eha_analysis.infra.errors import SimulationDiverged
+from eha_analysis.core.validate import check_config, check_number, shown
+from eha_analysis.infra.errors import ParameterError, SimulationDiverged
 from eha_analysis.simulation.blocks import discrete_block
 from eha_analysis.simulation.plant import initial_state
 
@@ -44,6 +45,26 @@ def first_contact(time, x1, stroke):
             "stop": "head end (x_L = 0)" if x1[k] < 0 else f"rod end (x_L = {stroke:g} m)"}
 
 
+#: Largest pump speed of an open-loop run [rad/s] (about 1e6 rpm; motors reach about 1e4).
+MAX_SPEED = 1e5
+
+
+def check_arguments(cfg: Config, speed, duration, options=("speed", "duration")) -> tuple:
+    """(speed, duration) of an open-loop run, checked (``options`` name them in the errors):
+    the parameter set's every value, a finite speed within +-:data:`MAX_SPEED`, a finite
+    duration of at least one sample; a one-line ParameterError otherwise."""
+    check_config(cfg)
+    w = check_number(speed, options[0], unit="rad/s")
+    if abs(w) > MAX_SPEED:
+        raise ParameterError(f"{shown(options[0], speed)}: must be within +-{MAX_SPEED:g} rad/s "
+                             "(about 1e6 rpm, beyond any pump motor)")
+    d = check_number(duration, options[1], positive=True, unit="s")
+    if d < cfg.simulation.dt:
+        raise ParameterError(f"{shown(options[1], duration)}: must be at least one sample, "
+                             f"simulation.dt = {cfg.simulation.dt:g} s")
+    return w, d
+
+
 def open_loop(cfg: Config, speed: float, duration: float, x0=None, with_scenario=True):
     """Run the sampled-data plant block at a constant pump speed through python-control.
 
@@ -72,6 +93,7 @@ def open_loop(cfg: Config, speed: float, duration: float, x0=None, with_scenario
     >>> r.contact is None and r.final()["x2_m_s"] > 0
     True
     """
+    speed, duration = check_arguments(cfg, speed, duration)
     if not with_scenario:
         import dataclasses
 

@@ -264,7 +264,38 @@ def test_dt_1e_7_refused_with_the_estimate(run_cli, toml_file, small_machine):
     assert "16.0 GB available" in line
     # a short run still draws the sensor noise of the whole scenario (3e8 samples, 19 GB)
     one_line_error(run_cli("simulate", "--params", path, "--engine", "fast", "--duration",
-                           "0.002"), "2e+04 samples", "GB of memory", "too large")
+                           "0.002"), "20000 samples (and for each the sensor-noise table of "
+                   "the whole scenario, simulation.duration: 3e+08 samples", "GB of memory",
+                   "too large")
+
+
+@pytest.mark.parametrize("duration, words", [
+    ("1e308", ["unbounded", "beyond any number of samples"]),
+    ("1e6", ["1e+09 samples", "all the memory and swap of this machine"]),
+])
+@pytest.mark.parametrize("cmd", [["simulate", "--engine", "fast"], ["table2", "--engine", "fast"],
+                                 ["montecarlo", "--controller", "C4", "--n", "2", "--out", "OUT"]])
+def test_yes_large_on_impossible_work_overflowerror_or_memory_error(run_cli, toml_file, tmp_path,
+                                                                    duration, words, cmd):
+    # --yes-large on a duration of 1e308: OverflowError; on 1e6 s: numpy's memory error
+    path = toml_file(f"[simulation]\nduration = {duration}\n")
+    cmd = [str(tmp_path / "out") if c == "OUT" else c for c in cmd]
+    one_line_error(run_cli(*cmd, "--params", path, "--yes-large"),
+                   "cannot run here even with --yes-large", *words)
+    code, out, err = run_cli("open-loop", "--speed", "10", "--duration", duration, "--yes-large")
+    one_line_error((code, out, err), "cannot run here even with --yes-large")
+
+
+def test_report_size_refusal_reads_3_runs_of_3e3_samples_1_9_tb(run_cli, toml_file, tmp_path,
+                                                                small_machine):
+    # "3 runs of 3e+03 samples ... 1.9 TB": the noise tables of the whole scenario (1e6 s)
+    # were counted once per kept run, and the message did not say what the memory was for
+    path = toml_file("[simulation]\nduration = 1e6\n")
+    line = one_line_error(run_cli("report", "--quick", "--params", path, "--out",
+                                  tmp_path / "r"), "report: 3 runs of 3000 samples (and for "
+                          "each the sensor-noise table of the whole scenario, simulation."
+                          "duration: 1e+09 samples, 64.0 GB)")
+    assert "TB" not in line and "64.1 GB of memory" in line
 
 
 def test_open_loop_duration_1e9_refused(run_cli, small_machine):
@@ -520,3 +551,28 @@ def test_api_run_with_a_negative_mass_bypassing_validation_returns_results():
             call()
     with pytest.raises(ParameterError, match="cfg = dict: expected a Config"):
         eha.simulate({"plant": {}}, "C4", duration=0.1)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["sensitivity", "--no-runs", "--param", "K_x", "--values",
+      ",".join(str(3000 + i) for i in range(15000))],
+     ["sensitivity --param K_x: gamma and linear quantities: 15000 values at"]),
+    (["margins", "--positions", ",".join(f"{0.01 + i * 2.8e-5:.6f}" for i in range(10000))],
+     ["margins: 30000 loops at"]),
+])
+def test_sweeps_of_15000_values_and_10000_positions_start_without_an_estimate(
+        run_cli, monkeypatch, argv, words):
+    # both started without an estimate or a progress bar (hours of work): now each measures
+    # one item, prints its plan or, beyond the cap, refuses in one line (cap lowered here)
+    monkeypatch.setattr(budget, "MAX_HOURS", 0.01)
+    one_line_error(run_cli(*argv), *words, "(measured)", "more than 0.01 h", "--yes-large")
+
+
+def test_sweep_plan_line_and_yes_large(monkeypatch, capsys):
+    plans = []
+    budget.plan_sweep("margins", 30000, 0.6, "loop", log=plans.append)
+    assert plans == ["margins: plan: 30000 loops, about 5.0 h (600.0 ms per loop, measured)"]
+    monkeypatch.setattr(budget, "MAX_HOURS", 1.0)
+    with pytest.raises(ParameterError, match="about 5.0 h, more than 1 h; pass --yes-large"):
+        budget.plan_sweep("margins", 30000, 0.6, "loop")
+    assert budget.plan_sweep("margins", 30000, 0.6, "loop", allow_large=True) == 18000.0

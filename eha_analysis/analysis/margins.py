@@ -40,6 +40,7 @@ from eha_analysis.analysis.linear import (
 )
 from eha_analysis.core import model
 from eha_analysis.core.params import Config
+from eha_analysis.infra.budget import SweepClock
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.parallel import progress_bar
 from eha_analysis.simulation.blocks import controller_block, eso_blocks
@@ -281,12 +282,18 @@ class LoopStudy:
 
 
 def loop_study(cfg, controllers=("C1-high", "C2", "C4"), positions=(0.05, 0.15, 0.25),
-               force=None, progress=None) -> LoopStudy:
-    """:func:`loop_analysis` for every controller and position (progress bar on stderr)."""
+               force=None, progress=None, plan=None) -> LoopStudy:
+    """:func:`loop_analysis` for every controller and position (progress bar on stderr).
+
+    ``plan(seconds per loop, loops)`` runs once the second loop is done (measured; e.g.
+    :func:`eha_analysis.infra.budget.plan_sweep`, which refuses a sweep of hours)."""
 
     jobs = [(c, p) for c in controllers for p in positions]
-    res = [_checked_loop(cfg, c, p, force) for c, p in
-           progress_bar(jobs, desc="margins", unit="loop", progress=progress)]
+    clock = SweepClock(len(jobs), plan)
+    res = []
+    for c, p in progress_bar(jobs, desc="margins", unit="loop", progress=progress):
+        res.append(_checked_loop(cfg, c, p, force))
+        clock.tick()
     return LoopStudy(res)
 
 

@@ -43,6 +43,7 @@ from eha_analysis.core import generated, model, variables
 from eha_analysis.core.environment import EnvironmentParams
 from eha_analysis.core.params import Config, PlantParams
 from eha_analysis.core.scenario import reference_array, scenario_vector
+from eha_analysis.infra.budget import SweepClock
 from eha_analysis.infra.errors import ParameterError, SimulationDiverged
 from eha_analysis.infra.parallel import progress_bar, run_tasks
 from eha_analysis.simulation.closedloop import simulate as reference_simulate
@@ -311,7 +312,7 @@ def evaluate(cfg: Config, controllers=("C1-high",), duration=None, position=0.15
 
 
 def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, position=0.15,
-          progress=None, run=True, simulate=None, executor=None) -> SweepResult:
+          progress=None, run=True, simulate=None, executor=None, plan=None) -> SweepResult:
     """Sweep one plant parameter (or 'depth' [m]) over ``values``; tqdm bar on stderr.
 
     Parameters
@@ -335,6 +336,9 @@ def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, p
     executor : optional
         Runs the closed-loop runs in parallel (:func:`run_closed_loop`); the
         rows are the same as without one.
+    plan : callable, optional
+        ``plan(seconds per value, values)`` once the second value's gamma and linear
+        quantities are done (measured; :func:`eha_analysis.infra.budget.plan_sweep`).
 
     Examples
     --------
@@ -362,10 +366,13 @@ def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, p
         done = iter(run_closed_loop(jobs, executor, bar))
         bar.close()
     rows = []
-    for v, c in zip(values, cfgs):
+    clock = SweepClock(len(values), plan)
+    for v, c in progress_bar(list(zip(values, cfgs)), desc=f"sweep {param}: gamma, linear",
+                             unit="value", progress=progress):
         runs = {name: next(done) for name in controllers} if run else {}
         rows.append({"value": v, **evaluate(c, controllers, duration, position, v_peak,
                                             runs=runs)})
+        clock.tick()
     return SweepResult(param, values, tuple(controllers), duration, float(position), rows,
                        _unit(param))
 

@@ -98,7 +98,7 @@ def check_work(args, cfg, what, duration=None, runs=1, engine="fast", kept=1, wo
                             eng, n, 1, workers, table_steps=table)
         mem, secs = max(mem, e.memory_bytes), secs + e.seconds
     est = budget.Estimate(what, est.steps, est.runs + sum(n for n, _, _ in extra), mem, secs,
-                          est.memory_available)
+                          est.memory_available, est.table_steps)
     return budget.check(est, getattr(args, "yes_large", False))
 
 

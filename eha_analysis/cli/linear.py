@@ -7,6 +7,7 @@ one-line ``error: --option 'value': ...`` (exit 2) of every other input error.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +38,18 @@ def _num(text, option, positive=False, allow_none=False):
         what = "a finite number > 0" if positive else "a finite number"
         raise ParameterError(f"{option} {text!r}: must be {what}")
     return v
+
+
+def _sweep_plan(args, what, unit):
+    """The ``plan`` of a sweep (:func:`eha_analysis.infra.budget.plan_sweep`): its estimate
+    from a measured item, refused beyond the time cap without --yes-large, printed when long."""
+    from eha_analysis.infra import budget
+
+    def plan(each_s, n):
+        budget.plan_sweep(what, n, each_s, unit, getattr(args, "yes_large", False),
+                          log=lambda line: print(line, file=sys.stderr, flush=True))
+
+    return plan
 
 
 def _list(text, option, positive=False):
@@ -108,6 +121,7 @@ def add_commands(sub):
                    help="held load [N] (default the scenario's load amplitude, 200 N)")
     p.add_argument("--json", action="store_true", help="print {'rows': [...]} as JSON")
     p.add_argument("--out", metavar="DIR", default=None, help="write |L|, |S|, |T| figures")
+    add_yes_large_option(p)
     p.set_defaults(func=cmd_margins)
 
     p = sub.add_parser(
@@ -308,7 +322,8 @@ def cmd_margins(args):
     force = _num(args.force, "--force", allow_none=True)
     if force is not None:
         linear.check_force(force, cfg.plant, "--force")
-    st = margins.loop_study(cfg, ctrls, positions, force)
+    st = margins.loop_study(cfg, ctrls, positions, force,
+                            plan=_sweep_plan(args, "margins", "loop"))
     rows = [to_jsonable(r) for r in st.rows]
     files = []
     if args.out:
@@ -466,7 +481,9 @@ def _sensitivity(args, executor):
         check_work(args, cfg, f"sensitivity --param {args.param}", duration,
                    runs=len(values) * len(ctrls), engine=args.engine, workers=executor.workers)
     res = sv.sweep(cfg, args.param, values, ctrls, duration, position, run=not args.no_runs,
-                   simulate=simulator(args.engine), executor=executor)
+                   simulate=simulator(args.engine), executor=executor,
+                   plan=_sweep_plan(args, f"sensitivity --param {args.param}: gamma and "
+                                          "linear quantities", "value"))
     d = to_jsonable(res.to_dict())
     files = []
     if args.out:

@@ -54,6 +54,25 @@ FIXED_BYTES = 4.0e6
 TABLE_BYTES, TABLE_SECONDS = 64.0, 5.0e-8
 
 
+def total_memory():
+    """Bytes of memory this machine has at all: RAM plus swap (Linux MemTotal + SwapTotal),
+    else None. Work needing more cannot run, whatever ``--yes-large`` says."""
+    try:
+        info = {}
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            key, _, rest = line.partition(":")
+            if key in ("MemTotal", "SwapTotal"):
+                info[key] = int(rest.split()[0]) * 1024
+        if "MemTotal" in info:
+            return info["MemTotal"] + info.get("SwapTotal", 0)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 def available_memory():
     """Bytes of memory available to a new allocation (Linux MemAvailable), else None."""
     try:
@@ -98,6 +117,13 @@ def fmt_bytes(b: float) -> str:
     return ""  # pragma: no cover
 
 
+def fmt_count(n: float) -> str:
+    """A number of samples or runs for a message: whole below 1e7, else 3 digits."""
+    if not math.isfinite(n):
+        return "unbounded"
+    return f"{n:.0f}" if n < 1e7 else f"{n:.3g}"
+
+
 @dataclass(frozen=True)
 class Estimate:
     """Estimated cost of some work: its description, memory [B] and wall time [s]."""
@@ -108,6 +134,21 @@ class Estimate:
     memory_bytes: float
     seconds: float
     memory_available: float | None
+    #: Samples of the tables a run builds for the whole scenario (the sensor noise), if
+    #: more than the run's own: named in the text, which they then dominate.
+    table_steps: float = 0.0
+
+    def impossible(self) -> list:
+        """Why the work cannot run on this machine at all (empty: it could)."""
+        total = total_memory()
+        out = []
+        if not (math.isfinite(self.memory_bytes) and math.isfinite(self.seconds)
+                and math.isfinite(self.steps) and math.isfinite(self.table_steps)):
+            out.append("its size is beyond any number of samples a computer holds")
+        elif total is not None and self.memory_bytes > total:
+            out.append(f"memory {fmt_bytes(self.memory_bytes)} > {fmt_bytes(total)}, all the "
+                       "memory and swap of this machine")
+        return out
 
     def exceeds(self) -> list:
         """The machine limits the work exceeds (empty: it fits)."""
@@ -120,7 +161,11 @@ class Estimate:
         return out
 
     def text(self) -> str:
-        runs = f"{self.runs} run{'s' if self.runs != 1 else ''} of {self.steps:.3g} samples"
+        runs = f"{self.runs} run{'s' if self.runs != 1 else ''} of {fmt_count(self.steps)} samples"
+        if self.table_steps > self.steps:
+            runs += (f" (and for each the sensor-noise table of the whole scenario, "
+                     f"simulation.duration: {fmt_count(self.table_steps)} samples, "
+                     f"{fmt_bytes(self.table_steps * TABLE_BYTES)})")
         return (f"{self.what}: {runs}, about {fmt_seconds(self.seconds)} and "
                 f"{fmt_bytes(self.memory_bytes)} of memory")
 
@@ -141,18 +186,69 @@ def estimate(what, steps, substeps=2, engine="fast", runs=1, kept=1, workers=1,
     (:data:`TABLE_BYTES`).
     """
     b_step, b_sub, s_step, s_sub = COSTS[engine]
-    per_run_b = steps * (b_step + b_sub * substeps) + table_steps * TABLE_BYTES
+    per_run_b = steps * (b_step + b_sub * substeps)
     per_run_s = steps * (s_step + s_sub * substeps) + table_steps * TABLE_SECONDS
     workers = max(1, int(workers))
-    held = max(int(kept), min(workers, int(runs)))
-    memory = FIXED_BYTES + held * per_run_b
+    running = min(workers, int(runs))
+    held = max(int(kept), running)
+    # records are kept (``kept``); a run's scenario table only while it runs
+    memory = FIXED_BYTES + held * per_run_b + max(1, running) * table_steps * TABLE_BYTES
     seconds = extra_seconds + per_run_s * math.ceil(runs / workers)
-    return Estimate(what, float(steps), int(runs), memory, seconds, available_memory())
+    return Estimate(what, float(steps), int(runs), memory, seconds, available_memory(),
+                    float(table_steps))
+
+
+#: A sweep whose estimate reaches this prints its plan line before going on [s].
+PLAN_LINE_S = 10.0
+
+
+def plan_sweep(what, n, each_s, unit="item", allow_large=False, flag="--yes-large",
+               log=None) -> float:
+    """A sweep of ``n`` items at ``each_s`` seconds each (one measured, after the first that
+    warms the caches): its total [s]; refused in one line beyond :data:`MAX_HOURS` unless
+    ``allow_large``; the plan line to ``log`` when it takes :data:`PLAN_LINE_S` or more."""
+    total = float(each_s) * n
+    if total > MAX_HOURS * 3600 and not allow_large:
+        raise ParameterError(f"{what}: {n} {unit}s at {fmt_seconds(each_s)} each (measured): "
+                             f"about {fmt_seconds(total)}, more than {MAX_HOURS:g} h; pass "
+                             f"{flag} to run it anyway, or fewer {unit}s")
+    if log is not None and total >= PLAN_LINE_S:
+        log(f"{what}: plan: {n} {unit}s, about {fmt_seconds(total)} ({fmt_seconds(each_s)} per "
+            f"{unit}, measured)")
+    return total
+
+
+class SweepClock:
+    """Times a sweep's items: :meth:`tick` after each; after the second (the first warms the
+    caches) ``plan(seconds of that item, n)`` runs once, e.g. :func:`plan_sweep`."""
+
+    def __init__(self, n: int, plan=None):
+        import time
+
+        self._now = time.perf_counter
+        self.n, self.plan, self.done, self.t = int(n), plan, 0, self._now()
+
+    def tick(self) -> None:
+        now = self._now()
+        self.done += 1
+        if self.plan is not None and self.done == 2 and self.n > 2:
+            self.plan(now - self.t, self.n)
+        self.t = now
 
 
 def check(est: Estimate, allow_large=False, flag="--yes-large") -> Estimate:
-    """Refuse ``est`` in one line when it exceeds the machine, unless ``allow_large``."""
+    """Refuse ``est`` in one line when it exceeds the machine, unless ``allow_large``; and
+    always when it cannot run at all (:meth:`Estimate.impossible`: more memory than the
+    machine has with its swap, or a size beyond any number: ``--yes-large`` on a duration
+    of 1e308 s gave an OverflowError, on 1e6 s a numpy memory error)."""
+    never = est.impossible()
     over = est.exceeds()
+    if never:
+        raise ParameterError(f"{est.text()}: too large for this machine "
+                             f"({'; '.join(over or never)}), and it cannot run here even with "
+                             f"{flag} ({'; '.join(never)}); shorten it (a larger "
+                             "simulation.dt, a shorter simulation.duration or --duration, "
+                             "fewer runs)")
     if over and not allow_large:
         raise ParameterError(
             f"{est.text()}: too large for this machine ({'; '.join(over)}); pass {flag} to run "

@@ -146,6 +146,7 @@ def test_duplicate_index_reported_on_both_lines_and_rerun_once(tmp_path, calls, 
     old = lines(out)
     changed = json.loads(old[5])
     changed["e_max_m"] = 1.0  # the same run, a different result: which one is right?
+    changed["digest"] = mc.row_digest(changed, changed["study"])  # both rows intact
     set_lines(out, old + [(json.dumps(changed) + "\n").encode()])
     s, rerun, log = study(out, calls, resume=True)
     assert rerun == [changed["i"]]
@@ -480,3 +481,80 @@ def test_cli_integrity_errors_are_one_line(run_cli, tmp_path, calls):
     f.write_text("")
     code, _, err = run_cli(*base[:6], f, *base[7:])
     assert code == 2 and err.count("\n") == 1 and "not a directory" in err
+
+
+# ----------------------------------------------------------------------------- rows that prove themselves
+def test_finished_study_with_a_metric_times_1000_resumes_as_all_runs_done(tmp_path, calls, full):
+    # one line's e_max times 1000 (valid JSON): the resume said "all runs done" and the
+    # summary reported an e_max of 2.03 m on a 0.3 m stroke
+    ref, ref_dir = full
+    out = copy_study(ref_dir, tmp_path / "edited")
+    old = lines(out)
+    k = 11
+    row = json.loads(old[k])
+    row["e_max_m"] *= 1000.0
+    set_lines(out, old[:k] + [(json.dumps(row) + "\n").encode()] + old[k + 1:])
+    s, rerun, log = study(out, calls, resume=True)
+    assert rerun == [row["i"]]
+    assert any(f"line {k + 1}: its digest does not match its content" in ln for ln in log), log
+    assert stats(s) == stats(ref) and s["metrics"]["e_max_m"]["max"] < 0.3
+
+
+def test_changed_parameter_draw_is_accepted_on_resume(tmp_path, calls, full):
+    # a row whose parameters are not the draw its seed and index give (digest recomputed:
+    # the draw itself is checked)
+    ref, ref_dir = full
+    out = copy_study(ref_dir, tmp_path / "redrawn")
+    old = lines(out)
+    for k, key in ((3, "plant.beta_e"), (8, None)):
+        row = json.loads(old[k])
+        if key:
+            row["params"][key] *= 1.01
+        else:
+            row["sensor_seed"] += 1
+        row["digest"] = mc.row_digest(row, row["study"])
+        old[k] = (json.dumps(row) + "\n").encode()
+    set_lines(out, old)
+    s, rerun, log = study(out, calls, resume=True)
+    i3, i8 = (json.loads(ln)["i"] for ln in (lines(ref_dir)[3], lines(ref_dir)[8]))
+    assert rerun == sorted([i3, i8])
+    assert any(f"line 4: params.plant.beta_e = " in ln and f"is not run {i3}'s draw" in ln
+               for ln in log), log
+    assert any(f"line 9: sensor_seed = " in ln for ln in log)
+    assert rows(out) == rows(ref_dir) and stats(s) == stats(ref)
+
+
+def test_summary_of_an_error_larger_than_the_stroke_is_a_statistic(calls):
+    sp = spec(n=4)
+    good = [{**sp.run(i), "i": i} for i in range(4)]
+    bad = [dict(r) for r in good]
+    bad[2]["e_max_m"] = 2.03  # on a 0.3 m stroke
+    s = mc.summarize(bad, sp)
+    assert s["n_outside_bounds"] == 1 and s["findings"][0]["i"] == 2
+    assert "run 2: e_max_m = 2.03 exceeds 0.3 (the stroke)" in s["findings"][0]["finding"]
+    assert s["metrics"]["e_max_m"]["max"] < 0.3 and s["n_ok"] == 3
+    assert "finding: run 2" in mc.format_summary(s)
+
+
+def test_full_disk_while_taking_the_lock_leaves_an_empty_lock(tmp_path, calls, monkeypatch,
+                                                               run_cli):
+    # "cannot access: No space left on device" (no path), and an empty lock left behind
+    # that refused reruns for 60 s
+    import errno
+
+    out = tmp_path / "mc"
+    real = mc.os.write
+
+    def full_disk(fd, data):
+        if os.readlink(f"/proc/self/fd/{fd}").endswith(mc.LOCK_FILE):
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(fd, data)
+
+    monkeypatch.setattr(mc.os, "write", full_disk)
+    with pytest.raises(ParameterError, match=rf"{out / mc.LOCK_FILE}: cannot write the lock "
+                                             r"file \(No space left on device\); nothing"):
+        study(out, calls)
+    assert not (out / mc.LOCK_FILE).exists()
+    monkeypatch.setattr(mc.os, "write", real)
+    s, rerun, _ = study(out, calls)  # at once, not after 60 s
+    assert len(rerun) == N

@@ -52,9 +52,14 @@ values; only n may grow) is refused. Every line of runs.jsonl is checked
 (:func:`scan_runs`): a damaged one -- invalid JSON, a non-finite value, a
 missing, out-of-range or duplicate index, another study's tag, a torn last
 line -- is reported by line number and moved to ``runs.rejected``; the good
-rows (also those after it) are kept and only the missing runs are run. The
-summary is computed from the rows sorted by run index, so a resumed study
-equals an uninterrupted one.
+rows (also those after it) are kept and only the missing runs are run. Rows
+prove themselves: each carries a digest of its content (:func:`row_digest`), and
+on resume its parameters and sensor seed must be the draw its index gives
+(:meth:`StudySpec.sample`); an edited value (valid JSON or not) or a changed draw
+is reported by line and rerun like any damage. The summary is computed from the
+rows sorted by run index, so a resumed study equals an uninterrupted one; a run
+whose metrics exceed what the plant allows (:func:`physical_bounds`: an error
+larger than the stroke) is a finding (``findings``), not a statistic.
 
 Before the runs, one run (kept) measures the time per run and the plan is
 printed: runs done and to run, workers, time per run, estimated total, disk and
@@ -411,8 +416,8 @@ def _run_chunk(spec: StudySpec, indices) -> list:
 # ----------------------------------------------------------------------------- files
 STUDY_FILE, RUNS_FILE, SUMMARY_FILE = "study.json", "runs.jsonl", "summary.json"
 LOCK_FILE, REJECTED_FILE = "study.lock", "runs.rejected"
-#: Version of the study.json layout (part of a study's identity).
-STUDY_FORMAT = 2
+#: Version of the study.json layout (part of a study's identity); 3: rows carry a digest.
+STUDY_FORMAT = 3
 
 #: Source files (relative to the package) whose bytes make up a study's code version:
 #: the ones that decide a run's numbers. With the package version and numpy/numba versions.
@@ -542,8 +547,12 @@ class StudyLock:
             try:
                 os.write(fd, (json.dumps(me) + "\n").encode())
                 os.fsync(fd)
-            finally:
+            except OSError as exc:  # e.g. a full disk: no empty lock left to refuse reruns
                 os.close(fd)
+                self.path.unlink(missing_ok=True)
+                raise ParameterError(f"{self.path}: cannot write the lock file "
+                                     f"({exc.strerror or exc}); nothing was run") from None
+            os.close(fd)
             self.held, self._token = True, me["token"]
             return self
         raise ParameterError(f"{self.path}: could not take the lock (other processes keep "
@@ -714,9 +723,34 @@ def _finite(v) -> bool:
             and math.isfinite(v))
 
 
-def check_row(row, n: int, sid: str, paths) -> str | None:
+def row_digest(row: dict, sid: str) -> str:
+    """SHA-256 (32 hex digits) of a row's content without its ``digest``, with the study's
+    tag: written into each row, checked on resume (an edited value, valid JSON or not,
+    no longer matches; a deliberate forger can recompute it, damage and edits cannot)."""
+    body = {k: v for k, v in row.items() if k != "digest"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(f"{sid}\0{text}".encode()).hexdigest()[:32]
+
+
+def _draw_problem(row, draw) -> str | None:
+    """Why the row's parameters and sensor seed are not run i's draw (``draw(i)``), or None."""
+    params, sseed = draw(row["i"])
+    for k, v in params.items():
+        got = row["params"].get(k)
+        if got != v:
+            return (f"params.{k} = {_shown(got)} is not run {row['i']}'s draw ({v!r}, which "
+                    "the seed and the index determine)")
+    if row["sensor_seed"] != sseed:
+        return (f"sensor_seed = {row['sensor_seed']} is not run {row['i']}'s draw ({sseed}, "
+                "which the seed and the index determine)")
+    return None
+
+
+def check_row(row, n: int, sid: str, paths, draw=None) -> str | None:
     """Why ``row`` is not a valid row of the study (``n`` runs, tag ``sid``, parameter
-    ``paths``), or None. Rows hold finite numbers; an ok run has every metric."""
+    ``paths``, ``draw(i)``: run i's parameters and sensor seed), or None. Rows hold finite
+    numbers; an ok run has every metric; the parameters are the run's draw; the digest
+    (:func:`row_digest`) matches."""
     if not isinstance(row, dict):
         return f"not a JSON object but {type(row).__name__}"
     if "i" not in row:
@@ -745,6 +779,15 @@ def check_row(row, n: int, sid: str, paths) -> str | None:
     for k in need:
         if not _finite(row.get(k)):
             return f"{k} = {_shown(row.get(k, _MISSING))}: a finite number is needed ({status} run)"
+    if draw is not None:
+        why = _draw_problem(row, draw)
+        if why is not None:
+            return why
+    if "digest" not in row:
+        return "no digest (rows carry one since study format 3)"
+    if row["digest"] != row_digest(row, sid):
+        return ("its digest does not match its content (a value was edited or damaged after "
+                "the run wrote it)")
     return None
 
 
@@ -759,10 +802,11 @@ class RunsScan:
     total_lines: int
 
 
-def scan_runs(path: Path, n: int, sid: str, paths) -> RunsScan:
+def scan_runs(path: Path, n: int, sid: str, paths, draw=None) -> RunsScan:
     """Check every line of ``runs.jsonl``: damaged lines (invalid JSON, non-finite values,
-    missing or out-of-range index, another study's row, a duplicate index, a torn last
-    line) are listed by line number; the good rows after them are kept."""
+    missing or out-of-range index, another study's row, parameters that are not the run's
+    draw (``draw``, :meth:`StudySpec.sample`), a digest that does not match, a duplicate
+    index, a torn last line) are listed by line number; the good rows after them are kept."""
     rows, lines, damaged, torn = {}, {}, [], False
     dups = {}
     lineno = 0
@@ -789,7 +833,7 @@ def scan_runs(path: Path, n: int, sid: str, paths) -> RunsScan:
                             else f"invalid JSON ({exc.msg} at character {exc.pos + 1})")
                     damaged.append((lineno, None, what))
                     continue
-                why = check_row(row, n, sid, paths)
+                why = check_row(row, n, sid, paths, draw)
                 if why is not None:
                     i = row.get("i") if isinstance(row, dict) else None
                     ok_i = isinstance(i, int) and not isinstance(i, bool) and 0 <= i < n
@@ -886,6 +930,7 @@ def read_rows(path: Path) -> dict:
 def _row_line(row: dict, sid: str, n: int, paths) -> bytes:
     """One complete line of runs.jsonl (the row tagged with the study id), checked."""
     tagged = {"i": row["i"], "study": sid, **row}
+    tagged["digest"] = row_digest(tagged, sid)
     why = check_row(tagged, n, sid, paths)
     if why is not None:
         raise ParameterError(f"montecarlo run {row.get('i')}: its result is not a valid row "
@@ -1053,7 +1098,7 @@ def _run_locked(spec, out, executor, workers, resume, progress, chunk, on_chunk,
                                  f"{runs_path} to start again, or choose another --out")
         doc = _read_study(study_path)
         _check_identity(doc, identity, spec.n, study_path)
-        scan = scan_runs(runs_path, spec.n, sid, paths)
+        scan = scan_runs(runs_path, spec.n, sid, paths, draw=spec.sample)
     rows = dict(scan.rows) if scan else {}
     n_todo = spec.n - len(rows)
     own = executor is None
@@ -1204,10 +1249,38 @@ def _spearman(a, b):
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
+def physical_bounds(row: dict, spec: StudySpec) -> dict:
+    """Largest values the metrics of a run can take: a position error cannot exceed the
+    stroke (x1 and x1d both lie in it) [m], its integral the stroke times the run [m s]."""
+    stroke = float(row["params"].get("plant.stroke", spec.base.plant.stroke))
+    length = spec.base.run_duration(spec.duration)
+    return {"e_max_m": stroke, "e_1_m_s": stroke * length, "e_s_m": stroke}
+
+
+def _outside_bounds(rows, spec) -> list:
+    out = []
+    for r in rows:
+        for key, bound in physical_bounds(r, spec).items():
+            if r[key] > bound * (1.0 + 1e-9):
+                what = "the stroke times the run" if key == "e_1_m_s" else "the stroke"
+                out.append({"i": r["i"], "metric": key, "value": r[key], "bound": bound,
+                            "finding": f"run {r['i']}: {key} = {r[key]:.4g} exceeds {bound:.4g} "
+                                       f"({what}): not a tracking error the plant can have "
+                                       "(a damaged row or a defect); left out of the "
+                                       "statistics"})
+    return out
+
+
 def summarize(rows, spec: StudySpec) -> dict:
-    """Distribution of the Table 2 metrics, CIs, worst cases and rank correlations."""
+    """Distribution of the Table 2 metrics, CIs, worst cases and rank correlations.
+
+    A run whose metrics lie outside :func:`physical_bounds` (an error larger than the
+    stroke) is a finding, listed under ``findings`` and left out of the statistics."""
     ok = [r for r in rows if r["status"] == "ok"]
     bad = [r for r in rows if r["status"] != "ok"]
+    findings = _outside_bounds(ok, spec)
+    odd = {f["i"] for f in findings}
+    ok = [r for r in ok if r["i"] not in odd]
     out = {"controller": spec.controller, "n": spec.n, "n_done": len(rows), "n_ok": len(ok),
            "n_diverged": len(bad), "seed": int(spec.seed), "duration_s": spec.duration,
            "controller_model": spec.controller_model,
@@ -1217,7 +1290,8 @@ def summarize(rows, spec: StudySpec) -> dict:
                                  "seeded by the study seed"},
            "metrics": {}, "worst": {}, "sensitivity_spearman": {},
            "diverged": [{"i": r["i"], "t_diverged_s": r["t_diverged_s"], "params": r["params"],
-                         "sensor_seed": r["sensor_seed"]} for r in bad]}
+                         "sensor_seed": r["sensor_seed"]} for r in bad],
+           "findings": findings, "n_outside_bounds": len(odd)}
     paths = [d.path for d in spec.dists]
     for key in METRICS:
         if not ok:
@@ -1247,6 +1321,7 @@ def format_summary(s: dict) -> str:
     lines = [f"Monte Carlo {s['controller']}: {s['n_done']}/{s['n']} runs, {s['n_ok']} ok, "
              f"{s['n_diverged']} diverged (seed {s['seed']}, controller model "
              f"{s['controller_model']})"]
+    lines += [f"finding: {f['finding']}" for f in s.get("findings", [])[:10]]
     if s["metrics"]:
         lines.append(f"{'metric':<14} {'median':>10} {'95% CI':>23} {'p95':>10} {'95% CI':>23} "
                      f"{'max':>10} {'mean':>10}")

@@ -91,8 +91,9 @@ def test_table2_fit_of_e_max_alone_lands_where_the_run_gives_the_papers_value(ru
 def test_start_is_clipped_into_the_bounds_and_said(run_cli):
     code, out, err = run_cli("calibrate", "--fit", "D_p=1e-6:1e-5", "--cells", "C4.e_max",
                              "--duration", 3, "--max-evals", 1, "--workers", 1)
-    assert code == 0, err
     assert "start clipped into the bounds: the parameter set has 1.6e-07" in out
+    # one evaluation leaves it at the bound it started on: not identified (exit code 1)
+    assert code == 1 and "not identified: plant.D_p = 1e-06 (its lower bound)" in err, err
 
 
 def test_singular_jacobian_names_the_combination(run_cli):
@@ -256,3 +257,46 @@ def test_jacobian_on_two_worker_processes_equals_this_process_bitwise():
         there = cal.jacobian(problem, u, f0, ex)
     assert np.array_equal(here, there)
     assert np.all(np.isfinite(here)) and np.any(here[:, 0] != 0) and np.any(here[:, 1] != 0)
+
+
+# ----------------------------------------------------------------------------- units and bounds
+@pytest.mark.parametrize("column, factor, words", [
+    ("x1", 1e3, ["column 'x1' [m]", "inside the stroke [0, 0.3] m", "look like millimetres"]),
+    ("P1", 1e-5, ["column 'P1' [Pa]", "sea pressure plant.P_s0 = 4.5e+06 Pa", "look like bar"]),
+    ("P2", 1e-6, ["column 'P2' [Pa]", "look like MPa"]),
+])
+def test_calibrate_data_with_x1_in_mm_or_p1_in_bar_pins_the_fit_at_a_bound(run_cli, tmp_path,
+                                                                          rig_csv, column,
+                                                                          factor, words):
+    # exited 0 with the fitted value pinned at its bound, and wrote it into a preset
+    df = pd.read_csv(rig_csv)
+    df[column] = df[column] * factor
+    path = tmp_path / "rig_units.csv"
+    df.to_csv(path, index=False)
+    preset = tmp_path / "fitted.toml"
+    code, out, err = run_cli("calibrate", "--fit", "D_p=1e-8:1e-5", "--data", path,
+                             "--controller", "C4", "--workers", 1, "--preset-out", preset)
+    line = err.strip()
+    assert code == 2 and len(line.splitlines()) == 1 and line.startswith("error: --data"), err
+    for w in words:
+        assert w in line, (w, line)
+    assert not preset.exists()
+
+
+def test_fit_ending_at_a_bound_is_reported_and_writes_no_preset(run_cli, tmp_path):
+    # C4's e_max over 3 s lies outside D_p in [1e-8, 5e-8]: the fit ends at a bound
+    preset = tmp_path / "fitted.toml"
+    argv = ["calibrate", "--fit", "D_p=1e-8:5e-8", "--cells", "C4.e_max", "--duration", 3,
+            "--max-evals", 5, "--workers", 1, "--preset-out", preset, "--json"]
+    code, out, err = run_cli(*argv)
+    doc = json.loads(out)
+    assert code == 1 and doc["identified"] is False
+    (hit,) = doc["at_bounds"]
+    assert hit["name"] == "plant.D_p" and hit["value"] == {"lower": 1e-8, "upper": 5e-8}[
+        hit["bound"]]
+    assert doc["verdict"].startswith(f"not identified: plant.D_p = {hit['value']:.4g} (its "
+                                     f"{hit['bound']} bound)")
+    assert err.startswith("error: calibrate: not identified") and len(err.splitlines()) == 1
+    assert "not written (--preset-at-bound writes it)" in err and not preset.exists()
+    code, out, err = run_cli(*argv, "--preset-at-bound")
+    assert code == 1 and preset.is_file()  # asked for: written, still not identified

@@ -103,6 +103,9 @@ CONFIDENCE = 0.95
 DEFAULT_MAX_EVALS = 30
 #: Singular values of J below this fraction of the largest count as zero (J^T J singular).
 RCOND = 1e-10
+#: A fitted value within this fraction of its bounds' width (fitted coordinate) of a bound
+#: ended at it: not identified (:meth:`Calibration.at_bounds`).
+AT_BOUND = 1e-6
 
 #: Table 2 metric names of --cells and their keys in the metrics (SI units).
 METRICS = {"e_max": "e_max_m", "e_1": "e_1_m_s", "e_s": "e_s_m"}
@@ -515,6 +518,62 @@ def load_series(path) -> tuple:
     return t, cols
 
 
+#: Other units a column of a measured series may have been written in, by quantity:
+#: (name, factor to SI). The checks below name the one that puts the values in range.
+_UNIT_GUESSES = {"m": (("millimetres", 1e-3), ("centimetres", 1e-2)),
+                 "m/s": (("mm/s", 1e-3), ("cm/s", 1e-2)),
+                 "Pa": (("bar", 1e5), ("MPa", 1e6), ("kPa", 1e3), ("psi", 6894.757))}
+#: Fastest piston a measured series may report [m/s] (far above any EHA: the paper's peak
+#: is 0.05 m/s).
+MAX_PISTON_SPEED = 10.0
+
+
+def _in_range(v, lo, hi) -> bool:
+    return bool(np.all((v >= lo) & (v <= hi)))
+
+
+def _likely_unit(v, unit, fits) -> str:
+    for name, factor in _UNIT_GUESSES.get(unit, ()):
+        if fits(v * factor):
+            return (f"; the values look like {name} (x {factor:g} puts them in range): "
+                    f"convert the column to {unit}")
+    return ""
+
+
+def check_series_units(path, measured: dict, plant) -> None:
+    """Every column of a measured series within the plant's ranges, in SI units; else one
+    line naming the column, its range, the plant's and the likely unit.
+
+    x1 [m] inside the stroke (5 % over for the end stops); x2 [m/s] within
+    :data:`MAX_PISTON_SPEED`; P1, P2 [Pa] between 0 and the sea pressure plus the relief
+    setting (10 % over), their median at least half the sea pressure (the compensator
+    holds the low chamber at it: pressures in bar are 1e5 times too small); w [rad/s]
+    within the open loop's +-1e5.
+    """
+    from eha_analysis.simulation.openloop import MAX_SPEED
+
+    st, ps, relief = plant.stroke, plant.P_s0, plant.dP_relief
+    rules = {
+        "x1": (lambda v: _in_range(v, -0.05 * st, 1.05 * st),
+               f"inside the stroke [0, {st:g}] m (plant.stroke)"),
+        "x2": (lambda v: _in_range(v, -MAX_PISTON_SPEED, MAX_PISTON_SPEED),
+               f"within +-{MAX_PISTON_SPEED:g} m/s"),
+        "P1": (lambda v: _in_range(v, 0.0, 1.1 * (ps + relief)) and np.median(v) >= 0.5 * ps,
+               f"in [0, {ps + relief:.3g}] Pa (plant.P_s0 + plant.dP_relief) and about the "
+               f"sea pressure plant.P_s0 = {ps:.3g} Pa, around which the compensator holds the "
+               "chambers"),
+        "w": (lambda v: _in_range(v, -MAX_SPEED, MAX_SPEED), f"within +-{MAX_SPEED:g} rad/s"),
+    }
+    rules["P2"] = rules["P1"]
+    for name, v in measured.items():
+        fits, allowed = rules[name]
+        if not fits(v):
+            unit = SERIES_SIGNALS[name]
+            raise ParameterError(f"--data {path}: column {name!r} [{unit}] holds {v.min():.4g} "
+                                 f"to {v.max():.4g} (median {np.median(v):.4g}): it must be "
+                                 f"{allowed}{_likely_unit(v, unit, fits)}")
+
+
 def _rms_about_mean(v) -> float:
     return float(np.sqrt(np.mean((v - np.mean(v)) ** 2)))
 
@@ -630,6 +689,7 @@ def series_target(path, cfg: Config, controller=None, input=None, signals=None, 
     lab = {k: f"--{k}" for k in ("controller", "input", "signals", "sigma")}
     lab.update(where or {})
     time, measured = load_series(path)
+    check_series_units(path, measured, cfg.plant)
     if time[-1] > cfg.simulation.duration + 1e-9:
         raise ParameterError(f"--data {path}: the series ends at {time[-1]:g} s, after the "
                              f"scenario (simulation.duration = {cfg.simulation.duration:g} s)")
@@ -824,8 +884,8 @@ def confidence(problem: Problem, u, r, J) -> dict:
                 intervals.append(item)
                 continue
             item.update(ci95=[a, b], std_u=sd, note=None)
-            at = abs(u[j] - lo_u[j]) <= 1e-9 * (hi_u[j] - lo_u[j]) or \
-                abs(u[j] - hi_u[j]) <= 1e-9 * (hi_u[j] - lo_u[j])
+            at = abs(u[j] - lo_u[j]) <= AT_BOUND * (hi_u[j] - lo_u[j]) or \
+                abs(u[j] - hi_u[j]) <= AT_BOUND * (hi_u[j] - lo_u[j])
             if at:
                 item["note"] = "at a bound: the interval assumes an interior optimum"
         intervals.append(item)
@@ -882,7 +942,35 @@ class Calibration:
     def residual_rows(self) -> list:
         return self.problem.target.rows(self.values_start, self.values_fit, self.r_start, self.r)
 
+    def at_bounds(self) -> list:
+        """The fitted parameters that ended at a bound, ``[(name, "lower" or "upper",
+        bound)]``: not identified by the targets (the optimum lies beyond the range, or the
+        targets do not fix the parameter; data in the wrong units end there too)."""
+        lo, hi = self.problem.bounds_u()
+        out = []
+        for j, p in enumerate(self.problem.params):
+            tol = AT_BOUND * (hi[j] - lo[j])
+            if self.u[j] - lo[j] <= tol:
+                out.append((p.path, "lower", p.lo))
+            elif hi[j] - self.u[j] <= tol:
+                out.append((p.path, "upper", p.hi))
+        return out
+
+    @property
+    def identified(self) -> bool:
+        """No fitted parameter ended at a bound (:meth:`at_bounds`)."""
+        return not self.at_bounds()
+
+    def not_identified_text(self) -> str:
+        """One line on the parameters that ended at a bound ('' if none)."""
+        shown = ", ".join(f"{n} = {b:.4g} (its {side} bound)" for n, side, b in self.at_bounds())
+        return (f"not identified: {shown}: the fit ended at the bound, so the targets do not "
+                "determine the value inside the range (widen it, add targets, or check the "
+                "data's units)") if shown else ""
+
     def verdict(self) -> str:
+        if not self.identified:
+            return f"{self.not_identified_text()}; cost {self.cost_start:.3g} -> {self.cost:.3g}"
         parts = []
         for p in self.parameters():
             v, iv = format_value(p["value"], p["ci95"])
@@ -897,6 +985,9 @@ class Calibration:
         corr = self.stats["correlation"]
         return {
             "verdict": self.verdict(),
+            "identified": self.identified,
+            "at_bounds": [{"name": n, "bound": side, "value": b} for n, side, b in
+                          self.at_bounds()],
             "target": {"kind": t.kind, "description": t.describe(),
                        **({"cells": [dataclasses.asdict(c) for c in t.cells],
                            "duration_s": t.duration} if t.kind == "table2" else

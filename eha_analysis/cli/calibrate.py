@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from eha_analysis.cli import (
@@ -64,6 +65,13 @@ sum r^2) before and after, the number of runs and the wall time. --json
 prints the same as JSON; --out DIR writes calibration.json and a figure (SVG
 and PNG); --preset-out FILE.toml writes a parameter file for --params with
 the fitted values and a [calibration] table describing the fit.
+
+A fitted value that ends at a bound is not identified: the result is printed,
+the exit code is 1 with one line naming the parameter, and no preset is written
+(--preset-at-bound writes it anyway). The measured series' columns are checked
+against the plant first (x1 inside the stroke in m, pressures in Pa about the
+sea pressure and within the relief setting, ...): a column in mm or bar is
+refused in one line naming the likely unit.
 """
 
 
@@ -110,6 +118,9 @@ def add_commands(sub):
     p.add_argument("--preset-out", metavar="FILE.toml", default=None,
                    help="write the fitted parameter set as a TOML file for --params, with a "
                         "[calibration] table (targets, note, fitted values and intervals)")
+    p.add_argument("--preset-at-bound", action="store_true",
+                   help="write --preset-out even when a fitted value ended at a bound (not "
+                        "identified; by default no preset is written and the exit code is 1)")
     p.add_argument("--note", default=None, metavar="TEXT",
                    help="text for the preset's [calibration] note (why these targets); the "
                         "measured numbers are appended")
@@ -191,12 +202,13 @@ def cmd_calibrate(args):
     finally:
         executor.close()
     doc = result.to_dict()
+    preset = args.preset_out and (result.identified or args.preset_at_bound)
     try:
         if args.out:
             out = Path(args.out)
             doc["files"] = study_figures.write_calibration_figure(result, out) + [str(out / "calibration.json")]
             write_json(out / "calibration.json", doc)
-        if args.preset_out:
+        if preset:
             cal.write_preset(args.preset_out, result, settings.note, command)
             doc.setdefault("files", []).append(args.preset_out)
     except OSError as exc:
@@ -204,8 +216,13 @@ def cmd_calibrate(args):
                              f"{exc.strerror or exc}") from None
     if args.json:
         print_json(doc)
-        return 0
-    print(cal.format_text(result))
-    for f in doc.get("files", []):
-        print(f"wrote {f}")
+    else:
+        print(cal.format_text(result))
+        for f in doc.get("files", []):
+            print(f"wrote {f}")
+    if not result.identified:  # the result is shown, but it is no calibration
+        kept = (f"; --preset-out {args.preset_out} not written (--preset-at-bound writes it)"
+                if args.preset_out and not preset else "")
+        print(f"error: calibrate: {result.not_identified_text()}{kept}", file=sys.stderr)
+        return 1
     return 0

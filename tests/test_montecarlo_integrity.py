@@ -518,9 +518,9 @@ def test_changed_parameter_draw_is_accepted_on_resume(tmp_path, calls, full):
     s, rerun, log = study(out, calls, resume=True)
     i3, i8 = (json.loads(ln)["i"] for ln in (lines(ref_dir)[3], lines(ref_dir)[8]))
     assert rerun == sorted([i3, i8])
-    assert any(f"line 4: params.plant.beta_e = " in ln and f"is not run {i3}'s draw" in ln
+    assert any("line 4: params.plant.beta_e = " in ln and f"is not run {i3}'s draw" in ln
                for ln in log), log
-    assert any(f"line 9: sensor_seed = " in ln for ln in log)
+    assert any("line 9: sensor_seed = " in ln for ln in log)
     assert rows(out) == rows(ref_dir) and stats(s) == stats(ref)
 
 

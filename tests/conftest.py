@@ -70,16 +70,19 @@ def quick_report(tmp_path_factory):
     from eha_analysis.report import build_report
 
     problems = {}
-    original = plotting.save_figure
+    originals = {name: getattr(plotting, name) for name in ("save_figure", "figure_files")}
 
-    def checked_save(fig, outdir, stem):
-        problems[stem] = plotting.check_figure(fig)
-        return original(fig, outdir, stem)
+    def checked(name):
+        def save(fig, outdir, stem):
+            problems[stem] = plotting.check_figure(fig)
+            return originals[name](fig, outdir, stem)
+        return save
 
-    patched = [m for name, m in list(sys.modules.items()) if name.startswith("eha_analysis")
-               and getattr(m, "save_figure", None) is original]
-    for m in patched:
-        m.save_figure = checked_save
+    # every module's save_figure, and figure_files (plotting.save_figures renders through it)
+    patched = [(m, name) for mod, m in list(sys.modules.items()) if mod.startswith("eha_analysis")
+               for name, fn in originals.items() if getattr(m, name, None) is fn]
+    for m, name in patched:
+        setattr(m, name, checked(name))
     # one process: the sections the builder would run in its second process
     # (builder.PARALLEL) must save their figures through the patched function too
     serial = os.environ.get("EHA_REPORT_SERIAL")
@@ -88,8 +91,8 @@ def quick_report(tmp_path_factory):
         out = tmp_path_factory.mktemp("quick_report")
         res = build_report(Config(), out, quick=True, progress=False)
     finally:
-        for m in patched:
-            m.save_figure = original
+        for m, name in patched:
+            setattr(m, name, originals[name])
         if serial is None:
             del os.environ["EHA_REPORT_SERIAL"]
         else:

@@ -774,3 +774,24 @@ def test_report_from_before_manifests_is_replaced_and_a_users_failed_build_kept(
     (tmp_path / builder.FAILED_DIR).rmdir()
     res = build_report(Config(), tmp_path, progress=False, specs=[_spec("a", _ok)])
     assert res.ok and (tmp_path / "eha_report.html").read_text() != "OLD"
+
+
+def test_full_disk_figures_leave_a_mix_of_new_and_old(run_cli, tmp_path, monkeypatch):
+    out = tmp_path / "figs"
+    code, _, err = run_cli("figures", "--out", out, "--engine", "fast", "--duration", "0.5")
+    assert code == 0, err
+    before = {p.name: digest(p) for p in out.iterdir()}
+    assert len(before) >= 10
+    real, count = files.os.fsync, []
+
+    def fills_up(fd):  # the disk fills after three more files
+        count.append(fd)
+        if len(count) > 3:
+            enospc()
+        return real(fd)
+
+    monkeypatch.setattr(files.os, "fsync", fills_up)
+    line = one_line(run_cli("figures", "--out", out, "--engine", "fast", "--duration",
+                            "0.7")[2])
+    assert "No space left on device" in line
+    assert {p.name: digest(p) for p in out.iterdir()} == before  # every old figure, no .tmp

@@ -29,7 +29,7 @@ from eha_analysis.figures.style import (
     scaled,
     symbol,
 )
-from eha_analysis.infra.plotting import FONT_PT, PNG_DPI, save_figure
+from eha_analysis.infra.plotting import FONT_PT, PNG_DPI, save_figures
 
 #: Figure stem -> (number of the paper's figure it replicates, or None; caption). The report
 #: leads a replica's caption with "Figure N of the paper, replicated.".
@@ -452,6 +452,7 @@ def paper_figures(runs: dict) -> dict:
 
 
 def write_figures(runs: dict, outdir) -> dict:
-    """Write Figures 3-8 and the pressures (SVG and PNG) for the runs available; return
-    stem -> paths."""
-    return {stem: save_figure(make(), outdir, stem) for stem, make in _makers(runs).items()}
+    """Write Figures 3-8 and the pressures (SVG and PNG) for the runs available, as one set
+    (:func:`eha_analysis.infra.plotting.save_figures`: a full disk leaves the previous
+    figures, never a mix of new and old); return stem -> paths."""
+    return save_figures(_makers(runs), outdir)

@@ -157,6 +157,49 @@ def write_atomic(path, data, check=None) -> Path:
     return path
 
 
+def write_many(items: dict) -> list[Path]:
+    """Write several files atomically *as a set*: every one goes to a temporary file beside
+    its target first (fsynced), and only when all are complete do they replace their
+    targets (``os.replace``, which needs no space). A full disk while writing leaves every
+    previous file as it was and no temporary file (``figures`` left a mix of new and old
+    figures); returns the paths in the order given."""
+    tmps = []
+    try:
+        for path, data in items.items():
+            path = Path(path)
+            raw = data.encode() if isinstance(data, str) else bytes(data)
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+                                           dir=path.parent)
+            except OSError as exc:
+                raise output_error(path, exc) from None
+            tmps.append((tmp, path))
+            try:
+                with os.fdopen(fd, "wb") as fh:
+                    try:
+                        os.fchmod(fh.fileno(), _new_file_mode(path))
+                    except OSError:
+                        pass
+                    fh.write(raw)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+            except OSError as exc:
+                raise output_error(path, exc) from None
+        for tmp, path in tmps:
+            try:
+                os.replace(tmp, path)
+            except OSError as exc:
+                raise output_error(path, exc, keeps=False) from None
+    except BaseException:
+        for tmp, _ in tmps:
+            Path(tmp).unlink(missing_ok=True)
+        raise
+    for directory in {path.parent for _, path in tmps}:
+        _fsync_dir(directory)
+    return [path for _, path in tmps]
+
+
 def write_text(path, text: str) -> Path:
     """Text file, written atomically."""
     return write_atomic(path, text)

@@ -28,7 +28,7 @@ import re
 from contextlib import contextmanager
 from pathlib import Path
 
-from eha_analysis.infra.files import write_atomic
+from eha_analysis.infra.files import write_many
 
 #: The formats :func:`save_figure` writes, in order (:func:`figure_formats` changes them).
 _FORMATS = ("svg", "png")
@@ -214,16 +214,31 @@ def figure_formats(*formats: str):
         _FORMATS = before
 
 
-def save_figure(fig, outdir, stem: str) -> list[str]:
-    """Write ``fig`` as ``outdir/stem.svg`` and ``outdir/stem.png`` (each atomically; only
-    the formats of an enclosing :func:`figure_formats`); close it; return the paths."""
+def figure_files(fig, outdir, stem: str) -> dict:
+    """``{outdir/stem.svg: bytes, outdir/stem.png: bytes}`` of ``fig`` (the formats of an
+    enclosing :func:`figure_formats`), rendered in memory; closes the figure."""
     plt = pyplot()
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    paths = []
     try:
-        for fmt in _FORMATS:
-            paths.append(write_atomic(outdir / f"{stem}.{fmt}", figure_bytes(fig, fmt)))
+        return {Path(outdir) / f"{stem}.{fmt}": figure_bytes(fig, fmt) for fmt in _FORMATS}
     finally:
         plt.close(fig)
-    return [str(p) for p in paths]
+
+
+def save_figure(fig, outdir, stem: str) -> list[str]:
+    """Write ``fig`` as ``outdir/stem.svg`` and ``outdir/stem.png`` (atomically, as a pair:
+    :func:`eha_analysis.infra.files.write_many`; only the formats of an enclosing
+    :func:`figure_formats`); close it; return the paths."""
+    return [str(p) for p in write_many(figure_files(fig, outdir, stem))]
+
+
+def save_figures(figures: dict, outdir) -> dict:
+    """Several figures ``{stem: figure or a function making it}`` written as one set: all
+    rendered first, then all files replaced together (:func:`~eha_analysis.infra.files.
+    write_many`: a full disk leaves every previous figure, not a mix); ``{stem: paths}``."""
+    files, stems = {}, {}
+    for stem, fig in figures.items():
+        made = figure_files(fig() if callable(fig) else fig, outdir, stem)
+        files.update(made)
+        stems[stem] = [str(p) for p in made]
+    write_many(files)
+    return stems

@@ -1,30 +1,40 @@
-"""Property-based fuzzing of the command line (issue 15, item 6), in one process.
+"""Property-based fuzzing of the command line, in one process: every command.
 
 Hypothesis draws parameter files (TOML structures with plausible, extreme and ill-typed
 values, files in other encodings, directories, empty paths, preset names), option values
-and commands, and runs them through :func:`eha_analysis.cli.main`. Properties:
+and commands -- every command of the command line (:data:`COMMANDS`) -- and runs them
+through :func:`eha_analysis.cli.main`. Properties:
 
 * exit 0: stdout is strict JSON (``--json``) whose every number is finite, no ``nan`` in
   text output, and no traceback or warning on stderr;
-* exit 2: exactly one line on stderr, ``error: ...``, and no traceback;
-* nothing else (``open-loop`` may exit 1 with the divergence in its JSON).
+* exit 2: exactly one line on stderr, ``error: ...``, and no traceback (``report``: its
+  last line, after its progress lines);
+* exit 1 only where a command documents it: ``open-loop`` with the divergence in its
+  JSON, ``calibrate`` with a fit that is not identified (``"identified": false``), and
+  ``report`` with failed sections none of which is an internal error;
+* no hang: a case that takes longer than :data:`CASE_LIMIT_S` fails as a hang.
 
 Option values that argparse converts itself (``type=float``/``int``) are drawn as
 numbers; a non-number there is argparse's own error, one line as well
 (:class:`eha_analysis.cli.OneLineParser`, ``tests/test_inputs.py``).
 
-CI runs :data:`EXAMPLES` cases (derandomized: the same cases every run, no example
-database). ``EHA_FUZZ_EXAMPLES=2000`` (``benchmarks/fuzz.py``) runs a longer campaign,
+CI runs :data:`EXAMPLES` derandomized cases (the same every run, no example database)
+and the first :data:`SEEDED_EXAMPLES` cases of seeds 777 and 2024 (:data:`CI_SEEDS`: the
+seeds of the campaigns that found the huge-force linearization's traceback).
+``EHA_FUZZ_EXAMPLES=3000`` (``benchmarks/fuzz.py``) runs a longer campaign,
 ``EHA_FUZZ_SEED=S`` (``benchmarks/fuzz.py N S``) other cases, reproducibly.
 """
 
 import contextlib
 import dataclasses
 import io
+import itertools
 import json
 import math
 import os
 import re
+import signal
+import time
 import warnings
 from collections import Counter
 
@@ -39,6 +49,11 @@ from eha_analysis.core import params as P
 EXAMPLES = int(os.environ.get("EHA_FUZZ_EXAMPLES", "100"))
 #: EHA_FUZZ_SEED=S: other cases than CI's (random with seed S instead of derandomized).
 SEED = os.environ.get("EHA_FUZZ_SEED")
+#: Seeds CI replays besides the derandomized cases, and how many cases of each.
+CI_SEEDS = (777, 2024)
+SEEDED_EXAMPLES = int(os.environ.get("EHA_FUZZ_SEEDED_EXAMPLES", "25"))
+#: A case running longer than this is a hang [s] (a --quick report takes about 40 s).
+CASE_LIMIT_S = float(os.environ.get("EHA_FUZZ_CASE_LIMIT_S", "300"))
 #: EHA_FUZZ_VERBOSE=1: print every case and its outcome.
 VERBOSE = os.environ.get("EHA_FUZZ_VERBOSE", "") not in ("", "0")
 #: What the cases ended in (printed at the end: ``pytest -s``).
@@ -218,11 +233,47 @@ DURATION = mostly(st.one_of(uniform(0.001, 0.2), uniform(0.9, 1.3)),
                   st.sampled_from([0.0, 0.0005, -1.0, 1e9, math.nan, math.inf, 31.0]), 12)
 
 
+#: Every command of the command line (tests/test_fuzz.py draws each; a test checks the list).
+COMMANDS = ("params", "simulate", "open-loop", "linearize", "observer-poles", "margins",
+            "theorem2", "theorem1", "sensitivity", "table2", "figures", "montecarlo",
+            "calibrate", "export-fmu", "depth", "report")
+#: How often each is drawn (the cheap ones often; a --quick report takes about 40 s).
+WEIGHTS = {"simulate": 6, "params": 2, "open-loop": 2, "linearize": 2, "observer-poles": 2,
+           "margins": 2, "theorem2": 2, "theorem1": 2, "sensitivity": 2, "table2": 2,
+           "figures": 1, "montecarlo": 2, "calibrate": 2, "export-fmu": 1, "depth": 1,
+           "report": 0.4}
+#: A fresh output folder per case (hypothesis gives one tmp_path to all of a test's cases).
+_FOLDER = itertools.count()
+#: The temporary folder of the running test (set by the tests below).
+TMP = {}
+
+
+def _fresh(name):
+    return str(TMP["path"] / f"{name}{next(_FOLDER)}")
+
+
+@st.composite
+def out_path(draw, name, kind="dir"):
+    """``--out``: a fresh path mostly; an existing file, an empty path or a folder where
+    a file is wanted sometimes."""
+    how = draw(st.sampled_from(["fresh"] * 10 + ["file", "empty", "dir"]))
+    if how == "fresh":
+        return _fresh(name) + ("" if kind == "dir" else ".fmu")
+    if how == "empty":
+        return ""
+    if how == "file":
+        path = TMP["path"] / "a-file"
+        path.write_text("x")
+        return str(path)
+    return str(TMP["path"])
+
+
 @st.composite
 def command(draw):
-    which = draw(st.sampled_from(["params", "simulate", "simulate", "simulate", "open-loop",
-                                  "linearize", "observer-poles", "margins", "theorem2",
-                                  "theorem1", "sensitivity", "table2"]))
+    names = [n for n in COMMANDS for _ in range(max(1, int(4 * WEIGHTS[n])))]
+    which = draw(st.sampled_from(names))
+    if which == "report" and WEIGHTS["report"] < 1:  # rarer than one slot
+        which = draw(st.sampled_from(["report"] + ["params"] * int(1 / WEIGHTS["report"] - 1)))
     dur = repr(draw(DURATION))
     if which == "params":
         return ["params", "--json"]
@@ -239,6 +290,8 @@ def command(draw):
         if draw(st.sampled_from([False] * 4 + [True])):
             argv += ["--substeps", str(draw(mostly(st.sampled_from([1, 2, 4, 8]),
                                                    st.integers(-2, 20000), 3)))]
+        if draw(st.sampled_from([False] * 6 + [True])):
+            argv += ["--step-timeout", repr(draw(mostly(uniform(1.0, 100.0), NUM, 2)))]
         return argv
     if which == "open-loop":
         return ["open-loop", "--json", "--duration", dur, "--speed",
@@ -272,6 +325,41 @@ def command(draw):
         if draw(st.booleans()):
             argv.append("--no-runs")
         return argv
+    if which == "figures":
+        return ["figures", "--engine", "fast", "--duration", repr(draw(SHORT)),
+                "--out", draw(out_path("figs"))]
+    if which == "montecarlo":
+        argv = ["montecarlo", "--json", "--workers", draw(st.sampled_from(["1"] * 6 + ["2", "0",
+                                                                                   "99999"])),
+                "--controller", draw(st.sampled_from(["C1-high", "C2", "C4", "C5", "C9"])),
+                "--n", str(draw(mostly(st.integers(1, 4), st.integers(-2, 10 ** 9), 5))),
+                "--seed", str(draw(mostly(st.integers(0, 10 ** 6), st.integers(-5, -1), 6))),
+                "--duration", repr(draw(SHORT)), "--out", draw(out_path("mc"))]
+        if draw(st.sampled_from([True] * 4 + [False])):
+            argv.append("--no-figures")
+        if draw(st.sampled_from([False] * 5 + [True])):
+            argv.append("--resume")
+        return argv
+    if which == "calibrate":
+        lo = draw(mostly(st.sampled_from(["1e-8", "1e-7", "5e-7"]), free_text(-1.0, 1.0), 4))
+        hi = draw(mostly(st.sampled_from(["1e-6", "1e-5"]), free_text(-1.0, 1.0), 4))
+        key = draw(st.sampled_from(["D_p"] * 4 + ["plant.G_v", "scenario.load.amplitude",
+                                                  "nope", "m_L"]))
+        # runs past the move's start at 1 s (before it every error is 0: ln(0/paper))
+        cdur = draw(mostly(uniform(1.2, 3.0), st.sampled_from([0.5, 0.0, -1.0, 1e9, math.nan])))
+        return ["calibrate", "--json", "--workers", "1", "--fit", f"{key}={lo}:{hi}",
+                "--cells", draw(st.sampled_from(["C4.e_max", "C4.e_max,C4.e_1", "C2.e_s",
+                                                 "C9.e_max", "C4.x"])),
+                "--duration", repr(cdur),
+                "--max-evals", str(draw(mostly(st.integers(1, 2), st.integers(-3, 0), 5)))]
+    if which == "export-fmu":
+        return ["export-fmu", "--out", draw(out_path("plant", kind="file"))]
+    if which == "depth":
+        return ["depth", "--json", "--workers", "1", "--controllers",
+                draw(st.sampled_from(["C2", "C4", "C1-high", "C9", ""])),
+                "--depths", draw(free_text(0.0, 11000.0)), "--duration", repr(draw(SHORT))]
+    if which == "report":
+        return ["report", "--quick", "--out", draw(out_path("rep"))]
     # table2 runs of fewer than 25 samples hit a defect of analysis/table2.py's oscillation
     # index (np.convolve over 0.025 s; reported in issue 15): not drawn here
     tdur = repr(draw(mostly(uniform(0.05, 0.2), st.sampled_from([0.0, 0.0005, -1.0, 1e9,
@@ -279,7 +367,12 @@ def command(draw):
     return ["table2", "--engine", "fast", "--json", "--duration", tdur]
 
 
-FLAGS = {"--json", "--no-runs", "--tracking", "--explain", "--tornado", "--yes-large"}
+#: Run lengths of the heavier commands (figures, montecarlo, calibrate, depth) [s].
+SHORT = mostly(uniform(0.05, 1.0), st.sampled_from([0.0, 0.0005, -1.0, 1e9, math.nan]), 10)
+
+
+FLAGS = {"--json", "--no-runs", "--tracking", "--explain", "--tornado", "--yes-large",
+         "--no-figures", "--resume", "--quick"}
 
 
 def joined(argv):
@@ -312,30 +405,65 @@ def _reject_constant(name):
     raise ValueError(f"non-finite JSON constant {name}")
 
 
+class Hang(BaseException):
+    """A case ran longer than CASE_LIMIT_S (raised by the alarm in :func:`run_case`)."""
+
+
+def _alarm(signum, frame):
+    raise Hang()
+
+
+#: Commands that may exit 1, and what must then hold (module docstring).
+EXIT_1 = {
+    "open-loop": lambda out, err, doc: bool(doc and doc.get("diverged")),
+    "calibrate": lambda out, err, doc: (doc is not None and doc.get("identified") is False
+                                        and err.strip().startswith("error: calibrate: not "
+                                                                   "identified")),
+    "report": lambda out, err, doc: ("internal error" not in out
+                                     and err.strip().splitlines()[-1].startswith("error: ")),
+}
+
+
 def run_case(argv):
     """Run one command line in this process; assert the properties; return the exit code."""
     out, err = io.StringIO(), io.StringIO()
-    with warnings.catch_warnings():
-        warnings.simplefilter("always")  # every warning shows, not only a location's first
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                code = main(argv)
-            except SystemExit as exc:  # argparse: only for its own usage errors
-                code = exc.code
+    t0 = time.perf_counter()
+    old = signal.signal(signal.SIGALRM, _alarm)
+    signal.setitimer(signal.ITIMER_REAL, CASE_LIMIT_S)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")  # every warning shows, not only a location's first
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                try:
+                    code = main(argv)
+                except SystemExit as exc:  # argparse: only for its own usage errors
+                    code = exc.code
+    except Hang:
+        OUTCOMES["hangs"] += 1
+        raise AssertionError(f"hang: argv={argv!r} still ran after {CASE_LIMIT_S:g} s") from None
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    OUTCOMES["seconds"] += time.perf_counter() - t0
     out, err = out.getvalue(), err.getvalue()
     shown = f"argv={argv!r}\nstdout={out[:2000]!r}\nstderr={err[:2000]!r}"
+    if "Traceback" in err or "Traceback" in out:
+        OUTCOMES["tracebacks"] += 1
     assert "Traceback" not in err and "Traceback" not in out, shown
-    if code == 0 or (code == 1 and argv[0] == "open-loop"):
+    if code == 0 or (code == 1 and argv[0] in EXIT_1):
         assert "Warning" not in err, shown
+        doc = None
         if "--json" in argv:
             doc = json.loads(out, parse_constant=_reject_constant)
             assert not finite_numbers(doc), shown + f"\nnon-finite at {finite_numbers(doc)}"
-            if code == 1:
-                assert doc.get("diverged"), shown
+        if code == 1:
+            assert EXIT_1[argv[0]](out, err, doc), shown
         assert not NAN_TEXT.search(out), shown
     else:
         assert code == 2, shown
         lines = err.strip().splitlines()
+        if argv[0] == "report":  # its progress lines come first
+            lines = lines[-1:]
         assert len(lines) == 1 and lines[0].startswith("error: "), shown
     OUTCOMES[f"{argv[0]}: exit {code}"] += 1
     if VERBOSE:
@@ -346,23 +474,49 @@ def run_case(argv):
 @pytest.fixture(scope="module", autouse=True)
 def report_outcomes():
     yield
-    total = sum(v for k, v in OUTCOMES.items() if ": exit " in k)
-    ok = sum(v for k, v in OUTCOMES.items() if k.endswith("exit 0"))
-    print(f"\nfuzz: {total} cases, {ok} exit 0, {total - ok} refused in one line "
-          f"({dict(sorted(OUTCOMES.items()))})")
+    counts = {k: v for k, v in OUTCOMES.items() if ": exit " in k}
+    total = sum(counts.values())
+    ok = sum(v for k, v in counts.items() if k.endswith("exit 0"))
+    exit1 = sum(v for k, v in counts.items() if k.endswith("exit 1"))
+    print(f"\nfuzz: {total} cases, {ok} exit 0, {exit1} exit 1 (documented), "
+          f"{total - ok - exit1} refused in one line; {OUTCOMES['tracebacks']} tracebacks, "
+          f"{OUTCOMES['hangs']} hangs (limit {CASE_LIMIT_S:g} s per case); "
+          f"{OUTCOMES['seconds']:.0f} s in the cases ({dict(sorted(counts.items()))})")
 
 
-@seed(int(SEED or 0))
-@settings(max_examples=EXAMPLES, deadline=None, derandomize=SEED is None, database=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
-                                 HealthCheck.data_too_large, HealthCheck.filter_too_much])
-@given(data=st.data())
-def test_cli_fuzz(tmp_path, data):
-    argv = data.draw(command(), label="command")
-    if argv[0] not in ("observer-poles",) or data.draw(st.booleans()):
-        gains = argv[0] == "simulate"
-        argv = argv + data.draw(params_source(tmp_path, gains), label="params")
-    run_case(joined(argv))
+def _fuzz(seed_value, derandomize, examples):
+    """The property test with its own seed and number of cases."""
+
+    @seed(seed_value)
+    @settings(max_examples=examples, deadline=None, derandomize=derandomize, database=None,
+              suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
+                                     HealthCheck.data_too_large, HealthCheck.filter_too_much])
+    @given(data=st.data())
+    def test(tmp_path, data):
+        TMP["path"] = tmp_path
+        argv = data.draw(command(), label="command")
+        if argv[0] not in ("observer-poles",) or data.draw(st.booleans()):
+            gains = argv[0] in ("simulate", "montecarlo")
+            argv = argv + data.draw(params_source(tmp_path, gains), label="params")
+        run_case(joined(argv))
+
+    return test
+
+
+#: CI's derandomized cases (EHA_FUZZ_SEED: a campaign's seed instead).
+test_cli_fuzz = _fuzz(int(SEED or 0), SEED is None, EXAMPLES)
+#: The first cases of the seeds CI replays (skipped in a campaign with its own seed).
+test_cli_fuzz_seed_777 = pytest.mark.skipif(SEED is not None, reason="a campaign's own seed")(
+    _fuzz(CI_SEEDS[0], False, SEEDED_EXAMPLES))
+test_cli_fuzz_seed_2024 = pytest.mark.skipif(SEED is not None, reason="a campaign's own seed")(
+    _fuzz(CI_SEEDS[1], False, SEEDED_EXAMPLES))
+
+
+def test_fuzz_draws_every_command_of_the_command_line():
+    from eha_analysis.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert sorted(COMMANDS) == sorted(sub.choices) == sorted(WEIGHTS)
 
 
 def test_property_checker_catches_what_it_must():

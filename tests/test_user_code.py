@@ -51,6 +51,13 @@ def _module(tmp_path, name, text):
     return path
 
 
+@pytest.fixture(scope="module")
+def hang(tmp_path_factory):
+    """The hanging controller, one file for the module (its compiled loop is cached after
+    the first test: the cache key covers the file)."""
+    return _module(tmp_path_factory.mktemp("hang"), "hang", HANG)
+
+
 def cli(argv, tmp_path, timeout=120, **kw):
     """(exit code, stdout, stderr, seconds) of the command line in a child process."""
     t0 = time.monotonic()
@@ -67,19 +74,18 @@ def one_line(err):
 
 
 @pytest.mark.parametrize("argv", [
-    ["simulate", "--engine", "fast", "--duration", "2"],
-    ["simulate", "--engine", "python-control", "--duration", "2"],
-    ["montecarlo", "--n", "2", "--workers", "1", "--out", "mc", "--duration", "2",
+    ["simulate", "--engine", "fast", "--duration", "1.2"],
+    ["simulate", "--engine", "python-control", "--duration", "1.2"],
+    ["montecarlo", "--n", "2", "--workers", "1", "--out", "mc", "--duration", "1.2",
      "--no-figures"],
 ], ids=["simulate-fast", "simulate-python-control", "montecarlo"])
-def test_step_function_that_never_returns_hangs(tmp_path, argv):
+def test_step_function_that_never_returns_hangs(tmp_path, hang, argv):
     # simulate and montecarlo hung for good: now the run ends at its time limit
-    path = _module(tmp_path, "hang", HANG)
-    code, out, err, took = cli(argv + ["--controller", f"{path}:HANG", "--step-timeout", "3"],
+    code, out, err, took = cli(argv + ["--controller", f"{hang}:HANG", "--step-timeout", "2"],
                                tmp_path)
     line = one_line(err)
     assert code == 2, err
-    assert "controller HANG" in line and "did not finish within 3 s" in line, line
+    assert "controller HANG" in line and "did not finish within 2 s" in line, line
     assert "--step-timeout" in line
     assert took < 60.0  # the process ended: the stuck thread did not keep it alive
     if argv[0] == "montecarlo":
@@ -93,10 +99,8 @@ def _cpu_s(pid):
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
-def test_ctrl_c_to_the_process_group_does_not_stop_a_hanging_step(tmp_path):
-    path = _module(tmp_path, "hang", HANG)
-    argv = ["simulate", "--engine", "fast", "--duration", "2", "--controller", f"{path}:HANG"]
-    cli(argv + ["--step-timeout", "1"], tmp_path)  # compiles (and caches) the loop first
+def test_ctrl_c_to_the_process_group_does_not_stop_a_hanging_step(tmp_path, hang):
+    argv = ["simulate", "--engine", "fast", "--duration", "2", "--controller", f"{hang}:HANG"]
     proc = subprocess.Popen([sys.executable, "-c", "import sys; from eha_analysis.cli import "
                              "main; sys.exit(main(sys.argv[1:]))", *argv], cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

@@ -123,7 +123,7 @@ def stop_flag():
     return np.zeros(1, dtype=np.int64)
 
 
-def run_stoppable(fn, args, stop=None, timeout=None, what="the run"):
+def run_stoppable(fn, args, stop=None, timeout=None, what="the run", python=False):
     """``fn(*args, stop)`` in a helper thread, the signals handled here (module docstring).
 
     Parameters
@@ -139,6 +139,10 @@ def run_stoppable(fn, args, stop=None, timeout=None, what="the run"):
     timeout : float, optional
         Seconds after which the run is abandoned with :class:`TimeLimitExceeded`
         (``what`` names it); None: no limit.
+    python : bool
+        ``fn`` runs Python code: it is stopped by raising the interruption in its thread
+        (a compiled loop reads its flag instead: an exception raised into numba's compiler
+        would land in one of its callbacks).
 
     Returns
     -------
@@ -169,21 +173,21 @@ def run_stoppable(fn, args, stop=None, timeout=None, what="the run"):
             worker.join(POLL_S if left is None else min(POLL_S, left))
     except BaseException as exc:  # Ctrl-C, SIGTERM: stop the run, then raise it
         _halt(worker, stop, type(exc) if isinstance(exc, KeyboardInterrupt) else
-              KeyboardInterrupt, STOP_WAIT_S)
+              KeyboardInterrupt, STOP_WAIT_S, python)
         raise
     if late:  # a loop between samples ends at once; one stuck in compiled user code does not
-        _halt(worker, stop, TimeLimitExceeded, 0.5)
+        _halt(worker, stop, TimeLimitExceeded, 0.5, python)
         raise TimeLimitExceeded(f"{what} did not finish within {float(timeout):g} s")
     if "error" in box:
         raise box["error"]
     return box["result"]
 
 
-def _halt(worker, stop, exc_type, wait_s):
-    """Stop the helper thread: the compiled loop's flag, and ``exc_type`` raised in it
-    where it runs Python code (``PyThreadState_SetAsyncExc``); wait for it up to ``wait_s``."""
+def _halt(worker, stop, exc_type, wait_s, python):
+    """Stop the helper thread: the compiled loop's flag, and for Python code ``exc_type``
+    raised in it (``PyThreadState_SetAsyncExc``); wait for it up to ``wait_s``."""
     stop[0] = 1
-    if worker.ident is not None and worker.is_alive():
+    if python and worker.ident is not None and worker.is_alive():
         import ctypes
 
         ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(worker.ident),

@@ -258,8 +258,11 @@ def user_controller_block(cfg: Config, uc, gains, wm=math.inf):
     sv = scenario_vector(cfg.scenario)
     dt = cfg.simulation.dt
     eso = uc.uses_observers
-    step = user.nogil_step(uc)  # the GIL released: closedloop runs it in a helper thread
     zeros = np.zeros(4)
+    # the GIL released (closedloop runs it in a helper thread), compiled now for the
+    # block's argument types (the compilation is not part of the run's time limit)
+    step = user.nogil_step(uc, (uc.initial(cfg, gains), np.zeros(5), np.zeros(4), zeros, p,
+                                float(dt)))
 
     def call(t, x, u):
         meas = np.array(u[:5], dtype=float)

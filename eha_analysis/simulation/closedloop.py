@@ -168,7 +168,7 @@ def simulate(cfg: Config, controller="C1-high", gains=None, sensor=SensorParams(
         try:
             resp = stops.run_stoppable(lambda stop: ct.input_output_response(
                 loop, T, np.zeros((3, n + 1)), X0, t_eval=T), (), timeout=limit,
-                what=f"controller {uc.label}: the run of {n * dt:g} s")
+                what=f"controller {uc.label}: the run of {n * dt:g} s", python=True)
         except stops.TimeLimitExceeded as exc:
             raise user.ControllerError(user.time_limit_message(exc)) from None
     wall = _time.perf_counter() - t0

@@ -566,12 +566,19 @@ def _run_user(case: Case, record: bool):
     rec = np.empty((len(RECORDED), n1))
     urec = np.empty((uc.n_states, n1))
     z1 = np.empty(case.n + 1)
+    def args(n):
+        return (case.x0, case.c0, case.e0, case.pvec, case.svec, case.cmvec, noise, case.sens,
+                case.dt, case.substeps, case.substeps_stiff, n, case.uses_eso, case.eso_g,
+                case.gvec, case.w_max, rec, urec, z1, tab)
+
     t0 = _time.perf_counter()
     try:
-        k_fail, code, state, last = stops.run_stoppable(loop, (
-            case.x0, case.c0, case.e0, case.pvec, case.svec, case.cmvec, noise, case.sens,
-            case.dt, case.substeps, case.substeps_stiff, case.n, case.uses_eso, case.eso_g,
-            case.gvec, case.w_max, rec, urec, z1, tab), timeout=case.time_limit_s,
+        # compiled (or loaded from numba's cache) by a run of no sample, Ctrl-C-able and
+        # outside the time limit of the run, which is the user's step's
+        stops.run_stoppable(loop, args(-1))
+        t0 = _time.perf_counter()
+        k_fail, code, state, last = stops.run_stoppable(
+            loop, args(case.n), timeout=case.time_limit_s,
             what=f"controller {uc.label}: the run of {case.n * case.dt:g} s")
     except stops.TimeLimitExceeded as exc:
         raise user.ControllerError(user.time_limit_message(exc)) from None

@@ -490,18 +490,20 @@ def check(ctrl: UserController, cfg: Config, gains, params=None, timeout=None) -
             call_step(ctrl, ctrl_py(ctrl), c0, meas, ref, np.zeros(4), p, cfg.simulation.dt, 0.0)
 
     try:
-        stops.run_stoppable(once, (), timeout=limit,
+        stops.run_stoppable(once, (), timeout=limit, python=True,
                             what=f"controller {ctrl.label}: its step in plain Python (the check "
                                  "before the run)")
     except stops.TimeLimitExceeded as exc:
         raise ControllerError(time_limit_message(exc)) from None
 
 
-def nogil_step(ctrl: UserController):
+def nogil_step(ctrl: UserController, example=None):
     """The step compiled to release the GIL while it runs (the python-control block's:
     its run goes on in a helper thread, :func:`eha_analysis.infra.stops.run_stoppable`,
     which the main thread can abandon at the time limit). The user's options stay
-    (``fastmath`` and the like), so the arithmetic, and the run, are bitwise the same."""
+    (``fastmath`` and the like), so the arithmetic, and the run, are bitwise the same.
+    ``example``: arguments of a call, whose types it is compiled for at once (without
+    running it), so that the compilation is not part of a run's time."""
     step = ctrl.step
     if not hasattr(step, "py_func") or step.targetoptions.get("nogil"):
         return step
@@ -512,6 +514,14 @@ def nogil_step(ctrl: UserController):
         opts = {k: v for k, v in step.targetoptions.items() if k not in ("nopython", "cache")}
         # not cached on disk: numba's cache index does not tell nogil twins apart
         hit = _NOGIL[id(step)] = (step, numba.njit(**opts, nogil=True, cache=False)(step.py_func))
+    if example is not None:
+        import numba
+
+        try:
+            hit[1].compile(tuple(numba.typeof(a) for a in example))
+        except Exception as exc:  # noqa: BLE001  numba cannot compile the user's code
+            raise ControllerError(f"controller {ctrl.label}: step cannot be compiled: "
+                                  f"{_exc_text(exc).splitlines()[0][:300]}") from None
     return hit[1]
 
 

@@ -195,6 +195,14 @@ def _alive(pid):
         return False
 
 
+def _gone(kids, within=15.0):
+    """The processes of ``kids`` still alive after waiting up to ``within`` seconds."""
+    t_end = time.monotonic() + within
+    while time.monotonic() < t_end and any(_alive(k) for k in kids):
+        time.sleep(0.2)
+    return [k for k in kids if _alive(k)]
+
+
 def _report_with_its_second_process(tmp_path):
     proc, r = _start(["report", "--quick", "--out", "rep"], tmp_path)
     _wait_for_run(r, proc, timeout=180)
@@ -214,10 +222,7 @@ def test_kill_9_of_report_leaves_its_second_process_and_resource_tracker(tmp_pat
     try:
         proc.kill()
         proc.wait(30)
-        t_end = time.monotonic() + 15
-        while time.monotonic() < t_end and any(_alive(k) for k in kids):
-            time.sleep(0.2)
-        assert not [k for k in kids if _alive(k)]
+        assert not _gone(kids)
     finally:
         os.close(r)
         for k in kids:
@@ -236,10 +241,7 @@ def test_sigterm_to_report_leaves_a_build_folder(tmp_path):
         rep = tmp_path / "rep"
         assert [p.name for p in rep.iterdir() if p.name.startswith((".build-", ".old-"))] == []
         assert not (rep / "eha_report.html").exists()
-        t_end = time.monotonic() + 15
-        while time.monotonic() < t_end and any(_alive(k) for k in kids):
-            time.sleep(0.2)
-        assert not [k for k in kids if _alive(k)]
+        assert not _gone(kids)
     finally:
         os.close(r)
         if proc.poll() is None:

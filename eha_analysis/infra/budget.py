@@ -54,37 +54,39 @@ FIXED_BYTES = 4.0e6
 TABLE_BYTES, TABLE_SECONDS = 64.0, 5.0e-8
 
 
-def total_memory():
-    """Bytes of memory this machine has at all: RAM plus swap (Linux MemTotal + SwapTotal),
-    else None. Work needing more cannot run, whatever ``--yes-large`` says."""
+def _meminfo(*keys):
+    """The sum of ``keys`` of /proc/meminfo [B] (Linux; the first must be there), else None."""
     try:
         info = {}
         for line in Path("/proc/meminfo").read_text().splitlines():
             key, _, rest = line.partition(":")
-            if key in ("MemTotal", "SwapTotal"):
+            if key in keys:
                 info[key] = int(rest.split()[0]) * 1024
-        if "MemTotal" in info:
-            return info["MemTotal"] + info.get("SwapTotal", 0)
+        if keys[0] in info:
+            return sum(info.values())
     except (OSError, ValueError, IndexError):
         pass
+    return None
+
+
+def _pages(name):
     try:
-        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        return os.sysconf(name) * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
         return None
+
+
+def total_memory():
+    """Bytes of memory this machine has at all: RAM plus swap (Linux MemTotal + SwapTotal),
+    else None. Work needing more cannot run, whatever ``--yes-large`` says."""
+    total = _meminfo("MemTotal", "SwapTotal")
+    return total if total is not None else _pages("SC_PHYS_PAGES")
 
 
 def available_memory():
     """Bytes of memory available to a new allocation (Linux MemAvailable), else None."""
-    try:
-        for line in Path("/proc/meminfo").read_text().splitlines():
-            if line.startswith("MemAvailable:"):
-                return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
+    avail = _meminfo("MemAvailable")
+    return avail if avail is not None else _pages("SC_AVPHYS_PAGES")
 
 
 def fmt_seconds(s: float) -> str:

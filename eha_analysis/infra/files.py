@@ -348,6 +348,11 @@ def check_regular_file(path, what: str, limit: int, required: str) -> int:
         raise ParameterError(f"{shown}: file not found ({required})") from None
     except OSError as exc:
         raise ParameterError(f"{shown}: cannot read ({_reason(exc)}; {required})") from None
+    return _checked_stat(st, shown, limit, required)
+
+
+def _checked_stat(st, shown, limit, required) -> int:
+    """``st.st_size`` if ``st`` is a regular file's within ``limit``; else one line."""
     problem = _kind_problem(st.st_mode)
     if problem:
         raise ParameterError(f"{shown}: {problem} ({required})")
@@ -383,13 +388,7 @@ def read_limited(path, what: str, limit: int, required: str) -> bytes:
         reason = _reason(exc) if isinstance(exc, OSError) else str(exc)
         raise ParameterError(f"{shown}: cannot read ({reason}; {required})") from None
     try:
-        st = os.fstat(fd)
-        problem = _kind_problem(st.st_mode)
-        if problem:
-            raise ParameterError(f"{shown}: {problem} ({required})")
-        if st.st_size > limit:
-            raise ParameterError(f"{shown}: {_size_text(st.st_size)}, larger than the "
-                                 f"{_size_text(limit)} read at most ({required})")
+        _checked_stat(os.fstat(fd), shown, limit, required)
         chunks, total = [], 0
         while True:
             chunk = os.read(fd, min(1 << 20, limit + 1 - total))

@@ -154,3 +154,17 @@ def test_controller_parameters_calling_sys_exit(tmp_path):
                             tmp_path)
     line = one_line(err)
     assert code == 2 and "controller Q" in line and "called sys.exit('bye')" in line, line
+
+
+def test_importing_a_users_module_runs_their_code_documented_nowhere():
+    from pathlib import Path
+
+    from eha_analysis.core.catalog import CONTROLLER_HELP
+    from eha_analysis.simulation import user
+
+    root = Path(__file__).resolve().parents[1]
+    assert "selecting one imports its module, which runs its code" in CONTROLLER_HELP
+    assert "Selecting a controller runs its code" in user.__doc__
+    assert "imports it, and importing a Python module **runs the" in user.__doc__
+    assert "**Selecting a controller runs its code**" in (root / "README.md").read_text()
+    assert "--step-timeout" in user.__doc__

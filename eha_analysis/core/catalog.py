@@ -19,7 +19,8 @@ USER_CONTROLLER_FORMS = ("package.module:NAME", "path/file.py:NAME",
 #: The ``--controller`` help of the commands that run one controller.
 CONTROLLER_HELP = ("controller: one of " + ", ".join(ALL_CONTROLLERS) + " (paper gains), or a "
                    "user controller as " + ", ".join(USER_CONTROLLER_FORMS)
-                   + " (see eha_analysis.simulation.user)")
+                   + " (selecting one imports its module, which runs its code; see "
+                     "eha_analysis.simulation.user)")
 
 
 def controller_option(text: str) -> str:

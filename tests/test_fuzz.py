@@ -268,10 +268,15 @@ def out_path(draw, name, kind="dir"):
     return str(TMP["path"])
 
 
+#: The command slots of :func:`command`, by weight; the rare report in the middle (hypothesis
+#: favours the first entry of a list and rarely draws the last).
+SLOTS = [n for n in COMMANDS if n != "report" for _ in range(max(1, int(4 * WEIGHTS[n])))]
+SLOTS.insert(len(SLOTS) // 2, "report")
+
+
 @st.composite
 def command(draw):
-    names = [n for n in COMMANDS for _ in range(max(1, int(4 * WEIGHTS[n])))]
-    which = draw(st.sampled_from(names))
+    which = draw(st.sampled_from(SLOTS))
     if which == "report" and WEIGHTS["report"] < 1:  # rarer than one slot
         which = draw(st.sampled_from(["report"] + ["params"] * int(1 / WEIGHTS["report"] - 1)))
     dur = repr(draw(DURATION))
@@ -329,10 +334,14 @@ def command(draw):
         return ["figures", "--engine", "fast", "--duration", repr(draw(SHORT)),
                 "--out", draw(out_path("figs"))]
     if which == "montecarlo":
-        argv = ["montecarlo", "--json", "--workers", draw(st.sampled_from(["1"] * 6 + ["2", "0",
-                                                                                   "99999"])),
-                "--controller", draw(st.sampled_from(["C1-high", "C2", "C4", "C5", "C9"])),
-                "--n", str(draw(mostly(st.integers(1, 4), st.integers(-2, 10 ** 9), 5))),
+        argv = ["montecarlo", "--json", "--workers", draw(st.sampled_from(["1"] * 12 + ["2", "0",
+                                                                                    "99999"])),
+                "--controller", draw(st.sampled_from(["C1-high", "C2", "C4", "C4", "C5",
+                                                      "C2-plain", "C1-low", "C9"])),
+                # a bad --n is refused (<= 0, or too large for the machine): 1e5 short runs
+                # are legitimate work of minutes, which this campaign would count as a hang
+                "--n", str(draw(mostly(st.integers(1, 4), st.sampled_from([0, -1, 10 ** 9,
+                                                                           10 ** 13]), 5))),
                 "--seed", str(draw(mostly(st.integers(0, 10 ** 6), st.integers(-5, -1), 6))),
                 "--duration", repr(draw(SHORT)), "--out", draw(out_path("mc"))]
         if draw(st.sampled_from([True] * 4 + [False])):
@@ -341,15 +350,15 @@ def command(draw):
             argv.append("--resume")
         return argv
     if which == "calibrate":
-        lo = draw(mostly(st.sampled_from(["1e-8", "1e-7", "5e-7"]), free_text(-1.0, 1.0), 4))
-        hi = draw(mostly(st.sampled_from(["1e-6", "1e-5"]), free_text(-1.0, 1.0), 4))
-        key = draw(st.sampled_from(["D_p"] * 4 + ["plant.G_v", "scenario.load.amplitude",
+        lo = draw(mostly(st.sampled_from(["1e-8", "1e-7", "5e-7"]), free_text(-1.0, 1.0), 10))
+        hi = draw(mostly(st.sampled_from(["1e-6", "1e-5"]), free_text(-1.0, 1.0), 10))
+        key = draw(st.sampled_from(["D_p"] * 8 + ["plant.G_v", "scenario.load.amplitude",
                                                   "nope", "m_L"]))
         # runs past the move's start at 1 s (before it every error is 0: ln(0/paper))
         cdur = draw(mostly(uniform(1.2, 3.0), st.sampled_from([0.5, 0.0, -1.0, 1e9, math.nan])))
         return ["calibrate", "--json", "--workers", "1", "--fit", f"{key}={lo}:{hi}",
-                "--cells", draw(st.sampled_from(["C4.e_max", "C4.e_max,C4.e_1", "C2.e_s",
-                                                 "C9.e_max", "C4.x"])),
+                "--cells", draw(st.sampled_from(["C4.e_max"] * 4 + ["C4.e_max,C4.e_1"] * 2 + [
+                    "C2.e_s", "C9.e_max", "C4.x"])),
                 "--duration", repr(cdur),
                 "--max-evals", str(draw(mostly(st.integers(1, 2), st.integers(-3, 0), 5)))]
     if which == "export-fmu":

@@ -576,3 +576,21 @@ def test_sweep_plan_line_and_yes_large(monkeypatch, capsys):
     with pytest.raises(ParameterError, match="about 5.0 h, more than 1 h; pass --yes-large"):
         budget.plan_sweep("margins", 30000, 0.6, "loop")
     assert budget.plan_sweep("margins", 30000, 0.6, "loop", allow_large=True) == 18000.0
+
+
+# ----------------------------------------------------------------------------- found by the campaign
+def test_trajectory_move_of_1e_300_s_zerodivisionerror(run_cli, toml_file):
+    # benchmarks/fuzz.py, seed 4242: T_extend = 1e-300 passed "> 0"; the reference's jerk
+    # d/T^3 divided by zero inside the compiled loop (a traceback)
+    for key in ("T_extend", "T_retract"):
+        path = toml_file(f"[scenario.trajectory]\n{key} = 1e-300\n")
+        one_line_error(run_cli("simulate", "--engine", "fast", "--params", path),
+                       f"scenario.trajectory.{key} = 1e-300", "[0.001, 1e+06]", "1 ms sample")
+
+
+def test_sensor_noise_of_1e300_overflows_with_a_warning(run_cli, toml_file):
+    # noise_x1 = 1e300: a RuntimeWarning (overflow in the noise table), then a run that
+    # "diverged" with the closed loop blamed
+    path = toml_file("[sensor]\nnoise_x1 = 1e300\n")
+    one_line_error(run_cli("simulate", "--engine", "fast", "--params", path),
+                   "sensor.noise_x1 = 1e+300", "<= 10 (m;")

@@ -280,6 +280,10 @@ class MismatchParams:
 
 
 # --------------------------------------------------------------------------- scenario
+#: Why a move lasts at least 1 ms: the reference's jerk divides by T^3 (1e-300 s gave 0).
+MOVE = "a move of at least one 1 ms sample, at most about 11 days"
+
+
 @_document
 @dataclass(frozen=True)
 class TrajectoryParams:
@@ -296,9 +300,10 @@ class TrajectoryParams:
     x_end: float = p(0.25, "m", CH, "Position reached by the extension.", nonnegative())
     t_extend: float = p(1.0, "s", CH, "Start time of the extension.", nonnegative())
     T_extend: float = p(12.0, "s", CH + " (extension ends before the load switch at 15 s)",
-                        "Duration of the extension.")
+                        "Duration of the extension.", plausible(1e-3, 1e6, MOVE))
     t_retract: float = p(16.0, "s", CH, "Start time of the retraction.", nonnegative())
-    T_retract: float = p(12.0, "s", CH, "Duration of the retraction.")
+    T_retract: float = p(12.0, "s", CH, "Duration of the retraction.",
+                         plausible(1e-3, 1e6, MOVE))
 
     def __post_init__(self):
         _check_fields(self, "scenario.trajectory")

@@ -22,6 +22,13 @@ from eha_analysis.infra.jit import njit
 MEASURED = ("y1", "y2", "y3", "P1m", "P2m")
 
 
+#: Largest noise standard deviation and quantization step of each signal: the longest
+#: stroke a parameter set allows (10 m), 100 m/s, the plant's pressure limit (1e9 Pa).
+LIMITS = {"noise_x1": 10.0, "quant_x1": 10.0, "noise_x2": 100.0, "noise_P": 1e9,
+          "quant_P": 1e9}
+LIMITS_WHY = "a sensor whose noise or step exceeds the whole range measures nothing"
+
+
 @dataclass(frozen=True)
 class SensorParams:
     """Noise standard deviations and quantization steps (0 = off), and the seed.
@@ -43,6 +50,12 @@ class SensorParams:
     def __post_init__(self):
         require_nonnegative("sensor", self, ("noise_x1", "noise_x2", "noise_P", "quant_x1",
                                              "quant_P"))
+        for name, top in LIMITS.items():  # a noise of 1e300 overflowed the noise table
+            v = getattr(self, name)
+            if v > top:
+                unit = self.__dataclass_fields__[name].metadata["unit"]
+                raise ParameterError(f"sensor.{name} = {v!r}: must be a number >= 0 and <= "
+                                     f"{top:g} ({unit}; {LIMITS_WHY})")
         if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ParameterError(f"sensor.seed = {self.seed!r}: must be an integer >= 0")
 

@@ -234,8 +234,8 @@ def test_open_loop_duration_below_one_sample(run_cli):
     (["observer-poles", "--dt", "1e-300"], ["--dt 1e-300", "sample time"]),
     (["observer-poles", "--dt", "1e300"], ["--dt 1e+300", "sample time"]),
     (["observer-poles", "--tracking", "--eps-values", "0.005,1e-300"], ["--eps-values 1e-300"]),
-    (["theorem1", "--alpha1", "1e200"], ["--alpha1 1e+200", "l1"]),
-    (["theorem1", "--eps", "1e-300"], ["--eps 1e-300"]),
+    (["theorem1", "--alpha1", "1e200"], ["observer.alpha1 = 1e+200", "l1"]),
+    (["theorem1", "--eps", "1e-300"], ["observer.eps1 = 1e-300", "l1"]),
     (["theorem1", "--settle", "nan"], ["--settle nan"]),
     (["theorem1", "--study", "--study-eps", "1e-300"], ["--study-eps 1e-300"]),
 ])
@@ -594,3 +594,14 @@ def test_sensor_noise_of_1e300_overflows_with_a_warning(run_cli, toml_file):
     path = toml_file("[sensor]\nnoise_x1 = 1e300\n")
     one_line_error(run_cli("simulate", "--engine", "fast", "--params", path),
                    "sensor.noise_x1 = 1e+300", "<= 10 (m;")
+
+
+def test_observer_eps1_of_1e154_overflowerror(run_cli):
+    # benchmarks/fuzz.py, seed 4242: --gain observer.eps1=1.34e154 passed "> 0" and
+    # l2 = alpha2/eps1^2 overflowed (OverflowError traceback)
+    one_line_error(run_cli("simulate", "--engine", "fast", "--duration", "0.001", "--gain",
+                           "observer.eps1=1.3407807929942597e+154"),
+                   "observer.eps1 = 1.3407807929942597e+154", "l1 = alpha1/eps1",
+                   "outside [1e-09, 1e+12]")
+    one_line_error(run_cli("simulate", "--engine", "fast", "--duration", "0.001", "--gain",
+                           "observer.eps1=1e-300"), "l1 = alpha1/eps1 = 1.08e+301")

@@ -49,7 +49,14 @@ from eha_analysis.infra.errors import ParameterError, SimulationDiverged
 from eha_analysis.infra.parallel import progress_bar
 from eha_analysis.simulation.closedloop import simulate as reference_simulate
 from eha_analysis.simulation.controllers import BacksteppingGains, paper_gains
-from eha_analysis.simulation.observers import ESOGains, discrete_error_matrix, error_poles
+from eha_analysis.simulation.observers import (
+    L1_RANGE,
+    L2_RANGE,
+    ESOGains,
+    correction_gains,
+    discrete_error_matrix,
+    error_poles,
+)
 
 PAPER_GAINS = ESOGains()
 
@@ -179,12 +186,6 @@ def _noise_gains(g, dt, stable):
     return float(math.sqrt(Sig[1, 1])), float(math.sqrt(Sig[0, 0]))
 
 
-#: Range of the ESO's correction gains l1 = alpha1/eps1 [1/s] and l2 = alpha2/eps1^2
-#: [1/s^2] the study computes with: poles from 1e-9 to 1e12 rad/s (the paper's: about
-#: 1080 rad/s; 1e12 rad/s is 1e9 times the 1 kHz sample rate). Outside it the numbers
-#: overflow or underflow double precision (l1^2 in the closed-form poles).
-L1_RANGE = (1e-9, 1e12)
-L2_RANGE = (1e-18, 1e24)
 #: Sample times [s] of the study: those simulation.dt allows (core/params.py).
 DT_RANGE = (1e-7, 1.0)
 
@@ -207,18 +208,14 @@ def check_gains(alpha1, alpha2, eps1, dt=None, names=("--alpha1", "--alpha2", "-
         raise ParameterError(f"{names[3]} {dt!r}: the sample time must be in [{DT_RANGE[0]:g}, "
                              f"{DT_RANGE[1]:g}] s (as simulation.dt; the paper's: 1 ms)")
     a1, a2, e = float(alpha1), float(alpha2), float(eps1)
-    l1 = a1 / e
-    try:
-        l2 = a2 / e ** 2
-    except (OverflowError, ZeroDivisionError):
-        l2 = math.inf
+    l1, l2 = correction_gains(a1, a2, e)  # the simulation's observer's own ranges
     for what, v, (lo, hi) in (("l1 = alpha1/eps1", l1, L1_RANGE),
                               ("l2 = alpha2/eps1^2", l2, L2_RANGE)):
         if not (lo <= v <= hi):
             raise ParameterError(
                 f"{names[0]} {alpha1!r} {names[1]} {alpha2!r} {names[2]} {eps1!r}: the observer "
                 f"gain {what} = {v:.3g} is outside [{lo:g}, {hi:g}] (poles from {L1_RANGE[0]:g} "
-                f"to {L1_RANGE[1]:g} rad/s; analysis/observer_study.py L1_RANGE, L2_RANGE)")
+                f"to {L1_RANGE[1]:g} rad/s; simulation/observers.py L1_RANGE, L2_RANGE)")
     return ESOGains(a1, a2, e)
 
 

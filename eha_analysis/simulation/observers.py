@@ -24,12 +24,31 @@ fixed 1 ms step), i.e. z[k+1] = z[k] + dt f(z[k], y[k], u[k]).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from eha_analysis.infra.errors import require_positive
+from eha_analysis.infra.errors import ParameterError, require_positive
 from eha_analysis.infra.jit import njit
+
+
+#: Range of the ESO's correction gains l1 = alpha1/eps1 [1/s] and l2 = alpha2/eps1^2
+#: [1/s^2]: poles from 1e-9 to 1e12 rad/s (the paper's: about 1080 rad/s; 1e12 rad/s is
+#: 1e9 times the 1 kHz sample rate). Outside it the numbers overflow or underflow double
+#: precision (eps1 = 1.3e154 overflowed eps1^2: an OverflowError).
+L1_RANGE = (1e-9, 1e12)
+L2_RANGE = (1e-18, 1e24)
+
+
+def correction_gains(alpha1, alpha2, eps1):
+    """(l1, l2) = (alpha1/eps1, alpha2/eps1^2), inf where they overflow (checked numbers)."""
+    l1 = alpha1 / eps1
+    try:
+        l2 = alpha2 / eps1 ** 2
+    except (OverflowError, ZeroDivisionError):
+        l2 = math.inf if eps1 < 1.0 else 0.0
+    return l1, l2
 
 
 @dataclass(frozen=True)
@@ -50,6 +69,15 @@ class ESOGains:
     def __post_init__(self):
         # the error dynamics are Hurwitz only for positive gains
         require_positive("observer", self, ("alpha1", "alpha2", "eps1"))
+        l1, l2 = correction_gains(self.alpha1, self.alpha2, self.eps1)
+        for what, v, (lo, hi) in (("l1 = alpha1/eps1", l1, L1_RANGE),
+                                  ("l2 = alpha2/eps1^2", l2, L2_RANGE)):
+            if not lo <= v <= hi:
+                raise ParameterError(
+                    f"observer.alpha1 = {self.alpha1!r}, observer.alpha2 = {self.alpha2!r}, "
+                    f"observer.eps1 = {self.eps1!r}: the correction gain {what} = {v:.3g} is "
+                    f"outside [{lo:g}, {hi:g}] (observer poles from {L1_RANGE[0]:g} to "
+                    f"{L1_RANGE[1]:g} rad/s)")
 
     @property
     def l1(self):

@@ -54,18 +54,56 @@ def test_params_directory_and_empty_path(run_cli, tmp_path):
 
 
 def test_params_unreadable_file(run_cli, toml_file, monkeypatch):
+    from eha_analysis.infra import files
+
     path = toml_file("[plant]\nK_x = 6200.0\n")
-    # root reads a chmod-000 file anyway: the denial is raised where the file is read
-    real = type(path).read_bytes
+    # root reads a chmod-000 file anyway: the denial is raised where the file is opened
+    real = files.os.open
 
-    def denied(self):
-        if self == path:
-            raise PermissionError(13, "Permission denied", str(self))
-        return real(self)
+    def denied(name, *a, **kw):
+        if str(name) == str(path):
+            raise PermissionError(13, "Permission denied", str(name))
+        return real(name, *a, **kw)
 
-    monkeypatch.setattr(type(path), "read_bytes", denied)
+    monkeypatch.setattr(files.os, "open", denied)
     one_line_error(run_cli("params", "--params", path), "--params", "not readable",
                    "permission denied")
+
+
+@pytest.mark.parametrize("device", ["/dev/zero", "/dev/urandom"])
+def test_params_dev_zero_grows_without_end(run_cli, device):
+    # read to the end, /dev/zero grew the process to 8.4 GB: a device is never read
+    one_line_error(run_cli("params", "--params", device), f"--params '{device}'",
+                   "is a character device", "not a file")
+
+
+def test_params_fifo_blocks_forever(run_cli, tmp_path):
+    import os
+    import time
+
+    fifo = tmp_path / "params.toml"
+    os.mkfifo(fifo)
+    t0 = time.perf_counter()
+    one_line_error(run_cli("simulate", "--params", fifo), "--params", "named pipe (FIFO)")
+    assert time.perf_counter() - t0 < 10.0  # refused before reading, nothing waits for a writer
+
+
+def test_params_larger_than_the_limit(run_cli, tmp_path):
+    from eha_analysis.infra.files import PARAMS_MAX_BYTES
+
+    path = tmp_path / "big.toml"
+    path.write_bytes(b"# padding\n" * (PARAMS_MAX_BYTES // 10 + 1))
+    one_line_error(run_cli("params", "--params", path), "larger than the 1 MB read at most")
+
+
+@pytest.mark.parametrize("text", ["a = " + "[" * 5000 + "]" * 5000 + "\n",
+                                  "a = " + "{b = " * 3000 + "1" + "}" * 3000 + "\n",
+                                  "[plant]\nK_x = " + "[" * 9 + "1" + "]" * 9 + "\n"])
+def test_deeply_nested_toml_recursion_error(run_cli, toml_file, text):
+    path = toml_file(text)
+    one_line_error(run_cli("params", "--params", path), "--params", "nested")
+    with pytest.raises(ParameterError, match="nested"):  # eha.load too
+        load_config(path)
 
 
 @pytest.mark.parametrize("text, words", [
@@ -196,8 +234,8 @@ def test_open_loop_duration_below_one_sample(run_cli):
     (["observer-poles", "--dt", "1e-300"], ["--dt 1e-300", "sample time"]),
     (["observer-poles", "--dt", "1e300"], ["--dt 1e+300", "sample time"]),
     (["observer-poles", "--tracking", "--eps-values", "0.005,1e-300"], ["--eps-values 1e-300"]),
-    (["theorem1", "--alpha1", "1e200"], ["--alpha1 1e+200", "l1"]),
-    (["theorem1", "--eps", "1e-300"], ["--eps 1e-300"]),
+    (["theorem1", "--alpha1", "1e200"], ["observer.alpha1 = 1e+200", "l1"]),
+    (["theorem1", "--eps", "1e-300"], ["observer.eps1 = 1e-300", "l1"]),
     (["theorem1", "--settle", "nan"], ["--settle nan"]),
     (["theorem1", "--study", "--study-eps", "1e-300"], ["--study-eps 1e-300"]),
 ])
@@ -226,7 +264,38 @@ def test_dt_1e_7_refused_with_the_estimate(run_cli, toml_file, small_machine):
     assert "16.0 GB available" in line
     # a short run still draws the sensor noise of the whole scenario (3e8 samples, 19 GB)
     one_line_error(run_cli("simulate", "--params", path, "--engine", "fast", "--duration",
-                           "0.002"), "2e+04 samples", "GB of memory", "too large")
+                           "0.002"), "20000 samples (and for each the sensor-noise table of "
+                   "the whole scenario, simulation.duration: 3e+08 samples", "GB of memory",
+                   "too large")
+
+
+@pytest.mark.parametrize("duration, words", [
+    ("1e308", ["unbounded", "beyond any number of samples"]),
+    ("1e6", ["1e+09 samples", "all the memory and swap of this machine"]),
+])
+@pytest.mark.parametrize("cmd", [["simulate", "--engine", "fast"], ["table2", "--engine", "fast"],
+                                 ["montecarlo", "--controller", "C4", "--n", "2", "--out", "OUT"]])
+def test_yes_large_on_impossible_work_overflowerror_or_memory_error(run_cli, toml_file, tmp_path,
+                                                                    duration, words, cmd):
+    # --yes-large on a duration of 1e308: OverflowError; on 1e6 s: numpy's memory error
+    path = toml_file(f"[simulation]\nduration = {duration}\n")
+    cmd = [str(tmp_path / "out") if c == "OUT" else c for c in cmd]
+    one_line_error(run_cli(*cmd, "--params", path, "--yes-large"),
+                   "cannot run here even with --yes-large", *words)
+    code, out, err = run_cli("open-loop", "--speed", "10", "--duration", duration, "--yes-large")
+    one_line_error((code, out, err), "cannot run here even with --yes-large")
+
+
+def test_report_size_refusal_reads_3_runs_of_3e3_samples_1_9_tb(run_cli, toml_file, tmp_path,
+                                                                small_machine):
+    # "3 runs of 3e+03 samples ... 1.9 TB": the noise tables of the whole scenario (1e6 s)
+    # were counted once per kept run, and the message did not say what the memory was for
+    path = toml_file("[simulation]\nduration = 1e6\n")
+    line = one_line_error(run_cli("report", "--quick", "--params", path, "--out",
+                                  tmp_path / "r"), "report: 3 runs of 3000 samples (and for "
+                          "each the sensor-noise table of the whole scenario, simulation."
+                          "duration: 1e+09 samples, 64.0 GB)")
+    assert "TB" not in line and "64.1 GB of memory" in line
 
 
 def test_open_loop_duration_1e9_refused(run_cli, small_machine):
@@ -306,9 +375,12 @@ def _unchecked(cfg, **plant):
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
-def test_linear_analyses_refuse_non_finite_numbers_themselves():
+def test_linear_analyses_refuse_non_finite_numbers_themselves(monkeypatch):
     from eha_analysis.analysis import linear, margins
 
+    # the entry check (core.validate.rebuilt) refuses such a set first (see the API tests
+    # below); switched off here, the analyses' own guards must still hold
+    monkeypatch.setattr(linear, "rebuilt", lambda obj: obj)
     tiny, huge = _unchecked(Config(), m_L=1e-300), _unchecked(Config(), m_L=1e300)
     with pytest.raises(ParameterError, match="linearize --model full at x1 = 0.15 m: the "
                                              "linear model has non-finite coefficients"):
@@ -355,3 +427,181 @@ def test_calibrate_estimates_its_work_before_the_fit(run_cli, tmp_path):
     code, out, err = run_cli("calibrate", "--fit", "D_p=1e-8:1e-5", "--params", path)
     assert code == 2 and out == "" and err.count("\n") == 1, err
     assert err.startswith("error: calibrate: 300 runs of 3e+08 samples") and "--yes-large" in err
+
+
+@pytest.mark.parametrize("argv", [("calibrate", "--fit", "D_p=1e-8:1e-5", "--controller", "C4",
+                                   "--data"), ("depth", "--temperature-profile")])
+def test_data_files_fifo_and_device_are_never_read(run_cli, tmp_path, argv):
+    import os
+
+    fifo = tmp_path / "rig.csv"
+    os.mkfifo(fifo)
+    one_line_error(run_cli(*argv, fifo), "named pipe (FIFO)")
+    one_line_error(run_cli(*argv[:-1], argv[-1], "/dev/zero"),
+                   "/dev/zero" if argv[0] == "depth" else "unknown file type")
+
+
+# ----------------------------------------------------------------------------- --workers
+def test_workers_has_no_cap_montecarlo_spawned_thousands(run_cli, tmp_path):
+    # montecarlo --n 100 --workers 100000 had 2531 worker processes after 70 s
+    import time
+
+    t0 = time.perf_counter()
+    line = one_line_error(run_cli("montecarlo", "--controller", "C4", "--n", "100",
+                                  "--workers", "100000", "--out", tmp_path / "mc"),
+                          "--workers 100000", "cores", "--yes-large")
+    assert time.perf_counter() - t0 < 10.0 and "never more than the tasks" in line
+    assert not (tmp_path / "mc").exists()
+    for cmd in (["sensitivity", "--param", "K_x", "--values", "3100,6200"],
+                ["calibrate", "--fit", "D_p=1e-8:1e-5", "--cells", "C4.e_max"]):
+        one_line_error(run_cli(*cmd, "--workers", "100000"), "--workers 100000", "cores")
+
+
+def test_workers_with_yes_large_capped_at_the_tasks():
+    from eha_analysis.infra.parallel import LocalExecutor, run_tasks
+
+    with pytest.raises(ParameterError, match="--workers 100000: more worker processes"):
+        LocalExecutor(100000)
+    ex = LocalExecutor(100000, allow_large=True)
+    with run_tasks(pow, {k: (k, 2) for k in range(3)}, ex) as results:
+        assert sorted(results) == [(0, 0), (1, 1), (2, 4)]
+        assert ex.workers == 3 and len(ex._pool._pool) == 3  # three processes, not 100000
+    ex.close()
+
+
+def test_montecarlo_plan_names_the_capped_workers(run_cli, tmp_path):
+    code, out, err = run_cli("montecarlo", "--controller", "C4", "--n", "3", "--workers",
+                             "100000", "--yes-large", "--duration", "1.0", "--out",
+                             tmp_path / "mc", "--no-figures", "--json")
+    assert code == 0, err
+    assert "3 to run) on 2 workers" in err, err  # the first here, the other 2 in 2 processes
+
+
+# ----------------------------------------------------------------------------- the API
+def test_linearize_full_with_a_huge_force_linalgerror(run_cli):
+    # two fuzz seeds hit a numpy LinAlgError traceback at --force 1e82 to 1e300
+    for force in ("1e82", "1e300", "-1e300"):
+        one_line_error(run_cli("linearize", "--position", "0.15", "--model", "full",
+                               f"--force={force}", "--json"), "--force", "within +-4.989e+04 N",
+                       "dP_relief")
+    code, out, err = run_cli("linearize", "--position", "0.15", "--model", "full", "--force",
+                             "4e4", "--json")
+    assert code == 0 and json.loads(out)["force_N"] == 4e4, err  # inside the relief limit
+
+
+def test_api_simulate_with_gains_of_another_controller_runs_it_under_the_wrong_name():
+    # eha.simulate(cfg, "C1-high", gains=eha.gains("C4")) ran C4 and labelled it C1-high
+    import eha_analysis as eha
+
+    for engine in ("fast", "python-control"):
+        with pytest.raises(ParameterError, match=r"gains = PIDGains\(\.\.\.\): the gains of C4, "
+                                                 r"not of C1-high \(which takes Backstepping"):
+            eha.simulate(Config(), "C1-high", gains=eha.gains("C4"), engine=engine,
+                         duration=0.1)
+    with pytest.raises(ParameterError, match="the gains of C1-high / C1-low / C2 / C2-plain, "
+                                             "not of C5"):
+        eha.MonteCarloStudy("C5", n=2, gains=eha.gains("C2"))
+    run = eha.simulate(Config(), "C1-high", gains=eha.gains("C1-low"), duration=0.1)
+    assert run.controller == "C1-high"  # the same type: C1-high run with other gains
+
+
+def test_api_open_loop_of_zero_duration_indexerror():
+    import eha_analysis as eha
+
+    with pytest.raises(ParameterError, match=r"duration = 0.0: must be a finite number > 0"):
+        eha.open_loop(Config(), 10, 0.0)
+    with pytest.raises(ParameterError, match=r"duration = 0.0005: must be at least one sample"):
+        eha.open_loop(Config(), 10, 0.0005)
+    with pytest.raises(ParameterError, match=r"speed = nan"):
+        eha.open_loop(Config(), math.nan, 1.0)
+
+
+def test_api_linearize_force_nan_returns_a_model_whose_summary_raises():
+    import eha_analysis as eha
+
+    for model_name in ("full", "control"):
+        with pytest.raises(ParameterError, match=r"force = nan: must be a finite number \[N\]"):
+            eha.linearize(Config(), 0.15, force=math.nan, model_name=model_name)
+
+
+@pytest.mark.parametrize("engine", ["fast", "python-control"])
+def test_api_w_max_nan_means_no_limit(engine):
+    # the command line refused --w-max nan; the API ran without a limit
+    import eha_analysis as eha
+
+    for w_max in (math.nan, math.inf, -5.0, 0.0):
+        with pytest.raises(ParameterError, match=rf"w_max = {w_max!r}: the motor speed limit "
+                                                 "must be a finite number > 0"):
+            eha.simulate(Config(), "C4", w_max=w_max, engine=engine, duration=0.1)
+
+
+def test_api_run_with_a_negative_mass_bypassing_validation_returns_results():
+    import copy
+
+    import eha_analysis as eha
+
+    cfg = copy.deepcopy(Config())
+    object.__setattr__(cfg.plant, "m_L", -100.0)  # past PlantParams' own check
+    for call in (lambda: eha.simulate(cfg, "C1-high", duration=0.1),
+                 lambda: eha.simulate(cfg, "C1-high", duration=0.1, engine="python-control"),
+                 lambda: eha.open_loop(cfg, 10.0, 0.1),
+                 lambda: eha.linearize(cfg, 0.15),
+                 lambda: eha.MonteCarloStudy("C4", n=2, base=cfg)):
+        with pytest.raises(ParameterError, match=r"plant.m_L = -100.0: must be a number > 0"):
+            call()
+    with pytest.raises(ParameterError, match="cfg = dict: expected a Config"):
+        eha.simulate({"plant": {}}, "C4", duration=0.1)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["sensitivity", "--no-runs", "--param", "K_x", "--values",
+      ",".join(str(3000 + i) for i in range(15000))],
+     ["sensitivity --param K_x: gamma and linear quantities: 15000 values at"]),
+    (["margins", "--positions", ",".join(f"{0.01 + i * 2.8e-5:.6f}" for i in range(10000))],
+     ["margins: 30000 loops at"]),
+])
+def test_sweeps_of_15000_values_and_10000_positions_start_without_an_estimate(
+        run_cli, monkeypatch, argv, words):
+    # both started without an estimate or a progress bar (hours of work): now each measures
+    # one item, prints its plan or, beyond the cap, refuses in one line (cap lowered here)
+    monkeypatch.setattr(budget, "MAX_HOURS", 0.01)
+    one_line_error(run_cli(*argv), *words, "(measured)", "more than 0.01 h", "--yes-large")
+
+
+def test_sweep_plan_line_and_yes_large(monkeypatch, capsys):
+    plans = []
+    budget.plan_sweep("margins", 30000, 0.6, "loop", log=plans.append)
+    assert plans == ["margins: plan: 30000 loops, about 5.0 h (600.0 ms per loop, measured)"]
+    monkeypatch.setattr(budget, "MAX_HOURS", 1.0)
+    with pytest.raises(ParameterError, match="about 5.0 h, more than 1 h; pass --yes-large"):
+        budget.plan_sweep("margins", 30000, 0.6, "loop")
+    assert budget.plan_sweep("margins", 30000, 0.6, "loop", allow_large=True) == 18000.0
+
+
+# ----------------------------------------------------------------------------- found by the campaign
+def test_trajectory_move_of_1e_300_s_zerodivisionerror(run_cli, toml_file):
+    # benchmarks/fuzz.py, seed 4242: T_extend = 1e-300 passed "> 0"; the reference's jerk
+    # d/T^3 divided by zero inside the compiled loop (a traceback)
+    for key in ("T_extend", "T_retract"):
+        path = toml_file(f"[scenario.trajectory]\n{key} = 1e-300\n")
+        one_line_error(run_cli("simulate", "--engine", "fast", "--params", path),
+                       f"scenario.trajectory.{key} = 1e-300", "[0.001, 1e+06]", "1 ms sample")
+
+
+def test_sensor_noise_of_1e300_overflows_with_a_warning(run_cli, toml_file):
+    # noise_x1 = 1e300: a RuntimeWarning (overflow in the noise table), then a run that
+    # "diverged" with the closed loop blamed
+    path = toml_file("[sensor]\nnoise_x1 = 1e300\n")
+    one_line_error(run_cli("simulate", "--engine", "fast", "--params", path),
+                   "sensor.noise_x1 = 1e+300", "<= 10 (m;")
+
+
+def test_observer_eps1_of_1e154_overflowerror(run_cli):
+    # benchmarks/fuzz.py, seed 4242: --gain observer.eps1=1.34e154 passed "> 0" and
+    # l2 = alpha2/eps1^2 overflowed (OverflowError traceback)
+    one_line_error(run_cli("simulate", "--engine", "fast", "--duration", "0.001", "--gain",
+                           "observer.eps1=1.3407807929942597e+154"),
+                   "observer.eps1 = 1.3407807929942597e+154", "l1 = alpha1/eps1",
+                   "outside [1e-09, 1e+12]")
+    one_line_error(run_cli("simulate", "--engine", "fast", "--duration", "0.001", "--gain",
+                           "observer.eps1=1e-300"), "l1 = alpha1/eps1 = 1.08e+301")

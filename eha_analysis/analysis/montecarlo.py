@@ -52,9 +52,14 @@ values; only n may grow) is refused. Every line of runs.jsonl is checked
 (:func:`scan_runs`): a damaged one -- invalid JSON, a non-finite value, a
 missing, out-of-range or duplicate index, another study's tag, a torn last
 line -- is reported by line number and moved to ``runs.rejected``; the good
-rows (also those after it) are kept and only the missing runs are run. The
-summary is computed from the rows sorted by run index, so a resumed study
-equals an uninterrupted one.
+rows (also those after it) are kept and only the missing runs are run. Rows
+prove themselves: each carries a digest of its content (:func:`row_digest`), and
+on resume its parameters and sensor seed must be the draw its index gives
+(:meth:`StudySpec.sample`); an edited value (valid JSON or not) or a changed draw
+is reported by line and rerun like any damage. The summary is computed from the
+rows sorted by run index, so a resumed study equals an uninterrupted one; a run
+whose metrics exceed what the plant allows (:func:`physical_bounds`: an error
+larger than the stroke) is a finding (``findings``), not a statistic.
 
 Before the runs, one run (kept) measures the time per run and the plan is
 printed: runs done and to run, workers, time per run, estimated total, disk and
@@ -94,13 +99,14 @@ import numpy as np
 
 from eha_analysis import __version__
 from eha_analysis.core.params import Config
+from eha_analysis.core.validate import check_config
 from eha_analysis.infra.budget import available_memory, fmt_bytes, fmt_seconds
 from eha_analysis.infra.errors import ParameterError
-from eha_analysis.infra.files import write_json
+from eha_analysis.infra.files import check_regular_file, read_limited, write_json
 from eha_analysis.infra.parallel import LocalExecutor, progress_bar, run_tasks
 from eha_analysis.infra.provenance import version
 from eha_analysis.simulation import engine, user
-from eha_analysis.simulation.controllers import ALL_CONTROLLERS, paper_gains
+from eha_analysis.simulation.controllers import ALL_CONTROLLERS, check_gains, paper_gains
 from eha_analysis.simulation.results import gains_to_dict
 from eha_analysis.simulation.sensors import SensorParams
 
@@ -316,9 +322,11 @@ class StudySpec:
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
                 or self.seed < 0:
             raise ParameterError(f"--seed {self.seed!r}: must be a whole number >= 0")
+        check_config(self.base, "base")
         self.base.run_duration(self.duration, "--duration")
         if self.gains is None:
             object.__setattr__(self, "gains", paper_gains(self.controller))
+        check_gains(self.controller, self.gains)
 
     @classmethod
     def with_distributions(cls, controller, n, seed=0, base=None, table=None, **kw):
@@ -408,8 +416,8 @@ def _run_chunk(spec: StudySpec, indices) -> list:
 # ----------------------------------------------------------------------------- files
 STUDY_FILE, RUNS_FILE, SUMMARY_FILE = "study.json", "runs.jsonl", "summary.json"
 LOCK_FILE, REJECTED_FILE = "study.lock", "runs.rejected"
-#: Version of the study.json layout (part of a study's identity).
-STUDY_FORMAT = 2
+#: Version of the study.json layout (part of a study's identity); 3: rows carry a digest.
+STUDY_FORMAT = 3
 
 #: Source files (relative to the package) whose bytes make up a study's code version:
 #: the ones that decide a run's numbers. With the package version and numpy/numba versions.
@@ -427,6 +435,16 @@ MAX_TASKS = 20000
 STALE_EMPTY_LOCK_S = 60.0
 #: Warning lines about damaged rows printed one by one (the rest in the summary line).
 MAX_DAMAGE_LINES = 20
+#: Largest study.json or lock file read [B].
+STUDY_MAX_BYTES = 10_000_000
+#: Largest row of runs.jsonl a study may hold [B] (a row of the defaults is about 700 B).
+ROW_MAX_BYTES = 64_000
+_RUNS_NEED = f"{RUNS_FILE} holds one JSON row per run"
+
+
+def runs_limit(n) -> int:
+    """Largest runs.jsonl read for a study of ``n`` runs [B] (None: any study, 10 GB)."""
+    return 10_000_000_000 if n is None else max(STUDY_MAX_BYTES, int(n) * ROW_MAX_BYTES)
 
 
 def _stderr(line: str):
@@ -529,8 +547,12 @@ class StudyLock:
             try:
                 os.write(fd, (json.dumps(me) + "\n").encode())
                 os.fsync(fd)
-            finally:
+            except OSError as exc:  # e.g. a full disk: no empty lock left to refuse reruns
                 os.close(fd)
+                self.path.unlink(missing_ok=True)
+                raise ParameterError(f"{self.path}: cannot write the lock file "
+                                     f"({exc.strerror or exc}); nothing was run") from None
+            os.close(fd)
             self.held, self._token = True, me["token"]
             return self
         raise ParameterError(f"{self.path}: could not take the lock (other processes keep "
@@ -540,10 +562,18 @@ class StudyLock:
         """(content dict or None, age in s) of the existing lock file; None if it is gone."""
         try:
             age = _time.time() - self.path.stat().st_mtime
-            info = json.loads(self.path.read_text())
         except FileNotFoundError:
             return None
-        except (OSError, ValueError):
+        try:  # refuses a FIFO or device in its place (reading it would block)
+            info = json.loads(read_limited(self.path, "lock file", STUDY_MAX_BYTES,
+                                           f"remove it if no process uses {self.dir}"))
+        except ParameterError:
+            if not os.path.lexists(self.path):
+                return None
+            if not self.path.is_file():
+                raise
+            return {}, age
+        except ValueError:
             return {}, age
         return (info if isinstance(info, dict) else {}), age
 
@@ -620,11 +650,9 @@ def _read_study(path: Path) -> dict:
     fix = (f"restore it, or remove {path.parent} (or its {RUNS_FILE}) to start the study "
            "again")
     try:
-        text = path.read_text()
+        text = read_limited(path, "study file", STUDY_MAX_BYTES, fix).decode()
     except UnicodeDecodeError:
         raise ParameterError(f"{path}: not UTF-8 text (damaged); {fix}") from None
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read ({exc.strerror or exc})") from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -695,9 +723,34 @@ def _finite(v) -> bool:
             and math.isfinite(v))
 
 
-def check_row(row, n: int, sid: str, paths) -> str | None:
+def row_digest(row: dict, sid: str) -> str:
+    """SHA-256 (32 hex digits) of a row's content without its ``digest``, with the study's
+    tag: written into each row, checked on resume (an edited value, valid JSON or not,
+    no longer matches; a deliberate forger can recompute it, damage and edits cannot)."""
+    body = {k: v for k, v in row.items() if k != "digest"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(f"{sid}\0{text}".encode()).hexdigest()[:32]
+
+
+def _draw_problem(row, draw) -> str | None:
+    """Why the row's parameters and sensor seed are not run i's draw (``draw(i)``), or None."""
+    params, sseed = draw(row["i"])
+    for k, v in params.items():
+        got = row["params"].get(k)
+        if got != v:
+            return (f"params.{k} = {_shown(got)} is not run {row['i']}'s draw ({v!r}, which "
+                    "the seed and the index determine)")
+    if row["sensor_seed"] != sseed:
+        return (f"sensor_seed = {row['sensor_seed']} is not run {row['i']}'s draw ({sseed}, "
+                "which the seed and the index determine)")
+    return None
+
+
+def check_row(row, n: int, sid: str, paths, draw=None) -> str | None:
     """Why ``row`` is not a valid row of the study (``n`` runs, tag ``sid``, parameter
-    ``paths``), or None. Rows hold finite numbers; an ok run has every metric."""
+    ``paths``, ``draw(i)``: run i's parameters and sensor seed), or None. Rows hold finite
+    numbers; an ok run has every metric; the parameters are the run's draw; the digest
+    (:func:`row_digest`) matches."""
     if not isinstance(row, dict):
         return f"not a JSON object but {type(row).__name__}"
     if "i" not in row:
@@ -726,6 +779,15 @@ def check_row(row, n: int, sid: str, paths) -> str | None:
     for k in need:
         if not _finite(row.get(k)):
             return f"{k} = {_shown(row.get(k, _MISSING))}: a finite number is needed ({status} run)"
+    if draw is not None:
+        why = _draw_problem(row, draw)
+        if why is not None:
+            return why
+    if "digest" not in row:
+        return "no digest (rows carry one since study format 3)"
+    if row["digest"] != row_digest(row, sid):
+        return ("its digest does not match its content (a value was edited or damaged after "
+                "the run wrote it)")
     return None
 
 
@@ -740,14 +802,16 @@ class RunsScan:
     total_lines: int
 
 
-def scan_runs(path: Path, n: int, sid: str, paths) -> RunsScan:
+def scan_runs(path: Path, n: int, sid: str, paths, draw=None) -> RunsScan:
     """Check every line of ``runs.jsonl``: damaged lines (invalid JSON, non-finite values,
-    missing or out-of-range index, another study's row, a duplicate index, a torn last
-    line) are listed by line number; the good rows after them are kept."""
+    missing or out-of-range index, another study's row, parameters that are not the run's
+    draw (``draw``, :meth:`StudySpec.sample`), a digest that does not match, a duplicate
+    index, a torn last line) are listed by line number; the good rows after them are kept."""
     rows, lines, damaged, torn = {}, {}, [], False
     dups = {}
     lineno = 0
     if path.exists():
+        check_regular_file(path, "runs file", runs_limit(n), _RUNS_NEED)
         with open(path, "rb") as fh:
             for lineno, raw in enumerate(fh, 1):
                 if not raw.endswith(b"\n"):
@@ -769,7 +833,7 @@ def scan_runs(path: Path, n: int, sid: str, paths) -> RunsScan:
                             else f"invalid JSON ({exc.msg} at character {exc.pos + 1})")
                     damaged.append((lineno, None, what))
                     continue
-                why = check_row(row, n, sid, paths)
+                why = check_row(row, n, sid, paths, draw)
                 if why is not None:
                     i = row.get("i") if isinstance(row, dict) else None
                     ok_i = isinstance(i, int) and not isinstance(i, bool) and 0 <= i < n
@@ -848,6 +912,7 @@ def read_rows(path: Path) -> dict:
     rows = {}
     if not Path(path).exists():
         return rows
+    check_regular_file(path, "runs file", runs_limit(None), _RUNS_NEED)
     with open(path, "rb") as fh:
         for raw in fh:
             if not raw.endswith(b"\n"):
@@ -865,6 +930,7 @@ def read_rows(path: Path) -> dict:
 def _row_line(row: dict, sid: str, n: int, paths) -> bytes:
     """One complete line of runs.jsonl (the row tagged with the study id), checked."""
     tagged = {"i": row["i"], "study": sid, **row}
+    tagged["digest"] = row_digest(tagged, sid)
     why = check_row(tagged, n, sid, paths)
     if why is not None:
         raise ParameterError(f"montecarlo run {row.get('i')}: its result is not a valid row "
@@ -1032,12 +1098,12 @@ def _run_locked(spec, out, executor, workers, resume, progress, chunk, on_chunk,
                                  f"{runs_path} to start again, or choose another --out")
         doc = _read_study(study_path)
         _check_identity(doc, identity, spec.n, study_path)
-        scan = scan_runs(runs_path, spec.n, sid, paths)
+        scan = scan_runs(runs_path, spec.n, sid, paths, draw=spec.sample)
     rows = dict(scan.rows) if scan else {}
     n_todo = spec.n - len(rows)
     own = executor is None
     if own and n_todo:
-        executor = LocalExecutor(workers, warmup=engine.warmup)
+        executor = LocalExecutor(workers, warmup=engine.warmup, allow_large=allow_large)
     t0 = _time.perf_counter()
     setup = 0.0
     try:
@@ -1051,6 +1117,8 @@ def _run_locked(spec, out, executor, workers, resume, progress, chunk, on_chunk,
             t_run = _time.perf_counter() - t_run
             first_line = _row_line(first, sid, spec.n, paths)
             rest = todo[1:]
+            if hasattr(executor, "limit"):  # no more processes than runs
+                executor.limit(max(1, len(rest)))
             if chunk is None:
                 chunk = max(1, min(len(rest) // (4 * executor.workers) or 1,
                                    max(8, -(-len(rest) // MAX_TASKS))))
@@ -1181,10 +1249,38 @@ def _spearman(a, b):
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
+def physical_bounds(row: dict, spec: StudySpec) -> dict:
+    """Largest values the metrics of a run can take: a position error cannot exceed the
+    stroke (x1 and x1d both lie in it) [m], its integral the stroke times the run [m s]."""
+    stroke = float(row["params"].get("plant.stroke", spec.base.plant.stroke))
+    length = spec.base.run_duration(spec.duration)
+    return {"e_max_m": stroke, "e_1_m_s": stroke * length, "e_s_m": stroke}
+
+
+def _outside_bounds(rows, spec) -> list:
+    out = []
+    for r in rows:
+        for key, bound in physical_bounds(r, spec).items():
+            if r[key] > bound * (1.0 + 1e-9):
+                what = "the stroke times the run" if key == "e_1_m_s" else "the stroke"
+                out.append({"i": r["i"], "metric": key, "value": r[key], "bound": bound,
+                            "finding": f"run {r['i']}: {key} = {r[key]:.4g} exceeds {bound:.4g} "
+                                       f"({what}): not a tracking error the plant can have "
+                                       "(a damaged row or a defect); left out of the "
+                                       "statistics"})
+    return out
+
+
 def summarize(rows, spec: StudySpec) -> dict:
-    """Distribution of the Table 2 metrics, CIs, worst cases and rank correlations."""
+    """Distribution of the Table 2 metrics, CIs, worst cases and rank correlations.
+
+    A run whose metrics lie outside :func:`physical_bounds` (an error larger than the
+    stroke) is a finding, listed under ``findings`` and left out of the statistics."""
     ok = [r for r in rows if r["status"] == "ok"]
     bad = [r for r in rows if r["status"] != "ok"]
+    findings = _outside_bounds(ok, spec)
+    odd = {f["i"] for f in findings}
+    ok = [r for r in ok if r["i"] not in odd]
     out = {"controller": spec.controller, "n": spec.n, "n_done": len(rows), "n_ok": len(ok),
            "n_diverged": len(bad), "seed": int(spec.seed), "duration_s": spec.duration,
            "controller_model": spec.controller_model,
@@ -1194,7 +1290,8 @@ def summarize(rows, spec: StudySpec) -> dict:
                                  "seeded by the study seed"},
            "metrics": {}, "worst": {}, "sensitivity_spearman": {},
            "diverged": [{"i": r["i"], "t_diverged_s": r["t_diverged_s"], "params": r["params"],
-                         "sensor_seed": r["sensor_seed"]} for r in bad]}
+                         "sensor_seed": r["sensor_seed"]} for r in bad],
+           "findings": findings, "n_outside_bounds": len(odd)}
     paths = [d.path for d in spec.dists]
     for key in METRICS:
         if not ok:
@@ -1224,6 +1321,7 @@ def format_summary(s: dict) -> str:
     lines = [f"Monte Carlo {s['controller']}: {s['n_done']}/{s['n']} runs, {s['n_ok']} ok, "
              f"{s['n_diverged']} diverged (seed {s['seed']}, controller model "
              f"{s['controller_model']})"]
+    lines += [f"finding: {f['finding']}" for f in s.get("findings", [])[:10]]
     if s["metrics"]:
         lines.append(f"{'metric':<14} {'median':>10} {'95% CI':>23} {'p95':>10} {'95% CI':>23} "
                      f"{'max':>10} {'mean':>10}")

@@ -4,7 +4,9 @@ Each command lives in a module that provides ``add_commands(subparsers)``;
 the modules are listed in :data:`COMMAND_MODULES`. Commands return a process
 exit code. Errors derived from :class:`~eha_analysis.infra.errors.EHAError` are
 printed as one line on stderr (``error: ...``) with exit code 2, never as a
-traceback.
+traceback. Ctrl-C (SIGINT) and SIGTERM, also inside a compiled run, end a command
+with ``error: interrupted`` and exit code 130 or 143 after its cleanup
+(:mod:`eha_analysis.infra.stops`).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import importlib
 import os
 import sys
 
+from eha_analysis.infra import stops
 from eha_analysis.infra.errors import EHAError
 from eha_analysis.infra.files import json_dumps
 
@@ -60,7 +63,9 @@ def add_engine_option(parser):
 def add_executor_options(parser):
     """The common ``--workers K`` and ``--dask-scheduler ADDRESS`` options."""
     parser.add_argument("--workers", type=int, default=None, metavar="K",
-                        help="local worker processes (default: all cores; 1: this process)")
+                        help="local worker processes (default: all cores; 1: this process; "
+                             "more than the cores needs --yes-large; never more than the "
+                             "runs)")
     parser.add_argument("--dask-scheduler", default=None, metavar="ADDRESS",
                         help="run the tasks on a dask.distributed cluster, e.g. tcp://host:8786")
 
@@ -73,7 +78,18 @@ def executor_from(args):
 
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers {args.workers}: must be a whole number >= 1")
-    return make_executor(args.workers, args.dask_scheduler, warmup=engine.warmup)
+    return make_executor(args.workers, args.dask_scheduler, warmup=engine.warmup,
+                         allow_large=getattr(args, "yes_large", False))
+
+
+def add_step_timeout_option(parser):
+    """The common ``--step-timeout S`` option: the time limit of a user controller's run."""
+    parser.add_argument("--step-timeout", type=float, default=None, metavar="S",
+                        help="time limit of each run of a user controller [s]: a step function "
+                             "that never returns ends the run with one line after S seconds "
+                             "(default: 60 s plus 20 times the run's estimated time, about 64 "
+                             "s for a 30 s run on the fast engine); see "
+                             "eha_analysis.simulation.user")
 
 
 def add_duration_option(parser, what="the run"):
@@ -136,19 +152,33 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    with stops.terminate_as_interrupt():  # SIGTERM cleans up as Ctrl-C does (infra.stops)
+        try:
+            return _main(argv)
+        except KeyboardInterrupt as exc:  # also during the parsing and the imports
+            print("error: interrupted", file=sys.stderr)
+            return stops.exit_code(exc)
+
+
+def _main(argv) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    limit = getattr(args, "step_timeout", None)
     try:
+        if limit is not None:
+            from eha_analysis.simulation import user  # deferred: numpy
+
+            user.set_step_timeout(limit)
         return int(args.func(args) or 0)
     except EHAError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C (130) or SIGTERM (143); cleanup has run
         print("error: interrupted", file=sys.stderr)
-        return 130
+        return stops.exit_code(exc)
     except BrokenPipeError:  # the reader went away (e.g. piped into head): not an error
         try:
             sys.stdout = open(os.devnull, "w")  # nothing more to flush at exit
@@ -159,6 +189,9 @@ def main(argv=None) -> int:
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
         print(f"error: cannot access{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    finally:
+        if limit is not None and "eha_analysis.simulation.user" in sys.modules:
+            sys.modules["eha_analysis.simulation.user"].set_step_timeout(None)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -7,6 +7,7 @@ one-line ``error: --option 'value': ...`` (exit 2) of every other input error.
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ from eha_analysis.cli import (
     add_engine_option,
     add_executor_options,
     add_params_option,
+    add_step_timeout_option,
     executor_from,
     print_json,
 )
@@ -36,6 +38,18 @@ def _num(text, option, positive=False, allow_none=False):
         what = "a finite number > 0" if positive else "a finite number"
         raise ParameterError(f"{option} {text!r}: must be {what}")
     return v
+
+
+def _sweep_plan(args, what, unit):
+    """The ``plan`` of a sweep (:func:`eha_analysis.infra.budget.plan_sweep`): its estimate
+    from a measured item, refused beyond the time cap without --yes-large, printed when long."""
+    from eha_analysis.infra import budget
+
+    def plan(each_s, n):
+        budget.plan_sweep(what, n, each_s, unit, getattr(args, "yes_large", False),
+                          log=lambda line: print(line, file=sys.stderr, flush=True))
+
+    return plan
 
 
 def _list(text, option, positive=False):
@@ -107,6 +121,7 @@ def add_commands(sub):
                    help="held load [N] (default the scenario's load amplitude, 200 N)")
     p.add_argument("--json", action="store_true", help="print {'rows': [...]} as JSON")
     p.add_argument("--out", metavar="DIR", default=None, help="write |L|, |S|, |T| figures")
+    add_yes_large_option(p)
     p.set_defaults(func=cmd_margins)
 
     p = sub.add_parser(
@@ -161,6 +176,7 @@ def add_commands(sub):
     add_executor_options(p)
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.add_argument("--out", metavar="DIR", default=None, help="write the figure and JSON here")
+    add_step_timeout_option(p)
     add_yes_large_option(p)
     p.set_defaults(func=cmd_sensitivity)
 
@@ -177,7 +193,7 @@ def cmd_linearize(args):
     position = linear.check_position(args.position, cfg.plant)
     direction = linear.check_direction(args.direction)
     model_name = linear.check_model(args.model)
-    force = _num(args.force, "--force")
+    force = linear.check_force(_num(args.force, "--force"), cfg.plant, "--force")
     lm, out = linear.linearization_summary(cfg, position, direction, model_name, force)
     files = []
     if args.out:
@@ -304,7 +320,10 @@ def cmd_margins(args):
     for x in positions:
         linear.check_position(x, cfg.plant, "--positions")
     force = _num(args.force, "--force", allow_none=True)
-    st = margins.loop_study(cfg, ctrls, positions, force)
+    if force is not None:
+        linear.check_force(force, cfg.plant, "--force")
+    st = margins.loop_study(cfg, ctrls, positions, force,
+                            plan=_sweep_plan(args, "margins", "loop"))
     rows = [to_jsonable(r) for r in st.rows]
     files = []
     if args.out:
@@ -462,7 +481,9 @@ def _sensitivity(args, executor):
         check_work(args, cfg, f"sensitivity --param {args.param}", duration,
                    runs=len(values) * len(ctrls), engine=args.engine, workers=executor.workers)
     res = sv.sweep(cfg, args.param, values, ctrls, duration, position, run=not args.no_runs,
-                   simulate=simulator(args.engine), executor=executor)
+                   simulate=simulator(args.engine), executor=executor,
+                   plan=_sweep_plan(args, f"sensitivity --param {args.param}: gamma and "
+                                          "linear quantities", "value"))
     d = to_jsonable(res.to_dict())
     files = []
     if args.out:

@@ -61,6 +61,30 @@ Selecting a controller
 Then ``simulate``, ``table2 --controller`` (an extra row beside the paper's),
 ``montecarlo``, ``sensitivity`` and the Python API run it.
 
+Selecting a controller runs its code
+------------------------------------
+Naming a module or a file imports it, and importing a Python module **runs the
+code in it**, with your rights, as ``python file.py`` would; so do its
+``parameters`` and ``initial_state`` functions and its step. Only name modules
+you trust. Code that ends the process while it runs -- ``sys.exit(3)`` or
+``os._exit(0)`` at import, in ``parameters()``, ``initial_state`` or the step's
+plain-Python check -- is stopped with one line naming the controller instead
+of ending the command silently (:func:`running_user_code`); code that ends it
+otherwise (``os.kill``, a C extension) cannot be stopped from inside the process.
+
+Time limit
+----------
+Each run of a user controller has a time limit (:func:`time_limit`: 60 s plus 20
+times the run's estimated time, about 64 s for a 30 s run on the fast engine and
+13 minutes on python-control's; ``--step-timeout S`` or ``step_timeout=S`` sets
+it): a step that never returns ends the run with one line naming the controller
+and the limit, and Ctrl-C stops such a run too. The run happens in a helper
+thread (:func:`eha_analysis.infra.stops.run_stoppable`; the python-control block
+calls the step compiled to release the GIL, :func:`nogil_step`); a step stuck in
+compiled code cannot be stopped inside the process, so its thread is left
+running until the process ends -- at once on the command line; in a notebook,
+restart the kernel.
+
 Worked example
 --------------
 A proportional-derivative law with velocity feedforward (the shipped
@@ -106,6 +130,7 @@ import inspect
 import math
 import os
 import sys
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -124,6 +149,7 @@ from eha_analysis.core.params import (
 )
 from eha_analysis.core.scenario import reference, scenario_vector
 from eha_analysis.infra import jit as _jit
+from eha_analysis.infra import stops
 from eha_analysis.infra.errors import EHAError, ParameterError
 from eha_analysis.simulation.observers import ESOGains
 
@@ -138,6 +164,51 @@ EST_NAMES = ("x2h", "x4h", "x3h", "x5h")
 
 class ControllerError(EHAError):
     """A user controller failed (import, signature, exception, non-finite output); one line."""
+
+
+# ----------------------------------------------------------------------------- time limit
+#: A run of a user controller is abandoned after STEP_TIMEOUT_BASE_S [s] plus
+#: STEP_TIMEOUT_FACTOR times the run's estimated time (:mod:`eha_analysis.infra.budget`),
+#: unless ``--step-timeout`` (:func:`set_step_timeout`) or ``step_timeout=`` sets it:
+#: about 64 s for a 30 s run on the fast engine, 780 s on python-control's.
+STEP_TIMEOUT_BASE_S, STEP_TIMEOUT_FACTOR = 60.0, 20.0
+_STEP_TIMEOUT = {"s": None}
+
+
+def check_step_timeout(seconds, option="--step-timeout"):
+    """``seconds`` if it is a finite number > 0 or None (the default rule); else one line."""
+    if seconds is None:
+        return None
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) \
+            or not math.isfinite(seconds) or seconds <= 0:
+        raise ParameterError(f"{option} {seconds!r}: must be a finite number > 0 [s] (the time "
+                             "limit of one run of a user controller)")
+    return float(seconds)
+
+
+def set_step_timeout(seconds) -> None:
+    """The time limit [s] of every user-controller run of this process from now on (None:
+    the default rule, :data:`STEP_TIMEOUT_BASE_S`); worker processes forked later inherit it."""
+    _STEP_TIMEOUT["s"] = check_step_timeout(seconds)
+
+
+def time_limit(steps, substeps, engine="fast", step_timeout=None) -> float:
+    """The time limit [s] of one run of ``steps`` samples: ``step_timeout``, else the
+    process's (:func:`set_step_timeout`), else the default rule (:data:`STEP_TIMEOUT_BASE_S`)."""
+    from eha_analysis.infra import budget
+
+    given = check_step_timeout(step_timeout, "step_timeout")
+    given = _STEP_TIMEOUT["s"] if given is None else given
+    if given is not None:
+        return given
+    est = budget.estimate("run", steps, substeps, engine)
+    return STEP_TIMEOUT_BASE_S + STEP_TIMEOUT_FACTOR * est.seconds
+
+
+def time_limit_message(exc) -> str:
+    """The one-line error of a run past its time limit."""
+    return (f"{exc} (the time limit of a user controller's run): its step function may never "
+            "return; fix it, or give a longer limit with --step-timeout S (step_timeout=S)")
 
 
 # ----------------------------------------------------------------------------- gains
@@ -302,7 +373,8 @@ class UserController:
     def parameter_vector(self, cfg: Config, gains) -> np.ndarray:
         """``parameters(cfg, gains)`` as a finite 1-D float64 array (errors name the controller)."""
         try:
-            p = self.parameters(cfg, gains)
+            with running_user_code(f"controller {self.label}: parameters(cfg, gains)"):
+                p = self.parameters(cfg, gains)
         except EHAError:
             raise
         except Exception as exc:  # the user's code
@@ -328,7 +400,8 @@ class UserController:
         """The controller's state at t = 0, checked."""
         fn = self.initial_state or (lambda c, g: _zeros(c, g, self.n_states))
         try:
-            x = np.array(fn(cfg, gains), dtype=float).reshape(-1)
+            with running_user_code(f"controller {self.label}: initial_state(cfg, gains)"):
+                x = np.array(fn(cfg, gains), dtype=float).reshape(-1)
         except EHAError:
             raise
         except Exception as exc:
@@ -346,6 +419,33 @@ class UserController:
     def signal_names(self) -> tuple:
         """Names of the recorded controller states in a RunResult (``u_<name>``)."""
         return tuple(f"u_{n}" for n in self.state_names)
+
+
+@contextmanager
+def running_user_code(what: str):
+    """Run a user's code (its module's import, ``parameters``, ``initial_state``, a step in
+    Python) so that ``sys.exit(...)`` or ``os._exit(...)`` in it is a one-line
+    :class:`ControllerError` naming ``what`` instead of the end of the command."""
+    real_exit = os._exit
+
+    def refuse(code=0, *args):
+        raise _Exited(f"{what} called os._exit({code!r})")
+
+    os._exit = refuse
+    try:
+        yield
+    except _Exited as exc:
+        raise ControllerError(f"{exc}; a controller's code must not end the process") from None
+    except SystemExit as exc:
+        raise ControllerError(f"{what} called sys.exit({exc.code!r}); a controller's code "
+                              "must not end the process") from None
+    finally:
+        os._exit = real_exit
+
+
+class _Exited(BaseException):
+    """os._exit called by user code (a BaseException: the user's ``except Exception`` keeps
+    out of its way, as it would for the real exit)."""
 
 
 def _exc_text(exc) -> str:
@@ -371,20 +471,61 @@ def _check_signature(name, step):
 
 
 # ----------------------------------------------------------------------------- checks
-def check(ctrl: UserController, cfg: Config, gains, params=None) -> None:
+def check(ctrl: UserController, cfg: Config, gains, params=None, timeout=None) -> None:
     """Run the step once in plain Python on the run's first inputs; one-line errors.
 
     Catches an exception, a wrong return (not ``(array of n_states, number)``) or a
-    non-finite output before the run, with the controller's name. The engines
-    check every later sample themselves.
+    non-finite output before the run, with the controller's name; a step that does not
+    return within ``timeout`` [s] (default: :func:`time_limit` of one sample) too. The
+    engines check every later sample themselves.
     """
     p = ctrl.parameter_vector(cfg, gains) if params is None else params
     c0 = ctrl.initial(cfg, gains)
     ref = np.array(reference(0.0, scenario_vector(cfg.scenario)), dtype=float)
     x1 = ref[0]
     meas = np.array([x1, 0.0, 0.0, cfg.plant.P_s0, cfg.plant.P_s0])
-    out = call_step(ctrl, ctrl_py(ctrl), c0, meas, ref, np.zeros(4), p, cfg.simulation.dt, 0.0)
-    del out
+    limit = time_limit(1, 1) if timeout is None else timeout
+    def once(stop):
+        with running_user_code(f"controller {ctrl.label}: its step"):
+            call_step(ctrl, ctrl_py(ctrl), c0, meas, ref, np.zeros(4), p, cfg.simulation.dt, 0.0)
+
+    try:
+        stops.run_stoppable(once, (), timeout=limit, python=True,
+                            what=f"controller {ctrl.label}: its step in plain Python (the check "
+                                 "before the run)")
+    except stops.TimeLimitExceeded as exc:
+        raise ControllerError(time_limit_message(exc)) from None
+
+
+def nogil_step(ctrl: UserController, example=None):
+    """The step compiled to release the GIL while it runs (the python-control block's:
+    its run goes on in a helper thread, :func:`eha_analysis.infra.stops.run_stoppable`,
+    which the main thread can abandon at the time limit). The user's options stay
+    (``fastmath`` and the like), so the arithmetic, and the run, are bitwise the same.
+    ``example``: arguments of a call, whose types it is compiled for at once (without
+    running it), so that the compilation is not part of a run's time."""
+    step = ctrl.step
+    if not hasattr(step, "py_func") or step.targetoptions.get("nogil"):
+        return step
+    hit = _NOGIL.get(id(step))
+    if hit is None or hit[0] is not step:
+        import numba
+
+        opts = {k: v for k, v in step.targetoptions.items() if k not in ("nopython", "cache")}
+        # not cached on disk: numba's cache index does not tell nogil twins apart
+        hit = _NOGIL[id(step)] = (step, numba.njit(**opts, nogil=True, cache=False)(step.py_func))
+    if example is not None:
+        import numba
+
+        try:
+            hit[1].compile(tuple(numba.typeof(a) for a in example))
+        except Exception as exc:  # noqa: BLE001  numba cannot compile the user's code
+            raise ControllerError(f"controller {ctrl.label}: step cannot be compiled: "
+                                  f"{_exc_text(exc).splitlines()[0][:300]}") from None
+    return hit[1]
+
+
+_NOGIL: dict = {}
 
 
 def ctrl_py(ctrl):
@@ -493,7 +634,11 @@ def resolve(text: str) -> UserController:
             raise ControllerError(f"--controller {text!r}: unknown (allowed: "
                                   f"{', '.join(allowed)})")
         try:
-            obj = eps[text].load()
+            with running_user_code(f"--controller {text}: loading entry point "
+                                   f"{eps[text].value}"):
+                obj = eps[text].load()
+        except EHAError:
+            raise
         except Exception as exc:
             raise ControllerError(f"--controller {text}: loading entry point "
                                   f"{eps[text].value} failed: {_exc_text(exc)}") from None
@@ -521,7 +666,8 @@ def resolve(text: str) -> UserController:
 
 def _import_module(name, text):
     try:
-        return importlib.import_module(name)
+        with running_user_code(f"--controller {text}: importing {name}"):
+            return importlib.import_module(name)
     except ModuleNotFoundError as exc:
         if exc.name is None or not name.startswith(exc.name):
             raise ControllerError(f"--controller {text}: importing {name} failed: "
@@ -530,7 +676,8 @@ def _import_module(name, text):
         if cwd not in sys.path:  # a console script does not put the working directory there
             sys.path.append(cwd)
             try:
-                return importlib.import_module(name)
+                with running_user_code(f"--controller {text}: importing {name}"):
+                    return importlib.import_module(name)
             except ModuleNotFoundError:
                 pass
         raise ControllerError(f"--controller {text}: no module named {name!r} (give "
@@ -554,7 +701,8 @@ def _import_file(path: Path, text):
     module = importlib.util.module_from_spec(spec)
     sys.modules[modname] = module  # before exec: dataclasses and pickling look it up
     try:
-        spec.loader.exec_module(module)
+        with running_user_code(f"--controller {text}: importing {path}"):
+            spec.loader.exec_module(module)
     except EHAError:
         del sys.modules[modname]
         raise

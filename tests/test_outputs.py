@@ -795,3 +795,18 @@ def test_full_disk_figures_leave_a_mix_of_new_and_old(run_cli, tmp_path, monkeyp
                             "0.7")[2])
     assert "No space left on device" in line
     assert {p.name: digest(p) for p in out.iterdir()} == before  # every old figure, no .tmp
+
+
+def test_every_help_text_prints_its_percent_signs_once():
+    # argparse %-formats option help (there '%%' prints '%'), not a description without
+    # '%(prog)': a '%%' there reaches the user as '%%'
+    from eha_analysis.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    texts = {"eha-analysis": parser.format_help()}
+    texts.update({name: p.format_help() for name, p in sub.choices.items()})
+    assert len(texts) > 15
+    doubled = {name: text[text.index("%%") - 40:text.index("%%") + 10]
+               for name, text in texts.items() if "%%" in text}
+    assert not doubled

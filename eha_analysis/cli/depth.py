@@ -22,7 +22,7 @@ def add_commands(sub):
                     "on. Table 1 is taken to hold at the paper's design point: P_s0 = 4.5 MPa "
                     "absolute is the TEOS-10 sea pressure at about 436 m, where the oil model "
                     "is anchored to Table 1's beta_e = 0.70 GPa (the circuit's wall compliance "
-                    "in series with the oil and its 0.1 %% free air) and Table 1's friction and "
+                    "in series with the oil and its 0.1 % free air) and Table 1's friction and "
                     "leakages hold; that depth is added to the study. At each depth: TEOS-10 "
                     "sea pressure, the water temperature of a profile, beta_e per chamber at "
                     "its absolute pressure, the viscous terms scaled with the oil's viscosity, "

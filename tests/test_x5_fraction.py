@@ -63,3 +63,39 @@ def test_the_diagnostic_reproduces_its_recorded_fit():
     assert d["ratio"]["C1-high"]["e_max_m"] > 1.25
     assert d["calibration"]["target"]["kind"] == "table2"
     assert [p["name"] for p in d["calibration"]["parameters"]] == ["controller.x5_fraction"]
+
+
+def test_no_disk_cached_function_calls_a_generated_module():
+    # numba's on-disk cache keys on the function's own file: a cached function that calls a
+    # generated module's function (its name carries the model's digest) would call the module
+    # of an earlier model after the model changed (ModuleNotFoundError); every such function
+    # must be salted by the model (the engine's loops) or compiled without the disk cache
+    import importlib
+    import pkgutil
+
+    import numba
+
+    import eha_analysis
+    from eha_analysis.infra import jit
+
+    if not jit.enabled():
+        pytest.skip("compilation is off")
+    offenders, checked = [], 0
+    for info in pkgutil.walk_packages(eha_analysis.__path__, "eha_analysis."):
+        if ".export." in info.name or info.name.endswith("__main__"):
+            continue
+        mod = importlib.import_module(info.name)
+        for name, obj in vars(mod).items():
+            if not isinstance(obj, numba.core.registry.CPUDispatcher) or \
+                    obj.__module__ != mod.__name__:
+                continue
+            checked += 1
+            if type(obj._cache).__name__ == "NullCache":
+                continue
+            glob = obj.py_func.__globals__
+            for ref in obj.py_func.__code__.co_names:
+                target = glob.get(ref)
+                if getattr(target, "__module__", "").startswith("_eha_gen_"):
+                    offenders.append(f"{info.name}.{name} calls {ref}")
+    assert checked > 20
+    assert offenders == []

@@ -60,7 +60,11 @@ class X5FractionGains:
         check_gains(self)
 
 
-@njit
+# not cached on disk: it calls the generated model's functions (_CM_ALPHA, _CM_BETA), and
+# numba's cache of a function keys on its own file only, so a cached copy would keep calling
+# a generated module of an earlier model (ModuleNotFoundError once that model changed); the
+# user loop that calls it has its own key, which covers the model
+@njit(cache=False)
 def x5_fraction_step(state, meas, ref, est, params, dt):
     """C1's law (:func:`backstepping_law`) with ``params[8]`` x x5-hat in eq. (17)."""
     y1 = meas[0]

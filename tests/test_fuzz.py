@@ -236,12 +236,12 @@ DURATION = mostly(st.one_of(uniform(0.001, 0.2), uniform(0.9, 1.3)),
 #: Every command of the command line (tests/test_fuzz.py draws each; a test checks the list).
 COMMANDS = ("params", "simulate", "open-loop", "linearize", "observer-poles", "margins",
             "theorem2", "theorem1", "sensitivity", "table2", "figures", "montecarlo",
-            "calibrate", "export-fmu", "depth", "report")
+            "calibrate", "export-fmu", "depth", "unknowns", "report")
 #: How often each is drawn (the cheap ones often; a --quick report takes about 40 s).
 WEIGHTS = {"simulate": 6, "params": 2, "open-loop": 2, "linearize": 2, "observer-poles": 2,
            "margins": 2, "theorem2": 2, "theorem1": 2, "sensitivity": 2, "table2": 2,
            "figures": 1, "montecarlo": 2, "calibrate": 2, "export-fmu": 1, "depth": 1,
-           "report": 0.4}
+           "unknowns": 1, "report": 0.4}
 #: A fresh output folder per case (hypothesis gives one tmp_path to all of a test's cases).
 _FOLDER = itertools.count()
 #: The temporary folder of the running test (set by the tests below).
@@ -367,10 +367,14 @@ def command(draw):
         return ["depth", "--json", "--workers", "1", "--controllers",
                 draw(st.sampled_from(["C2", "C4", "C1-high", "C9", ""])),
                 "--depths", draw(free_text(0.0, 11000.0)), "--duration", repr(draw(SHORT))]
+    if which == "unknowns":
+        return ["unknowns", "--json", "--workers", draw(st.sampled_from(["1"] * 6 + ["0", "x"])),
+                "--duration", repr(draw(SHORT))] + draw(st.sampled_from(
+                    [[]] * 4 + [["--out", draw(out_path("unk"))], ["--params", "nope"]]))
     if which == "report":
         return ["report", "--quick", "--out", draw(out_path("rep"))]
     # table2 runs of fewer than 25 samples hit a defect of analysis/table2.py's oscillation
-    # index (np.convolve over 0.025 s; reported in issue 15): not drawn here
+    # index (np.convolve over 0.025 s): not drawn here
     tdur = repr(draw(mostly(uniform(0.05, 0.2), st.sampled_from([0.0, 0.0005, -1.0, 1e9,
                                                                  math.nan]))))
     return ["table2", "--engine", "fast", "--json", "--duration", tdur]

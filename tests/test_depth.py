@@ -466,3 +466,36 @@ def test_paper_equations_do_not_evaluate_the_oil_model():
     paper = PlantModel.from_config(Config()).pvec
     assert fn.plant_rhs(x, u, paper) == fn._plant_rhs_paper(x, u, paper)
     assert fn._plant_rhs_oil(x, u, paper) == fn._plant_rhs_paper(x, u, paper)  # bitwise
+
+
+def test_the_report_reads_only_stable_runs_as_results():
+    # a limit cycle's pressures describe the chattering: never quoted as an air-release
+    # finding; a run set off by the shock says so; a run refused before it started is no
+    # evidence of instability (said apart from the limit cycles)
+    from types import SimpleNamespace
+
+    from eha_analysis.core.params import ShockParams
+    from eha_analysis.report.sections import depth as sec
+
+    def row(status, lowest, window=None):
+        return {"status": status, "controller": "C1-high", "policy": "fixed", "depth_m": 0.0,
+                "pressures": {"lowest_Pa": lowest},
+                "run_class": {"limit_window_s": window, "reasons": ["x"]}}
+
+    st = SimpleNamespace(oil=SimpleNamespace(P_air_release=101325.0),
+                         run_rows=[row("limit cycle", 94750.0), row("stable", 120000.0)])
+    text = sec._air_release_text(st)
+    assert "94.75" not in text and "No stable run" in text and "1 runs that are not" in text
+    st.run_rows.append(row("stable", 95000.0))
+    assert "95.00 kPa absolute" in sec._air_release_text(st)
+    shock = ShockParams()
+    assert "set off by the 20.0 s shock" in sec._shock_set_off(row("limit cycle", 0, [20.69, 26.4]),
+                                                               shock)
+    assert sec._shock_set_off(row("limit cycle", 0, [0.169, 22.4]), shock) == ""
+    v = {"depths_m": [0.0, 11000.0], "beta_ratio_fixed": [0.5, 1.2],
+         "runs": [{"controller": "C2", "policy": "scheduled", "depth_m": 0.0, "status": "not run",
+                   "below_sea_Pa": None},
+                  {"controller": "C2", "policy": "fixed", "depth_m": 0.0, "status": "stable",
+                   "below_sea_Pa": 100.0}]}
+    text = dmod.variant_summary(v)
+    assert "every run that ran stable" in text and "not run" in text and "not stable" not in text

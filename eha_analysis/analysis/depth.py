@@ -580,12 +580,19 @@ def variant_summary(v: dict) -> str:
         return v["error"]
     zmax = max(v["depths_m"])
     bad = [f"{r['controller']} {r['policy']} at {r['depth_m']:g} m ({r['status']})"
-           for r in v["runs"] if r["status"] != "stable"]
+           for r in v["runs"] if r["status"] not in ("stable", "not run")]
+    # a run refused before it started (e.g. a scheduled model beyond the mismatch's range)
+    # is no evidence of stability either way: said apart
+    skipped = [f"{r['controller']} {r['policy']} at {r['depth_m']:g} m"
+               for r in v["runs"] if r["status"] == "not run"]
     dips = [r["below_sea_Pa"] for r in v["runs"] if r["status"] == "stable"
             and r.get("below_sea_Pa") is not None and r["depth_m"] == zmax]
     return (f"the fixed model meets {min(v['beta_ratio_fixed']):.2g} to "
             f"{max(v['beta_ratio_fixed']):.3g}; "
-            + ("every run stable" if not bad else "not stable: " + ", ".join(bad))
+            + ("every run stable" if not bad and not skipped else
+               "every run that ran stable" if not bad else "not stable: " + ", ".join(bad))
+            + (f"; not run (a model beyond the controllers' range): {', '.join(skipped)}"
+               if skipped else "")
             + (f"; lowest chamber {max(dips) / 1e3:.3g} kPa below the sea at {zmax:g} m"
                if dips else ""))
 

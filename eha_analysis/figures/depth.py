@@ -95,18 +95,23 @@ def plot_depth(study: DepthStudy):
                 ok = np.array([r["status"] == "stable" for r in rows])
                 ax.plot(z, np.where(ok, y, np.nan), marker="o", ms=4, ls=POLICY_LINES[pol],
                         color=colors[c], label=f"{c}, {pol} model")
-                bad = ~ok & np.isfinite(y)
+                bad = ~ok
                 if not stable_only and bad.any():
-                    ax.plot(z[bad], y[bad], ls="none", marker=cross[pol], ms=9, mew=1.5,
-                            color=colors[c])
+                    # a run that is not stable has no value to plot (its error describes the
+                    # chattering): a mark in a strip at the top of the axes, at its depth
+                    ax.plot(z[bad], np.full(int(bad.sum()), 0.94), ls="none",
+                            marker=cross[pol], ms=9, mew=1.5, color=colors[c],
+                            transform=ax.get_xaxis_transform(), clip_on=False)
         if log:
             ax.set_yscale("log")
         ax.set_ylabel(ylabel)
 
     per_run(axes[1, 0], "e_max_m", 1e3, r"$\|e\|_{\max}$ [mm]", log=True)
+    lo, hi = axes[1, 0].get_ylim()
+    axes[1, 0].set_ylim(lo, hi * 6)  # room above the data for the strip of runs not stable
     for pol in study.policies:
         axes[1, 0].plot([], [], ls="none", marker=cross[pol], color="0.3", ms=8,
-                        label=f"not stable, {pol} model (not a result)")
+                        label=f"not stable, {pol} model (marked at the top; no value)")
     per_run(axes[1, 1], "torque_rms_Nm", 1.0, "RMS motor torque [N m]", log=True,
             stable_only=True)
     axes[1, 1].axhline(study.motor.T_cont, color="0.4", ls="-.", lw=1.0,

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 from eha_analysis.analysis import depth as dmod
-from eha_analysis.analysis.beta_ratio import POSITIONS
+from eha_analysis.analysis.beta_ratio import POSITIONS, RATIO_RTOL
 from eha_analysis.figures.depth import plot_beta_boundary, plot_depth
 from eha_analysis.infra import units
 from eha_analysis.report.blocks import Column, Figure, Items, Table, Text, fmt_number
@@ -49,6 +49,23 @@ def _kpa(pa, digits=3):
     return f"{fmt_number(pa / 1e3, digits)} kPa"
 
 
+def _air_release_text(st) -> str:
+    """The runs whose lowest chamber falls below the oil's air-release pressure: stable runs
+    only (a limit cycle's pressures describe the chattering: not assessed)."""
+    assessed = [r for r in st.run_rows if r["status"] == "stable" and r.get("pressures")]
+    low = [r for r in assessed if r["pressures"]["lowest_Pa"] < st.oil.P_air_release]
+    skipped = [r for r in st.run_rows if r["status"] != "stable"]
+    rel = f"the oil's air-release pressure ({_kpa(st.oil.P_air_release, 4)} absolute)"
+    text = ("Below " + rel + " fall: " + ", ".join(
+        f"{r['controller']} {r['policy']} at {_m(r['depth_m'])} "
+        f"({_kpa(r['pressures']['lowest_Pa'], 4)} absolute)" for r in low) + "."
+            if low else "No stable run's chamber falls below " + rel + ".")
+    if skipped:
+        text += (f" The {len(skipped)} runs that are not stable are not assessed (their "
+                 "pressures describe the chattering).")
+    return text
+
+
 def continuity(st, cfg, duration) -> list:
     """The design-depth runs against the paper preset's, per controller and metric:
     ``[(controller, policy, metric, depth value, paper-preset value, ratio)]``."""
@@ -68,7 +85,21 @@ def continuity(st, cfg, duration) -> list:
     return out
 
 
-def _classes_text(st, c, pol) -> str:
+#: A limit cycle whose time at the motor's limits starts within this long after the shock's
+#: start is said to be set off by the shock [s] (the shock's size is ours, not the paper's).
+SHOCK_ONSET_S = 2.0
+
+
+def _shock_set_off(r, shock) -> str:
+    """' set off by the shock ...' where a run's time at the limits starts just after it."""
+    win = (r.get("run_class") or {}).get("limit_window_s")
+    if not (shock.enabled and win and 0.0 <= win[0] - shock.time <= SHOCK_ONSET_S):
+        return ""
+    return (f"; at the limits from {fmt_number(win[0], 4)} to {fmt_number(win[1], 4)} s, "
+            f"set off by the {fmt_number(shock.time, 3)} s shock, whose size is ours")
+
+
+def _classes_text(st, c, pol, shock) -> str:
     """Where a controller's runs are stable and where not, with each one's cure."""
     runs = [st.run(c, z, pol) for z in st.depths_m]
     bad = [r for r in runs if r["status"] != "stable"]
@@ -78,7 +109,7 @@ def _classes_text(st, c, pol) -> str:
     for r in bad:
         why = r["run_class"]["reasons"][0] if r.get("run_class") and r["run_class"]["reasons"] \
             else ""
-        parts.append(f"{r['status']} at {_m(r['depth_m'])} ({why}"
+        parts.append(f"{r['status']} at {_m(r['depth_m'])} ({why}" + _shock_set_off(r, shock)
                      + (f"; {r['cause']}" if r.get("cause") else "") + ")")
     good = [r["depth_m"] for r in runs if r["status"] == "stable"]
     return f"stable at {_depths(good)}; " + "; ".join(parts)
@@ -103,7 +134,9 @@ def build_depth(ctx):
         "classic backstepping controller. Two controller policies: **fixed** keeps Table 1's "
         "model (0.95 × 0.70 GPa and 0.95 × Table 1's $B_{m}$) at every depth, a robustness "
         "question; **scheduled** takes the model's $\\beta_{e}$ and $B_{m}$ from the oil at "
-        "the depth (0.95 of the circuit's), what a designer would deploy. Each run is "
+        "the depth (0.95 of the circuit's), what a designer would schedule if the circuit's "
+        "$\\beta_{e}$ at depth were known (it rests on our split of the compliance between "
+        "walls and air, below). Each run is "
         "classified by our criteria: **stable**; **limit cycle**, when its pump speed reverses "
         f"more than {fmt_number(MAX_REVERSAL_RATE_HZ, 2)} times a second, sits at the motor's "
         f"torque or speed limit in more than {fmt_number(100 * MAX_LIMIT_SHARE, 2)} % of the "
@@ -145,6 +178,8 @@ def build_depth(ctx):
                            if r["status"] == "stable" and r.get("below_sea_Pa") is not None
                            and r["depth_m"] == max(orifice["depths_m"])), default=None) \
             if orifice else None
+        orifice_all = [r["below_sea_Pa"] for r in orifice["runs"] if r["status"] == "stable"
+                       and r.get("below_sea_Pa") is not None] if orifice else []
         items.append(
             "**Sea water at the rod seal.** In motion the chamber tied to the compensator is "
             "fed through the pressure-operated valve, whose pressure drop pulls it below the "
@@ -158,23 +193,29 @@ def build_depth(ctx):
             f"difference on the seal, margin {_kpa(p.seal_margin)}) every stable run at "
             f"{_depths(below)} is an ingress risk; at {_depths(sealed)} the chambers stay above "
             "the sea."
-            + (f" With a valve whose flow does not depend on the viscosity (an orifice) the "
-               f"lowest chamber at {_m(max(orifice['depths_m']))} is only "
-               f"{_kpa(orifice_dip)} below the sea: the finding is the valve's and the oil's "
-               "(a low-viscosity oil, or a larger valve, removes it)." if orifice_dip else "")
-            + " " + ("Below the oil's air-release pressure ("
-                     + _kpa(st.oil.P_air_release, 4) + " absolute) fall only the chattering "
-                     "runs at the surface: "
-                     + ", ".join(f"{r['controller']} {r['policy']} "
-                                 f"({_kpa(r['pressures']['lowest_Pa'], 4)})"
-                                 for r in st.run_rows if r.get("pressures") and
-                                 r["pressures"]["lowest_Pa"] < st.oil.P_air_release)
-                     + "." if any(r.get("pressures") and r["pressures"]["lowest_Pa"]
-                                  < st.oil.P_air_release for r in st.run_rows)
-                     else "No chamber falls below the oil's air-release pressure."))
+            + (f" With a valve of constant conductance (the design point's $G_{{v}}$ at every "
+               f"depth: the variant 'orifice valve' below) the lowest chamber at "
+               f"{_m(max(orifice['depths_m']))} is {_kpa(orifice_dip)} below the sea instead: "
+               "the growth with depth is the laminar valve's viscosity; the reverse pressure "
+               f"itself stays at every depth of that variant ({_kpa(min(orifice_all))} to "
+               f"{_kpa(max(orifice_all))}, the surface included), so sealing needs a larger "
+               f"valve than our $G_{{v}}$ (the paper gives none; the assumptions section), "
+               "which we have not run."
+               if orifice_dip and orifice_all else "")
+            + " " + _air_release_text(st))
     for pol in st.policies:
         for c in st.controllers:
-            text = f"**{c}, {pol} model:** {_classes_text(st, c, pol)}."
+            text = f"**{c}, {pol} model:** {_classes_text(st, c, pol, ctx.cfg.scenario.shock)}"
+            # variants that make a run not stable where our own run of it is stable
+            var_bad = sorted({v["variant"] for v in st.variants if "error" not in v
+                              for r in v["runs"] if r["controller"] == c
+                              and r["policy"] == pol
+                              and r["status"] not in ("stable", "not run")
+                              and st.run(c, r["depth_m"], pol)["status"] == "stable"})
+            plural = "s" if len(var_bad) > 1 else ""
+            text += (f" (with our assumptions; the variant{plural} "
+                     + ", ".join(f"'{x}'" for x in var_bad) + " below make stable depths "
+                     "limit cycles)." if var_bad else ".")
             if pol == "fixed" and c in st.boundaries:
                 b = st.boundaries[c]
                 bd = b["depths"]
@@ -184,6 +225,8 @@ def build_depth(ctx):
                             f"{fmt_number(b['grid'][0], 2)} to ") + (
                         f"{fmt_number(min(hi), 3)}" if hi else
                         f"beyond the grid's {fmt_number(b['grid'][-1], 2)}")
+                same = (b["linear_upper"] == b["sim_upper"] and b["sim_upper"]) or \
+                    (b["linear_lower"] == b["sim_lower"] and b["sim_lower"])
                 text += (f" With the oil models off, its runs work for "
                          f"$\\beta_{{plant}}/\\beta_{{ctrl}}$ from "
                          f"{rng(b['sim_lower'], b['sim_upper'])}, its linearized loop (stable "
@@ -192,6 +235,10 @@ def build_depth(ctx):
                          f"{fmt_number(bd['ratio_range'][0], 2)} to "
                          f"{fmt_number(bd['ratio_range'][1], 3)} between the surface and "
                          f"{_m(bd['depths_m_range'][1])}")
+                if same:
+                    text += (" (where the two limits are the same number, the runs start to "
+                             "chatter where the sampled linear loop loses stability: both are "
+                             f"bisected to {fmt_number(100 * RATIO_RTOL, 2)} % on the same grid)")
                 lower = bd.get("sim_lower") or []
                 text += (f", so it leaves that range in the top {_m(max(lower))} (the oil too "
                          "soft)." if lower else ", inside that range.")
@@ -215,19 +262,37 @@ def build_depth(ctx):
     if peaks:
         top = max(peaks, key=lambda r: r["peak_electrical_W"])
         fric = deep["B_m_eff_N_s_m"] / ctx.cfg.plant.B_m
+        shallow = min(peaks, key=lambda r: (r["depth_m"], r["energy_drawn_J"]))
+        deepest = [r for r in peaks if r["depth_m"] == zmax]
+        m = st.motor
+        w_pks = sorted(r["speed_peak_rad_s"] for r in peaks if r.get("speed_peak_rad_s"))
         items.append(
             "**Motor.** The energy drawn per cycle (the scenario's extension and retraction, "
-            f"{fmt_number(st.duration_s, 2)} s) grows with depth, from "
-            f"{_n(min(r['energy_drawn_J'] for r in peaks))} to "
-            f"{_n(max(r['energy_drawn_J'] for r in peaks))} J: the cold oil's friction "
+            f"{fmt_number(st.duration_s, 2)} s) rises from "
+            f"{_n(shallow['energy_drawn_J'])} J at {_m(shallow['depth_m'])} to "
+            + (f"{_n(max(r['energy_drawn_J'] for r in deepest))} J at {_m(zmax)}"
+               if deepest else f"{_n(max(r['energy_drawn_J'] for r in peaks))} J")
+            + " (not monotonically: runs that touch the torque limit after the shock draw "
+            f"more; the table of runs below), most of it the cold oil's friction "
             f"({fmt_number(fric, 2)} times Table 1's $B_{{m}}$ at {_m(zmax)}, half of $B_{{m}}$ "
             "taken as viscous). The peak electrical power of a stable run reaches "
             f"{_n(top['peak_electrical_W'])} W ({top['controller']} {top['policy']}, "
-            f"{_m(top['depth_m'])}), the motor at its peak torque near its top speed; the "
-            "drive's and the supply's ratings are not checked. A peak torque within "
-            f"{fmt_number(100 * PEAK_TORQUE_TOLERANCE, 2)} % above the motor's "
-            f"{fmt_number(st.motor.T_peak, 3)} N m counts as within the rating: the torque "
-            "limit in the loop holds at each sample's start.")
+            f"{_m(top['depth_m'])}), "
+            f"{fmt_number(top['peak_electrical_W'] / (m.T_cont * m.w_rated), 2)} times the "
+            f"motor's rated {_n(m.T_cont * m.w_rated)} W, at its peak torque and speed "
+            "limits: a run that touches its limits is a transient at the edge of the motor "
+            "model, not a demand to size a motor by. 'Within ratings' in the tables means "
+            "within the motor model's limits: RMS torque up to the continuous "
+            f"{fmt_number(m.T_cont, 3)} N m, peak torque up to {fmt_number(m.T_peak, 3)} N m "
+            f"(a sample {fmt_number(100 * PEAK_TORQUE_TOLERANCE, 2)} % above counts as within: "
+            "the limit holds at each sample's start), speed up to "
+            f"{fmt_number(m.w_max, 3)} rad/s. The stable runs' pumps peak at "
+            f"{fmt_number(w_pks[0], 3)} to {fmt_number(w_pks[-1], 3)} rad/s in the move, "
+            f"{fmt_number(w_pks[0] / m.w_rated, 3)} to {fmt_number(w_pks[-1] / m.w_rated, 3)} "
+            f"times the rated {fmt_number(m.w_rated, 3)} rad/s (the trajectory asks for it); the "
+            "motor model gives its peak torque at every speed up to that limit (an "
+            "assumption), and the drive's current, the bus voltage and the supply are not "
+            "checked.")
     c = st.compensator
     failing = [r for r in st.depth_rows if r["verdict"] != "holds"]
     sz = c["sizing"]
@@ -241,12 +306,17 @@ def build_depth(ctx):
         f"{_kpa(p.dp_fill)} over the sea when filled at the surface. "
         + ("It holds the mission at every depth" if not failing else
            "It fails at " + ", ".join(f"{_m(r['depth_m'])} ({r['verdict']})" for r in failing))
-        + f" by its own criteria (travel left, overpressure at least {_kpa(p.dp_min)}): at "
+        + f" by its own criteria (a static budget: travel left, overpressure at least "
+        f"{_kpa(p.dp_min)}; it does not prevent the reverse pressure at the rod seal in "
+        "motion, above): at "
         f"{_m(zmax)} the dive and the mission draw {fmt_number(1e3 * deep['dV_mission_m3'], 3)} "
         f"L ($x_{{c}}$ = {fmt_number(1e3 * deep['xc_mission_m'], 3)} mm), leaving "
         f"{fmt_number(1e3 * deep['travel_left_m'], 3)} mm of travel and "
-        f"{_kpa(deep['overpressure_Pa'])}. For that depth {fmt_number(1e3 * sz['travel_min_m'], 3)} "
-        f"mm of travel would do; its preload must be at least {_kpa(sz['dp_fill_min_Pa'])}, "
+        f"{_kpa(deep['overpressure_Pa'])}. The smallest travel for that depth, with nothing "
+        f"left at its end, is {fmt_number(1e3 * sz['travel_min_m'], 3)} mm: less than the "
+        f"{fmt_number(1e3 * deep['xc_mission_m'], 3)} mm drawn here, because a smaller "
+        "compensator holds less oil of its own to shrink with the cold and the pressure. Its "
+        f"preload must be at least {_kpa(sz['dp_fill_min_Pa'])}, "
         f"the spring's force at the empty end being positive over "
         f"{fmt_number(1e3 * p.s_fill, 3)} mm of filled travel (the seal's criterion alone "
         f"would need {_kpa(p.dp_min + ctx.cfg.plant.K_x * deep['xc_mission_m'] / ctx.cfg.plant.A_e)}). "
@@ -287,7 +357,17 @@ def build_depth(ctx):
          ["seal's reverse margin", p.seal_margin / 1e3, "kPa", "a lip seal seals one way"],
          ["mission time", p.mission_time / 3600, "h", "external leakage counted"],
          ["fill temperature", p.T_fill - 273.15, "°C", "workshop"],
-         ["valve", "laminar", "", "its conductance falls with the viscosity"]]))
+         ["valve", "laminar", "", "its conductance falls with the viscosity"],
+         ["valve conductance $G_{v}$ at the design point", ctx.cfg.plant.G_v * 1e9, "L/(s MPa)",
+          "chosen (the paper gives none): sets the reverse pressure at the rod seal"],
+         ["viscous share of $B_{m}$", ctx.cfg.plant.f_visc, "-",
+          "chosen: the share of Table 1's friction that scales with the viscosity"],
+         ["chamber pressure for the external leakage", p.dp_chamber / 1e3, "kPa",
+          "a fixed allowance over the mission time, the same at every depth"],
+         ["latitude", st.env.latitude, "°",
+          "TEOS-10's gravity; a typical open-ocean temperature profile, not site data"],
+         ["shock at 20 s, peak", ctx.cfg.scenario.shock.amplitude / 1e3, "kN/s",
+          "ours (the paper gives no size): it sets off the saturated limit cycles"]]))
     rows = [[r["depth_m"], r["pressure_abs_Pa"] / 1e6, r["water_temperature_C"],
              r["beta_rest_Pa"] / 1e9, r["beta_ratio_fixed"], r["mu_ratio"],
              r["B_m_eff_N_s_m"] / (ctx.cfg.plant.B_m * ctx.cfg.mismatch.B_m_factor),

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from eha_analysis.analysis.depth import DepthStudy
+from eha_analysis.figures.studies import _log_ticks
 from eha_analysis.infra.plotting import figure, legend_above, state_constant
 
 #: Line styles per policy.
@@ -181,9 +182,16 @@ def plot_beta_boundary(study: DepthStudy):
                 first = False
     if hi_r > 0:
         ax.axvspan(lo_r, hi_r, color="0.85", label="fixed model, surface to deepest")
-    ax.axhline(1.0, color="0.4", lw=0.8)
+    ax.axhline(1.0, color="0.4", lw=0.8, label="gain margin 1: the stability limit")
+    nominal = next((b["nominal_ratio"] for b in study.boundaries.values()
+                    if b.get("nominal_ratio")), None)
+    if nominal:
+        ax.axvline(nominal, color="k", ls=":", lw=1.0,
+                   label=f"Table 1's plant against its model ({nominal:.3g})")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    _log_ticks(ax, "x")  # 0.2, 0.5, 1, 2 as plain numbers, not 2x10^0
+    _log_ticks(ax, "y")
     ax.set_xlabel(r"$\beta_{plant}/\beta_{ctrl}$ [-]")
     ax.set_ylabel("gain margin, least stable position [-]")
     legend_above(ax, ncol=3)

@@ -144,7 +144,8 @@ def build_depth(ctx):
         f"above {fmt_number(0.443 / HF_WINDOW_S, 2)} Hz (above every loop's bandwidth); or "
         "**diverged**. A limit cycle's tracking error, energy and torques describe the "
         "chattering, not the task: they are not given as demand; what is given is the single "
-        "change that makes the run stable.")]
+        "change that makes the run stable. A class holds at the depth that was run, "
+        f"nothing is claimed between the depths ({_depths(st.depths_m)}).")]
 
     items = [
         f"**Design point.** Table 1's $P_{{s0}}$ = {fmt_number(d.pressure_abs_Pa / 1e6, 3)} MPa "

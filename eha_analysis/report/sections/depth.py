@@ -359,6 +359,8 @@ def build_depth(ctx):
          ["mission time", p.mission_time / 3600, "h", "external leakage counted"],
          ["fill temperature", p.T_fill - 273.15, "°C", "workshop"],
          ["valve", "laminar", "", "its conductance falls with the viscosity"],
+         ["valve's switch", "at $P_{1}$ = $P_{2}$", "",
+          "the paper's ideal switch, no hysteresis: the limit cycles on it may be the model's"],
          ["valve conductance $G_{v}$ at the design point", ctx.cfg.plant.G_v * 1e9, "L/(s MPa)",
           "chosen (the paper gives none): sets the reverse pressure at the rod seal"],
          ["viscous share of $B_{m}$", ctx.cfg.plant.f_visc, "-",

@@ -226,3 +226,14 @@ def test_case_carries_both_substep_counts():
     case = engine.prepare(Config().with_overrides(PILOT), "C2", duration=0.01)
     assert (case.substeps, case.substeps_stiff, case.substeps_configured) == (36, 40, 2)
     assert dataclasses.replace(case).substeps == 36
+
+
+def test_a_non_finite_state_is_named_in_words():
+    # the state where a run stopped may be non-finite: the message (printed by every command
+    # and kept in study rows) says so in words, never 'nan' or 'inf' as if it were a number
+    exc = SimulationDiverged(1.5, [0.1, float("nan"), float("inf"), -float("inf"), 2.0],
+                             ("x1", "x2", "P1", "P2", "xc"), "non-finite state", "controller C2")
+    text = str(exc)
+    assert "x2=not a number" in text and "P1=+infinite" in text and "P2=-infinite" in text
+    assert "x1=0.1" in text and "nan" not in text.lower().replace("not a number", "")
+    assert math.isnan(exc.state[1])  # the numbers themselves stay as they were

@@ -24,9 +24,11 @@ class SimulationDiverged(EHAError, RuntimeError):
     Parameters
     ----------
     time : float
-        Simulation time [s] of the last valid state.
+        Simulation time [s] of ``state``.
     state : array_like
-        The last valid state, in the plant's state order.
+        The state where the run stopped (the plant's state order): the one that left the
+        limits, whose non-finite components the message names in words ("not a number",
+        "+infinite"), not as ``nan``/``inf``.
     names : sequence of str
         Names of the state components (for the message).
     reason : str
@@ -41,8 +43,17 @@ class SimulationDiverged(EHAError, RuntimeError):
         self.names = tuple(names)
         self.reason = reason
         self.where = where
-        shown = ", ".join(f"{n}={v:.6g}" for n, v in zip(self.names, self.state))
+        shown = ", ".join(f"{n}={_shown(v)}" for n, v in zip(self.names, self.state))
         super().__init__(f"{where} diverged at t = {self.time:.4f} s ({reason}); state: {shown}")
+
+
+def _shown(v: float) -> str:
+    """A state component in a message: 6 digits, or what a non-finite value is, in words."""
+    if v != v:
+        return "not a number"
+    if v in (float("inf"), float("-inf")):
+        return ("+" if v > 0 else "-") + "infinite"
+    return f"{v:.6g}"
 
 
 def require_positive(prefix, obj, names):

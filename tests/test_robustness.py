@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import re
 import math
 
 import pytest
@@ -137,3 +138,28 @@ def test_the_findings_read_the_study_back_from_the_other_build_process(tmp_path,
     got = ctx.robustness()
     assert {c: got.conclusion(c) for c in got.conclusions} == \
         {c: dp_study.conclusion(c) for c in dp_study.conclusions}
+
+
+def test_unknowns_with_a_diverging_run_printed_nan_in_its_json(run_cli, tmp_path):
+    # fuzz campaign, seed 31: a Δd̃2 decay of 703 1/s makes runs of the study diverge with a
+    # non-finite state, whose reason the JSON keeps: it read 'state: x1=nan, ...'
+    params = tmp_path / "decay.toml"
+    params.write_text("[scenario.d2]\ndecay = 703\n")
+    code, out, err = run_cli("unknowns", "--json", "--workers", "1", "--duration", "0.05",
+                             "--params", params)
+    assert code == 0, err
+    d = json.loads(out)
+    reasons = [r for r in _strings(d) if "diverged at t =" in r]
+    assert reasons and all("x1=not a number" in r for r in reasons)
+    assert not re.search(r"(?<![A-Za-z_])(nan|NaN)(?![A-Za-z_])", out)
+
+
+def _strings(doc):
+    if isinstance(doc, str):
+        yield doc
+    elif isinstance(doc, dict):
+        for v in doc.values():
+            yield from _strings(v)
+    elif isinstance(doc, list):
+        for v in doc:
+            yield from _strings(v)

@@ -100,17 +100,21 @@ def _cpu_s(pid):
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
 def test_ctrl_c_to_the_process_group_does_not_stop_a_hanging_step(tmp_path, hang):
-    argv = ["simulate", "--engine", "fast", "--duration", "2", "--controller", f"{hang}:HANG"]
+    # a limit far beyond the test's waits: on a loaded machine the wait for the spinning step
+    # below can take most of a minute, and the default limit (60 s plus the run's estimate)
+    # ended the run before the Ctrl-C came
+    argv = ["simulate", "--engine", "fast", "--duration", "2", "--controller", f"{hang}:HANG",
+            "--step-timeout", "600"]
     proc = subprocess.Popen([sys.executable, "-c", "import sys; from eha_analysis.cli import "
                              "main; sys.exit(main(sys.argv[1:]))", *argv], cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
         t0, last = time.monotonic(), 0.0
-        while time.monotonic() - t0 < 120:  # until a core spins in the step (1 s of CPU a s)
-            time.sleep(1.0)
+        while time.monotonic() - t0 < 120:  # until a core spins in the step (1 s of CPU a
+            time.sleep(1.0)                   # s alone, at least half a core when shared)
             cpu = _cpu_s(proc.pid)
-            if time.monotonic() - t0 > 3.0 and cpu - last > 0.8:
+            if time.monotonic() - t0 > 3.0 and cpu - last > 0.5:
                 break
             last = cpu
         time.sleep(1.0)

@@ -69,3 +69,19 @@ def test_generated_model_key_covers_the_parameter_field_order(monkeypatch):
     # every file the generated code is made from is in the key
     assert {p.name for p in generated.SOURCES} == {"model.py", "kernels.py", "scenario.py",
                                                    "params.py", "variables.py"}
+
+
+def test_every_data_file_of_the_package_is_package_data():
+    """A file of the package that is not Python (the presets, the FMU's C file) is listed in
+    pyproject.toml's package-data, so that a wheel carries it."""
+    import fnmatch
+    import tomllib
+
+    globs = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"][
+        "package-data"]["eha_analysis"]
+    data = [p.relative_to(ROOT / "eha_analysis").as_posix()
+            for p in (ROOT / "eha_analysis").rglob("*")
+            if p.is_file() and p.suffix not in (".py", ".pyc") and "__pycache__" not in p.parts]
+    assert "export/fmu/fmi2_model.c" in data and "presets/paper-calibrated.toml" in data
+    missing = [d for d in data if not any(fnmatch.fnmatch(d, g) for g in globs)]
+    assert missing == []

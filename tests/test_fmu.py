@@ -8,6 +8,8 @@ import dataclasses
 import os
 import platform
 import shutil
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -111,10 +113,16 @@ def test_fmu_builds_and_passes_fmpy_validation(fmu_path, md):
     assert validate_fmu(str(fmu_path)) == []
     import zipfile
 
+    from eha_analysis.export.fmu import c_template
+
     with zipfile.ZipFile(fmu_path) as zf:
         names = set(zf.namelist())
+        source, header = zf.read("sources/eha_plant.c"), zf.read("sources/eha_model.h")
     assert {"modelDescription.xml", "binaries/linux64/eha_plant.so",
-            "sources/eha_plant.c"} <= names
+            "sources/eha_plant.c", "sources/eha_model.h"} <= names
+    # the sources: the package's C file as it is, and the header generated for this model
+    assert source.decode() == c_template()
+    assert f'#define MODEL_GUID "{md.guid}"'.encode() in header
     assert md.fmiVersion == "2.0" and md.modelExchange.modelIdentifier == "eha_plant"
     assert md.coSimulation is None
     # valve (2) + end stops (2) + the end stops' compression-only force (2) + relief (2)
@@ -155,9 +163,85 @@ def test_variables_carry_the_parameter_metadata(md):
     assert (b.kg, b.m, b.s) == (1, -1, -2)
     assert (units["N s/m"].baseUnit.kg, units["N s/m"].baseUnit.s) == (1, -1)
     assert v["der(x2)"].unit == "m/s^2" and v["der(P1)"].unit == "Pa/s"
+    # display units: the project's (infra.units.DISPLAY) first, then others a tool may offer
+    assert [(d.name, d.factor) for d in units["Pa"].displayUnits] == [("MPa", 1e-6),
+                                                                       ("bar", 1e-5)]
+    assert [(d.name, d.factor) for d in units["m^3/(s Pa)"].displayUnits] == [
+        ("cm^3/(s MPa)", 1e12)]
+    assert [d.name for d in units["rad/s"].displayUnits] == ["rpm"]
     # the switches are found in the sympy equations: the end stops are among them
     modes = " ".join(x.description for x in md.modelVariables if x.name.startswith("mode_"))
     assert "x1 < 0" in modes and "stroke < x1" in modes
+
+
+def test_unit_dimensions_come_from_infra_units():
+    from eha_analysis.infra.errors import ParameterError
+    from eha_analysis.infra.units import derivative_unit, si_exponents
+
+    assert si_exponents("N s/m") == {"kg": 1, "s": -1}
+    assert si_exponents("m^3/(s Pa)") == {"kg": -1, "m": 4, "s": 1}
+    assert si_exponents("-") == {} and si_exponents("kg m^2") == {"kg": 1, "m": 2}
+    assert derivative_unit("m/s") == "m/s^2" and derivative_unit("Pa") == "Pa/s"
+    for bad in ("furlong", "m^3/(s Pa", "m^"):
+        with pytest.raises(ParameterError, match=r"^unit .*: cannot read it") as exc:
+            si_exponents(bad)
+        assert "\n" not in str(exc.value)
+
+
+# ----------------------------------------------------------------------------- the C file
+def _compile_strict(tmp_path, template, header=True):
+    """gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic of ``template`` with the generated
+    header of the paper preset beside it (or without it): (return code, stderr)."""
+    from eha_analysis.export.fmu import HEADER_NAME, fmi_headers_dir, model_header, start_point
+
+    x0, u0 = start_point(Config())
+    (tmp_path / "fmi2_model.c").write_text(template)
+    if header:
+        (tmp_path / HEADER_NAME).write_text(model_header(Config().plant, x0, u0,
+                                                         "{0-0-0-0-0}", "eha_plant"))
+    res = subprocess.run([_cc, "-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Werror",
+                          "-pedantic", "-I", str(fmi_headers_dir()), "-c", "-o",
+                          str(tmp_path / "fmi2_model.o"), str(tmp_path / "fmi2_model.c")],
+                         capture_output=True, text=True, timeout=120)
+    return res.returncode, res.stderr
+
+
+def test_the_c_file_is_a_real_file_that_includes_the_generated_header():
+    from eha_analysis.export import fmu
+    from eha_analysis.export.fmu import C_FILE_NAME, HEADER_NAME, c_template
+
+    text = c_template()
+    assert text == (Path(fmu.__file__).with_name(C_FILE_NAME)).read_text()
+    assert f'#include "{HEADER_NAME}"' in text and "@@" not in text
+    # no C left in the Python modules: the FMI calls are in the C file only
+    for py in Path(fmu.__file__).parent.glob("*.py"):
+        assert "fmi2Status" not in py.read_text(), py.name
+    x0, u0 = fmu.start_point(Config())
+    header = fmu.model_header(Config().plant, x0, u0, "{g}", "eha_plant")
+    assert "@@" not in header and '#define MODEL_GUID "{g}"' in header
+    for name in ("eha_rhs", "eha_aux", "eha_switch", "eha_switch_rate", "eha_indicators",
+                 "eha_conditions", "eha_indicator_rates", "X_START", "P_TUNABLE"):
+        assert name in header and name in text, name
+
+
+@pytest.mark.skipif(shutil.which(_cc) is None, reason=f"no {_cc} on the PATH")
+def test_the_c_file_compiles_without_warnings(tmp_path):
+    from eha_analysis.export.fmu import c_template
+
+    code, err = _compile_strict(tmp_path, c_template())
+    assert code == 0 and err == "", err
+    assert (tmp_path / "fmi2_model.o").stat().st_size > 10_000
+    # the check can fail: a planted unused variable is a warning, an error under -Werror
+    planted = c_template().replace("static double sliding_share(double a1, double a0)\n{",
+                                   "static double sliding_share(double a1, double a0)\n{\n"
+                                   "    int unused_;", 1)
+    assert planted != c_template()
+    code, err = _compile_strict(tmp_path, planted)
+    assert code != 0 and "unused_" in err and "-Werror" in err
+    # and it does not compile without its header (the compiler names the missing file)
+    (tmp_path / "eha_model.h").unlink()
+    code, err = _compile_strict(tmp_path, c_template(), header=False)
+    assert code != 0 and "eha_model.h" in err
 
 
 # ----------------------------------------------------------------------------- equations

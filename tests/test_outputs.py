@@ -217,7 +217,7 @@ def test_no_direct_writes_left_in_the_package():
     pattern = re.compile(r"""open\([^)]*['"][wa]b?['"]|\.write_text\(|\.write_bytes\(|"""
                          r"""(savefig|savemat|np\.savez?)\((?!buf)|to_netcdf\((?!engine)""")
     allowed = {"infra/files.py", "infra/gencache.py",  # the writer; a probe of a cache dir
-               "export/fmu.py",  # files of the FMU's build directory, zipped and written atomically
+               "export/fmu/build.py",  # files of the FMU's build directory, zipped and written atomically
                # writes only into the report's build directory, published all-or-nothing
                # (not yet through infra.files: reported to its owner)
                "report/notebooks.py",

@@ -124,3 +124,102 @@ def plain_text(markup: str) -> str:
     out = re.sub(r"\$([^$]+)\$", lambda m: _plain_math(m.group(1)), markup)
     out = re.sub(r"\[([^\]]+)\]\(#[\w-]+\)", r"\1", out)
     return out.replace("**", "").replace("`", "")
+
+
+# ============================================================================ SI dimensions
+# Added for the FMU's unit definitions (eha_analysis.export.fmu): the dimension of a unit
+# string of the parameter metadata, the unit of a time derivative, and the display units a
+# tool that offers a choice may list (the project's own, DISPLAY, first).
+
+#: The SI base units (and the radian, which FMI lists as a base unit) in FMI's order.
+SI_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+_SI_ATOMS = {"kg": {"kg": 1}, "m": {"m": 1}, "s": {"s": 1}, "rad": {"rad": 1}, "A": {"A": 1},
+             "K": {"K": 1}, "N": {"kg": 1, "m": 1, "s": -2}, "Pa": {"kg": 1, "m": -1, "s": -2},
+             "-": {}, "1": {}}
+#: Display units besides DISPLAY's for tools that offer several (name, factor from SI).
+_OTHER_DISPLAY = {"m": (("mm", 1e3),), "Pa": (("MPa", 1e-6), ("bar", 1e-5)),
+                  "rad/s": (("rpm", 60.0 / (2.0 * math.pi)),), "m^3": (("L", 1e3),),
+                  "m^3/s": (("L/min", 6e4),)}
+
+
+def si_exponents(unit: str) -> dict:
+    """SI base-unit exponents of a unit string of the parameter metadata.
+
+    Products are written with spaces (``N s/m``), quotients with ``/`` (each ``/`` divides
+    by the product that follows it), powers with ``^`` and groups in parentheses
+    (``m^3/(s Pa)``); ``-`` and ``1`` are dimensionless. An unreadable unit is a one-line
+    :class:`~eha_analysis.infra.errors.ParameterError` naming it.
+
+    >>> si_exponents("m^3/(s Pa)") == {"kg": -1, "m": 4, "s": 1}
+    True
+    """
+    from eha_analysis.infra.errors import ParameterError
+
+    tokens = re.findall(r"[A-Za-z]+|-?\d+|[\^/()\-]", unit.replace("*", " "))
+    pos = 0
+
+    def peek():
+        return tokens[pos] if pos < len(tokens) else None
+
+    def take():
+        nonlocal pos
+        pos += 1
+        return tokens[pos - 1]
+
+    def add(a, b, k=1):
+        out = dict(a)
+        for u, e in b.items():
+            out[u] = out.get(u, 0) + k * e
+        return {u: e for u, e in out.items() if e}
+
+    def factor():
+        t = take()
+        if t == "(":
+            val = quotient()
+            if take() != ")":
+                raise ValueError("unbalanced parentheses")
+        elif t in _SI_ATOMS:
+            val = _SI_ATOMS[t]
+        else:
+            raise ValueError(f"unknown unit {t!r}; known: {', '.join(_SI_ATOMS)}")
+        if peek() == "^":
+            take()
+            val = {u: e * int(take()) for u, e in val.items()}
+        return val
+
+    def product():
+        val = factor()
+        while peek() not in (None, "/", ")"):
+            val = add(val, factor())
+        return val
+
+    def quotient():
+        val = product()
+        while peek() == "/":
+            take()
+            val = add(val, product(), -1)
+        return val
+
+    try:
+        val = quotient()
+        if pos != len(tokens):
+            raise ValueError("trailing text")
+    except (ValueError, IndexError) as exc:
+        raise ParameterError(f"unit {unit!r}: cannot read it ({exc})") from None
+    return val
+
+
+def derivative_unit(unit: str) -> str:
+    """Unit of the time derivative of a quantity in ``unit`` (``m/s`` -> ``m/s^2``)."""
+    if unit.endswith("/s"):
+        return unit[:-2] + "/s^2"
+    return f"{unit}/s"
+
+
+def display_choices(unit: str) -> tuple:
+    """The display units of an SI unit a tool may offer, as (name, factor from SI): the
+    project's (:data:`DISPLAY`) first, then the others of common use (bar, rpm, L, L/min);
+    names as written (``mm/s^2``), not :func:`pretty_unit`'s."""
+    out = [DISPLAY[unit]] if unit in DISPLAY else []
+    out += [d for d in _OTHER_DISPLAY.get(unit, ()) if d[0] not in {n for n, _ in out}]
+    return tuple(out)

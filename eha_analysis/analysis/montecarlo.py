@@ -87,11 +87,9 @@ import math
 import os
 import pickle
 import shutil
-import socket
 import sys
 import tempfile
 import time as _time
-import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -103,6 +101,7 @@ from eha_analysis.core.validate import check_config
 from eha_analysis.infra.budget import available_memory, fmt_bytes, fmt_seconds
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.files import check_regular_file, read_limited, write_json
+from eha_analysis.infra.locks import STALE_EMPTY_LOCK_S, ProcessLock  # noqa: F401 (the age)
 from eha_analysis.infra.parallel import LocalExecutor, progress_bar, run_tasks
 from eha_analysis.infra.provenance import version
 from eha_analysis.simulation import engine, user
@@ -431,11 +430,9 @@ MAX_STUDY_HOURS = 24.0
 VALIDATE_UPFRONT_MAX = 5000
 #: Tasks per study at most (bigger chunks beyond), bounding the executor's queue.
 MAX_TASKS = 20000
-#: An empty or unreadable lock file older than this [s] is stale (its writer died at once).
-STALE_EMPTY_LOCK_S = 60.0
 #: Warning lines about damaged rows printed one by one (the rest in the summary line).
 MAX_DAMAGE_LINES = 20
-#: Largest study.json or lock file read [B].
+#: Largest study.json read [B].
 STUDY_MAX_BYTES = 10_000_000
 #: Largest row of runs.jsonl a study may hold [B] (a row of the defaults is about 700 B).
 ROW_MAX_BYTES = 64_000
@@ -471,52 +468,24 @@ def study_id(identity: dict) -> str:
 
 
 # ----------------------------------------------------------------------------- the lock
-def _proc_start(pid: int):
-    """Start time of process ``pid`` (clock ticks since boot; Linux), else None."""
-    try:
-        data = Path(f"/proc/{pid}/stat").read_bytes()
-        return int(data.rsplit(b")", 1)[1].split()[19])
-    except (OSError, ValueError, IndexError):
-        return None
-
-
-def _pid_alive(pid) -> bool:
-    if isinstance(pid, bool) or not isinstance(pid, int) or pid <= 0:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:  # e.g. PermissionError: it exists, owned by another user
-        return True
-    return True
-
-
-class StudyLock:
+class StudyLock(ProcessLock):
     """``DIR/study.lock``: one process at a time runs or resumes the study in ``DIR``.
 
-    Created with ``O_CREAT | O_EXCL`` and holding the PID, host, process start time and a
+    The package's one process lock (:class:`eha_analysis.infra.locks.ProcessLock`):
+    created with ``O_CREAT | O_EXCL`` and holding the PID, host, process start time and a
     random token; removed on exit (also after an error or Ctrl-C). A lock whose PID is
     not running on this host (or is now another process, by its start time) is stale and
     taken over with a warning; a live one, or one from another host, makes :meth:`acquire`
-    raise a one-line :class:`ParameterError` naming the lock file and the PID. Creates
-    ``DIR``; a directory it created is removed again if it is empty at release (a
+    raise at once a one-line :class:`ParameterError` naming the lock file and the PID.
+    Creates ``DIR``; a directory it created is removed again if it is empty at release (a
     refused study leaves nothing behind).
     """
 
     def __init__(self, out, log=None):
         self.dir = Path(out)
-        self.path = self.dir / LOCK_FILE
-        self.log = log or _stderr
-        self.held = False
+        super().__init__(self.dir / LOCK_FILE, what="the study", wait=0.0,
+                         log=log or _stderr)
         self.created_dir = False
-        self._token = None
-
-    def __enter__(self):
-        return self.acquire()
-
-    def __exit__(self, *exc):
-        self.release()
 
     def acquire(self):
         if self.held:
@@ -529,115 +498,12 @@ class StudyLock:
         except OSError as exc:
             raise ParameterError(f"--out {self.dir}: cannot create the directory "
                                  f"({exc.strerror or exc})") from None
-        me = {"pid": os.getpid(), "host": socket.gethostname(), "start": _proc_start(os.getpid()),
-              "since": _time.strftime("%Y-%m-%dT%H:%M:%S%z"), "token": uuid.uuid4().hex}
-        for _ in range(5):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                holder = self._holder()
-                why = self._stale(holder)
-                if why is None:
-                    raise ParameterError(self._held_message(holder)) from None
-                self._take_over(holder, why)
-                continue
-            except OSError as exc:
-                raise ParameterError(f"{self.path}: cannot create the lock file "
-                                     f"({exc.strerror or exc})") from None
-            try:
-                os.write(fd, (json.dumps(me) + "\n").encode())
-                os.fsync(fd)
-            except OSError as exc:  # e.g. a full disk: no empty lock left to refuse reruns
-                os.close(fd)
-                self.path.unlink(missing_ok=True)
-                raise ParameterError(f"{self.path}: cannot write the lock file "
-                                     f"({exc.strerror or exc}); nothing was run") from None
-            os.close(fd)
-            self.held, self._token = True, me["token"]
-            return self
-        raise ParameterError(f"{self.path}: could not take the lock (other processes keep "
-                             "taking it)")
-
-    def _holder(self):
-        """(content dict or None, age in s) of the existing lock file; None if it is gone."""
-        try:
-            age = _time.time() - self.path.stat().st_mtime
-        except FileNotFoundError:
-            return None
-        try:  # refuses a FIFO or device in its place (reading it would block)
-            info = json.loads(read_limited(self.path, "lock file", STUDY_MAX_BYTES,
-                                           f"remove it if no process uses {self.dir}"))
-        except ParameterError:
-            if not os.path.lexists(self.path):
-                return None
-            if not self.path.is_file():
-                raise
-            return {}, age
-        except ValueError:
-            return {}, age
-        return (info if isinstance(info, dict) else {}), age
-
-    def _stale(self, holder):
-        """Why the lock is stale, or None if it is (or may be) held."""
-        if holder is None:
-            return "it is gone"
-        info, age = holder
-        pid = info.get("pid")
-        if not info or not isinstance(pid, int):
-            return (f"it is empty or unreadable and {age:.0f} s old"
-                    if age > STALE_EMPTY_LOCK_S else None)
-        if info.get("host") != socket.gethostname():
-            return None  # cannot look at another host's processes
-        if not _pid_alive(pid):
-            return f"PID {pid} is not running"
-        start = _proc_start(pid)
-        if info.get("start") is not None and start is not None and start != info["start"]:
-            return f"PID {pid} is now another process"
-        return None
-
-    def _held_message(self, holder):
-        info = holder[0] if holder else {}
-        if not info or not isinstance(info.get("pid"), int):
-            return (f"{self.path}: the lock file is empty or unreadable (being written by another "
-                    f"process?); if no other process uses {self.dir}, remove it")
-        where = ("" if info.get("host") == socket.gethostname() else
-                 " (another host: cannot check whether it still runs)")
-        return (f"{self.path}: the study is in use by PID {info['pid']} on host "
-                f"{info.get('host')}{where} since {info.get('since', '?')}; wait for it to "
-                "finish, or remove the lock file if that process is gone")
-
-    def _take_over(self, holder, why):
-        if holder is None:
-            return
-        aside = self.path.with_name(f"{LOCK_FILE}.stale-{os.getpid()}")
-        try:
-            os.replace(self.path, aside)
-        except FileNotFoundError:
-            return  # another process removed it first
-        try:
-            moved = json.loads(aside.read_text())
-        except (OSError, ValueError):
-            moved = {}
-        if holder[0] and moved.get("token") != holder[0].get("token"):
-            try:  # a fresh lock taken meanwhile by another process: put it back
-                os.link(aside, self.path)
-            except OSError:
-                pass
-        else:
-            self.log(f"warning: {self.path}: taking over a stale lock ({why})")
-        aside.unlink(missing_ok=True)
+        return super().acquire()
 
     def release(self):
-        if not self.held:
-            return
-        self.held = False
-        try:
-            info = json.loads(self.path.read_text())
-        except (OSError, ValueError):
-            info = None
-        if isinstance(info, dict) and info.get("token") == self._token:
-            self.path.unlink(missing_ok=True)
-        if self.created_dir:
+        was_held = self.held
+        super().release()
+        if was_held and self.created_dir:
             try:
                 self.dir.rmdir()  # only if empty
             except OSError:

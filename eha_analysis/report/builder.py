@@ -44,12 +44,10 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import socket
 import sys
 import tempfile
 import time
 import traceback
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,6 +60,9 @@ from eha_analysis.infra.files import (
     write_json,
     write_text,
 )
+from eha_analysis.infra.locks import ProcessLock
+from eha_analysis.infra.locks import owner_alive as _alive
+from eha_analysis.infra.locks import owner_note as _owner
 from eha_analysis.infra.parallel import stop_pool, worker_init
 from eha_analysis.infra.plotting import figure_formats
 from eha_analysis.report import html, pdf
@@ -299,43 +300,6 @@ def render(ctx: Context, sections) -> dict:
 
 
 # ----------------------------------------------------------------------------- processes
-def _process_start(pid: int):
-    """The start time of process ``pid`` in clock ticks since boot (Linux), or None."""
-    try:
-        with open(f"/proc/{pid}/stat", "rb") as fh:
-            stat = fh.read().decode(errors="replace")
-        return stat.rsplit(")", 1)[1].split()[19]
-    except (OSError, IndexError):
-        return None
-
-
-def _owner() -> dict:
-    return {"pid": os.getpid(), "start": _process_start(os.getpid()),
-            "host": socket.gethostname()}
-
-
-def _alive(owner: dict) -> bool:
-    """Whether the process of an owner note still runs (a reused pid is not it)."""
-    try:
-        pid = int(owner["pid"])
-    except (KeyError, TypeError, ValueError):
-        return False
-    if owner.get("host") not in (None, socket.gethostname()):
-        return True  # another machine's build (a shared file system): not ours to judge
-    if pid == os.getpid():
-        return owner.get("start") in (None, _process_start(pid))
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # exists, another user's
-        pass
-    except OSError:
-        return False
-    start = owner.get("start")
-    return start is None or _process_start(pid) in (None, start)
-
-
 def _read_note(path: Path):
     try:
         return json.loads(path.read_text(encoding="utf-8"))
@@ -376,24 +340,11 @@ def _remove(path: Path) -> None:
             pass
 
 
-@contextmanager
-def _publish_lock(out: Path):
-    """An exclusive lock on ``out/.publish.lock`` (publishing and the cleanup of stale
-    directories), waited for; a no-op where ``fcntl`` does not exist."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover  (not POSIX)
-        yield
-        return
-    try:
-        fd = os.open(out / ".publish.lock", os.O_RDWR | os.O_CREAT, 0o644)
-    except OSError as exc:
-        raise output_error(out / ".publish.lock", exc) from None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)  # releases the lock
+def _publish_lock(out: Path, wait: float = 600.0) -> ProcessLock:
+    """The lock ``out/.publish.lock`` (publishing and the cleanup of stale directories),
+    waited for up to ``wait`` seconds while a live build holds it (infra.locks)."""
+    return ProcessLock(out / ".publish.lock", what=f"the report folder {out}", wait=wait,
+                       io_error=output_error)
 
 
 def _rollback_publish(out: Path, aside: Path, journal: dict, build_dir: Path | None) -> None:

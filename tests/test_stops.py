@@ -138,19 +138,19 @@ def test_stopped_loop_ends_within_a_sample_and_a_direct_run_is_bitwise_the_same(
     cfg = Config()
     case = engine.prepare(cfg, "C1-high", duration=2.0)
     loop = engine.kernel()
-    args = (case.x0, case.c0, case.pvec, case.svec, case.cmvec, case.noise(), case.sens,
-            case.dt, case.substeps, case.substeps_stiff, case.n, case.kind, case.gvec,
-            case.w_max, engine._TORQUE_OFF, np.empty((len(engine.RECORDED), case.n + 1)),
-            np.empty(case.n + 1), engine.input_table(case))
+    rec = np.empty((len(engine.RECORDED), case.n + 1))
+    args = engine._loop_args(case, case.noise(), rec, np.empty((0, 0)), np.empty(case.n + 1),
+                             engine.input_table(case))
     stop = stops.stop_flag()
     stop[0] = 1
-    k, state, _ = loop(*args, stop)
-    assert k == -2 and np.array_equal(state, case.x0)  # stopped before its first sample
+    k, code, state, _ = loop(*args, stop)
+    assert (k, code) == (0, engine.RUN_STOPPED)  # stopped before its first sample
+    assert np.array_equal(state, case.x0)
     direct = loop(*args, stops.stop_flag())
-    rec_direct = args[15].copy()
+    rec_direct = rec.copy()
     helper = stops.run_stoppable(loop, args)
-    assert direct[0] == helper[0] == -1
-    assert np.array_equal(direct[1], helper[1]) and np.array_equal(rec_direct, args[15])
+    assert direct[:2] == helper[:2] == (-1, engine.RUN_COMPLETED)
+    assert np.array_equal(direct[2], helper[2]) and np.array_equal(rec_direct, rec)
 
 
 def test_time_limit_abandons_a_run_and_names_it():

@@ -377,3 +377,20 @@ def test_report_refuses_a_broken_user_controller_before_work(run_cli, tmp_path):
                            "no_such_module_xyz:Nope")
     assert code == 2 and err.count("\n") == 1 and "no_such_module_xyz" in err
     assert not (tmp_path / "r" / "eha_report.html").exists()
+
+
+def test_one_compiled_loop_serves_the_papers_and_users_controllers():
+    """The paper's controllers and a user's run the same loop (engine.closed_loop): the
+    same code, compiled with the user's step bound in place of the paper's none."""
+    from eha_analysis.infra import jit
+    from eha_analysis.simulation import engine
+
+    if not jit.enabled():
+        pytest.skip("numba compilation is off (EHA_NO_JIT)")
+
+    paper, mine = engine.kernel(), engine.user_kernel(user.resolve(EXAMPLE))
+    assert paper is not mine
+    assert paper.py_func.__code__.co_code == mine.py_func.__code__.co_code
+    assert paper.py_func.__code__.co_code == engine.closed_loop.__code__.co_code
+    assert paper.py_func.__globals__["_USER_STEP"] is engine.no_user_step
+    assert mine.py_func.__globals__["_USER_STEP"] is user.resolve(EXAMPLE).step

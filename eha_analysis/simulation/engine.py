@@ -45,11 +45,10 @@ Two entry points:
 
 User controllers
 ----------------
-A :class:`~eha_analysis.simulation.user.UserController` (kind ``KIND_USER``) runs in a
-loop of its own, :func:`user_loop`, with the same order of operations, the ESOs if the
-controller asks for their estimates, and the user's compiled ``step`` in place of the
-paper's laws; :func:`user_kernel` builds it once per controller and process and numba
-caches it on disk (a generated module, see :func:`user_kernel`). A step that raises or
+A :class:`~eha_analysis.simulation.user.UserController` (kind ``KIND_USER``) runs in the same
+loop, :func:`closed_loop`, with the same order of operations, the ESOs if the controller
+asks for their estimates, and the user's compiled ``step`` in place of the paper's laws;
+:func:`user_kernel` builds it once per controller and process. A step that raises or
 returns a non-finite output stops the run with
 :class:`~eha_analysis.simulation.user.ControllerError` naming the controller.
 
@@ -58,12 +57,14 @@ Compilation and caching
 The plant kernels are closures built per process; numba's on-disk cache keys
 a closure by its pickled closure variables, and a dispatcher pickles with a
 per-process id, so those closures are recompiled in every process. The
-engine's loop is therefore a closure over one integer only (a digest of the
-generated model and of the source files whose compiled functions it
-inlines); everything it calls is a module global. numba's cache then stores
-the loop with all callees linked in, a fresh process loads it from disk
-without compiling anything, and editing any of those files (or the model)
-changes the digest and forces a recompilation instead of a stale load.
+loop is therefore compiled in a generated module
+(:func:`eha_analysis.infra.gencache.compile_module`): the text of :func:`closed_loop`
+after a header that binds everything it calls as module globals (the user's step, or
+:func:`no_user_step` for the paper's controllers). The module's name is a digest of the
+generated model, of the source files whose compiled functions the loop inlines (and of
+the file of the user's step), so numba's cache stores the loop with all callees linked in,
+a fresh process loads it from disk without compiling anything, and editing any of those
+files (or the model) changes the digest and forces a recompilation instead of a stale load.
 """
 
 from __future__ import annotations
@@ -115,7 +116,7 @@ from eha_analysis.simulation.plant import PlantModel, sane
 from eha_analysis.simulation.results import REFERENCE_NAMES, RunResult, assemble, tracking_metrics
 from eha_analysis.simulation.sensors import SensorParams, measure, noise_table
 
-#: Controller families of the compiled loop (KIND_USER: a loop of its own, _make_user_loop).
+#: Controller families of the compiled loop (KIND_USER: a user's step, simulation.user).
 KIND_BACKSTEPPING, KIND_PID, KIND_ADRC, KIND_USER = 0, 1, 2, 3
 
 #: Rows of the recorded signal table, in order (names as in closedloop.simulate).
@@ -128,121 +129,77 @@ _PLANT_SIGNALS = ("x1", "x2", "x3", "P1", "P2", "xc", "xc_dot", "w", "y1", "y2",
 _KIND_SIGNALS = {KIND_BACKSTEPPING: ("x2h", "x4h", "x3h", "x5h"), KIND_PID: ("ie",),
                  KIND_ADRC: ("adrc_v1", "adrc_v2", "adrc_z1", "adrc_z2")}
 # Globals of the compiled loop, bound by _bind() before the first compilation
-# (_USER_STEP: the user's step in the generated copy of user_loop, see user_kernel).
+# (_USER_STEP: the user's step, bound in the generated copy of closed_loop, _loop_module).
 _STEP = _PLANT_OUT = _CM_ALPHA = _CM_BETA = _USER_STEP = None
 
 
 # ----------------------------------------------------------------------------- compiled loop
+#: Rows of the record the loop writes, by name (:data:`RECORDED`): the first of the plant's
+#: outputs, the pump speed, the measurements, the ESO states, C4's integral, C5's states
+#: and the reference.
+ROW_PLANT, ROW_W, ROW_Y1 = _ROW["x1"], _ROW["w"], _ROW["y1"]
+ROW_ESO, ROW_IE, ROW_ADRC, ROW_REF = _ROW["x2h"], _ROW["ie"], _ROW["adrc_v1"], _ROW["x1d"]
+assert RECORDED[ROW_PLANT:ROW_W] == ("x1", "x2", "x3", "P1", "P2", "xc", "xc_dot")
+assert RECORDED[ROW_Y1:ROW_ESO] == ("y1", "y2", "y3", "P1m", "P2m")
+
+#: How the loop ended (its second return value).
+RUN_COMPLETED, RUN_DIVERGED, RUN_BAD_OUTPUT, RUN_BAD_STATE, RUN_STOPPED = 0, 1, 2, 3, 4
+
+
 @_jit.njit
 def record_plant(rec, k, yp, w, y1, y2, y3, P1m, P2m, ref):
-    """Column k of the record, the rows both loops share (:data:`RECORDED`): the plant's
+    """Column k of the record, the rows every controller has (:data:`RECORDED`): the plant's
     outputs yp (x1, x2, x3, P1, P2, xc, xc_dot), the applied pump speed w, the measurements
-    and the reference (its four rows last); the controller's rows are each loop's own."""
+    and the reference."""
     for i in range(7):
-        rec[i, k] = yp[i]
-    rec[7, k] = w
-    rec[8, k] = y1
-    rec[9, k] = y2
-    rec[10, k] = y3
-    rec[11, k] = P1m
-    rec[12, k] = P2m
+        rec[ROW_PLANT + i, k] = yp[i]
+    rec[ROW_W, k] = w
+    rec[ROW_Y1, k] = y1
+    rec[ROW_Y1 + 1, k] = y2
+    rec[ROW_Y1 + 2, k] = y3
+    rec[ROW_Y1 + 3, k] = P1m
+    rec[ROW_Y1 + 4, k] = P2m
     for i in range(4):
-        rec[22 + i, k] = ref[i]
+        rec[ROW_REF + i, k] = ref[i]
 
 
-def _make_loop(salt):
-    """The closed loop as one compiled function (a closure over ``salt`` only; see module doc)."""
-
-    @_jit.njit(nogil=True)
-    def closed_loop(x0, c0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, g, wm, tl, rec,
-                    z1, tab, stop):
-        """Run samples 0..n; return (k_fail, state, last): k_fail = -1 if the run completed,
-        -2 if ``stop[0]`` was set (read before each sample: infra.stops.run_stoppable).
-
-        x0 (5,) plant state; c0 (4,) observer/controller state (C1/C2: x2h, x4h,
-        x3h, x5h; C4: ie; C5: v1, v2, z1, z2); p, cmp plant and controller-model
-        parameter vectors; sv scenario vector; nsub, nstiff the plant's RK4 sub-steps
-        (free motion; end-stop contact or relief); noise (>= n+1, 4); sens = (q_x1,
-        q_P, P_s0, A_1, A_2); g gains (see _gain_vector); wm speed limit; tl the torque
-        limit (controllers.TorqueLimit.vector or TORQUE_OFF: the plant gets the commanded
-        speed, the controllers keep it);
-        rec (len(RECORDED), n+1) or (len(RECORDED), 0) to skip recording;
-        z1 (n+1,) receives x1 - x1d; tab the scenario's inputs at the plant's stage
-        times (plant_input_table of the generated module, n+1 samples). On failure
-        state is the state the sample returned, last the one before it and w (6,).
-        """
-        _salt = salt  # noqa: F841  part of numba's cache key
-        x = (x0[0], x0[1], x0[2], x0[3], x0[4])
-        c = c0.copy()
-        extra = np.zeros(3)
-        record = rec.shape[1] > 0
-        use = g[6] > 0.5
-        wprev = 0.0  # the speed the pump had (the motor starts at rest)
-        robust = g[5] > 0.5
-        for k in range(n + 1):
-            if stop[0] != 0:  # Ctrl-C, SIGTERM or a time limit (infra.stops)
-                return -2, np.array(x), np.zeros(6)
-            t = k * dt
-            yp = _PLANT_OUT(x, p)  # a tuple
-            y1, y2, y3, P1m, P2m = measure(yp[0], yp[1], yp[3], yp[4], noise[k], sens[0],
-                                           sens[1], sens[2], sens[3], sens[4])
-            ref = reference(t, sv)
-            if kind == 0:  # backstepping C1/C2: static law on measurements and ESO states
-                w = backstepping_law(y1, y2, y3, c[1] if use else 0.0, c[3] if use else 0.0,
-                                     ref, g[0], g[1], g[2], g[3], g[4], robust,
-                                     g[9], g[10], _CM_ALPHA(y1, cmp)[0], _CM_BETA(y1, cmp)[0],
-                                     g[11])[0]
-                w = saturate(w, wm)
-            elif kind == 1:  # PID C4
-                w = saturate(pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])[0], wm)
-            else:  # ADRC C5
-                w = saturate(adrc_output(c, g[0], g[1], g[2]), wm)
-            wa = limit_torque(w, wprev, yp[3] - yp[4], tl, dt)  # w itself without a limit
-            z1[k] = x[0] - ref[0]
-            if record:
-                record_plant(rec, k, yp, wa, y1, y2, y3, P1m, P2m, ref)
-                for i in range(4):
-                    rec[13 + i, k] = c[i]
-                    rec[18 + i, k] = c[i]
-                rec[17, k] = c[0]
-            # ---- updates, all from the signals of sample k
-            xn = _STEP(x, wa, extra, t, dt, nsub, nstiff, p, sv, tab, k)
-            if not sane(xn):
-                return k, np.array(xn), np.array((x[0], x[1], x[2], x[3], x[4], wa))
-            if kind == 0:
-                R2 = -_CM_ALPHA(y1, cmp)[0] * y2 + _CM_BETA(y1, cmp)[0] * g[11] * w
-                eso_pair_step(c, y2, y3, R2, g[7], g[8], g[9], g[10], dt)
-            elif kind == 1:
-                wu, e = pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])
-                c[0] = pid_integrate(c[0], e, wu, wm, dt)
-            else:
-                c[0], c[1], c[2], c[3] = adrc_update(c, y1, ref[0], w, g[0], g[3], g[4], g[2],
-                                                     g[5], g[6], dt)
-            x = xn
-            wprev = wa
-        return -1, np.array(x), np.zeros(6)
-
-    return closed_loop
+@_jit.njit
+def no_user_step(c, meas, ref, est, g, dt):
+    """The user step of the paper controllers' loop (never called: their ``kind`` is not
+    KIND_USER); the signature of :class:`~eha_analysis.simulation.user.UserController`'s."""
+    return c, 0.0
 
 
-def user_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, eso, eg, g, wm, rec,
-              urec, z1, tab, stop):
-    """The closed loop of a user controller (:mod:`eha_analysis.simulation.user`): the source
-    of the compiled loop :func:`user_kernel` builds, calling the user's ``step`` (``_USER_STEP``).
+def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, g, eg, eso, wm,
+                tl, rec, urec, z1, tab, stop):
+    """The closed loop, samples 0..n: the source of the compiled loops :func:`kernel` (the
+    paper's controllers) and :func:`user_kernel` (a user's) build; not called here.
 
-    Not called here: :func:`user_kernel` copies this function's text into a generated
-    module (:func:`eha_analysis.infra.gencache.compile_module`) whose globals are the
-    plant kernels and the user's compiled step, so numba caches the loop on disk like
-    :func:`_make_loop`'s (the key covers this file, the model and the file that defines
-    the step). The order of operations is :func:`_make_loop`'s; the ESOs (``eso``) are
-    advanced exactly as for C1/C2.
+    Both copy this function's text into a generated module
+    (:func:`eha_analysis.infra.gencache.compile_module`) whose globals are the plant's
+    kernels and the user's step ``_USER_STEP`` (:func:`no_user_step` for the paper's), so
+    numba caches each loop on disk under a key that covers this file, the model and the
+    file that defines the step.
 
-    Run samples 0..n; return (k_fail, code, state, last). code 0: completed; 1: the
-    plant diverged (state, last as in closed_loop); 2: the step returned a non-finite
-    w (last[5]); 3: a non-finite state (returned in state); 4: ``stop[0]`` was set
-    (read before each sample, as in closed_loop). c0 (n_u,) the user state,
-    e0 (4,) the ESO states (x2h, x4h, x3h, x5h), eg = (l1, l2, m_L, B_m, D_p) of the
-    controller model, g the user's parameter vector.
+    Returns (k, code, state, last): code :data:`RUN_COMPLETED` (k = -1, state the final
+    plant state), :data:`RUN_DIVERGED` (the plant's sample k failed: state what it returned,
+    last the state before it and w, (6,)), :data:`RUN_BAD_OUTPUT` (the user's step returned
+    a non-finite w: last[5]), :data:`RUN_BAD_STATE` (a non-finite user state: in state),
+    :data:`RUN_STOPPED` (``stop[0]`` was set, read before each sample:
+    infra.stops.run_stoppable).
+
+    x0 (5,) plant state; c0 the controller state (C1/C2: the ESO states x2h, x4h, x3h,
+    x5h; C4: ie; C5: v1, v2, z1, z2; a user controller: its own, (n_u,)); e0 (4,) a user
+    controller's ESO states (x2h, x4h, x3h, x5h), advanced if ``eso``, eg = (l1, l2, m_L,
+    B_m, D_p) their gains and controller model; p, cmp plant and controller-model
+    parameter vectors; sv scenario vector; nsub, nstiff the plant's RK4 sub-steps (free
+    motion; end-stop contact or relief); noise (>= n+1, 4); sens = (q_x1, q_P, P_s0, A_1,
+    A_2); kind KIND_*; g the gains (see _gain_vector) or the user's parameter vector; wm
+    the speed limit; tl the torque limit (controllers.TorqueLimit.vector or TORQUE_OFF:
+    the plant gets the commanded speed, the controllers keep it); rec (len(RECORDED),
+    n+1) and urec (n_u, n+1), or with 0 columns to skip recording; z1 (n+1,) receives
+    x1 - x1d; tab the scenario's inputs at the plant's stage times (plant_input_table
+    of the generated module, n+1 samples).
     """
     x = (x0[0], x0[1], x0[2], x0[3], x0[4])
     c = c0.copy()
@@ -250,87 +207,148 @@ def user_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, eso, eg,
     extra = np.zeros(3)
     record = rec.shape[1] > 0
     nu = c.shape[0]
+    use = kind == KIND_BACKSTEPPING and g[6] > 0.5
+    robust = kind == KIND_BACKSTEPPING and g[5] > 0.5
+    wprev = 0.0  # the speed the pump had (the motor starts at rest)
     for k in range(n + 1):
-        if stop[0] != 0:
-            return k, 4, np.array(x), np.zeros(6)
+        if stop[0] != 0:  # Ctrl-C, SIGTERM or a time limit (infra.stops)
+            return k, RUN_STOPPED, np.array(x), np.zeros(6)
         t = k * dt
-        yp = _PLANT_OUT(x, p)
+        yp = _PLANT_OUT(x, p)  # a tuple
         y1, y2, y3, P1m, P2m = measure(yp[0], yp[1], yp[3], yp[4], noise[k], sens[0],
                                        sens[1], sens[2], sens[3], sens[4])
         ref = reference(t, sv)
-        meas = np.empty(5)
-        meas[0], meas[1], meas[2], meas[3], meas[4] = y1, y2, y3, P1m, P2m
-        refa = np.empty(4)
-        refa[0], refa[1], refa[2], refa[3] = ref[0], ref[1], ref[2], ref[3]
-        est = e.copy() if eso else np.zeros(4)
-        cn, wu = _USER_STEP(c.copy(), meas, refa, est, g, dt)
-        if not math.isfinite(wu):
-            return k, 2, np.array(x), np.array((x[0], x[1], x[2], x[3], x[4], wu))
-        w = saturate(wu, wm)
+        if kind == KIND_BACKSTEPPING:  # C1/C2: static law on measurements and ESO states
+            w = backstepping_law(y1, y2, y3, c[1] if use else 0.0, c[3] if use else 0.0,
+                                 ref, g[0], g[1], g[2], g[3], g[4], robust,
+                                 g[9], g[10], _CM_ALPHA(y1, cmp)[0], _CM_BETA(y1, cmp)[0],
+                                 g[11])[0]
+            w = saturate(w, wm)
+        elif kind == KIND_PID:  # C4
+            w = saturate(pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])[0], wm)
+        elif kind == KIND_ADRC:  # C5
+            w = saturate(adrc_output(c, g[0], g[1], g[2]), wm)
+        else:  # a user controller's step (its arguments copies: it may write to them)
+            meas = np.empty(5)
+            meas[0], meas[1], meas[2], meas[3], meas[4] = y1, y2, y3, P1m, P2m
+            refa = np.empty(4)
+            refa[0], refa[1], refa[2], refa[3] = ref[0], ref[1], ref[2], ref[3]
+            est = e.copy() if eso else np.zeros(4)
+            cn, wu = _USER_STEP(c.copy(), meas, refa, est, g, dt)
+            if not math.isfinite(wu):
+                return k, RUN_BAD_OUTPUT, np.array(x), np.array((x[0], x[1], x[2], x[3], x[4],
+                                                                 wu))
+            w = saturate(wu, wm)
+        wa = limit_torque(w, wprev, yp[3] - yp[4], tl, dt)  # w itself without a limit
         z1[k] = x[0] - ref[0]
         if record:
-            record_plant(rec, k, yp, w, y1, y2, y3, P1m, P2m, ref)
-            for i in range(4):
-                rec[13 + i, k] = e[i]
-            for i in range(nu):
-                urec[i, k] = c[i]
-        xn = _STEP(x, w, extra, t, dt, nsub, nstiff, p, sv, tab, k)
+            record_plant(rec, k, yp, wa, y1, y2, y3, P1m, P2m, ref)
+            # the controller's rows: the ESO states (C1/C2: in c; a user controller: e),
+            # C4's integral, C5's states; a user controller's own states to urec
+            if kind == KIND_BACKSTEPPING:
+                for i in range(4):
+                    rec[ROW_ESO + i, k] = c[i]
+            elif kind == KIND_PID:
+                rec[ROW_IE, k] = c[0]
+            elif kind == KIND_ADRC:
+                for i in range(4):
+                    rec[ROW_ADRC + i, k] = c[i]
+            else:
+                for i in range(4):
+                    rec[ROW_ESO + i, k] = e[i]
+                for i in range(nu):
+                    urec[i, k] = c[i]
+        if kind == KIND_USER:
+            c = cn  # the user's state after the sample (checked after the plant's)
+        # ---- updates, all from the signals of sample k
+        xn = _STEP(x, wa, extra, t, dt, nsub, nstiff, p, sv, tab, k)
         if not sane(xn):
-            return k, 1, np.array(xn), np.array((x[0], x[1], x[2], x[3], x[4], w))
-        if eso:
-            R2 = -_CM_ALPHA(y1, cmp)[0] * y2 + _CM_BETA(y1, cmp)[0] * eg[4] * w
-            eso_pair_step(e, y2, y3, R2, eg[0], eg[1], eg[2], eg[3], dt)
-        for i in range(nu):
-            if not math.isfinite(cn[i]):
-                return k, 3, cn.copy(), np.array((x[0], x[1], x[2], x[3], x[4], w))
-        c = cn.copy()
+            return k, RUN_DIVERGED, np.array(xn), np.array((x[0], x[1], x[2], x[3], x[4], wa))
+        if kind == KIND_BACKSTEPPING:
+            R2 = -_CM_ALPHA(y1, cmp)[0] * y2 + _CM_BETA(y1, cmp)[0] * g[11] * w
+            eso_pair_step(c, y2, y3, R2, g[7], g[8], g[9], g[10], dt)
+        elif kind == KIND_PID:
+            wu, ep = pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])
+            c[0] = pid_integrate(c[0], ep, wu, wm, dt)
+        elif kind == KIND_ADRC:
+            c[0], c[1], c[2], c[3] = adrc_update(c, y1, ref[0], w, g[0], g[3], g[4], g[2],
+                                                 g[5], g[6], dt)
+        else:
+            if eso:
+                R2 = -_CM_ALPHA(y1, cmp)[0] * y2 + _CM_BETA(y1, cmp)[0] * eg[4] * w
+                eso_pair_step(e, y2, y3, R2, eg[0], eg[1], eg[2], eg[3], dt)
+            for i in range(nu):
+                if not math.isfinite(c[i]):
+                    return k, RUN_BAD_STATE, c.copy(), np.array((x[0], x[1], x[2], x[3], x[4],
+                                                                w))
         x = xn
-    return -1, 0, np.array(x), np.zeros(6)
+        wprev = wa
+    return -1, RUN_COMPLETED, np.array(x), np.zeros(6)
 
 
-_LOOP = {}
-_USER_LOOPS: dict = {}
+_LOOPS: dict = {}
 
 #: Files whose compiled functions the loop links in besides the generated model (whose own
 #: key covers the equations, the kernels and the scenario); with that key: the loop's salt.
 _SOURCES = ("simulation/engine.py", "simulation/plant.py", "simulation/sensors.py",
             "simulation/observers.py", "simulation/controllers.py", "infra/jit.py")
 
+#: The generated loop module's imports and globals ({what}: whose loop; {step}: the line
+#: that binds _USER_STEP).
+_LOOP_HEADER = """\
+# the closed loop of {what}
+import math
+
+import numpy as np
+
+from eha_analysis.core.scenario import reference
+from eha_analysis.simulation import engine as _engine
+from eha_analysis.simulation import user as _user
+from eha_analysis.simulation.controllers import (adrc_output, adrc_update, backstepping_law,
+                                                 limit_torque, pid_integrate, pid_law, saturate)
+from eha_analysis.simulation.engine import (KIND_ADRC, KIND_BACKSTEPPING, KIND_PID,
+                                            KIND_USER, ROW_ADRC, ROW_ESO, ROW_IE,
+                                            RUN_BAD_OUTPUT, RUN_BAD_STATE, RUN_COMPLETED,
+                                            RUN_DIVERGED, RUN_STOPPED, record_plant)
+from eha_analysis.simulation.observers import eso_pair_step
+from eha_analysis.simulation.plant import sane
+from eha_analysis.simulation.sensors import measure
+
+_engine._bind()
+_STEP, _PLANT_OUT = _engine._STEP, _engine._PLANT_OUT
+_CM_ALPHA, _CM_BETA = _engine._CM_ALPHA, _engine._CM_BETA
+{step}
+NOGIL = ("closed_loop",)  # run in a helper thread (infra.stops.run_stoppable)
+
+
+"""
+
+
+def _loop_module(tag, what, step_line, sources, extra):
+    """The compiled :func:`closed_loop` with ``_USER_STEP`` bound by ``step_line``."""
+    fn = _bind()
+    text = _LOOP_HEADER.format(what=what, step=step_line) + inspect.getsource(closed_loop)
+    mod = gencache.compile_module(tag, lambda: [text], sources=[Path(__file__), *sources],
+                                  extra=(_salt(fn), *extra))
+    return mod.closed_loop
+
 
 def user_kernel(uc):
     """The compiled loop of a :class:`~eha_analysis.simulation.user.UserController` (once per
     process; from numba's on-disk cache when a process compiled it before)."""
     key = id(uc.step)
-    hit = _USER_LOOPS.get(key)
+    hit = _LOOPS.get(key)
     if hit is not None:
         return hit[1]
-    fn = _bind()
     py = getattr(uc.step, "py_func", uc.step)
     src_file = inspect.getsourcefile(py) if inspect.isfunction(py) else None
-    sources = [Path(__file__)] + ([Path(src_file)] if src_file and Path(src_file).is_file()
-                                  else [])
+    sources = [Path(src_file)] if src_file and Path(src_file).is_file() else []
     code = marshal.dumps(py.__code__) if inspect.isfunction(py) else repr(py).encode()
-    text = (f"# the closed loop of user controller {uc.label}\n"
-            "import numpy as np\n"
-            "from eha_analysis.core.scenario import reference\n"
-            "from eha_analysis.simulation import engine as _engine\n"
-            "from eha_analysis.simulation import user as _user\n"
-            "from eha_analysis.simulation.engine import record_plant\n"
-            "from eha_analysis.simulation.controllers import saturate\n"
-            "from eha_analysis.simulation.observers import eso_pair_step\n"
-            "from eha_analysis.simulation.plant import sane\n"
-            "from eha_analysis.simulation.sensors import measure\n\n"
-            "_engine._bind()\n"
-            "_STEP, _PLANT_OUT = _engine._STEP, _engine._PLANT_OUT\n"
-            "_CM_ALPHA, _CM_BETA = _engine._CM_ALPHA, _engine._CM_BETA\n"
-            f"_USER_STEP = _user.resolve({(uc.spec or uc.name)!r}).step\n"
-            "NOGIL = ('user_loop',)  # run in a helper thread (infra.stops.run_stoppable)\n\n\n"
-            + inspect.getsource(user_loop))
-    mod = gencache.compile_module("userloop", lambda: [text], sources=sources,
-                                  extra=(_salt(fn), uc.spec or uc.name, hashlib.sha256(code)
-                                         .hexdigest()))
-    _USER_LOOPS[key] = (uc.step, mod.user_loop)  # keeps step alive: its id stays unique
-    return mod.user_loop
+    loop = _loop_module("userloop", f"user controller {uc.label}",
+                        f"_USER_STEP = _user.resolve({(uc.spec or uc.name)!r}).step", sources,
+                        (uc.spec or uc.name, hashlib.sha256(code).hexdigest()))
+    _LOOPS[key] = (uc.step, loop)  # keeps step alive: its id stays unique
+    return loop
 
 
 def _salt(fn) -> int:
@@ -353,10 +371,12 @@ def _bind():
 
 
 def kernel():
-    """The compiled loop (built once per process; machine code from numba's cache if present)."""
-    if "loop" not in _LOOP:
-        _LOOP["loop"] = _make_loop(_salt(_bind()))
-    return _LOOP["loop"]
+    """The compiled loop of the paper's controllers (built once per process; machine code
+    from numba's cache if present)."""
+    if "paper" not in _LOOPS:
+        _LOOPS["paper"] = _loop_module("loop", "the paper's controllers",
+                                       "_USER_STEP = _engine.no_user_step", (), ("paper",))
+    return _LOOPS["paper"]
 
 
 def warmup() -> float:
@@ -538,8 +558,25 @@ def input_table(case: Case) -> np.ndarray:
     return tab
 
 
+#: The loop's arguments of the paper's controllers for a user controller's ESO (none).
+_NO_ESO, _NO_ESO_GAINS = np.zeros(4), np.zeros(5)
+
+
+def _loop_args(case: Case, noise, rec, urec, z1, tab, n=None):
+    """The compiled loop's arguments for ``case`` (n: its samples, default all)."""
+    user_ = case.kind == KIND_USER
+    return (case.x0, case.c0, case.e0 if user_ else _NO_ESO, case.pvec, case.svec, case.cmvec,
+            noise, case.sens, case.dt, case.substeps, case.substeps_stiff,
+            case.n if n is None else n, case.kind, case.gvec,
+            case.eso_g if user_ else _NO_ESO_GAINS, bool(case.uses_eso), case.w_max,
+            _TORQUE_OFF if case.tvec is None else case.tvec, rec, urec, z1, tab)
+
+
 def _run(case: Case, record: bool):
-    """Run a case; returns (k_fail, state, last, rec, z1, wall seconds of the compiled loop)."""
+    """Run a case; returns (k_fail, state, last, rec, z1, wall seconds of the compiled loop)
+    with k_fail >= 0 where the plant diverged; a user controller's ``rec`` is the pair
+    (rec, its states' record) and its failures are raised
+    (:class:`~eha_analysis.simulation.user.ControllerError`)."""
     if case.kind == KIND_USER:
         return _run_user(case, record)
     loop = kernel()
@@ -548,16 +585,22 @@ def _run(case: Case, record: bool):
     rec = np.empty((len(RECORDED), case.n + 1 if record else 0))
     z1 = np.empty(case.n + 1)
     t0 = _time.perf_counter()
-    k_fail, state, last = stops.run_stoppable(loop, (
-        case.x0, case.c0, case.pvec, case.svec, case.cmvec, noise, case.sens, case.dt,
-        case.substeps, case.substeps_stiff, case.n, case.kind, case.gvec, case.w_max,
-        _TORQUE_OFF if case.tvec is None else case.tvec, rec, z1, tab))
-    return int(k_fail), state, last, rec, z1, _time.perf_counter() - t0
+    k_fail, code, state, last = stops.run_stoppable(
+        loop, _loop_args(case, noise, rec, np.empty((0, 0)), z1, tab))
+    wall = _time.perf_counter() - t0
+    return _k_fail(k_fail, code), state, last, rec, z1, wall
+
+
+def _k_fail(k, code) -> int:
+    """The sample where the plant diverged, or -1 (a stopped run's stop is raised by
+    infra.stops.run_stoppable; one that returned anyway is not taken for complete)."""
+    if code == RUN_STOPPED:
+        raise KeyboardInterrupt
+    return int(k) if code == RUN_DIVERGED else -1
 
 
 def _run_user(case: Case, record: bool):
-    """:func:`_run` of a user controller; also the recorded user states (``rec`` is a pair)
-    and a controller failure raised as :class:`~eha_analysis.simulation.user.ControllerError`."""
+    """:func:`_run` of a user controller."""
     uc = user.resolve(case.user_spec)
     loop = user_kernel(uc)
     noise = case.noise()
@@ -566,19 +609,15 @@ def _run_user(case: Case, record: bool):
     rec = np.empty((len(RECORDED), n1))
     urec = np.empty((uc.n_states, n1))
     z1 = np.empty(case.n + 1)
-    def args(n):
-        return (case.x0, case.c0, case.e0, case.pvec, case.svec, case.cmvec, noise, case.sens,
-                case.dt, case.substeps, case.substeps_stiff, n, case.uses_eso, case.eso_g,
-                case.gvec, case.w_max, rec, urec, z1, tab)
 
     t0 = _time.perf_counter()
     try:
         # compiled (or loaded from numba's cache) by a run of no sample, Ctrl-C-able and
         # outside the time limit of the run, which is the user's step's
-        stops.run_stoppable(loop, args(-1))
+        stops.run_stoppable(loop, _loop_args(case, noise, rec, urec, z1, tab, n=-1))
         t0 = _time.perf_counter()
         k_fail, code, state, last = stops.run_stoppable(
-            loop, args(case.n), timeout=case.time_limit_s,
+            loop, _loop_args(case, noise, rec, urec, z1, tab), timeout=case.time_limit_s,
             what=f"controller {uc.label}: the run of {case.n * case.dt:g} s")
     except stops.TimeLimitExceeded as exc:
         raise user.ControllerError(user.time_limit_message(exc)) from None
@@ -589,11 +628,11 @@ def _run_user(case: Case, record: bool):
                                    f"{user._exc_text(exc).splitlines()[0][:300]}") from None
     wall = _time.perf_counter() - t0
     t = int(k_fail) * case.dt
-    if code == 2:
+    if code == RUN_BAD_OUTPUT:
         raise user.ControllerError(user.nonfinite_message(uc.label, "w", float(last[5]), t))
-    if code == 3:
+    if code == RUN_BAD_STATE:
         raise user.ControllerError(user.nonfinite_message(uc.label, "state", state.tolist(), t))
-    return int(k_fail), state, last, (rec, urec), z1, wall
+    return _k_fail(k_fail, code), state, last, (rec, urec), z1, wall
 
 
 def _diverged(case: Case, k_fail, state, last, where):

@@ -47,7 +47,7 @@ def test_verdicts_on_the_paper_preset(paper_assessment):
     # C4: the run at the D_p implied by the paper's e_max brings that cell within 1.25x but
     # leaves e_1 and e_s outside: one change does not fix the row (partly explained)
     assert v["C4"]["e_max_m"] == "partly explained"
-    dp = a.diagnostics["C4 at the implied D_p"]
+    dp = a.diagnostics[comparison.DP_DIAGNOSTIC]
     assert dp.values["D_p_m3_rad"] == pytest.approx(
         cfg.plant.D_p * by["C4"]["ratio"]["e_max_m"])
     assert comparison.within(dp.metrics["e_max_m"] / by["C4"]["paper"]["e_max_m"])
@@ -76,7 +76,7 @@ def test_a_changed_result_changes_the_verdict(paper_assessment):
     from eha_analysis.simulation.engine import simulate
 
     cfg, runs, a = paper_assessment
-    dp = a.diagnostics["C4 at the implied D_p"].values["D_p_m3_rad"]
+    dp = a.diagnostics[comparison.DP_DIAGNOSTIC].values["D_p_m3_rad"]
     cfg2 = cfg.with_overrides({"plant": {"D_p": dp}})
     runs2 = dict(runs, C4=simulate(cfg2, "C4"))
     b = comparison.assess(cfg, runs2, progress=False)

@@ -272,9 +272,13 @@ def test_style_helpers_for_parameters():
     assert style.param_symbol("plant.V_c0") == "$V_{c0}$"
     assert style.param_symbol("eps1") == r"$\varepsilon_{1}$"
     assert style.param_label("omega_o", "rad/s") == r"$\omega_{o}$ [rad/s]"
-    assert style.param_display("m", [1e-6]) == ("µm", 1e6)
+    # one display unit per kind, whatever the values (a length of 1 µm in mm), two by the
+    # report's rules where the kind spans decades (pressures, times)
+    assert style.param_display("m", [1e-6]) == ("mm", 1e3)
     assert style.param_display("Pa", [4.5e6]) == ("MPa", 1e-6)
+    assert style.param_display("Pa", [500.0]) == ("kPa", 1e-3)
+    assert style.param_display("s", [0.005]) == ("ms", 1e3)
     u, f = style.param_display("m^3/(s Pa)", [2.4e-11])
-    assert u == "cm^3/(s MPa)" and math.isclose(2.4e-11 * f, 24.0)
+    assert u == "cm³/(s MPa)" and math.isclose(2.4e-11 * f, 24.0)
     assert style.number(44300) == "4.43·10⁴" and style.number(0.5) == "0.5"
     assert style.number(1e-9, 1) == "10⁻⁹"

@@ -82,7 +82,7 @@ def test_the_pid_row_depends_on_d_p_and_c1_compensates_it(dp_study):
     st = dp_study
     r = dict(st.ratios("C4", "e_max_m")["D_p"])
     assert r[1.2e-6] == pytest.approx(r[1.6e-7] * 1.6e-7 / 1.2e-6, rel=0.15)
-    assert "pump displacement D_p" in st.conclusion("table2.C4.e_max_m")
+    assert "pump displacement" in st.conclusion("table2.C4.e_max_m")
     for name in ("C1-high", "C2"):
         vals = [x for _, x in st.ratios(name, "e_max_m")["D_p"]]
         assert max(vals) / min(vals) < 1.25, name

@@ -140,8 +140,7 @@ def ranking_claims(a) -> list:
     """The ranking claims, each through :func:`eha_analysis.analysis.table2.robust_claim`."""
     rank, out = a.ranking, []
     rb = rank.get("robust", {})
-    crit = (f"true at the nominal run, a one-sample time shift either way, sensor noise (seeds "
-            f"{NOISE_SEEDS[0]}, {NOISE_SEEDS[1]}) and each cell moved by its spread (ours)")
+    crit = "true at the nominal run and under every perturbation (ours)"
 
     def verdict(key, fallback):
         return rb[key]["verdict"] if key in rb else ("holds" if fallback else "fails")
@@ -156,15 +155,17 @@ def ranking_claims(a) -> list:
             f"C1-high has the smallest {label}", " < ".join(rank[key]["order"]),
             " < ".join(rank["paper_order"][key]) if paper else None, "",
             verdict(f"{rid}", rank[key]["C1_high_best"]), "tab-ranking",
-            crit if paper else crit + f"; {label} = max |z1| over the last 2 s, less sensitive "
-                                      f"to the instant than $\\|e\\|_{{s}}$ (one sample)",
+            crit if paper else f"true under every perturbation (ours); {label}, the largest "
+                               f"$|z_{{1}}|$ over the last 2 s, is less sensitive to the "
+                               f"instant than the one-sample $\\|e\\|_{{s}}$",
             _robust_note(rb[rid]) if rid in rb else "", short=f"C1-high best on {label}"))
     out.append(Claim("ranking.C4_worst.e_max_m", "Table 2 ranking", "paper",
                      r"Table 2 (its largest printed $\|e\|_{\max}$)",
                      r"the PID (C4) has the largest $\|e\|_{\max}$",
                      " < ".join(rank["e_max_m"]["order"]),
                      " < ".join(rank["paper_order"]["e_max_m"]), "",
-                     verdict("C4_worst.e_max_m", rank["C4_worst_e_max"]), "tab-ranking", crit,
+                     verdict("C4_worst.e_max_m", rank["C4_worst_e_max"]), "tab-ranking",
+                     "true under every perturbation (ours)",
                      _robust_note(rb["C4_worst.e_max_m"]) if "C4_worst.e_max_m" in rb else "",
                      short=r"C4 worst on $\|e\|_{\max}$"))
     return out
@@ -183,15 +184,16 @@ def x5_claim(a):
                 key=lambda nk: abs(np.log(ratios[nk[0]][nk[1]])))
     return Claim(
         "x5_fraction", "Table 2 diagnostic", "ours", "",
-        "one fraction of x5-hat in C1's law (the rest uncompensated, or over-compensated) "
-        "brings both C1 rows within 1.25× together", f"f = {fmt(v['fraction'], 4)}", None, "",
+        "one fraction of $\\hat{x}_{5}$ in C1's law (the rest uncompensated, or "
+        "over-compensated) brings both C1 rows within 1.25× together",
+        f"$f$ = {fmt(v['fraction'], 4)}", None, "",
         "holds" if ok else "fails", "tab-table2",
-        f"every cell of both C1 rows within {FACTOR:g}× at the f that calibrate fits to their "
+        f"every cell of both C1 rows within {FACTOR:g}× at the $f$ fitted to their "
         f"$\\|e\\|_{{\\max}}$ and $\\|e\\|_{{1}}$ (ours: a lead; the mechanism is a guess)",
         "; ".join(f"{n}: " + ", ".join(f"{_METRIC[k][0]} {fmt(ratios[n][k], 3)}×" for k in KEYS)
                   for n in ratios)
-        + f"; worst: {worst[0]} {_METRIC[worst[1]][0]}; both sides of f = 1: "
-          + ", ".join(f"{s} f = {fmt(x['fraction'], 4)} (cost {fmt(x['cost'], 3)})"
+        + f"; worst: {worst[0]} {_METRIC[worst[1]][0]}; both sides of $f$ = 1: "
+          + ", ".join(f"{s} $f$ = {fmt(x['fraction'], 4)} (cost {fmt(x['cost'], 3)})"
                       for s, x in v["sides"].items()),
         short="the x5-compensation lead")
 
@@ -218,8 +220,9 @@ def theorem_claims(t1, t2) -> list:
                 f"$\\alpha_{{1}}\\varepsilon_{{1}} {M}/\\alpha_{{2}}$ (the observer in "
                 f"continuous time, as the theorem states it)", th["measured"], None,
                 o.unit_error, "holds" if th["holds"] else "fails", "sec-theorems",
-                "sup|e| after the transient within its own segment's bound, M = sup|x'| "
-                "inside the samples, outside the event windows (ours)",
+                f"$\\sup|e_{{{e}}}|$ after the transient within its own segment's bound, "
+                f"${M} = \\sup|\\dot{{x}}_{{{e}}}|$ inside the samples, outside the event "
+                f"windows (ours)",
                 f"segment {th['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
                 f"{fmt_quantity(th['bound'], o.unit_error)}, maximum at "
                 f"{fmt(th['measured_at_s'], 5)} s, {_margin_text(th['ratio'])}; halving the fine "
@@ -232,8 +235,9 @@ def theorem_claims(t1, t2) -> list:
             f"Theorem 1's formula bounds the error of {who} as implemented (forward Euler at "
             f"{fmt(1 / t1.dt, 3)} Hz)", im["measured"], None, o.unit_error,
             "holds" if im["holds"] else "fails", "sec-theorems",
-            f"the 1 kHz error within the formula, M at the sample rate, per segment (ours: the "
-            f"paper simulated this observer; the formula bounds it only if dt α1/ε1 <= 2, here "
+            f"the {fmt(1 / t1.dt, 3)} Hz $e_{{{e}}}$ within the formula, ${M}$ at the sample "
+            f"rate, per segment (ours: the paper simulated this observer; the formula bounds it "
+            f"only if $dt\\,\\alpha_{{1}}/\\varepsilon_{{1}} \\leq 2$, here "
             f"{fmt(t1.validity['dt_alpha1_over_eps1'], 3)})",
             f"segment {im['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
             f"{fmt_quantity(im['bound'], o.unit_error)}, maximum at "
@@ -244,15 +248,17 @@ def theorem_claims(t1, t2) -> list:
     eu = t1.euler
     out.append(Claim(
         "theorem1.euler_margin", "Theorem 1", "ours", "",
-        f"the {fmt(1 / t1.dt, 3)} Hz forward-Euler observer keeps ε1 at least "
-        f"{EULER_MARGIN:g}× its stability limit", f"{fmt(eu['stability_margin'], 3)}×", None,
-        "", "holds" if eu["stability_margin"] >= EULER_MARGIN else "fails", "sec-theorems",
-        f"ε1 / ε1,min >= {EULER_MARGIN:g} (ours: the usual 6 dB margin, on the observer's "
-        f"speed 1/ε1)",
-        f"ε1 = {fmt_quantity(eu['eps1_s'], 's')}; unstable below "
+        f"the {fmt(1 / t1.dt, 3)} Hz forward-Euler observer keeps $\\varepsilon_{{1}}$ at "
+        f"least {EULER_MARGIN:g}× its stability limit", f"{fmt(eu['stability_margin'], 3)}×",
+        None, "", "holds" if eu["stability_margin"] >= EULER_MARGIN else "fails",
+        "sec-theorems",
+        f"$\\varepsilon_{{1}}$ at least {EULER_MARGIN:g}× the smallest stable one (ours: the "
+        f"usual 6 dB margin, on the observer's speed $1/\\varepsilon_{{1}}$)",
+        f"$\\varepsilon_{{1}}$ = {fmt_quantity(eu['eps1_s'], 's')}; unstable below "
         f"{fmt_quantity(eu['eps1_stable_min_s'], 's')}; Theorem 1's formula is a bound of the "
         f"Euler observer only above {fmt_quantity(eu['eps1_sign_min_s'], 's')}",
-        short=f"ε1 {fmt(eu['stability_margin'], 3)}× the Euler stability limit"))
+        short=f"$\\varepsilon_{{1}}$ {fmt(eu['stability_margin'], 3)}× the Euler stability "
+              f"limit"))
     d = t2.to_dict()
     alt, wp = d["z3_over_mL"], d["well_posed"]
     pct = "violated_fraction_outside_events"
@@ -266,21 +272,25 @@ def theorem_claims(t1, t2) -> list:
             f"$V_{{3}}$ stays within the envelope (19), with {what}",
             f"{fmt(100 * frac, 3)} % above", None, "", "holds" if ok else "fails",
             "sec-theorems",
-            "V3 at or below the envelope at every sample outside the event windows (ours)",
+            f"$V_{{3}}$ with {what.split(' (')[0]} at or below the envelope at every sample "
+            f"outside the event windows (ours)",
             f"above it {fmt(100 * (d['violated_fraction'] if cid == 'theorem2' else alt['violated_fraction']), 3)} % "
             f"of all samples", short=f"Theorem 2's envelope with {what.split(' (')[0]}"))
     w, wm = wp["as_printed"], wp["z3_over_mL"]
     out.append(Claim(
         "theorem2.well_posed", "Theorem 2", "ours", "",
-        "with the ε its robust terms guarantee (ε2 m_L Δ2² + ε3 Δ3², not ε2 + ε3), "
-        "$V_{3}$ stays within the envelope (19)",
-        f"ε_eff = {fmt(w['eps_eff'], 3)}", None, "",
+        r"with the $\varepsilon$ its robust terms guarantee ($\varepsilon_{2} m_{L} "
+        r"\Delta_{2}^{2} + \varepsilon_{3} \Delta_{3}^{2}$, not $\varepsilon_{2} + "
+        r"\varepsilon_{3}$), $V_{3}$ stays within the envelope (19)",
+        f"$\\varepsilon_{{eff}}$ = {fmt(w['eps_eff'], 3)}", None, "",
         "holds" if (w["holds"] and wm["holds"]) else "fails", "sec-theorems",
-        "V3 within (19) with ε_eff, from each segment's start, z3 in N and z3/m_L (ours: "
-        "-z²/(4ε) + zΔ <= εΔ², Δ measured on the run)",
-        f"ε_eff / ε = {fmt(w['eps_eff_over_eps'], 3)} (z3 in N), "
-        f"{fmt(wm['eps_eff_over_eps'], 3)} (z3/m_L); sup Δ3 = "
-        f"{fmt_quantity(w['sup_D3'], 'N/s')}", short="Theorem 2 in its well-posed form"))
+        r"$V_{3}$ within (19) with $\varepsilon_{eff}$, from each segment's start, $z_{3}$ "
+        r"in N and $z_{3}/m_{L}$ (ours: $-z^{2}/(4\varepsilon) + z\Delta \leq "
+        r"\varepsilon\Delta^{2}$, $\Delta$ measured on the run)",
+        f"$\\varepsilon_{{eff}}/\\varepsilon$ = {fmt(w['eps_eff_over_eps'], 3)} ($z_{{3}}$ "
+        f"in N), {fmt(wm['eps_eff_over_eps'], 3)} ($z_{{3}}/m_{{L}}$); "
+        f"$\\sup|\\Delta_{{3}}|$ = {fmt_quantity(w['sup_D3'], 'N/s')}",
+        short="Theorem 2 in its well-posed form"))
     return out
 
 
@@ -309,9 +319,9 @@ def figure_claims(cfg, runs) -> list:
     sh = cfg.scenario.shock
     claim5 = ("after the shock at 20 s C1's pump speed converges quickly while C2's "
               "fluctuates wildly")
-    crit5 = (f"C2's largest pump-speed excursion in the {SHOCK_WINDOW_S:g} s after the shock >= "
-             f"{WILD_FACTOR:g}× C1-high's (ours: a difference seen at once; the shock's size is "
-             f"ours too)")
+    crit5 = (f"C2's largest pump-speed excursion in the {SHOCK_WINDOW_S:g} s after the shock at "
+             f"least {WILD_FACTOR:g}× C1-high's (ours: a difference seen at once; the shock's "
+             f"size is ours too)")
     if sh.enabled and "C1-high" in runs and "C2" in runs and runs["C2"].time[-1] <= sh.time:
         out.append(Claim("figure5.shock", "Figure 5", "paper", "section 3.2, Figure 5", claim5,
                          "not reached", None, "", "open", "fig-fig5_pump_speed", crit5,
@@ -338,11 +348,12 @@ def figure_claims(cfg, runs) -> list:
             ours, at = events.largest_outside(cfg, run.time, e[key])
             ok = 1 / ABOUT <= ours / paper <= ABOUT
             out.append(Claim(f"figure6.{key}", "Figure 6", "paper", "section 3.2, Figure 6",
-                             f"{what} is about {paper:g} ({PRINTED[f'figure6.{key}'].unit})",
+                             f"{what} is about {paper:g} {unit} (printed: "
+                             f"{PRINTED[f'figure6.{key}'].unit.split(' (')[0]})",
                              ours, paper, unit, "holds" if ok else "open",
                              "fig-fig6_observers",
-                             f"our largest |e| outside the event windows within {ABOUT:g}× "
-                             f"(ours: \"about\" as the same order)",
+                             f"our largest $|e_{{{key[1]}}}|$ outside the event windows "
+                             f"within {ABOUT:g}× (ours: \"about\" as the same order)",
                              f"at {fmt(at, 5)} s; ratio {fmt(ours / paper, 3)}",
                              short=f"Figure 6's {what.replace('the ', '').replace(chr(39) + 's', '')}"
                                    f" of about {paper:g} {unit}"))
@@ -357,13 +368,14 @@ def loop_claims(loops) -> list:
                   "the closed loop is stable (the backstepping design bounds the tracking "
                   "error)", f"{sum(r.stable for r in res)} of {len(res)}", None, "",
                   "holds" if stable else "fails", "tab-linear_margins",
-                  "every linearized 1 kHz loop at the rest points stable (ours)",
+                  f"every linearized {fmt(1 / res[0].dt, 4)} Hz loop at the rest points "
+                  f"stable (ours)",
                   short="the loops' stability"),
             Claim("loops.delay_margin", "Stability", "ours", "",
                   "the loops tolerate a sample of delay", worst.delay_margin_s * 1e3, None, "ms",
                   "holds" if worst.delay_margin_s >= worst.dt else "fails",
                   "tab-linear_margins",
-                  f"smallest delay margin >= one sample, {fmt(1e3 * worst.dt, 3)} ms (ours: "
+                  f"smallest delay margin at least one sample, {fmt(1e3 * worst.dt, 3)} ms (ours: "
                   f"computing the law adds up to one sample of delay)",
                   f"smallest: {worst.controller} at $x_{{1}}$ = "
                   f"{fmt_quantity(worst.position, 'm')}",

@@ -18,11 +18,11 @@ Two volumes, kept apart
   (:mod:`eha_analysis.core.model`), where the paper uses it; its effect there,
   V_c K_x/(beta_e A_e) = 2.2e-5 m^2 against A_e = 1.43e-2 m^2, is small.
 
-Table 1's V_c0 cannot be the oil in a compensator of that area and travel:
-71.6 L behind 143 cm^2 would need 5.0 m of diaphragm travel (0.0716 / A_e).
-Read as oil it would dominate the budget (99 % of the volume drawn at depth is
-the shrinkage of that 71.6 L, while the circuit itself loses 5-42 mL between
-250 m and 11,000 m); so it is not read as oil here.
+Table 1's :math:`V_{c0}` cannot be the oil in a compensator of that area and travel:
+71.6 L behind 143 cm² would need 5000 mm of diaphragm travel. Read as oil it would
+dominate the budget (99 % of the volume drawn at depth is the shrinkage of that 71.6 L,
+while the circuit itself loses 0.005 to 0.042 L between 250 m and 11,000 m); so it is
+not read as oil here, and stays eq. (5)'s compressible volume.
 
 Budget (volumes the compensator must supply, m^3, positive = oil drawn from it)
 -------------------------------------------------------------------------------
@@ -59,12 +59,11 @@ on both sides of their walls; steel shrinks by 0.07 % at 114 MPa, which would
 
 Compensator state and the sign of x_c
 -------------------------------------
-The budget speaks in the plant's ``x_c`` (:mod:`eha_analysis.core.model`): the
-diaphragm's displacement from the surface fill state, positive when it
-*expels* oil, so a volume dV drawn gives ``x_c = dV / A_e``. The travel left is
-``s = fill_fraction travel - x_c``. The spring relaxes as the compensator
-empties: with ``dp_fill`` the overpressure at the fill state (the spring
-preload), the static relation is ``P_c - P_sea = dp_fill - K_x x_c / A_e``.
+The budget speaks in the plant's :math:`x_c`: the diaphragm's displacement from the
+surface fill state, positive when it *expels* oil, so a volume drawn from the
+compensator moves it by that volume over :math:`A_e`, and the travel left is the filled
+travel less :math:`x_c`. The spring relaxes as the compensator empties: from the spring
+preload at the fill state, the overpressure over the sea falls by :math:`K_x x_c/A_e`.
 
 .. math:: P_c - P_{sea} = dp_{fill} - K_x x_c / A_e
 
@@ -132,29 +131,29 @@ class CompensatorParams:
     ``fill_fraction`` A_e ``travel`` (module docstring: not Table 1's V_c0).
     """
 
-    travel: float = p(0.1, "m", CH + ": 0.74 times the diaphragm's effective diameter "
-                      "sqrt(4 A_e/pi) = 135 mm", "Diaphragm travel from full to empty "
+    travel: float = p(0.1, "m", CH + ": 0.74 times the diaphragm's effective diameter, "
+                      "135 mm", "Diaphragm travel from full to empty "
                       "(usable volume A_e * travel).")
     fill_fraction: float = p(1.0, "-", CH + ": filled full at the surface",
                              "Part of the usable volume filled with oil at the surface "
                              "(the fill: fill_fraction A_e travel, at most A_e travel).",
                              between(0.0, 1.0, open_lo=True))
-    dp_fill: float = p(4.0e4, "Pa", CH + ": 0.4 bar, within the 0.1-0.5 bar that spring "
+    dp_fill: float = p(4.0e4, "Pa", CH + ": 40 kPa, within the 10 to 50 kPa that spring "
                        "compensators of subsea oil-filled housings are commonly set to; with "
-                       "Table 1's spring (21.7 kPa over 0.1 m) it keeps 18 kPa at the empty "
-                       "end", "Spring preload: the overpressure P_c - P_sea at the surface "
+                       "Table 1's spring (21.7 kPa over the 100 mm travel) it keeps 18 kPa at "
+                       "the empty end", "Spring preload: the overpressure P_c - P_sea at the surface "
                        "fill state (x_c = 0).", nonnegative())
-    dp_min: float = p(1.0e4, "Pa", CH + ": 0.1 bar, the smallest positive pressure difference "
+    dp_min: float = p(1.0e4, "Pa", CH + ": 10 kPa, the smallest positive pressure difference "
                       "at which the rod and diaphragm seals are taken to stay loaded from the "
                       "oil side (a seal's rating, not one product's); ten times the hydrostatic "
-                      "head across a 0.1 m tall compensator (rho g 0.1 m = 1 kPa)",
+                      "head across a compensator 100 mm tall (1 kPa)",
                       "Smallest overpressure P_c - P_sea that counts as keeping sea water out.")
-    seal_margin: float = p(0.0, "Pa", CH + ": 0 = no reverse pressure difference accepted "
+    seal_margin: float = p(0.0, "Pa", CH + ": 0, no reverse pressure difference accepted "
                            "(a lip seal seals from the oil side only)",
                            "Reverse pressure difference (sea over chamber) the rod seal holds: "
                            "a chamber below P_sea - seal_margin is an ingress risk.",
                            nonnegative())
-    T_fill: float = p(293.15, "K", CH + ": filled at 20 C in the workshop",
+    T_fill: float = p(293.15, "K", CH + ": filled at 20 °C in the workshop",
                       "Oil temperature when filled at the surface.", between(233.15, 423.15))
     fill_position: float = p(0.0, "m", CH + ": filled fully retracted",
                              "Piston position x_L when the circuit is filled.", nonnegative())
@@ -162,8 +161,8 @@ class CompensatorParams:
                             "Time under water over which external leakage is counted.",
                             nonnegative())
     dp_chamber: float = p(1.0e5, "Pa", CH + ": mean chamber overpressure over the sea, the order "
-                          "of the C1-high run's (P1 - P_s0 up to 0.096 MPa, P2 - P_s0 up to "
-                          "0.047 MPa)", "Mean overpressure of each chamber over the sea during "
+                          "of the C1-high run's (up to 96 kPa on the head side and 47 kPa on "
+                          "the rod side)", "Mean overpressure of each chamber over the sea during "
                           "the mission (drives the external leakage C_e).", nonnegative())
 
     def __post_init__(self):

@@ -8,25 +8,25 @@ compensator and the controller's model of them, which this study puts in.
 
 The design point: Table 1 is the oil at the paper's depth
 ----------------------------------------------------------
-Table 1's P_s0 = 4.5 MPa is read as the absolute sea pressure; TEOS-10 puts it
-at the paper's depth z* (436 m with the default latitude and profile), where
-the soaked oil is at the water's temperature T* (9.3 C). Table 1's values are
-taken to hold there (:func:`design_point`):
+Table 1's :math:`P_{s0}` = 4.5 MPa is read as the absolute sea pressure; TEOS-10 puts
+it at the paper's depth (436 m with the default latitude and profile), where the soaked
+oil is at the water's temperature (9.3 °C). Table 1's values are taken to hold there:
 
-* beta_e = 0.70 GPa is the circuit's effective modulus at (P_s0, T*): the oil
-  model (:mod:`eha_analysis.core.oil`, with its 0.1 % of free air) gives 1.89 GPa
-  there, so the rest of the compliance is put in the circuit's walls (hoses,
-  housings, seals), ``1/beta = 1/beta_oil + c_mech`` with c_mech = 1/(1.11 GPa)
-  in closed form (``oil.anchor = "compliance"``, :func:`~eha_analysis.core.oil.anchor_oil`).
-  The walls see the pressure difference across them, which the sea pressure
-  does not change, so c_mech is the same at every depth; the oil's own modulus
-  rises with the pressure and falls with the temperature. (The alternative,
-  ``oil.anchor = "air"``, attributes the whole gap to 15 % of free air at
-  atmospheric pressure, which the sea pressure squeezes out: 2.7-4.7 times
-  Table 1's modulus at depth.)
-* B_m, C_i, C_e, C_p and G_v hold at the oil's viscosity at (P_s0, T*): at
-  another depth B_m's viscous part and the laminar coefficients scale with
-  ``mu_ratio`` = mu(T, P) / mu(T*, P_s0).
+* :math:`\beta_e` = 0.70 GPa is the circuit's effective bulk modulus at that pressure and
+  temperature: the oil model (with its 0.1 % of free air) gives 1.89 GPa there, so the
+  rest of the compliance is put in the circuit's walls (hoses, housings, seals) in
+  series with the oil, walls of 1.11 GPa. The walls see the pressure difference across
+  them, which the sea pressure does not change, so their compliance is the same at every
+  depth; the oil's own modulus rises with the pressure and falls with the temperature.
+  (The alternative attributes the whole gap to 15 % of free air at atmospheric
+  pressure, which the sea pressure squeezes out: 2.7 to 4.7 times Table 1's modulus at
+  depth.)
+* :math:`B_m`, :math:`C_i`, :math:`C_e`, :math:`C_p` and :math:`G_v` hold at the oil's
+  viscosity there: at another depth the viscous part of :math:`B_m` and the laminar
+  coefficients scale with the oil's viscosity over the design point's.
+
+Code: :func:`design_point`, :func:`~eha_analysis.core.oil.anchor_oil` (``oil.anchor =
+"compliance"``, the default, or ``"air"``), ``plant.c_mech``, ``plant.mu_ratio``.
 
 So the depth row at z* is the paper preset, up to the oil's small pressure
 dependence within a run and the compensator's spring (below): its Table 2
@@ -50,14 +50,17 @@ At each depth
 
 Two controller policies (:data:`POLICIES`):
 
-* ``fixed``: the controllers keep their model of the design point (0.95 x
-  0.70 GPa, 0.95 x Table 1's B_m; :attr:`~eha_analysis.core.params.Config.controller_model`),
-  a robustness question; the ratio of the plant's modulus to the model's at each
-  depth is compared with the boundary of :mod:`eha_analysis.analysis.beta_ratio`;
-* ``scheduled``: the controllers' beta_e and B_m are the circuit's at that depth
-  and temperature (at the chambers' rest pressure), with the paper's 0.95
-  mismatch, what a designer would deploy. (The control laws use no leakage
-  coefficient: their observers estimate it with the rest of x_5.)
+* fixed: the controllers keep their model of the design point (0.95 times 0.70 GPa,
+  0.95 times Table 1's :math:`B_m`), a robustness question; the ratio of the plant's
+  bulk modulus to the model's at each depth is compared with the boundary of the
+  model-mismatch study;
+* scheduled: the controllers' :math:`\beta_e` and :math:`B_m` are the circuit's at that
+  depth and temperature (at the chambers' rest pressure), with the paper's 0.95
+  mismatch, what a designer would deploy. (The control laws use no leakage coefficient:
+  their observers estimate it with the rest of :math:`x_5`.)
+
+Code: :data:`POLICIES`, :attr:`~eha_analysis.core.params.Config.controller_model`,
+:mod:`eha_analysis.analysis.beta_ratio`.
 
 Every run is classified (:mod:`eha_analysis.simulation.classify`): motor demand
 (energy, power, torques against the ratings) is read only from ``stable`` runs;
@@ -527,7 +530,7 @@ def variants(oil: OilParams) -> list:
                 "walls", dataclasses.replace(oil, anchor="air"), "laminar"),
         ("more air", "0.5 % of free air instead of 0.1 % (the walls anchored to it)",
          dataclasses.replace(oil, air_fraction=max(oil.air_fraction, 0.005)), "laminar"),
-        ("orifice valve", "a valve whose flow does not depend on the viscosity (G_v of the "
+        ("orifice valve", "a valve whose flow does not depend on the viscosity ($G_{v}$ of the "
                           "design point at every depth)", oil, "orifice"),
     ]
 

@@ -9,15 +9,16 @@ wrong, and this module checks both on a run's recorded pressures (absolute, as
 the plant's P_s0 is the absolute sea pressure):
 
 * **Sea-water ingress**: a chamber below the sea pressure loads the rod seal
-  from the sea side. ``ingress risk`` when the lowest pressure of a chamber falls
-  below ``P_sea - seal_margin``
-  (:attr:`~eha_analysis.analysis.compensator.CompensatorParams.seal_margin`,
-  default 0: a lip seal seals from the oil side only).
-* **Air release**: below the oil's air-release pressure
-  (:attr:`~eha_analysis.core.oil.OilParams.P_air_release`, default atmospheric: the
+  from the sea side: an ingress risk when the lowest pressure of a chamber falls
+  below :math:`P_{sea}` less the seal's reverse margin (0 by default: a lip seal
+  seals from the oil side only).
+* **Air release**: below the oil's air-release pressure (atmospheric by default: the
   oil was saturated with air at the surface fill) dissolved air comes out of
   solution, which softens the oil and can erode the valve. Only near the surface
   can a chamber get there.
+
+(The margins: :attr:`~eha_analysis.analysis.compensator.CompensatorParams.seal_margin`,
+:attr:`~eha_analysis.core.oil.OilParams.P_air_release`.)
 
 Both verdicts are ours (the paper does not look at either); the margins are
 reported in Pa so that another seal rating or release pressure can be applied.

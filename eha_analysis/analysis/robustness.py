@@ -77,16 +77,16 @@ ASSUMPTIONS = (
                ("scenario.trajectory.T_extend", "scenario.trajectory.T_retract"),
                missing="the trajectory"),
     Assumption("stroke", "end position", "m", 0.25, (0.15, 0.2, 0.27, 0.29),
-               "the distance is not given: 0.10 to 0.24 m of the 0.3 m stroke from 0.05 m",
+               "the distance is not given: 100 to 240 mm of the 300 mm stroke from 50 mm",
                ("scenario.trajectory.x_end",), missing="the trajectory"),
     Assumption("load", "load amplitude", "N", 200.0, (100.0, 150.0, 300.0, 400.0),
                "printed 200 N, called uncertain: half to twice",
                ("scenario.load.amplitude",)),
     Assumption("onset", "disturbance onset", "s", 1.0, (0.0,),
-               "the (t - 1) shifts read with the move (1 s, ours) or literally from t = 0",
+               "the $(t - 1)$ shifts read with the move (1 s, ours) or literally from $t$ = 0",
                ("scenario.onset.time",), missing="when the load and mismatch terms begin"),
     Assumption("shock", "shock amplitude", "N/s", 2.0e4, (5.0e3, 1.0e4, 4.0e4, 8.0e4),
-               "not sized by the paper: a quarter to four times ours (its 50 ms pulse moves "
+               "not sized by the paper: a quarter to four times ours (its 0.05 s pulse moves "
                "the load force by 160 to 2500 N)", ("scenario.shock.amplitude",),
                missing="the shock's size"),
     Assumption("d1", "Δd̃1 amplitude", "N", 20.0, (10.0, 15.0, 30.0, 40.0),
@@ -97,10 +97,11 @@ ASSUMPTIONS = (
                "ours: offset and amplitude half to twice",
                ("scenario.d2.offset", "scenario.d2.amplitude"), scale=True,
                missing="where the disturbances enter"),
-    Assumption("D_p", "pump displacement D_p", "m^3/rad", 1.6e-7,
+    Assumption("D_p", "pump displacement", "m^3/rad", 1.6e-7,
                (1.0e-7, 4.0e-7, 8.0e-7, 1.2e-6),
-               "not given: 0.6 to 7.5 cm³/rev, a micro pump to beyond the 1.11 cm³/rad that "
-               "C4's printed ||e||_max implies", ("plant.D_p",), missing="the pump displacement"),
+               "not given: 0.6 to 7.5 cm³/rev, a micro pump to beyond the 6.97 cm³/rev that "
+               r"C4's printed $\|e\|_{\max}$ implies", ("plant.D_p",),
+               missing="the pump displacement"),
 )
 
 #: The ranking claims the study marks: claim id -> (metric, who, best).

@@ -423,6 +423,11 @@ class CellVerdict:
     verdict: str
     diagnostic: str | None
     text: str
+    #: What the runs show about this cell and the verdict's reason, without the row
+    #: diagnostics (the report gives those once per row): inline markup.
+    evidence: str = ""
+    #: {row diagnostic: {metric: ours / paper}} of this cell's row.
+    row_ratios: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -607,17 +612,19 @@ def _row_diagnostics(cfg, by, runs, done, h0_fit, T) -> dict:
     if dp_run is not None:
         (_, dp), res = dp_run
         tail = float(np.max(np.abs(res.z1[res.time >= res.time[-1] - 2.0])))
-        out["C4"] = [Diagnostic("C4 at the implied D_p",
-                                f"plant.D_p = {fmt(dp, 3)} m^3/rad (ours {fmt(cfg.plant.D_p, 3)}):"
-                                f" the value at which C4's ||e||_max, which scales as 1/D_p, "
-                                f"equals the paper's", res.metrics(),
+        out["C4"] = [Diagnostic(DP_DIAGNOSTIC,
+                                f"$D_{{p}}$ = {fmt_quantity(dp, 'm^3/rad')} (ours "
+                                f"{fmt_quantity(cfg.plant.D_p, 'm^3/rad')}): the value at which "
+                                f"C4's {LABEL['e_max_m']}, which scales as $1/D_{{p}}$, equals "
+                                f"the paper's", res.metrics(),
                                 {"D_p_m3_rad": dp, "tail_max_m": tail})]
     g5 = paper_gains("C5")
     for key, h0 in h0_fit.items():
         out.setdefault("C5", []).append(Diagnostic(
-            f"C5 TD lag (h0 = {fmt(h0, 3)} s)",
-            f"controller.h0 = {fmt(h0, 3)} s (ours {g5.h0:g} s, the paper's h): the filter "
-            f"factor at which the TD lag equals the paper's {LABEL[key]}",
+            f"C5 with $h_{{0}}$ = {fmt_quantity(h0, 's')}",
+            f"$h_{{0}}$ = {fmt_quantity(h0, 's')} (ours {fmt_quantity(g5.h0, 's')}, the paper's "
+            f"$h$): the filter factor at which the tracking differentiator's lag equals the "
+            f"paper's {LABEL[key]}",
             done[("C5-h0", key)].metrics(),
             {"h0_s": h0, "fitted_to": key, "predicted_lag": _td_lag(cfg, runs["C5"], g5.h0)}))
     c1 = [n for n in x5_fraction.ROWS if n in by]
@@ -625,20 +632,25 @@ def _row_diagnostics(cfg, by, runs, done, h0_fit, T) -> dict:
         xd = x5_fraction.diagnostic(cfg, duration=T)
         for n in c1:
             out.setdefault(n, []).append(Diagnostic(
-                f"C1 with {fmt(100 * xd['fraction'], 3)} % of x5-hat",
+                f"C1 with {fmt(100 * xd['fraction'], 3)} % of $\\hat{{x}}_{{5}}$",
                 f"the law of eq. (17) compensates a fraction {fmt(xd['fraction'], 4)} of "
-                f"x5-hat (C1: 1), fitted by calibrate to the ||e||_max and ||e||_1 cells of "
-                f"both C1 rows", xd["metrics"][n],
+                f"$\\hat{{x}}_{{5}}$ (C1: 1), fitted to the {LABEL['e_max_m']} and "
+                f"{LABEL['e_1_m_s']} cells of both C1 rows", xd["metrics"][n],
                 {k: v for k, v in xd.items() if k not in ("metrics", "calibration")}))
     for n in c1:
         if ("noise", n, NOISE_SEEDS[0]) in done:
             out.setdefault(n, []).append(Diagnostic(
-                f"{n} with sensor noise", f"sensor noise 1 um, 0.1 mm/s, 2 kPa (seed "
+                f"{n} with sensor noise", f"sensor noise of standard deviation "
+                                          f"{fmt_quantity(NOISE_CHECK['noise_x1'], 'm')}, "
+                                          f"{fmt_quantity(NOISE_CHECK['noise_x2'], 'm/s')}, "
+                                          f"{fmt_quantity(NOISE_CHECK['noise_P'], 'Pa')} (seed "
                                           f"{NOISE_SEEDS[0]})",
                 done[("noise", n, NOISE_SEEDS[0])].metrics()))
     return out
 
 
+#: The name of C4's row diagnostic (its row run at the D_p its ||e||_max implies).
+DP_DIAGNOSTIC = r"C4 at the $D_{p}$ its $\|e\|_{\max}$ implies"
 #: Sensor noise of the check that noise does not explain the C1 ||e||_1 gap (1 um, 0.1 mm/s, 2 kPa).
 NOISE_CHECK = {"noise_x1": 1e-6, "noise_x2": 1e-4, "noise_P": 2e3, "seed": 1}
 
@@ -698,8 +710,19 @@ def _cell(cfg, n, key, r, by, runs, knobs, spr, T) -> CellVerdict:
     head = (f"{n} {LABEL[key]}: ours {_fmt(key, ours)}, paper {_fmt(key, paper)} (ratio "
             f"{fmt(ratio, 3)})")
 
-    def cell(verdict, name, text):
-        return CellVerdict(n, key, ours, paper, ratio, verdict, name, f"{head}. {text}")
+    ratios = {d.name: {k: _div(d.metrics[k], r["paper"][k]) for k in KEYS}
+              for d in knobs.get(n, [])}
+    rows_text = ""
+    if ratios:
+        rows_text = (" Row diagnostics (one change each, the whole row; ratios ours/paper): "
+                     + "; ".join(f"{nm}: " + ", ".join(f"{LABEL[k]} {fmt(q[k], 3)}"
+                                                       for k in KEYS)
+                                 for nm, q in ratios.items()) + ".")
+
+    def cell(verdict, name, text, why):
+        return CellVerdict(n, key, ours, paper, ratio, verdict, name,
+                           f"{head}. {text}{rows_text if verdict != 'matches' else ''} {why}",
+                           f"{text} {why}", ratios)
 
     lo, hi = spr.get(n, {}).get(key, (ours, ours))
     rlo, rhi = _div(lo, paper), _div(hi, paper)
@@ -710,29 +733,23 @@ def _cell(cfg, n, key, r, by, runs, knobs, spr, T) -> CellVerdict:
                  f"{NOISE_SEEDS[1]}) it lies between {_fmt(key, lo)} and {_fmt(key, hi)} "
                  f"(ratios {fmt(rlo, 3)} to {fmt(rhi, 3)}).")
         if _side(rlo, rhi) == "straddles":
-            return cell("inconclusive", None, text + f" That spread straddles {FACTOR:g}× of "
-                                                     f"the paper's value.")
+            return cell("inconclusive", None, text, f"That spread straddles {FACTOR:g}× of the "
+                                                    f"paper's value.")
     if within(ratio) and (key != "e_s_m" or _side(rlo, rhi) == "within"):
-        return cell("matches", None, text + f" Within {FACTOR:g}× of the paper's.")
-    ratios = {d.name: {k: _div(d.metrics[k], r["paper"][k]) for k in KEYS}
-              for d in knobs.get(n, [])}
-    if ratios:
-        text += (" Row diagnostics (one change each, the whole row; ratios ours/paper): "
-                 + "; ".join(f"'{nm}': " + ", ".join(f"{LABEL[k]} {fmt(q[k], 3)}" for k in KEYS)
-                             for nm, q in ratios.items()) + ".")
+        return cell("matches", None, text, f"Within {FACTOR:g}× of the paper's.")
     full = [nm for nm, q in ratios.items() if all(within(q[k]) for k in KEYS)]
     if full:
-        return cell("explained", full[0], text + f" '{full[0]}' brings every cell of the row "
-                                                 f"within {FACTOR:g}×.")
+        return cell("explained", full[0], text, f"{full[0]} brings every cell of the row "
+                                                f"within {FACTOR:g}×.")
     part = [nm for nm, q in ratios.items() if within(q[key])]
     if part:
         q = ratios[part[0]]
         off = [k for k in KEYS if not within(q[k])]
-        return cell("partly explained", part[0], text + (
-            f" '{part[0]}' brings this cell to {fmt(q[key], 3)}× but leaves "
+        return cell("partly explained", part[0], text, (
+            f"{part[0]} brings this cell to {fmt(q[key], 3)}× but leaves "
             + " and ".join(f"{LABEL[k]} at {fmt(q[k], 3)}×" for k in off)
-            + f": one change does not fix the row."))
-    return cell("open", None, text + f" No row diagnostic brings it within {FACTOR:g}×.")
+            + ": one change does not fix the row."))
+    return cell("open", None, text, f"No row diagnostic brings it within {FACTOR:g}×.")
 
 
 def _evidence(cfg, n, key, r, by, runs, knobs, T) -> str:
@@ -741,8 +758,8 @@ def _evidence(cfg, n, key, r, by, runs, knobs, T) -> str:
     lab = LABEL[key]
     if n == "C2":
         return ("C2 is the backstepping law with its robust terms and without observer "
-                "compensation (controllers module docstring).")
-    dpk = knobs.get("C4 at the implied D_p")
+                "compensation (our reading of section 3.1).")
+    dpk = knobs.get(DP_DIAGNOSTIC)
     if n == "C4" and dpk is not None:
         m, dp = dpk.metrics, dpk.values["D_p_m3_rad"]
         kP = paper_gains("C4").kP

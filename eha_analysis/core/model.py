@@ -23,43 +23,45 @@ leakages :math:`L_1 = -C_i(P_1-P_2) - Q_r - C_e(P_1-P_{s0})`,
 :math:`L_2 = C_i(P_1-P_2) + Q_r - C_e(P_2-P_{s0})`, :math:`L_p = C_p(P_1-P_2)`, where
 :math:`Q_r` is the flow of the cross-port relief valves (zero below ``dP_relief``).
 
-Conventions we chose where the paper is silent or inconsistent (docs/paper-notes.md,
-"Plant equations"):
+Conventions we chose where the paper is silent or inconsistent (the notes on the paper,
+docs/paper-notes.md, "Plant equations"; the report's table of deviations reads these
+bullets):
 
-* ``x_c`` is the diaphragm displacement that *expels* oil, so ``Q_c`` is the
-  flow from the compensator into the circuit: positive when extending (the
-  rod side must be topped up by (A_1 - A_2) x_L'), negative when retracting.
-  With this sign the paper's eq. (5) is exact continuity and its gamma follows.
-* The compensator is massless: the static relation ``P_c A_e = P_s0 A_e +
-  K_x x_c`` of the paper holds at all times, so eq. (5) gives
-  ``x_c' = Q_c / (A_e - V_c K_x / (beta_e A_e))``. With ``x_c`` expelling oil
-  this relation makes P_c rise as the compensator empties; with leakage, the
-  linearized plant then has a very slow, slightly unstable compensator-level
-  mode (1e-7 to 1e-5 rad/s, time constants of hours, see ``linear.py``). We
-  keep the paper's relation, from which its gamma is derived, in the paper's
-  runs (``spring_sign = +1``, ``dp_c0 = 0``). The depth study uses the physical
-  one, a spring that relaxes as the compensator empties from the overpressure
-  its oil budget leaves (``spring_sign = -1``, ``dp_c0`` > 0;
-  :mod:`eha_analysis.analysis.compensator`, which evaluates this same relation).
-* The pressure-operated valve of Figure 2 ties the compensator to the
-  chamber of lower pressure (``s = 1``: rod side, when ``P_1 >= P_2``); with
-  ``valve_mode = 'direction'`` it follows the paper's eqs. (3)-(4) literally
-  (rod side when ``x_L' >= 0``). Its flow is laminar with conductance ``G_v``.
-* The valve switches instantly. Where both of its positions push
-  ``P_1 - P_2`` back to zero (tied to the lower chamber, the compensator
-  raises it above the other), a real valve chatters; we take the limit of
-  infinitely fast chattering, sliding (Filippov): ``P_1 = P_2`` is held and the
-  compensator flow is shared between the chambers so that it stays held. The
-  plant's integrator locates each switch of the valve, and the input jumps (the
-  load at ``t_switch``, Delta d~_2 at the onset), inside its RK4 sub-step (:mod:`eha_analysis.core.kernels`), so the
-  solution converges at fourth order in the step instead of first
-  (``tests/test_integrator.py``; the accuracy of the default sub-steps is
-  measured by ``benchmarks/accuracy.py``).
-* External leakage leaves the circuit (to the sea); internal and pump
-  leakage flow from chamber 1 to chamber 2.
-* End stops at ``x_L = 0`` and ``x_L = stroke`` are a compression-only
-  spring-damper ``F_stop``; cross-port relief valves (not in the paper) cap
-  the pressure difference when the pump drives the piston into a stop.
+* :math:`x_c` is the diaphragm displacement that *expels* oil, so :math:`Q_c` is the
+  flow from the compensator into the circuit: positive when extending (the rod side
+  must be topped up by :math:`(A_1 - A_2)\dot{x}_L`), negative when retracting. With
+  this sign the paper's eq. (5) is exact continuity and its :math:`\gamma` follows.
+* The compensator is massless: the paper's static relation
+  :math:`P_c A_e = P_{s0} A_e + K_x x_c` holds at all times, so eq. (5) gives
+  :math:`\dot{x}_c = Q_c / (A_e - V_c K_x / (\beta_e A_e))`. With :math:`x_c`
+  expelling oil this relation makes :math:`P_c` rise as the compensator empties; with
+  leakage, the linearized plant then has a very slow, slightly unstable
+  compensator-level mode (time constants of hours). The paper's runs keep the paper's
+  relation, from which its :math:`\gamma` is derived (spring sign +1, no preload). The
+  depth study uses the physical one, a spring that relaxes as the compensator empties
+  from the overpressure its oil budget leaves (spring sign -1, a preload; the
+  compensator budget evaluates this same relation).
+* The pressure-operated valve of Figure 2 ties the compensator to the chamber of lower
+  pressure (:math:`s = 1`, the rod side, when :math:`P_1 \geq P_2`); the valve mode
+  "direction" follows the paper's eqs. (3)-(4) literally (the rod side when
+  :math:`\dot{x}_L \geq 0`). Its flow is laminar with conductance :math:`G_v`.
+* The valve switches instantly. Where both of its positions push :math:`P_1 - P_2`
+  back to zero (tied to the lower chamber, the compensator raises it above the other),
+  a real valve chatters; we take the limit of infinitely fast chattering, sliding
+  (Filippov): :math:`P_1 = P_2` is held and the compensator flow is shared between the
+  chambers so that it stays held. The plant's integrator locates each switch of the
+  valve and the input jumps (the load step, the onset of :math:`\Delta\tilde{d}_2`)
+  inside its RK4 sub-step, so the solution converges at fourth order in the step
+  instead of first.
+* External leakage leaves the circuit (to the sea); internal and pump leakage flow
+  from chamber 1 to chamber 2.
+* End stops at both ends of the stroke are a compression-only spring-damper
+  :math:`F_s`; cross-port relief valves (not in the paper) cap the pressure difference
+  when the pump drives the piston into a stop.
+
+Code: :mod:`eha_analysis.core.kernels` (the RK4 integrator; ``tests/test_integrator.py``,
+``benchmarks/accuracy.py``), ``spring_sign`` / ``dp_c0`` (the spring law),
+``valve_mode``, :mod:`eha_analysis.analysis.compensator`.
 
 Oil properties at depth (``plant.oil_model = 1``)
 -------------------------------------------------
@@ -109,11 +111,10 @@ With :math:`x_3 = (P_1-P_{s0})A_1 - (P_2-P_{s0})A_2`:
    \varphi = L_1\frac{\beta_e A_1}{V_1} - L_2\frac{\beta_e A_2}{V_2}
              - L_p\Big(\frac{\beta_e A_1}{V_1}+\frac{\beta_e A_2}{V_2}\Big)
 
-The paper prints gamma without the factor ``x_c'`` (dimensionally it must be
-there; docs/paper-notes.md, "Plant equations" M4) and selects the branch by
-the sign of ``x_L'``; our ``gamma`` takes the branch ``s`` explicitly so it
-can be evaluated with the plant's valve state or with the paper's direction
-rule.
+The paper prints :math:`\gamma` without the factor :math:`\dot{x}_c` (dimensionally it
+must be there; the notes on the paper, "Plant equations" M4) and selects the branch by the
+sign of :math:`\dot{x}_L`; ours takes the branch :math:`s` explicitly, so it can be
+evaluated with the plant's valve state or with the paper's direction rule.
 """
 
 from __future__ import annotations

@@ -81,24 +81,24 @@ overpressure at the surface) and 1.80 GPa at 4.5 MPa (1.89 GPa at 9.33 C).
 
 Anchored to Table 1
 -------------------
-The depth study takes Table 1 to hold at the paper's design point (P_s0 =
-4.5 MPa absolute, the sea at 436 m, 9.33 C; :func:`eha_analysis.analysis.depth.design_point`)
-and ties the model to beta_e = 0.70 GPa there (:func:`anchor_oil`, the oil's
-``anchor``):
+The depth study takes Table 1 to hold at the paper's design point (4.5 MPa absolute,
+the sea at 436 m, 9.3 °C) and ties the model to Table 1's :math:`\beta_e` = 0.70 GPa
+there in one of three ways:
 
-* ``compliance`` (default): the oil keeps its 0.1 % of free air (1.89 GPa
-  there) and the rest of the circuit's compliance is put in its walls (hoses,
-  housings, seals) in series, ``1/beta = 1/beta_oil + c_mech`` with ``c_mech =
-  1/beta_target - 1/beta_oil`` in closed form: walls of 1.11 GPa
-  (:func:`circuit_bulk_modulus`). Walls see the pressure difference across
-  them, which the sea does not change, so c_mech holds at every depth: the
-  circuit then goes from 0.15 GPa at the surface (1.4 bar absolute, 20 C) to
-  0.83 GPa at 11,000 m. This reads Table 1's 0.70 GPa as what textbooks give it,
-  an effective design value of the whole circuit.
-* ``air``: the whole gap is free air, 15.4 % at atmospheric pressure
-  (:func:`calibrate_air_fraction`), squeezed out at depth (3.3 GPa at
-  11,000 m): thirty times what a de-aerated circuit holds.
-* ``none``: the oil as it is (1.89 GPa at the design point, not Table 1's).
+* compliance (the default): the oil keeps its 0.1 % of free air (1.89 GPa there) and
+  the rest of the circuit's compliance is put in its walls (hoses, housings, seals) in
+  series: walls of 1.11 GPa. Walls see the pressure difference across them, which the
+  sea does not change, so they hold at every depth: the circuit then goes from
+  0.15 GPa at the surface (140 kPa absolute, 20 °C) to 0.83 GPa at 11,000 m. This reads
+  Table 1's 0.70 GPa as what textbooks give it, an effective design value of the whole
+  circuit.
+* air: the whole gap is free air, 15.4 % at atmospheric pressure, squeezed out at
+  depth (3.3 GPa at 11,000 m): thirty times what a de-aerated circuit holds.
+* none: the oil as it is (1.89 GPa at the design point, not Table 1's).
+
+Code: :func:`eha_analysis.analysis.depth.design_point`, :func:`anchor_oil` (the oil's
+``anchor``), :func:`circuit_bulk_modulus` (``c_mech = 1/beta_target - 1/beta_oil`` in
+closed form), :func:`calibrate_air_fraction`.
 
 Units: SI throughout (kinematic viscosity m^2/s, dynamic Pa s, T in K,
 pressures absolute in Pa); the datasheet's mm^2/s appear only inside the

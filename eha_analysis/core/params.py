@@ -31,6 +31,9 @@ from eha_analysis.infra.errors import ParameterError
 
 #: Paper's range for the leakage coefficients L_1, L_2, L_p (section 2.1.3) [m^3/(s Pa)].
 PAPER_LEAKAGE_RANGE = (0.0, 2.4e-11)
+#: The leakage coefficients' source: inside the paper's range (in the report's units).
+LEAKAGE_SOURCE = (f", inside the paper's range, {PAPER_LEAKAGE_RANGE[0] * 1e12:g} to "
+                  f"{PAPER_LEAKAGE_RANGE[1] * 1e12:g} cm³/(s MPa)")
 
 
 # --------------------------------------------------------------------------- checks
@@ -134,7 +137,8 @@ def _check_fields(obj, prefix):
 
 # --------------------------------------------------------------------------- plant
 T1 = "Table 1"
-INF = "inferred from section 2.1.3 (beta_e*A/V in [2e9, 14e9] Pa/m)"
+INF = ("inferred from section 2.1.3 (the range it gives for bulk modulus times area over "
+       "volume, 2 to 14 GN/m³)")
 CH = "chosen (not given in the paper)"
 
 
@@ -163,34 +167,38 @@ class PlantParams:
     P_s0: float = p(4.5e6, "Pa", T1, "Sea (ambient) pressure; 4.5 MPa is about 450 m depth.",
                   plausible(1e4, 1.2e8, "absolute; 0.1 bar to beyond the deepest ocean, 11 km "
                                    "= 1.11e8 Pa (analysis/sensitivity.py MAX_DEPTH)"))
-    V_c0: float = p(0.0716, "m^3", T1 + " (printed value; 71.6 L looks large, see "
-                    "docs/paper-notes.md, \"Parameters\" X3)",
+    V_c0: float = p(0.0716, "m^3", T1 + " (the printed value; 71.6 L is large for this "
+                    "compensator, see the notes on the paper)",
                     "Compensator oil volume at x_c = 0.",
                   plausible(1e-6, 1.0, "1 mL to 1 m^3 of oil"))
     K_x: float = p(3100.0, "N/m", T1 + " (3.1 N/mm)", "Compensator spring stiffness.",
                  plausible(1.0, 1e7, "1 N/m to 10 kN/mm; Table 1: 3.1 N/mm"))
-    D_p: float = p(1.6e-7, "m^3/rad", CH + ": a micro piston pump of about 1 cm^3/rev",
+    D_p: float = p(1.6e-7, "m^3/rad", CH + ": a micro piston pump of about 1 cm³/rev",
                    "Pump displacement (flow per motor angle).",
                    plausible(1e-9, 1e-4, "0.006 to 630 cm^3/rev, micro pumps to large "
                                    "industrial ones; calibrate fits within [1e-8, 1e-5]"))
-    V_01: float = p(1.1879e-4, "m^3", INF + ": V_1(0) = beta_e*A_1/14e9",
+    V_01: float = p(1.1879e-4, "m^3", INF + ": the head side at the upper end of that range "
+                    "when fully retracted",
                     "Head-side chamber volume at x_L = 0 (dead volume incl. lines).",
                     plausible(1e-7, 1.0, "0.1 mL to 1 m^3"))
-    V_02: float = p(6.16e-4, "m^3", INF + ": V_2(0) = beta_e*A_2/2e9",
+    V_02: float = p(6.16e-4, "m^3", INF + ": the rod side at the lower end of that range "
+                    "when fully retracted",
                     "Rod-side chamber volume at x_L = 0.",
                     plausible(1e-7, 1.0, "0.1 mL to 1 m^3"))
-    stroke: float = p(0.3, "m", INF + ": both volume ranges span 0.30 m", "Cylinder stroke.",
+    stroke: float = p(0.3, "m", INF + ": both chambers' ranges span 300 mm of stroke",
+                    "Cylinder stroke.",
                     plausible(1e-3, 10.0, "1 mm to 10 m"))
-    C_i: float = p(1.0e-13, "m^3/(s Pa)", CH + f", inside the paper's range {PAPER_LEAKAGE_RANGE}",
+    C_i: float = p(1.0e-13, "m^3/(s Pa)", CH + LEAKAGE_SOURCE,
                    "Internal (cross-piston) leakage coefficient, flow C_i (P_1 - P_2) from 1 to 2.",
                    plausible(0.0, 1e-9, "up to 40x the paper's 2.4e-11"))
-    C_e: float = p(1.0e-14, "m^3/(s Pa)", CH + f", inside the paper's range {PAPER_LEAKAGE_RANGE}",
+    C_e: float = p(1.0e-14, "m^3/(s Pa)", CH + LEAKAGE_SOURCE,
                    "External leakage coefficient of each chamber to the sea, C_e (P_j - P_s0).",
                    plausible(0.0, 1e-9, "up to 40x the paper's 2.4e-11"))
-    C_p: float = p(1.0e-13, "m^3/(s Pa)", CH + f", inside the paper's range {PAPER_LEAKAGE_RANGE}",
+    C_p: float = p(1.0e-13, "m^3/(s Pa)", CH + LEAKAGE_SOURCE,
                    "Pump internal leakage coefficient, L_p = C_p (P_1 - P_2).",
                    plausible(0.0, 1e-9, "up to 40x the paper's 2.4e-11"))
-    G_v: float = p(5.0e-10, "m^3/(s Pa)", CH + ": 0.5 L/s per MPa, an open pilot-operated valve",
+    G_v: float = p(5.0e-10, "m^3/(s Pa)", CH + ": 500 cm³/(s MPa), an open pilot-operated "
+                   "valve",
                    "Conductance of the pressure-operated valve between compensator and "
                    "the connected chamber (laminar: Q_c = G_v (P_c - P_low)).",
                    plausible(1e-14, 1e-4, "a nearly closed pilot, 1e-14, to 1e-4 (10 m^3/s "
@@ -213,52 +221,57 @@ class PlantParams:
                       plausible(0.0, 1e9, "0 to 1e4x the default"))
     # ---- deep-sea property models (core/model.py "Oil properties"). Off in the
     # paper preset: beta_e, B_m, C_i, C_e, C_p and G_v are then Table 1's constants.
-    oil_model: float = p(0.0, "-", CH + ": 0 = the paper's constant beta_e and viscous terms",
+    oil_model: float = p(0.0, "-", CH + ": off, the paper's constant bulk modulus and viscous "
+                         "terms",
                          "1: beta_e of each chamber and of the compensator from the oil model "
                          "at its absolute pressure, B_m's viscous part and the laminar leakages "
                          "scaled with the oil's viscosity (mu_ratio); 0: Table 1's constants.",
                          one_of(0.0, 1.0))
-    K_oil: float = p(1.6e9, "Pa", "core/oil.py: K0(oil, T) of the default ISO VG 32 oil at 40 C "
-                     "(the depth study sets it at the water temperature)",
+    K_oil: float = p(1.6e9, "Pa", "the oil model: the default ISO VG 32 oil at 40 °C (the depth "
+                     "study sets it at the water temperature)",
                      "Isothermal secant bulk modulus of the pure oil at atmospheric pressure "
                      "and the oil's temperature (used when oil_model = 1).",
                      between(5.0e8, 5.0e9))
-    m_K: float = p(5.6, "-", "Hayward (1967), core/oil.py", "Pressure coefficient of the oil's "
+    m_K: float = p(5.6, "-", "Hayward (1967)", "Pressure coefficient of the oil's "
                    "secant bulk modulus K_s = K_oil + m_K (P - P_atm) (oil_model = 1).",
                    between(0.0, 20.0))
-    X_air: float = p(0.001, "-", "core/oil.py default: 0.1 % free air at atmospheric pressure",
+    X_air: float = p(0.001, "-", "the oil model's default: 0.1 % free air at atmospheric "
+                     "pressure",
                      "Entrained (free) air volume fraction at atmospheric pressure "
                      "(oil_model = 1).", between(0.0, 0.2))
-    n_air: float = p(1.0, "-", "core/oil.py default: isothermal", "Polytropic exponent of the "
+    n_air: float = p(1.0, "-", "the oil model's default: isothermal", "Polytropic exponent of "
+                     "the "
                      "free air (oil_model = 1).", between(1.0, 1.4))
     P_atm: float = p(101325.0, "Pa", "ISO 2533 standard atmosphere", "Atmospheric pressure at "
                      "which X_air is given (oil_model = 1).")
-    mu_ratio: float = p(1.0, "-", CH + ": 1 = the oil at the design point (the paper's depth, "
-                        "analysis/depth.py) at which B_m, C_i, C_e, C_p and G_v hold",
+    mu_ratio: float = p(1.0, "-", CH + ": 1, the oil at the design point (the paper's depth), "
+                        "where Table 1's friction and leakage coefficients hold",
                         "Oil viscosity at the operating conditions / at the design point "
                         "(oil_model = 1): the laminar coefficients C_i, C_e, C_p, G_v are divided "
                         "by it, B_m's viscous part multiplied.", between(1e-3, 1e4))
-    f_visc: float = p(0.5, "-", CH + ": half of Table 1's B_m is taken as viscous shear in the "
+    f_visc: float = p(0.5, "-", CH + ": half of Table 1's friction is taken as viscous shear in the "
                       "seal and guide clearances, half as seal friction that does not scale "
                       "with viscosity (the paper does not split it)",
                       "Viscous fraction of B_m: B_m (1 - f_visc + f_visc mu_ratio) when "
                       "oil_model = 1.", between(0.0, 1.0))
-    c_mech: float = p(0.0, "1/Pa", CH + ": 0 = rigid; the depth study sets it so that the "
-                      "circuit's effective modulus is Table 1's beta_e at the paper's design "
-                      "point (analysis/depth.py, core/oil.py anchor)",
+    c_mech: float = p(0.0, "1/Pa", CH + ": 0, rigid; the depth study sets it so that the "
+                      "circuit's effective bulk modulus is Table 1's at the paper's design "
+                      "point",
                       "Mechanical compliance of the circuit (hoses, housings, seals) per unit "
                       "volume, in series with the oil's: 1/beta = 1/beta_oil + c_mech "
                       "(oil_model = 1). It sees the pressure difference across the walls, "
                       "which the sea pressure does not change.", between(0.0, 1.0e-8))
     # ---- the compensator's spring law (core/model.py "Compensator"). The paper preset keeps
     # the paper's static relation P_c = P_s0 + K_x x_c / A_e.
-    spring_sign: float = p(1.0, "-", CH + ": +1 = the paper's P_c = P_s0 + K_x x_c/A_e",
+    spring_sign: float = p(1.0, "-", CH + ": +1, the paper's static relation of the "
+                           "compensator (its overpressure grows as it empties)",
                            "Sign of the spring term of the compensator's static relation "
                            "P_c = P_s0 + dp_c0 + spring_sign K_x x_c / A_e, x_c expelling oil: "
                            "+1 the paper's (the overpressure rises as the compensator empties, "
                            "a negative stiffness); -1 a spring that relaxes as it empties "
                            "(physical; the depth study's).", one_of(1.0, -1.0))
-    dp_c0: float = p(0.0, "Pa", CH + ": 0 = the paper's P_c = P_s0 at x_c = 0",
+    dp_c0: float = p(0.0, "Pa", CH + ": 0, the paper's compensator at the sea pressure when "
+                     "full",
                      "Compensator overpressure over the sea at x_c = 0 (the spring's force on "
                      "the diaphragm there over A_e).", plausible(0.0, 1e6, "up to 10 bar"))
 
@@ -300,11 +313,11 @@ class MismatchParams:
 @_document
 @dataclass(frozen=True)
 class TrajectoryParams:
-    """Desired trajectory: rest, smooth extension, rest, smooth retraction (Figure 3).
+    r"""Desired trajectory: rest, smooth extension, rest, smooth retraction (Figure 3).
 
     Each move is a 7th-order polynomial with zero velocity, acceleration and
-    jerk at both ends, so x_1d has continuous derivatives up to the third
-    (backstepping needs x_1d''').
+    jerk at both ends, so :math:`x_{1d}` has continuous derivatives up to the third
+    (backstepping needs its third derivative).
     """
 
     x_start: float = p(0.05, "m", CH + " (Figure 3 only described)",
@@ -349,10 +362,11 @@ class LoadParams:
 @_document
 @dataclass(frozen=True)
 class D1Params:
-    """Model-mismatch force Delta d~_1 = amplitude sin(omega (t - t0)) (section 3.1).
+    r"""Model-mismatch force Delta d~_1 = amplitude sin(omega (t - t0)) (section 3.1).
 
     Our choice (the paper does not say where it enters): an additional force in
-    the force balance, m_L x_L'' = x_3 - B_m x_L' - F(t) - Delta d~_1(t).
+    the force balance, :math:`m_L \ddot{x}_L = x_3 - B_m \dot{x}_L - F(t) -
+    \Delta\tilde{d}_1(t)`.
     """
 
     amplitude: float = p(20.0, "N", "section 3.1", "Amplitude (0 switches it off).", anything())
@@ -366,11 +380,13 @@ class D1Params:
 @_document
 @dataclass(frozen=True)
 class D2Params:
-    """Model-mismatch load-force rate Delta d~_2 (section 3.1).
+    r"""Model-mismatch load-force rate Delta d~_2 (section 3.1).
 
     Delta d~_2 = offset + amplitude exp(-decay (t - t0)) sin(omega t). Our choice:
-    it enters the load-pressure dynamics so that x_3' gains exactly +Delta d~_2,
-    split equally as P_1' += d/(2 A_1) and P_2' -= d/(2 A_2).
+    it enters the load-pressure dynamics so that :math:`\dot{x}_3` gains exactly
+    :math:`\Delta\tilde{d}_2`, split equally between the chambers: :math:`\dot{P}_1`
+    gains :math:`\Delta\tilde{d}_2/(2 A_1)` and :math:`\dot{P}_2` loses
+    :math:`\Delta\tilde{d}_2/(2 A_2)`.
     """
 
     offset: float = p(100.0, "N/s", "section 3.1", "Constant part.", anything())
@@ -387,12 +403,12 @@ class D2Params:
 @_document
 @dataclass(frozen=True)
 class ShockParams:
-    """Shock disturbance at 20 s (section 3.2, Figure 5), added to Delta d~_2.
+    r"""Shock disturbance at 20 s (section 3.2, Figure 5), added to Delta d~_2.
 
-    A half-sine pulse amplitude * sin(pi (t - time)/duration) on
-    [time, time + duration] in the x_3' channel. Its size is not given in the
-    paper; ours changes the load force by 2/pi * amplitude * duration (about
-    640 N) if nothing counteracts it.
+    A half-sine pulse of the load-force rate (the channel of :math:`\dot{x}_3`) over
+    its duration. Its size is not given in the paper; ours changes the load force by
+    :math:`2/\pi` times its amplitude times its duration (about 640 N) if nothing
+    counteracts it.
     """
 
     enabled: bool = p(True, "-", "section 3.2", "Whether the shock is applied.", one_of(True, False))
@@ -407,26 +423,28 @@ class ShockParams:
 @_document
 @dataclass(frozen=True)
 class OnsetParams:
-    """When the load F(t) and the mismatch terms Delta d~_1, Delta d~_2 begin (section 3.1).
+    r"""When the load F(t) and the mismatch terms Delta d~_1, Delta d~_2 begin (section 3.1).
 
-    Our choice: they begin with the move, at ``time`` = 1 s, and are zero
-    before. The paper writes all three with a (t - 1) shift, as functions that
-    start at 1 s: its load 200 (1 - exp(-0.1 (t - 1)^3)) is zero at t = 1 s
-    with zero slope and curvature, and its second segment restarts the same
-    way at the switch time (t - 15); Delta d~_1 = 20 sin(t - 1) is zero at
-    1 s. Read literally from t = 0 (``time = 0``) the load is -21 N at rest
-    and pulls the plant towards zero load before the trajectory moves, where
-    the pressure-operated valve moves the compensator flow from side to side:
-    C2 without its robust terms then sets its largest error at 0.26 s, before
-    the move (measured, ``table2 --explain``). With this choice the plant
-    starts at rest with P_1 = P_2 = P_s0 and every controller stays exactly
-    at z_1 = 0 until the move (``tests/test_scenario.py``). Delta d~_2 jumps
-    from 0 to 100 + 1000 sin(1) = 941 N/s at the onset (a step in the
-    load-force rate, not in the force); the plant's integrator locates it
-    like the load jump.
+    Our choice: they begin with the move, at 1 s, and are zero before. The paper
+    writes all three with a shift :math:`(t - 1)`, as functions that start at 1 s: its
+    load :math:`200 (1 - e^{-0.1 (t - 1)^{3}})` is zero at 1 s with zero slope and
+    curvature, and its second segment restarts the same way at the step time
+    :math:`(t - 15)`; :math:`\Delta\tilde{d}_1 = 20 \sin(t - 1)` is zero at 1 s.
+    Read literally from :math:`t = 0` the load is -21 N at rest and pulls the plant
+    towards zero load before the trajectory moves, where the pressure-operated valve
+    moves the compensator flow from side to side: C2 without its robust terms then
+    sets its largest error at 0.26 s, before the move (measured). With this choice the
+    plant starts at rest with :math:`P_1 = P_2 = P_{s0}` and every controller stays
+    exactly at :math:`z_1 = 0` until the move. :math:`\Delta\tilde{d}_2` jumps from 0
+    to :math:`100 + 1000 \sin 1` = 941 N/s at the onset (a step in the load-force
+    rate, not in the force); the plant's integrator locates it like the load step.
+
+    (``time = 0`` reads the formulas literally; ``table2 --explain`` measures both,
+    ``tests/test_scenario.py`` pins the rest before the move.)
     """
 
-    time: float = p(1.0, "s", CH + " (the paper's (t - 1) shifts; 0 = the formulas from t = 0)",
+    time: float = p(1.0, "s", CH + " (the paper's shifts by one second; 0 reads the formulas "
+                    "from the start of the run)",
                     "Time before which F, Delta d~_1 and Delta d~_2 are zero (the shock at "
                     "20 s is not affected).", nonnegative())
 
@@ -454,8 +472,8 @@ class SimulationParams:
     dt: float = p(1.0e-3, "s", "section 3.1", "Controller/observer sample time (zero-order hold).",
                   plausible(1e-7, 1.0, "10 MHz to 1 Hz sampling; the work a run needs is "
                             "estimated before it starts, infra/budget.py"))
-    substeps: float = p(2, "-", CH + ": Table 2 metrics within 4.0e-5 of 160 sub-steps "
-                        "(C1-high; benchmarks/accuracy.py)",
+    substeps: float = p(2, "-", CH + ": the Table 2 metrics within 0.004 % of those with 160 "
+                        "sub-steps (C1-high)",
                         "RK4 sub-steps of the plant per sample (valve switches and the load "
                         "jump are located inside them).", between(1, 10000))
     duration: float = p(30.0, "s", "section 3.1", "Length of a run.")

@@ -133,3 +133,99 @@ def plot_loops(study: LoopStudy):
         axes[0].set_title(rf"$x_1$ = {1e3 * poss[0]:g} mm")
     legend_above(fig, handles, [h.get_label() for h in handles], ncol=min(len(handles), 6))
     return fig
+
+
+def _loop_response(r, n=800):
+    """(omega [rad/s], L(e^{j omega dt})) of a :class:`LoopResult` from the margin band's
+    lower edge to just below Nyquist."""
+    omega = np.logspace(math.log10(MARGIN_OMEGA_MIN), math.log10(0.999 * math.pi / r.dt), n)
+    return omega, np.asarray(frequency_response(r.L, omega)).ravel()
+
+
+def margin_text(r) -> str:
+    """A loop's margins in one line: GM (dB), PM at its crossover, delay margin."""
+    gm = r.gain_margin_upper
+    parts = [f"GM {gm:.3g} ({20 * math.log10(gm):.3g} dB)" if math.isfinite(gm) else "GM ∞"]
+    if math.isfinite(r.phase_margin_deg):
+        parts.append(f"PM {r.phase_margin_deg:.3g}° at {r.gain_crossover_rad_s:.4g} rad/s")
+    if math.isfinite(r.delay_margin_s):
+        parts.append(f"delay margin {1e3 * r.delay_margin_s:.3g} ms")
+    return ", ".join(parts)
+
+
+def plot_loop_margins(results):
+    """Bode diagram of the loop gain L of each loop (one row per :class:`LoopResult`:
+    magnitude [dB] and phase [°]) with its margins annotated: 0 dB and −180° dashed, each
+    gain crossover dotted with its phase margin drawn as a bar from −180°, each phase
+    crossover with its gain margin as a bar from 0 dB; the title states GM, PM and the
+    delay margin (the smallest extra input delay that destabilizes the loop)."""
+    n = len(results)
+    fig, axes = figure(n, 2, squeeze=False, height=0.4 + 1.45 * n, sharex=True)
+    for i, r in enumerate(results):
+        omega, Lw = _loop_response(r)
+        mag = 20 * np.log10(np.abs(Lw))
+        phase = np.degrees(np.unwrap(np.angle(Lw)))
+        # the phase shown within one turn of -180° at the first crossover (the unwrapped
+        # phase of a sampled loop runs off by whole turns)
+        ref = phase[int(np.argmin(np.abs(mag)))] if mag.size else -180.0
+        phase -= 360.0 * np.round((ref + 180.0) / 360.0)
+        am, ap = axes[i]
+        col = f"C{i % 10}"
+        am.semilogx(omega, mag, color=col)
+        ap.semilogx(omega, phase, color=col)
+        am.axhline(0.0, color="0.4", ls="--", lw=0.7)
+        ap.axhline(-180.0, color="0.4", ls="--", lw=0.7)
+        for w, pm in r.crossovers:
+            am.axvline(w, color=col, ls=":", lw=0.7)
+            ap.axvline(w, color=col, ls=":", lw=0.7)
+            p_at = float(np.interp(math.log(w), np.log(omega), phase))
+            ap.plot([w, w], [-180.0, p_at], color="k", lw=1.6, solid_capstyle="butt")
+        for w, gm in r.phase_crossovers:
+            if gm > 0 and math.isfinite(gm):
+                am.plot([w, w], [0.0, -20 * math.log10(gm)], color="k", lw=1.6,
+                        solid_capstyle="butt")
+        am.set_ylabel(r"$|L|$ [dB]")
+        ap.set_ylabel(r"$\angle L$ [°]")
+        am.set_title(f"{r.controller}, $x_1$ = {1e3 * r.position:g} mm: {margin_text(r)}",
+                     loc="left")
+        for ax in (am, ap):
+            ax.grid(True, which="both", alpha=0.3)
+            _log_minor_off(ax)
+    for ax in axes[-1]:
+        ax.set_xlabel(r"$\omega$ [rad/s] (up to Nyquist)")
+    handles = [_proxy(color="0.4", ls="--", lw=0.7, label="0 dB, −180°"),
+               _proxy(color="0.4", ls=":", lw=0.7, label="gain crossover"),
+               _proxy(color="k", lw=1.6, label="margin (PM at a crossover, GM at −180°)")]
+    legend_above(fig, handles, [h.get_label() for h in handles], ncol=3)
+    return fig
+
+
+def plot_nyquist(r):
+    """Nyquist diagram of one loop (:class:`LoopResult`): L on the unit circle of z from the
+    margin band's lower edge to Nyquist and its mirror image, the critical point −1 and the
+    unit circle; right: the neighbourhood of −1, where the margins are read."""
+    omega, Lw = _loop_response(r, 3000)
+    fig, (a1, a2) = figure(1, 2, height=3.2)
+    t = np.linspace(0, 2 * math.pi, 200)
+    for ax in (a1, a2):
+        ax.plot(Lw.real, Lw.imag, color="C0", lw=0.9, label=r"$L$, $\omega > 0$")
+        ax.plot(Lw.real, -Lw.imag, color="C0", lw=0.6, ls="--", label=r"$\omega < 0$")
+        ax.plot(np.cos(t), np.sin(t), color="0.6", lw=0.6, label="unit circle")
+        ax.plot([-1], [0], marker="+", color="C3", ms=9, mew=1.5, ls="none",
+                label="critical point −1")
+        ax.set_xlabel(r"Re $L$ [-]")
+        ax.set_ylabel(r"Im $L$ [-]")
+    a1.set_title("whole band")
+    span = 2.5
+    a2.set_xlim(-1 - span, -1 + span)
+    a2.set_ylim(-span, span)
+    a2.set_aspect("equal")
+    a2.set_title("near the critical point")
+    big = float(np.max(np.abs(Lw)))
+    lim = min(big, 50.0)
+    a1.set_xlim(-lim, lim)
+    a1.set_ylim(-lim, lim)
+    fig.suptitle(f"{r.controller}, $x_1$ = {1e3 * r.position:g} mm: {margin_text(r)}",
+                 x=0.01, ha="left")
+    legend_above(fig, *a1.get_legend_handles_labels())
+    return fig

@@ -4,8 +4,10 @@ the pressures against their limits.
 Every function takes :class:`~eha_analysis.simulation.results.RunResult` objects (keyed by
 controller name where several are shown) and returns a matplotlib Figure in the one figure
 style (:mod:`eha_analysis.infra.plotting`); :func:`write_figures` saves them all as SVG and
-PNG. Which run each figure shows is :data:`RUNS_SHOWN`: Figures 6-8 and the pressures show the
-C1-high run (the paper does not say which; its text discusses the proposed controller).
+PNG. Which run each figure shows is :data:`RUNS_SHOWN`.
+
+Figures 6-8 and the pressures show the C1-high run (the paper does not say which; its
+text discusses the proposed controller).
 :func:`scenario_figure` draws what the scenario adds to Figure 3's trajectory: the load and
 the mismatch terms.
 """
@@ -29,7 +31,7 @@ from eha_analysis.figures.style import (
     scaled,
     symbol,
 )
-from eha_analysis.infra.plotting import FONT_PT, PNG_DPI, save_figure
+from eha_analysis.infra.plotting import FONT_PT, PNG_DPI, WIDTH, pyplot, save_figure
 
 #: Figure stem -> (number of the paper's figure it replicates, or None; caption). The report
 #: leads a replica's caption with "Figure N of the paper, replicated.".
@@ -62,9 +64,10 @@ CAPTIONS = {
                         r"$P_c = P_{s0} + K_x x_c / A_e$; the title states the smallest "
                         r"pressure and its margin above the cavitation limit, 0 MPa absolute. "
                         r"The model has no cavitation model: a pressure below it would not "
-                        r"be caught by the simulation. Bottom: $P_1 - P_2$ against the "
-                        r"cross-port relief setting $\pm \Delta P_{\mathrm{relief}}$ "
-                        r"(dashed)."),
+                        r"be caught by the simulation. Bottom: $P_1 - P_2$ on its own scale; "
+                        r"the title states its largest value against the cross-port relief "
+                        r"setting $\Delta P_{\mathrm{relief}}$ (drawn dashed when it is within "
+                        r"three times the signal)."),
 }
 
 #: Caption of :func:`scenario_figure` (the model section's figure ``scenario``).
@@ -198,6 +201,83 @@ def fig5_pump(runs: dict, shock_time=20.0):
                    transform=ax[1].transAxes, color="0.25")
     ax[0].set_xlabel(TIME_LABEL)
     legend_above(fig)
+    return fig
+
+
+#: Envelope window of :func:`tracking_comparison` [s]: the largest |z1| of each window is drawn.
+ENVELOPE_S = 0.05
+
+
+def envelope(t, y, window: float = ENVELOPE_S):
+    """(window midpoints, largest |y| in each window of ``window`` seconds): a log-scale line
+    that keeps every peak and none of the zero crossings' dips."""
+    t, y = np.asarray(t, float), np.abs(np.asarray(y, float))
+    dt = float(t[1] - t[0]) if t.size > 1 else window
+    per = max(1, int(round(window / dt)))
+    n = (t.size // per) * per
+    if n == 0:
+        return t, y
+    return (t[:n].reshape(-1, per).mean(axis=1), y[:n].reshape(-1, per).max(axis=1))
+
+
+#: The metrics of :func:`tracking_comparison`'s lower panels: key, label, display factor, unit.
+_METRICS = (("e_max_m", r"$\|e\|_{\max}$", 1e3, "mm"), ("e_1_m_s", r"$\|e\|_1$", 1e3, "mm s"),
+            ("e_s_m", r"$\|e\|_s$", 1e3, "mm"))
+
+
+def tracking_comparison(runs: dict, rows: list, factor: float = 1.25):
+    """Every controller's tracking error on one log axis against the paper's Table 2.
+
+    Top: the envelope of |z1| (:func:`envelope`) of each run from the move's start, the
+    paper's ||e||_max of each controller dashed in its colour, and its ||e||_s a marker at
+    the run's end. Bottom: ours against the paper's for each metric (log-log), the
+    line of equality and the band of ``factor`` (Table 2's verdict "matches") shaded."""
+    fig = pyplot().figure(figsize=(WIDTH, 5.2), layout="constrained")
+    gs = fig.add_gridspec(2, 3, height_ratios=[1.5, 1])
+    top = fig.add_subplot(gs[0, :])
+    names = [r["controller"] for r in rows if r["controller"] in runs]
+    t0 = min(float(runs[n].config.scenario.trajectory.t_extend) for n in names)
+    floor = None
+    for r in rows:
+        n = r["controller"]
+        if n not in runs:
+            continue
+        run = runs[n]
+        m = run.time >= t0
+        te, ye = envelope(run.time[m], run.z1[m])
+        ye = ye * 1e3
+        pos = ye[ye > 0]
+        floor = min(floor or np.inf, float(pos.min()) if pos.size else np.inf)
+        top.plot(te, np.where(ye > 0, ye, np.nan), color=COLORS.get(n, "k"), lw=0.9, label=n)
+        top.axhline(1e3 * r["paper"]["e_max_m"], color=COLORS.get(n, "k"), ls="--", lw=0.8)
+        top.plot([float(run.time[-1])], [1e3 * r["paper"]["e_s_m"]], ls="none", marker="o",
+                 mfc="white", color=COLORS.get(n, "k"), ms=5, clip_on=False)
+    top.set_yscale("log")
+    top.set_ylabel(r"$|z_1|$, largest in each 0.05 s [mm]")
+    top.set_xlabel(TIME_LABEL)
+    top.set_title("ours (solid); the paper's $\\|e\\|_{\\max}$ (dashed) and $\\|e\\|_s$ "
+                  "(circle at the end)")
+    legend_above(fig, *top.get_legend_handles_labels())
+    for j, (key, lab, k, unit) in enumerate(_METRICS):
+        ax = fig.add_subplot(gs[1, j])
+        ours = np.array([k * r[key] for r in rows])
+        paper = np.array([k * r["paper"][key] for r in rows])
+        both = np.concatenate([ours, paper])
+        both = both[both > 0]
+        lo, hi = float(both.min()) / 3, float(both.max()) * 3
+        xs = np.array([lo, hi])
+        ax.fill_between(xs, xs / factor, xs * factor, color="0.88", lw=0)
+        ax.plot(xs, xs, color="0.5", lw=0.8)
+        for r, o, pp in zip(rows, ours, paper):
+            ax.plot([pp], [o], ls="none", marker="o", ms=4.5, color=COLORS.get(r["controller"],
+                                                                              "k"))
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(lo, hi)
+        ax.set_xlabel(f"paper's {lab} [{unit}]")
+        ax.set_ylabel(f"ours [{unit}]")
+        ax.set_title(lab)
     return fig
 
 
@@ -365,9 +445,15 @@ def pressure_limits(run) -> dict:
             "dP_max_Pa": float(np.max(np.abs(dP))), "dP_relief_Pa": float(pp["dP_relief"])}
 
 
+#: The relief setting is drawn on the P1 - P2 panel when the largest |P1 - P2| is at least
+#: 1/RELIEF_SHOWN of it (a line farther out would squash the signal into a flat line).
+RELIEF_SHOWN = 3.0
+
+
 def fig_pressures(run):
-    """P1, P2 and the compensator pressure P_c [MPa] (top) and P1 - P2 against the cross-port
-    relief setting ±dP_relief (bottom)."""
+    """P1, P2 and the compensator pressure P_c [MPa] (top) and P1 - P2 on its own scale
+    (bottom), the cross-port relief setting ±dP_relief drawn when it is near the signal and
+    stated in the title."""
     lim = pressure_limits(run)
     s = run.signals
     fig, ax = figure(2, 1, height=4.4, sharex=True)
@@ -379,12 +465,14 @@ def fig_pressures(run):
                     f"{lim['min_at_s']:.1f} s): {number(lim['cavitation_margin_Pa'] * 1e-6, 4)}"
                     f" MPa above the cavitation limit (0 MPa absolute)")
     relief = scaled("dP", lim["dP_relief_Pa"])
-    ax[1].plot(*thin(run.time, scaled("dP", np.asarray(s["P1"]) - np.asarray(s["P2"]))), color="k",
-               label=r"$P_1 - P_2$")
-    ax[1].axhline(relief, ls="--", color="C3", lw=1.0,
-                  label=r"relief $\pm\Delta P_{\mathrm{relief}}$")
-    ax[1].axhline(-relief, ls="--", color="C3", lw=1.0)
-    ax[1].set_ylim(-1.2 * relief, 1.2 * relief)
+    dP = scaled("dP", np.asarray(s["P1"]) - np.asarray(s["P2"]))
+    ax[1].plot(*thin(run.time, dP), color="k", label=r"$P_1 - P_2$")
+    # the signal sets the scale; the relief setting is drawn only where it is near enough to
+    # be read on that scale (else the title states the margin)
+    if lim["dP_max_Pa"] * RELIEF_SHOWN >= lim["dP_relief_Pa"]:
+        ax[1].axhline(relief, ls="--", color="C3", lw=1.0,
+                      label=r"relief $\pm\Delta P_{\mathrm{relief}}$")
+        ax[1].axhline(-relief, ls="--", color="C3", lw=1.0)
     ax[1].set_ylabel(label("dP"))
     share = 100 * lim["dP_max_Pa"] / lim["dP_relief_Pa"]
     ax[1].set_title(f"largest $|P_1 - P_2|$ = {number(lim['dP_max_Pa'] * 1e-6, 3)} MPa, "

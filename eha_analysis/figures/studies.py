@@ -66,10 +66,9 @@ QUANTITIES = {
     "wn_full_rad_s": (r"$\omega_h$ (full plant)", "rad/s"),
     "wn_control_rad_s": (r"$\omega_h$ (control model)", "rad/s"),
 }
-#: Tracking-error unit -> (display unit, factor): errors in mm as the time plots, in µm
-#: where every value is below 0.1 mm (:func:`error_scale`).
+#: Tracking-error unit -> (display unit, factor): errors in mm, as everywhere in the report
+#: (:data:`eha_analysis.infra.units.RULES`; :func:`error_scale`).
 _ERROR_UNITS = {"m": ("mm", 1e3), "m s": ("mm s", 1e3), "mm s": ("mm s", 1.0)}
-_ERROR_SMALL = {"mm": "µm", "mm s": "µm s"}
 #: Relative change -> (unit, factor), the first whose largest bar reads at least 0.1.
 _REL_UNITS = (("%", 1e2), ("ppm", 1e6), ("ppb", 1e9))
 _LOW, _HIGH = "#4a7fc1", "#c9504d"
@@ -134,14 +133,9 @@ def _log_ticks(ax, axis="x", values=None):
 
 
 def error_scale(unit: str, values=()) -> tuple[str, float]:
-    """(display unit, factor) of tracking errors in ``unit`` (``m``, ``m s``, ``mm s``):
-    mm (mm s), or µm (µm s) when all ``values`` are below 0.1 mm."""
-    u, f = _ERROR_UNITS.get(unit, (unit, 1.0))
-    v = np.abs(np.asarray(list(values), float) * f)
-    v = v[np.isfinite(v)]
-    if u in _ERROR_SMALL and v.size and v.max() < 0.1:
-        return _ERROR_SMALL[u], f * 1e3
-    return u, f
+    """(display unit, factor) of tracking errors in ``unit`` (``m``, ``m s``, ``mm s``): mm
+    (mm s) whatever the ``values``: one unit for the errors throughout."""
+    return _ERROR_UNITS.get(unit, (unit, 1.0))
 
 
 def quantity_label(key: str, unit: str | None = None) -> str:
@@ -154,7 +148,7 @@ def quantity_label(key: str, unit: str | None = None) -> str:
 def param_unit(path: str) -> str:
     """SI unit of a parameter path (``plant.beta_e`` -> ``Pa``; ``sensor.*``, ``depth``)."""
     if path == "depth":
-        return "m"
+        return "m (depth)"
     head, _, rest = path.partition(".")
     if head == "sensor":
         units = {f.name: f.metadata.get("unit", "") for f in dataclasses.fields(SensorParams)}
@@ -606,6 +600,76 @@ def plot_mc_ecdf(rows: dict, metrics=METRICS):
                 _proxy(color="0.3", ls=":", lw=0.8, label="95th percentile")]
     _legend(fig, handles, ncol=min(len(handles), 7))
     return fig
+
+
+#: The percentiles of :func:`plot_mc_bands` [%]: the outer band, the inner band, the median.
+BANDS = (5.0, 25.0, 50.0, 75.0, 95.0)
+
+
+def plot_mc_bands(bands: dict):
+    """Monte Carlo percentile bands of the tracking error and the pump speed over time.
+
+    ``bands``: controller -> :func:`mc_band_percentiles` plus ``"nominal"`` (the nominal
+    run's same quantities). One column per controller: the largest |z1| of each 0.05 s on a
+    log scale and the pump speed w on a linear one, each scale set by the data it shows; the
+    5-95 % band light, the 25-75 % band dark, the median solid, the nominal plant dashed."""
+    names = list(bands)
+    fig, axes = figure(2, len(names), squeeze=False, height=4.6, sharex=True)
+    for j, n in enumerate(names):
+        b = bands[n]
+        for row, key in enumerate(("z1", "w")):
+            ax = axes[row, j]
+            t, q = b[f"time_{key}"], np.asarray(b[key], float)
+            k = 1e3 if key == "z1" else 1.0
+            ax.fill_between(t, k * q[0], k * q[4], color=f"C{j}", alpha=0.25, lw=0,
+                            label="5-95 % of the runs")
+            ax.fill_between(t, k * q[1], k * q[3], color=f"C{j}", alpha=0.55, lw=0,
+                            label="25-75 %")
+            ax.plot(t, k * q[2], color=f"C{j}", lw=0.8, label="median")
+            ax.plot(t, k * np.asarray(b["nominal"][key]), color="k", ls="--", lw=0.6,
+                    label="nominal plant")
+            if key == "z1":
+                ax.set_yscale("log")
+                top = float(np.max(k * q[4]))
+                ax.set_ylim(top * 1e-5, top * 2)
+                ax.set_title(f"{n}: largest $|z_1|$ of each 0.05 s")
+                if j == 0:
+                    ax.set_ylabel(r"$|z_1|$ [mm]")
+            else:
+                ax.set_title(f"{n}: pump speed $w$")
+                if j == 0:
+                    ax.set_ylabel(label("w"))
+                ax.set_xlabel(TIME_LABEL)
+    legend_above(fig, *axes[0, 0].get_legend_handles_labels())
+    return fig
+
+
+#: Window [s] over which :func:`mc_band_percentiles` takes each run's largest |z1|, and the
+#: pump speed's sampling [s] in the bands.
+BAND_WINDOW_S, BAND_STEP_S = 0.05, 0.01
+
+
+def band_series(run) -> dict:
+    """One run's quantities of :func:`plot_mc_bands`: the largest |z1| of each
+    :data:`BAND_WINDOW_S` [m] and the pump speed every :data:`BAND_STEP_S` [rad/s]."""
+    t = np.asarray(run.time, float)
+    dt = float(t[1] - t[0])
+    per, step = max(1, round(BAND_WINDOW_S / dt)), max(1, round(BAND_STEP_S / dt))
+    n = (t.size // per) * per
+    z = np.abs(np.asarray(run.z1, float))[:n].reshape(-1, per)
+    return {"time_z1": t[:n].reshape(-1, per).mean(axis=1), "z1": z.max(axis=1),
+            "time_w": t[::step], "w": np.asarray(run.signals["w"], float)[::step]}
+
+
+def mc_band_percentiles(series) -> dict:
+    """The :data:`BANDS` percentiles over ``series`` (:func:`band_series` of runs of one
+    controller on one time grid), per time point."""
+    series = list(series)
+    out = {"n": len(series)}
+    for key in ("z1", "w"):
+        out[f"time_{key}"] = series[0][f"time_{key}"]
+        out[key] = np.percentile(np.stack([x[key] for x in series]), BANDS, axis=0)
+    return out
 
 
 def plot_mc_sensitivity(rows: dict, dists, key="e_max_m", ncols=3):

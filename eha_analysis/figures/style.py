@@ -1,8 +1,9 @@
 """Axis labels from the signals' units, and the display units every figure uses.
 
-One unit per quantity throughout the figures (and the report's tables):
-positions in mm, velocities in mm/s, pressures in MPa, volumes in cm³, flows in
-cm³/s, forces in N, pump speed in rad/s, time in s. :func:`label` builds a
+One unit per quantity throughout the figures, the report's tables and its text
+(:data:`eha_analysis.infra.units.DISPLAY` and its rules): positions in mm,
+velocities in mm/s, pressures in MPa, volumes in L, flows in cm³/s, forces in N,
+pump speed in rad/s, time in s. :func:`label` builds a
 mathtext label (``$x_1$ [mm]``) from a signal name of
 :data:`eha_analysis.simulation.results.SIGNALS`, :func:`scaled` converts its
 SI samples to the display unit. The figure style itself (sizes, fonts, no
@@ -13,17 +14,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from eha_analysis.infra import units
 from eha_analysis.infra.plotting import figure, legend_above, state_constant, varies
 from eha_analysis.simulation.results import SIGNALS
 
 __all__ = ["DISPLAY", "SYMBOLS", "figure", "label", "legend_above", "plot_signal", "pretty_unit",
            "scaled", "state_constant", "symbol", "TIME_LABEL", "varies"]
 
-#: SI unit -> (display unit, factor from SI to it).
-DISPLAY = {
-    "m": ("mm", 1e3), "m/s": ("mm/s", 1e3), "m/s^2": ("mm/s^2", 1e3), "m/s^3": ("mm/s^3", 1e3),
-    "Pa": ("MPa", 1e-6), "m^3": ("cm^3", 1e6), "m^3/s": ("cm^3/s", 1e6), "m s": ("mm s", 1e3),
-}
+#: SI unit -> (display unit, factor from SI to it): the one table of the package.
+DISPLAY = units.DISPLAY
 
 #: Signal name -> mathtext symbol (the paper's notation).
 SYMBOLS = {
@@ -118,17 +117,6 @@ PARAM_SYMBOLS = {
     "sensor.quant_P": r"quantum of $P_i$",
 }
 
-#: SI unit -> display units to choose from (first: the preferred one) with the factor from SI.
-PARAM_UNITS = {
-    "m": (("mm", 1e3), ("µm", 1e6), ("m", 1.0)),
-    "m/s": (("mm/s", 1e3), ("µm/s", 1e6)),
-    "Pa": (("MPa", 1e-6), ("kPa", 1e-3), ("Pa", 1.0)),
-    "m^2": (("cm^2", 1e4), ("mm^2", 1e6)),
-    "m^3": (("cm^3", 1e6), ("L", 1e3)),
-    "m^3/s": (("cm^3/s", 1e6),),
-    "m^3/(s Pa)": (("cm^3/(s MPa)", 1e12),),
-    "m^3/rad": (("cm^3/rad", 1e6),),
-}
 
 
 def param_symbol(name: str) -> str:
@@ -153,20 +141,13 @@ def param_symbol(name: str) -> str:
 
 def param_display(unit: str, values=()) -> tuple[str, float]:
     """(display unit, factor from SI) for a parameter of SI ``unit`` taking ``values``: the
-    first of :data:`PARAM_UNITS` in which the largest magnitude reads between 0.1 and 10⁴,
-    else the one closest to that; units without an entry are kept."""
-    cands = PARAM_UNITS.get(unit)
-    if not cands:
-        return unit, 1.0
+    display unit of its kind (:func:`eha_analysis.infra.units.quantity_unit`, by the largest
+    magnitude: a pressure below 1 MPa in kPa), the same as in the report's text and tables."""
     v = np.asarray(list(values), float)
     v = np.abs(v[np.isfinite(v)])
     top = float(v.max()) if v.size else 0.0
-    if top == 0.0:
-        return cands[0]
-    for u, f in cands:
-        if 0.1 <= top * f < 1e4:
-            return u, f
-    return min(cands, key=lambda c: abs(np.log10(top * c[1]) - 1.5))
+    shown, k = units.quantity_unit(top if top > 0 else None, unit)
+    return shown, k
 
 
 def param_label(name: str, unit: str) -> str:

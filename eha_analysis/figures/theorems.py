@@ -76,7 +76,7 @@ def theorem1_figure(res: Theorem1Result):
     for ax, o in zip(axes, res.observers):
         s = res.series[o.name]
         t = s["time"]
-        ax.semilogy(*_peaks(t, s["e_x"]), lw=0.7, color="k", label="1 kHz observer $|e|$")
+        ax.semilogy(*_peaks(t, s["e_x"]), lw=0.7, color="k", label="1000 Hz observer $|e|$")
         if "e_x_continuous_max" in s:
             ax.semilogy(*_peaks(t, s["e_x_continuous_max"]), lw=0.6, color="tab:purple",
                         alpha=0.85, label="continuous observer $|e|$")
@@ -84,14 +84,14 @@ def theorem1_figure(res: Theorem1Result):
             xs = [sg.window_start_s, sg.end_s]
             lab = i == 0
             ax.plot(xs, [sg.theorem1_bound] * 2, color="tab:blue", lw=1.6,
-                    label=r"$\alpha_1 \varepsilon_1 M / \alpha_2$, $M$ at 1 kHz" if lab else None)
+                    label=r"$\alpha_1 \varepsilon_1 M / \alpha_2$, $M$ at 1000 Hz" if lab else None)
             if sg.continuous:
                 ax.plot([sg.continuous["window_start_s"], sg.end_s], [sg.continuous["bound"]] * 2,
                         color="tab:purple", ls="--", lw=1.4,
                         label=r"$\alpha_1 \varepsilon_1 M / \alpha_2$, $M$ continuous"
                         if lab else None)
             ax.plot(xs, [sg.discrete_bound] * 2, color="tab:red", ls=":", lw=1.6,
-                    label="rigorous bound at 1 kHz" if lab else None)
+                    label="rigorous bound at 1000 Hz" if lab else None)
             ax.axvspan(sg.start_s, sg.window_start_s, color="0.85", lw=0)
         for j in o.excluded:
             excluded = True

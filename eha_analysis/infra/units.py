@@ -2,8 +2,12 @@
 
 The package computes in SI; what a reader sees is in the display unit of
 :data:`DISPLAY` (positions and tracking errors in mm, pressures in MPa,
-volumes in cm³, ...), the same in the report's tables, its text and the
-figures' axes. Results files (CSV, JSON, netCDF) stay in SI.
+volumes in L, pump displacements in cm³/rev, ...), the same in the report's
+tables, its text and the figures' axes. Results files (CSV, JSON, netCDF)
+stay in SI. Where one kind of quantity spans decades, :data:`RULES` states
+which of two units a number is written in (pressures in kPa below 1 MPa, times
+in ms below 10 ms); :func:`fmt_quantity` follows them and the report lint
+(:func:`unit_problem`) checks every number with a unit the report shows.
 
 Numbers are written by :func:`fmt` with a fixed number of significant digits:
 plain between 10⁻⁴ and 10⁵, otherwise in engineering notation (a mantissa
@@ -19,11 +23,91 @@ import re
 #: SI unit -> (display unit, factor from SI to it).
 DISPLAY = {
     "m": ("mm", 1e3), "m/s": ("mm/s", 1e3), "m/s^2": ("mm/s^2", 1e3), "m/s^3": ("mm/s^3", 1e3),
-    "Pa": ("MPa", 1e-6), "m^3": ("cm^3", 1e6), "m^3/s": ("cm^3/s", 1e6), "m s": ("mm s", 1e3),
-    "m^2": ("cm^2", 1e4), "m^3/rad": ("cm^3/rad", 1e6), "m^3/(s Pa)": ("cm^3/(s MPa)", 1e12),
+    "Pa": ("MPa", 1e-6), "m^3": ("L", 1e3), "m^3/s": ("cm^3/s", 1e6), "m s": ("mm s", 1e3),
+    "m^2": ("cm^2", 1e4), "m^3/rad": ("cm^3/rev", 2e6 * math.pi),
+    "m^3/(s Pa)": ("cm^3/(s MPa)", 1e12), "Hz": ("Hz", 1.0), "rad/s": ("rad/s", 1.0),
     # depths below the sea surface are read in metres, not as positions in mm
     "m (depth)": ("m", 1.0),
+    # bulk moduli in GPa (a pressure's unit, a different quantity)
+    "Pa (modulus)": ("GPa", 1e-9),
 }
+
+#: The display unit of each kind of quantity the report shows, as the report's notation
+#: paragraph states it (one unit per kind; two by a stated rule where the kind spans decades).
+RULES = {
+    "length": "lengths in mm, depths below the sea surface in m",
+    "speed": "speeds in mm/s",
+    "integral of the tracking error": "integrals of the tracking error in mm s",
+    "pressure": "pressures in kPa below 1 MPa and in MPa from 1 MPa",
+    "bulk modulus": "bulk moduli in GPa",
+    "volume": "volumes in L",
+    "pump displacement": "pump displacements in cm³/rev",
+    "area": "areas in cm²",
+    "time": "times in ms below 0.01 s and in s from there",
+    "frequency": "frequencies in Hz (angular frequencies in rad/s)",
+    "temperature": "temperatures in °C",
+    "force": "forces in N",
+    "power": "powers in W",
+    "energy": "energies in J",
+}
+#: unit as printed -> (kind, whether it is the kind's display unit). Units absent here are not
+#: checked (rad/s, N/s, N m, ...: one unit each in the report).
+RULES_BY_UNIT = {
+    "mm": ("length", True), "m": ("length", True), "µm": ("length", False),
+    "μm": ("length", False), "um": ("length", False), "cm": ("length", False),
+    "km": ("length", False), "nm": ("length", False),
+    "mm/s": ("speed", True), "m/s": ("speed", False), "µm/s": ("speed", False),
+    "mm s": ("integral of the tracking error", True),
+    "m s": ("integral of the tracking error", False),
+    "µm s": ("integral of the tracking error", False),
+    "kPa": ("pressure", True), "MPa": ("pressure", True), "GPa": ("bulk modulus", True),
+    "Pa": ("pressure", False), "bar": ("pressure", False), "mbar": ("pressure", False),
+    "psi": ("pressure", False),
+    "L": ("volume", True), "mL": ("volume", False), "ml": ("volume", False),
+    "cm³": ("volume", False), "m³": ("volume", False), "dm³": ("volume", False),
+    "cm^3": ("volume", False), "m^3": ("volume", False),
+    "cm³/rev": ("pump displacement", True), "cm³/rad": ("pump displacement", False),
+    "m³/rad": ("pump displacement", False), "mL/rev": ("pump displacement", False),
+    "cm²": ("area", True), "m²": ("area", False), "mm²": ("area", False),
+    "s": ("time", True), "ms": ("time", True), "µs": ("time", False),
+    "Hz": ("frequency", True), "kHz": ("frequency", False),
+    "°C": ("temperature", True), "C": ("temperature", False),
+    "N": ("force", True), "kN": ("force", False),
+    "W": ("power", True), "kW": ("power", False),
+    "J": ("energy", True), "kJ": ("energy", False),
+}
+_DEPTH_WORDS = ("depth", "deep", "sea", "surface", "ocean", "dive", "below", "down", "water",
+                "mission")
+_MODULUS_WORDS = ("modul", "β", "beta")
+
+
+def unit_problem(value, unit: str, context: str = "", before: str = "") -> str:
+    """What is wrong with a number in ``unit`` (``value`` None: a table column's unit), or ''
+    when it follows :data:`RULES`. ``context`` is the text around it (a depth in m needs a
+    depth word near it), ``before`` the few words before it (a bulk modulus is in GPa)."""
+    kind, ok = RULES_BY_UNIT.get(unit, (None, True))
+    if kind is None:
+        return ""
+    rule = RULES[kind]
+    if not ok:
+        return rule
+    low = context.lower()
+    v = None if value is None else abs(float(value))
+    # a length in m is a depth: a depth word near it, or 10 m or more (no length of the
+    # actuator reaches that), or the surface's 0 m
+    if unit == "m" and not (any(w in low for w in _DEPTH_WORDS) or v == 0.0
+                            or (v is not None and v >= 10.0)):
+        return rule
+    if unit == "MPa" and any(w in before.lower() for w in _MODULUS_WORDS) and v not in (None,
+                                                                                        0.0):
+        return RULES["bulk modulus"]
+    if v is None or v == 0.0:
+        return ""
+    if (unit == "kPa" and v >= 1000) or (unit == "MPa" and not 1 <= v < 1e4):
+        return rule
+    if (unit == "s" and v < 0.01) or (unit == "ms" and v >= 10):
+        return rule
+    return ""
 
 _SUPERSCRIPT = {"^2": "²", "^3": "³", "^-1": "⁻¹", "^-2": "⁻²", "^-3": "⁻³"}
 _SUP_DIGITS = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
@@ -88,11 +172,24 @@ def fmt(v, digits: int = 3, eng: bool | None = None, trim: bool = False) -> str:
     return sign + (_trimmed(text) if trim else text) + "×10" + str(e3).translate(_SUP_DIGITS)
 
 
+def quantity_unit(v, unit: str) -> tuple[str, float]:
+    """(unit as printed, factor from SI) of the SI value ``v`` in ``unit``, by :data:`RULES`:
+    the display unit, or the second unit of its kind's rule (a pressure below 1 MPa in kPa,
+    a time below 10 ms in ms)."""
+    a = abs(float(v)) if v is not None and not isinstance(v, bool) else None
+    if unit == "Pa" and a is not None and 0 < a < 1e6:
+        return "kPa", 1e-3
+    if unit == "s" and a is not None and 0 < a < 0.01:
+        return "ms", 1e3
+    return display(unit)
+
+
 def fmt_quantity(v, unit: str, digits: int = 3) -> str:
-    """An SI value as text in its display unit, e.g. ``fmt_quantity(1.81e-3, "m") == "1.81 mm"``."""
-    shown, k = display(unit)
+    """An SI value as text in its display unit (:func:`quantity_unit`), e.g.
+    ``fmt_quantity(1.81e-3, "m") == "1.81 mm"``, ``fmt_quantity(4e4, "Pa") == "40.0 kPa"``."""
     if isinstance(v, bool) or v is None:
         return fmt(v, digits) if v is not None else "–"
+    shown, k = quantity_unit(v, unit)
     return f"{fmt(float(v) * k, digits)} {shown}".rstrip()
 
 

@@ -84,9 +84,11 @@ class Figure:
     """A figure written as ``results/<stem>.svg`` (vector, used by both outputs).
 
     Both outputs show it at its own size (the figure style makes it the PDF's text width,
-    :data:`eha_analysis.infra.plotting.WIDTH`), at most ``width`` of the text width. A
-    replica of one of the paper's figures gives ``replica_of`` (the paper's number): it is
-    captioned "Figure N of the paper, replicated" and takes no number of the report's own.
+    :data:`eha_analysis.infra.plotting.WIDTH`), at most ``width`` of the text width. The
+    report numbers its figures by section ("Figure 5.2"), so that none can be taken for one
+    of the paper's ("Figure 3"); a replica of one of the paper's figures gives
+    ``replica_of`` (the paper's number), and its caption starts "The paper's Figure N,
+    replicated."
     """
 
     stem: str
@@ -94,11 +96,13 @@ class Figure:
     width: float = 1.0  # largest fraction of the text width
     replica_of: int | None = None
 
-    def heading(self, number: int | None) -> str:
-        """The caption's lead: "Figure 3." or "Figure 4 of the paper, replicated."."""
+    @property
+    def full_caption(self) -> str:
+        """The caption (inline markup), led by "The paper's Figure N, replicated." for a
+        replica."""
         if self.replica_of is not None:
-            return f"Figure {self.replica_of} of the paper, replicated."
-        return f"Figure {number}."
+            return f"**The paper's Figure {self.replica_of}, replicated.** {self.caption}"
+        return self.caption
 
 
 def svg_size_pt(svg: str) -> tuple[float, float] | None:
@@ -118,9 +122,10 @@ class Pre:
     text: str
 
 
-#: What a section's checks conclude (shown beside its build status); None: it checks nothing.
+#: What a section's checks conclude (kept in the build's status file); None: it checks nothing.
 VERDICTS = ("holds", "fails", "explained", "open")
-#: How each build status is shown.
+#: How each build status is shown on the console (the report shows no build status: it is
+#: in the status file beside the report, :data:`eha_analysis.report.builder.STATUS_NAME`).
 STATUS_LABELS = {"ok": "built", "failed": "failed", "unavailable": "not requested"}
 
 
@@ -128,10 +133,10 @@ STATUS_LABELS = {"ok": "built", "failed": "failed", "unavailable": "not requeste
 class Section:
     """One report section. ``error`` holds the error text of a failed section.
 
-    Two separate signals: ``status`` says whether the section was built
-    (``ok``: built, ``failed``, ``unavailable``: not requested), ``verdict``
-    what its checks concluded (:data:`VERDICTS`, or None for a section that
-    checks no claim).
+    Two separate signals, both kept in the build's status file, not in the report's text:
+    ``status`` says whether the section was built (``ok``: built, ``failed``,
+    ``unavailable``: not requested, and then not shown), ``verdict`` what its checks
+    concluded (:data:`VERDICTS`, or None for a section that checks no claim).
     """
 
     id: str
@@ -148,6 +153,12 @@ class Section:
             raise ValueError(f"section {self.id}: status {self.status!r} not in {STATUSES}")
         if self.verdict is not None and self.verdict not in VERDICTS:
             raise ValueError(f"section {self.id}: verdict {self.verdict!r} not in {VERDICTS}")
+
+
+def shown(sections) -> list[Section]:
+    """The sections a report shows: all but those not requested in this build (their status
+    is in the build's status file)."""
+    return [s for s in sections if s.status != "unavailable"]
 
 
 # ----------------------------------------------------------------------------- cells

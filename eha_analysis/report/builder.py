@@ -55,7 +55,7 @@ from eha_analysis.infra.files import (
     write_text,
 )
 from eha_analysis.infra.plotting import figure_formats
-from eha_analysis.report import html, pdf
+from eha_analysis.report import html, lint, pdf
 from eha_analysis.report import sections as _sections  # noqa: F401  (registers the sections)
 from eha_analysis.report.blocks import STATUS_LABELS, Section, Table
 from eha_analysis.report.context import SECTIONS, Context, Unavailable
@@ -65,6 +65,8 @@ SUBTITLE = ("Reproduction and checks of Nie et al., Modeling and Extended State 
             "Observer-Based Backstepping Control of Underwater Electro Hydrostatic Actuator "
             "with Pressure Compensator and External Load, Electronics 2022, 11, 1286.")
 HTML_NAME, PDF_NAME, TYP_NAME = "eha_report.html", "eha_report.pdf", "eha_report.typ"
+#: The build's status beside the report: sections, their build times, the lint's findings.
+STATUS_NAME = "eha_report.json"
 #: Where a build with failed sections goes (inside ``out``), and its note.
 FAILED_DIR, FAILED_NOTE = "failed-build", "FAILED.txt"
 #: A build or ``.old-`` directory without an owner note is stale after this many seconds
@@ -247,7 +249,7 @@ def _collect(future, away, built, ctx) -> None:
 
 
 def write_tables(ctx: Context, sections) -> None:
-    """Every table as ``results/<id>.csv`` (raw values) and the section states as JSON."""
+    """Every table as ``results/<id>.csv`` (raw values)."""
     seen = set()
     for s in sections:
         for b in s.blocks:
@@ -257,9 +259,36 @@ def write_tables(ctx: Context, sections) -> None:
                 seen.add(b.id)
                 header = [f"{c.name} [{c.unit}]" if c.unit else c.name for c in b.columns]
                 ctx.save_csv(b.id, header, b.rows)
-    ctx.save_json("sections", [{"id": s.id, "title": s.title, "status": s.status,
-                                "verdict": s.verdict, "error": s.error, "note": s.note, "elapsed_s": s.elapsed_s}
-                               for s in sections])
+
+
+def check_text(ctx: Context, files: dict) -> list:
+    """The report lint over both outputs (:mod:`eha_analysis.report.lint`): ``[]`` for a clean
+    report, else one failed section "lint" whose error lists every finding (so the build goes
+    to ``failed-build/`` like one with a failed section)."""
+    t0 = time.perf_counter()
+    findings = lint.lint_report(files["html"], files["pdf"])
+    ctx.lint = {"findings": [vars(f) for f in findings], "elapsed_s": time.perf_counter() - t0}
+    if ctx.progress:
+        print(lint.summary(findings), file=sys.stderr, flush=True)
+    if not findings:
+        return []
+    return [Section("lint", "Report lint", status="failed", error=lint.summary(findings),
+                    elapsed_s=time.perf_counter() - t0)]
+
+
+def write_status(ctx: Context, sections) -> Path:
+    """The build's status beside the report (:data:`STATUS_NAME`), not in its text: the
+    command, every section's status, verdict and build time, the lint's findings."""
+    from eha_analysis.report import provenance
+
+    return write_json(ctx.out / STATUS_NAME, {
+        "command": provenance.command_line(ctx), "date_utc": ctx.started_utc.isoformat(
+            timespec="seconds"), "elapsed_s": round(ctx.elapsed(), 2),
+        "complete": all(s.status != "failed" for s in sections),
+        "sections": [{"id": s.id, "title": s.title, "status": s.status, "verdict": s.verdict,
+                      "error": s.error, "note": s.note, "elapsed_s": round(s.elapsed_s, 3)}
+                     for s in sections],
+        "lint": getattr(ctx, "lint", None)})
 
 
 def render(ctx: Context, sections) -> dict:
@@ -537,9 +566,12 @@ def build_report(cfg, out, *, params_path=None, quick=False, notebooks=False, pr
     try:
         ctx = Context(cfg, build_dir, quick=quick, params_path=params_path,
                       notebooks=notebooks, progress=progress, controllers=controllers)
+        ctx.target = out
         sections = build_sections(ctx, specs)
         write_tables(ctx, sections)
         files = render(ctx, sections)
+        sections = sections + check_text(ctx, files)
+        files["status"] = write_status(ctx, sections)
         if all(s.status != "failed" for s in sections):
             with _publish_lock(out):
                 publish(build_dir, out)

@@ -112,7 +112,7 @@ def control_listing():
         ("cm-x3", r"\dot{x}_{3}", dx3, "paper eq. (6), leakage neglected"),
         ("cm-alpha", r"\alpha(x_{1})", _abbreviate(model.alpha(x1), vol, "alpha"), "paper eq. (6)"),
         ("cm-beta", r"\beta(x_{1})", _abbreviate(model.beta(x1), vol, "beta"), "paper eq. (6)"),
-        ("cm-gamma", r"\gamma", g, "paper eq. (6) with the factor x_c' the paper dropped"),
+        ("cm-gamma", r"\gamma", g, "paper eq. (6) with the factor $\\dot{x}_{c}$ the paper dropped"),
         ("cm-phi", r"\varphi", phi, "paper eq. (6), leakage term"),
     ]
 

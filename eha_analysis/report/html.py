@@ -17,7 +17,6 @@ import re
 from pathlib import Path
 
 from eha_analysis.report.blocks import (
-    STATUS_LABELS,
     Equation,
     Figure,
     Items,
@@ -29,6 +28,7 @@ from eha_analysis.report.blocks import (
     cell_text,
     column_unit,
     inline_tokens,
+    shown,
     svg_size_pt,
 )
 from eha_analysis.report.latex import to_mathml
@@ -47,19 +47,8 @@ nav.toc { background: #f5f7f9; border: 1px solid var(--line); border-radius: 6px
   padding: .6rem 1.2rem; }
 nav.toc ol { margin: .3rem 0; padding-left: 1.4rem; }
 nav.toc a { color: var(--accent); text-decoration: none; }
-.badge { font-size: .75rem; padding: .05rem .45rem; border-radius: 9px; margin-left: .4rem;
-  vertical-align: middle; font-weight: 600; }
-.badge.ok { background: #eef2f6; color: #3a4550; }
-.badge.failed { background: #fde2e1; color: #a31b12; }
-.badge.unavailable { background: #f3f4f6; color: #8a939c; font-weight: normal; }
-.badge.holds { background: #e3f4e6; color: #1d6b2c; }
-.badge.fails { background: #fde2e1; color: #a31b12; }
-.badge.explained { background: #e3ecf8; color: #1f4f8f; }
-.badge.open { background: #fff3d6; color: #7a5200; }
 .failed-box { border: 1px solid #e8a6a1; background: #fff4f3; padding: .6rem 1rem;
   border-radius: 6px; }
-.unavailable-box { border: 1px dashed #b8c0c8; background: #f7f8f9; padding: .6rem 1rem;
-  border-radius: 6px; color: var(--muted); }
 pre { background: #f5f7f9; border: 1px solid var(--line); padding: .6rem; overflow-x: auto;
   font-size: .85rem; }
 code { font-family: ui-monospace, "DejaVu Sans Mono", Menlo, Consolas, monospace;
@@ -77,7 +66,7 @@ figcaption b { color: var(--fg); }
 .tablewrap { overflow-x: auto; }
 table { border-collapse: collapse; font-size: .82rem; margin: .3rem 0; max-width: 100%; }
 th, td { border-bottom: 1px solid var(--line); padding: .22rem .4rem; vertical-align: top;
-  overflow-wrap: anywhere; }
+  overflow-wrap: break-word; hyphens: auto; }
 th { background: #eef2f6; text-align: left; position: sticky; top: 0; font-weight: 600;
   overflow-wrap: normal; }
 td.right, th.right { text-align: right; font-variant-numeric: tabular-nums; }
@@ -135,11 +124,20 @@ def inline_svg(svg: str, prefix: str) -> str:
 
 # ----------------------------------------------------------------------------- blocks
 class _Numbers:
+    """Equations, tables and figures are numbered by section ("Table 2.1", "(12.3)")."""
+
     def __init__(self):
-        self.eq = self.tab = self.fig = self.svg = 0
+        self.sec = self.eq = self.tab = self.fig = self.svg = 0
+
+    def section(self):
+        self.sec += 1
+        self.eq = self.tab = self.fig = 0
+
+    def label(self, n: int) -> str:
+        return f"{self.sec}.{n}"
 
 
-def _table(t: Table, n: int) -> str:
+def _table(t: Table, n: str) -> str:
     head = []
     first = t.rows[0] if t.rows else [None] * len(t.columns)
     for c, v in zip(t.columns, first):
@@ -167,13 +165,12 @@ def _block(b, num: _Numbers, results: Path) -> str:
         anchor = f' id="eq-{b.label}"' if b.label else ""
         note = f'<div class="note">{inline(b.note)}</div>' if b.note else '<div class="note"></div>'
         return (f'<div class="eq"{anchor}><div class="math">{to_mathml(b.latex, display=True)}'
-                f'</div><div class="eqno">({num.eq})</div>{note}</div>')
+                f'</div><div class="eqno">({num.label(num.eq)})</div>{note}</div>')
     if isinstance(b, Table):
         num.tab += 1
-        return _table(b, num.tab)
+        return _table(b, num.label(num.tab))
     if isinstance(b, Figure):
-        if b.replica_of is None:
-            num.fig += 1
+        num.fig += 1
         num.svg += 1
         raw = (results / f"{b.stem}.svg").read_text()
         size = svg_size_pt(raw)
@@ -181,28 +178,19 @@ def _block(b, num: _Numbers, results: Path) -> str:
         natural = f"width:{size[0] * 4 / 3:.0f}px;" if size else ""
         svg = inline_svg(raw, f"f{num.svg}")
         return (f'<figure id="fig-{b.stem}"><div class="svg" style="{natural}max-width:'
-                f'{100 * b.width:g}%">{svg}</div><figcaption><b>{b.heading(num.fig)}</b> '
-                f"{inline(b.caption)}</figcaption></figure>")
+                f'{100 * b.width:g}%">{svg}</div><figcaption><b>Figure {num.label(num.fig)}.</b>'
+                f" {inline(b.full_caption)}</figcaption></figure>")
     if isinstance(b, Pre):
         return f"<pre>{esc(b.text)}</pre>"
     raise TypeError(f"unknown block {type(b).__name__}")
 
 
-def badges(s: Section) -> str:
-    """The build status (built / failed / not requested) and, if any, the verdict."""
-    out = f'<span class="badge {s.status}">{STATUS_LABELS[s.status]}</span>'
-    if s.verdict and s.status == "ok":
-        out += f'<span class="badge {s.verdict}">verdict: {s.verdict}</span>'
-    return out
-
-
-def _section(i: int, s: Section, num: _Numbers, results: Path) -> str:
-    parts = [f'<section id="sec-{s.id}"><h2>{i} {html.escape(s.title)}{badges(s)}</h2>']
+def _section(s: Section, num: _Numbers, results: Path) -> str:
+    num.section()
+    parts = [f'<section id="sec-{s.id}"><h2>{num.sec} {html.escape(s.title)}</h2>']
     if s.status == "failed":
         parts.append(f'<div class="failed-box"><strong>This section failed.</strong> The '
                      f"error:<pre>{esc(s.error)}</pre></div>")
-    elif s.status == "unavailable":
-        parts.append(f'<div class="unavailable-box">{inline(s.note)}</div>')
     parts += [_block(b, num, results) for b in s.blocks]
     parts.append("</section>")
     return "\n".join(parts)
@@ -211,9 +199,10 @@ def _section(i: int, s: Section, num: _Numbers, results: Path) -> str:
 def render(sections: list[Section], results: Path, title: str, subtitle: str) -> str:
     """The whole HTML document as a string."""
     num = _Numbers()
-    toc = "".join(f'<li><a href="#sec-{s.id}">{html.escape(s.title)}</a>{badges(s)}</li>'
+    sections = shown(sections)
+    toc = "".join(f'<li><a href="#sec-{s.id}">{html.escape(s.title)}</a></li>'
                   for s in sections)
-    body = "\n".join(_section(i, s, num, results) for i, s in enumerate(sections, 1))
+    body = "\n".join(_section(s, num, results) for s in sections)
     doc = (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
            f'<meta name="viewport" content="width=device-width, initial-scale=1">'
            f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body><main>"

@@ -17,7 +17,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from eha_analysis.report.blocks import (
-    STATUS_LABELS,
     Equation,
     Figure,
     Items,
@@ -29,6 +28,7 @@ from eha_analysis.report.blocks import (
     cell_text,
     column_unit,
     inline_tokens,
+    shown,
     svg_size_pt,
 )
 from eha_analysis.report.latex import to_typst
@@ -39,11 +39,51 @@ PREAMBLE = r"""
 #set text(font: ("Libertinus Serif", "New Computer Modern"), size: 10pt, lang: "en")
 #set par(justify: true)
 #set heading(numbering: "1.1")
-#set math.equation(numbering: "(1)")
+// figures, tables and equations numbered by section ("Table 2.1", "(12.3)"), so that none can
+// be taken for one of the paper's ("Table 2", "eq. (6)")
+#show heading.where(level: 1): it => {
+  counter(figure.where(kind: image)).update(0)
+  counter(figure.where(kind: table)).update(0)
+  counter(math.equation).update(0)
+  it
+}
+#set figure(numbering: n => numbering("1.1", counter(heading).get().first(), n))
+#set figure.caption(separator: [. ])
+#set math.equation(numbering: n => numbering("(1.1)", counter(heading).get().first(), n))
 #show math.equation.where(block: true): set text(size: 9pt)
 #show raw: set text(font: "DejaVu Sans Mono", size: 0.85em)
 #show figure.where(kind: table): set figure.caption(position: top)
 #show figure.where(kind: table): set block(breakable: true)
+#show figure: set block(spacing: 1.4em)
+// Layout by rule (the report's layout test checks the built PDF):
+// - a table that fits on a page floats (top or bottom of its page or the next) and is never
+//   split; one taller than a page is set in the flow after the pending figures (place.flush),
+//   breaks with its header repeated, and the figures after it go to the bottom of a page, so
+//   that no figure splits it;
+// - figures float, so no page is left mostly blank before a figure that does not fit;
+// - every table and figure, and every section heading, leaves a marker (metadata labelled
+//   <layout>: kind, id, page, y) for that test.
+#let layout-mark(kind, id, extra: (:)) = context [#metadata((kind: kind, id: id,
+  page: here().page(), y: here().position().y.pt(), ..extra)) <layout>]
+#let long-table = state("long-table", false)
+#let body-height = 297mm - 4cm
+#let report-table(body, cap, lbl, id) = context {
+  let h = measure(block(width: 100%, body)).height
+  let fits = h < 0.85 * body-height
+  long-table.update(not fits)
+  let inner = [#layout-mark("table-start", id, extra: (height: h.pt()))#body#layout-mark(
+    "table-end", id)]
+  if fits {
+    [#figure(inner, caption: cap, kind: table, placement: auto) #label(lbl)]
+  } else {
+    place.flush()
+    [#figure(inner, caption: cap, kind: table) #label(lbl)]
+  }
+}
+#let report-figure(body, cap, lbl, id) = context {
+  let where = if long-table.get() { bottom } else { auto }
+  [#figure([#layout-mark("figure", id)#body], caption: cap, placement: where) #label(lbl)]
+}
 #set table(stroke: (x, y) => if y == 0 { (bottom: 0.7pt) } else { (bottom: 0.3pt + luma(200)) },
            inset: (x: 4pt, y: 3pt))
 #show table: set text(size: 7.5pt)
@@ -114,10 +154,11 @@ def _table(t: Table) -> str:
         cells += [_content(cell_text(v, c)) for c, v in zip(t.columns, r)]
     ncol = len(t.columns)
     body = ",\n    ".join(cells)
-    note = f"\n{inline(t.note)}\n" if t.note else ""
-    return (f"#figure(\n  table(columns: {ncol}, align: ({aligns},),\n    table.header("
-            f"{', '.join(head)}),\n    {body}\n  ),\n  caption: {_content(t.caption)},\n"
-            f"  kind: table,\n) <tab-{t.id}>\n{note}")
+    note = (f"\n  #block(width: 100%, above: 0.6em)[#set align(left)\n#set text(size: 8pt)\n"
+            f"{inline(t.note)}]" if t.note else "")
+    return (f"#report-table([\n  #table(columns: {ncol}, align: ({aligns},),\n    table.header("
+            f"{', '.join(head)}),\n    {body}\n  ){note}\n], {_content(t.caption)}, "
+            f"\"tab-{t.id}\", {string(t.id)})\n")
 
 
 #: The PDF's text width [pt]: A4 (595.3 pt) less two 1.8 cm margins.
@@ -145,43 +186,22 @@ def _block(b, results_rel: str, results_dir=None) -> str:
         # its own size (the figure style makes it the text width), at most ``width`` of it
         width = (f"{min(size[0], b.width * TEXT_WIDTH_PT):.1f}pt" if size
                  else f"{100 * b.width:g}%")
-        if b.replica_of is not None:  # the paper's number, none of the report's own
-            return (f"#figure(image({string(path)}, width: {width}), placement: auto, "
-                    f"kind: \"replica\", "
-                    f"supplement: none, numbering: none, caption: [#strong"
-                    f"({string(b.heading(None))}) {inline(b.caption)}]) <fig-{b.stem}>\n")
-        # floating (top or bottom of this page or the next) so that no page is left mostly
-        # blank before a figure that does not fit
-        return (f"#figure(image({string(path)}, width: {width}), placement: auto, "
-                f"caption: {_content(b.caption)}) <fig-{b.stem}>\n")
+        # floating (the layout rules of the preamble's report-figure)
+        return (f"#report-figure(image({string(path)}, width: {width}), "
+                f"{_content(b.full_caption)}, \"fig-{b.stem}\", {string(b.stem)})\n")
     if isinstance(b, Pre):
         return f"#block(fill: luma(245), inset: 6pt, width: 100%)[#raw({string(b.text)})]\n"
     raise TypeError(f"unknown block {type(b).__name__}")
 
 
-_VERDICT_COLOR = {"holds": "#1d6b2c", "fails": "#a31b12", "explained": "#1f4f8f",
-                  "open": "#7a5200"}
-
-
-def _badges(s: Section) -> str:
-    grey = "luma(150)" if s.status == "unavailable" else "luma(90)"
-    out = f"#text(size: 8pt, fill: {grey}, {string(STATUS_LABELS[s.status])})"
-    if s.verdict and s.status == "ok":
-        out += (f" #h(0.6em) #text(size: 8pt, weight: \"bold\", "
-                f"fill: rgb(\"{_VERDICT_COLOR[s.verdict]}\"), {string('verdict: ' + s.verdict)})")
-    return out
-
-
 def _section(s: Section, results_rel: str, results_dir=None) -> str:
     # floating figures of the previous section are placed before this heading
-    parts = ["#place.flush()\n", f"= {inline(s.title)} <sec-{s.id}>\n", _badges(s) + "\n"]
+    parts = ["#place.flush()\n#long-table.update(false)\n",
+             f"#layout-mark(\"section\", {string(s.id)})\n= {inline(s.title)} <sec-{s.id}>\n"]
     if s.status == "failed":
         parts.append(f"#block(fill: rgb(\"#fff1f0\"), stroke: rgb(\"#e8a6a1\"), inset: 8pt, "
                      f"width: 100%)[#strong[This section failed.] The error:\n\n"
                      f"#raw({string(s.error)}, block: true)]\n")
-    elif s.status == "unavailable":
-        parts.append(f"#block(fill: luma(245), stroke: (dash: \"dashed\", paint: luma(170)), "
-                     f"inset: 8pt, width: 100%)[#strong[Not available.] {inline(s.note)}]\n")
     parts += [_block(b, results_rel, results_dir) for b in s.blocks]
     return "\n".join(parts)
 
@@ -190,6 +210,7 @@ def source(sections: list[Section], title: str, subtitle: str, results_rel="resu
            results_dir=None) -> str:
     """The Typst document; ``results_dir`` (the figures' folder) sizes the figures."""
     global _LABELS
+    sections = shown(sections)
     _LABELS = labels(sections)
     try:
         return _source(sections, title, subtitle, results_rel, results_dir)

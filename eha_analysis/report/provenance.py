@@ -1,8 +1,12 @@
-"""Provenance of a report: package version, git commit, parameter set and hash, libraries, time."""
+"""Provenance of a report: the command, the commit, the seeds, the libraries and the machine."""
 
 from __future__ import annotations
 
+import os
 import platform
+import shlex
+import sys
+from pathlib import Path
 
 from eha_analysis import __version__
 from eha_analysis.infra import provenance as infra_provenance
@@ -10,7 +14,7 @@ from eha_analysis.infra import provenance as infra_provenance
 #: Libraries whose versions the report states besides those every result records
 #: (:data:`eha_analysis.infra.provenance.LIBRARIES`).
 REPORT_LIBRARIES = ("matplotlib", "pandas", "xarray", "typst", "latex2mathml", "nbclient",
-                    "nbconvert", "ipykernel")
+                    "nbconvert", "ipykernel", "pypdf")
 
 
 def library_versions() -> dict:
@@ -18,19 +22,61 @@ def library_versions() -> dict:
     return infra_provenance.library_versions(extra=REPORT_LIBRARIES)
 
 
+def command_line(ctx) -> str:
+    """The command that built the report: this process's own when it is ``eha-analysis``,
+    otherwise (a build from Python or the tests) the command that builds the same report."""
+    if Path(sys.argv[0]).name == "eha-analysis":
+        return shlex.join(["eha-analysis", *sys.argv[1:]])
+    argv = ["eha-analysis", "report", "--out", str(getattr(ctx, "target", ctx.out))]
+    if ctx.params_path:
+        argv += ["--params", str(ctx.params_path)]
+    if ctx.quick:
+        argv.append("--quick")
+    if ctx.notebooks:
+        argv.append("--notebooks")
+    for spec in ctx.controllers:
+        argv += ["--controller", spec]
+    return shlex.join(argv)
+
+
+def cpu_model() -> str:
+    """The processor's model name (Linux), or the platform's processor string."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def seeds() -> dict:
+    """Every seed the report's random draws use (the runs are otherwise deterministic)."""
+    from eha_analysis.analysis import table2
+    from eha_analysis.report.sections import montecarlo
+
+    return {"Monte Carlo (each run i draws from the stream [seed, i])": montecarlo.MC_SEED,
+            "sensor noise of the Table 2 perturbations": list(table2.NOISE_SEEDS),
+            "sensor noise of the noise diagnostic": table2.NOISE_CHECK["seed"]}
+
+
 def collect(ctx) -> dict:
     """The provenance record of a build (also written to ``results/provenance.json``)."""
 
     return {
         "package": "eha_analysis", "version": __version__, **infra_provenance.git_commit(),
+        "command": command_line(ctx),
         "parameter_preset": "paper",
         "parameter_file": str(ctx.params_path) if ctx.params_path else None,
         "parameter_digest": ctx.cfg.digest(),
         "mode": "quick" if ctx.quick else "full",
         "closed_loop_duration_s": ctx.duration or ctx.cfg.simulation.duration,
         "date_utc": ctx.started_utc.isoformat(timespec="seconds"),
-        "analysis_time_s": round(ctx.elapsed(), 2),
         "platform": platform.platform(),
+        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
+                    "python": platform.python_version(), "system": platform.platform()},
+        "seeds": seeds(),
         "libraries": library_versions(),
         "paper": "Nie, Liu, Lao, Chen, Electronics 2022, 11, 1286",
     }

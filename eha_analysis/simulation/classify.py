@@ -24,8 +24,8 @@ before its motor figures are read (:func:`classify`). A run is a
 :func:`diverged`).
 
 The thresholds are ours, set between runs known to be stable and runs known to
-chatter, measured on the fast engine without sensor noise (the paper scenario,
-motor limits of :class:`~eha_analysis.simulation.energy.MotorParams` in the loop):
+chatter, measured without sensor noise on the paper scenario with the motor's limits
+in the loop:
 
 ============================  ==================  ==============================
 symptom                       44 stable runs      11 chattering runs
@@ -35,7 +35,8 @@ share of samples at a limit   0-0.06 %            2.0-81 %
 ripple above 8.9 Hz [rad/s]   0.0004-4.6          6.9-46
 ============================  ==================  ==============================
 
-(the paper preset's five controllers in runs of 2, 3 and 30 s; C1-high and C2 at the
+(the motor of :class:`~eha_analysis.simulation.energy.MotorParams`; the paper preset's
+five controllers in runs of 2, 3 and 30 s; C1-high and C2 at the
 depth study's six depths under both policies; C1-high and C2 with the plant's beta_e
 0.14 to 4 times the controller's; ``tests/test_classify.py`` pins some of each). Every
 chattering run exceeds at least one threshold, no stable run any. Sensor noise is not

@@ -10,8 +10,8 @@ Blocks (all discrete, dt = 1 ms, or static with dt=None):
 ``eso_comp``   eq. (9): estimates x3 and x5 = gamma (C1 only)
 ``ctrl``       the control law; the reference comes from ``t`` with analytic derivatives
 
-The controller reads the measurements at t_k and its output is held over
-[t_k, t_k+1) (zero-order hold); observers advance by forward Euler with the
+The controller reads the measurements at the start of each sample and its output is
+held until the next (zero-order hold); the observers advance by forward Euler with the
 same held input.
 """
 

@@ -12,17 +12,19 @@ Backstepping, eqs. (12)-(18), with the typos corrected as docs/paper-notes.md,
    w = \frac{1}{\hat\beta D_p}\Big(\hat\alpha x_2 + \dot F_{Ld} + \hat x_5 - k_3 z_3
         - \frac{z_3}{4\varepsilon_3}\Big)                                          && (17)
 
-The robust terms keep the paper's literal form (``-z2/(4 eps2)`` in newtons,
-``-z3/(4 eps3)`` in N/s); k1, k2, k3 are rates in 1/s.
+The robust terms keep the paper's literal form (:math:`-z_2/(4\varepsilon_2)` in
+newtons, :math:`-z_3/(4\varepsilon_3)` in N/s); :math:`k_1`, :math:`k_2`, :math:`k_3` are
+rates in 1/s.
 
 C2, "the classic backstepping controller", is the same law without observer
-compensation (x4-hat = x5-hat = 0), robust terms kept. Section 3.1 lists only
-k1, k2, k3 for C2, and eps2 = eps3 = 0.001 once for the backstepping design,
-so they stand for C2 too. Measured on the paper preset (30 s, fast engine):
-with the robust terms C2 gives ||e||_max = 1.813e-3 m and ||e||_1 = 24.66
-mm s (paper 1.8e-3 m, 25.164); without them 3.03e-3 m and 33.06 mm s (and,
-with the disturbances read from t = 0, 5.22e-3 m set at 0.26 s, before the
-move). The law without robust terms stays reachable as ``C2-plain``.
+compensation (:math:`\hat{x}_4 = \hat{x}_5 = 0`), robust terms kept. Section 3.1 lists
+only :math:`k_1`, :math:`k_2`, :math:`k_3` for C2, and :math:`\varepsilon_2 =
+\varepsilon_3 = 0.001` once for the backstepping design, so they stand for C2 too.
+Measured on the paper preset (30 s): with the robust terms C2 gives
+:math:`\|e\|_{\max}` = 1.81 mm and :math:`\|e\|_1` = 24.7 mm s (the paper: 1.8 mm and
+25.2 mm s); without them 3.03 mm and 33.1 mm s (and, with the disturbances read from
+:math:`t = 0`, 5.22 mm, reached at 0.26 s, before the move). The law without robust
+terms is C2-plain.
 """
 
 from __future__ import annotations
@@ -99,27 +101,28 @@ class ADRCGains:
     exponents 0.5 and 0.25, linear zone delta), and a nonlinear state-error
     feedback u0 = kp fal(e, 0.5, delta) plus the TD's derivative.
 
-    Interpretation of the paper's ``delta = 0.5, h = 0.1``: the sample time of
-    a 1 kHz loop cannot be 0.1 s, so h is the fhan filter factor h0 and delta
-    the linear-zone width of fal. delta is in metres here (0.5 m is larger than
-    the stroke, so fal is linear over every reachable error); both are kept as
-    separate parameters from the sample time.
+    Interpretation of the paper's :math:`\delta = 0.5`, :math:`h = 0.1`: the sample
+    time of a 1000 Hz loop cannot be 0.1 s, so :math:`h` is the filter factor
+    :math:`h_0` of fhan and :math:`\delta` the linear-zone width of fal.
+    :math:`\delta` is in metres here (500 mm is larger than the stroke, so fal is
+    linear over every reachable error); both are kept as separate parameters from the
+    sample time.
 
     Tuning rule (the paper gives no ESO or feedback gains): Gao's bandwidth
-    parameterization (Gao 2003). In fal's linear zone the ESO is linear, so
-    beta1 = 2 omega_o and beta2 = omega_o^2 delta^0.75 place both observer
-    poles at -omega_o, and kp = omega_c delta^0.5 makes the feedback gain
-    omega_c. The first-order model leaves out the hydraulic mode, so the
-    observer must stay clear of it: omega_o = 50 rad/s, about a quarter of
-    the lowest hydraulic natural frequency of the plant along the stroke
-    (191.5 rad/s, full plant retracting at x_L = 0, ``linear.stroke_study``),
-    and omega_c = omega_o/4 (Gao: omega_o = 3 to 5 omega_c). The linearized
-    loop there has a gain margin of 3.1 and a sensitivity peak of 1.58. The
-    gain study (``adrc_study``, the report) shows where the limit cycle of
-    the retraction starts: at omega_o of about 110 to 150 rad/s, where that
-    gain margin falls to 1. The earlier guess beta1 = 200, beta2 = 1e4, kp =
-    30 (observer poles at -100 +- 82j) sat on that edge and oscillated with a
-    pump-speed swing of 2881 rad/s.
+    parameterization (Gao 2003). In the linear zone of fal the ESO is linear, so
+    :math:`\beta_1 = 2\omega_o` and :math:`\beta_2 = \omega_o^{2}\delta^{0.75}` place
+    both observer poles at :math:`-\omega_o`, and :math:`k_p = \omega_c\delta^{0.5}`
+    makes the feedback gain :math:`\omega_c`. The first-order model leaves out the
+    hydraulic mode, so the observer must stay clear of it: :math:`\omega_o` = 50 rad/s,
+    about a quarter of the lowest hydraulic natural frequency of the plant along the
+    stroke (191.5 rad/s, the full plant retracting at the head end), and
+    :math:`\omega_c = \omega_o/4` (Gao: :math:`\omega_o` 3 to 5 times :math:`\omega_c`).
+    The linearized loop there has a gain margin of 3.1 and a sensitivity peak of 1.58.
+    The gain study shows where the limit cycle of the retraction starts: at
+    :math:`\omega_o` of about 110 to 150 rad/s, where that gain margin falls to 1.
+
+    (Found by the report's gain study, :mod:`eha_analysis.analysis.adrc_study`; an
+    earlier guess, observer poles at -100 +- 82j, sat on that edge and oscillated.)
 
     Examples
     --------
@@ -158,7 +161,19 @@ class ADRCGains:
 @njit
 def backstepping_law(y1, y2, y3, x4h, x5h, ref, k1, k2, k3, eps2, eps3, robust,
                      m, Bm, alpha_, beta_, Dp):
-    """Control input w [rad/s] of eqs. (12)-(17) (corrected); also returns z1, z2, z3."""
+    r"""Control input w [rad/s] of eqs. (12)-(17) (corrected); also returns z1, z2, z3.
+
+    Corrections of the printed law (the notes on the paper, "Controllers" L1, L2):
+
+    * eq. (14): the paper's :math:`\dot{x}_{2eq}` is the rate :math:`\dot{x}_{2d}` of the
+      virtual control, and the load compensation :math:`m_L \hat{x}_4` belongs in the
+      desired load force :math:`F_{Ld1}`; :math:`k_2` is a rate (the term
+      :math:`m_L k_2 z_2`, Theorem 2's :math:`\lambda`).
+    * eq. (17): the first term is :math:`\alpha x_2` (printed :math:`x_2`), and
+      :math:`+\hat{x}_5`, missing from the printed law, compensates the compensator
+      disturbance; the residual of eq. (16) is :math:`x_5 - \hat{x}_5` (printed
+      :math:`x_4 - \hat{x}_4`).
+    """
     x1d, v1d, a1d, j1d = ref
     z1 = y1 - x1d
     x2d = v1d - k1 * z1
@@ -166,9 +181,7 @@ def backstepping_law(y1, y2, y3, x4h, x5h, ref, k1, k2, k3, eps2, eps3, robust,
     x2d_dot = a1d - k1 * (y2 - v1d)
     rob2 = 1.0 / (4.0 * eps2) if robust else 0.0
     rob3 = 1.0 / (4.0 * eps3) if robust else 0.0
-    # eq. (14) corrected: the paper's "x2eq-dot" is x2d-dot, and the load compensation
-    # m_L x4-hat belongs in F_Ld1 (docs/paper-notes.md, "Controllers" L1); k2 is a rate
-    # (m_L k2 z2, Theorem 2's lambda)
+    # eq. (14) corrected (the docstring): x2d-dot, and m_L x4-hat in F_Ld1
     FLd = Bm * y2 + m * (x2d_dot + x4h) - m * k2 * z2 - rob2 * z2
     # F_Ld' by the chain rule through x2' (model estimate), paper eq. (16)
     x2_dot = (y3 - Bm * y2) / m - x4h
@@ -176,9 +189,7 @@ def backstepping_law(y1, y2, y3, x4h, x5h, ref, k1, k2, k3, eps2, eps3, robust,
     z2_dot = x2_dot - x2d_dot
     FLd_dot = Bm * x2_dot + m * x2d_ddot - (m * k2 + rob2) * z2_dot
     z3 = y3 - FLd
-    # eq. (17) corrected: the first term is alpha x2 (printed x2), and +x5-hat, missing
-    # from the printed law, compensates the compensator disturbance (docs/paper-notes.md,
-    # "Controllers" L2); the residual of eq. (16) is x5 - x5-hat (printed x4 - x4-hat)
+    # eq. (17) corrected (the docstring): alpha x2, and + x5-hat
     w = (alpha_ * y2 + FLd_dot + x5h - k3 * z3 - rob3 * z3) / (beta_ * Dp)
     return w, z1, z2, z3
 

@@ -120,10 +120,10 @@ RPM = 2.0 * math.pi / 60.0  # rad/s per r/min
 #: overshoot of the torque this module reads: up to 1.3 %). A run without the limit in the
 #: loop is checked against T_peak itself.
 PEAK_TORQUE_TOLERANCE = 0.02
-SERVO = ("typical of the 1 kW, 3000 r/min, 200 V-class permanent-magnet AC servo motors in "
-         "manufacturers' catalogues (such as the Panasonic MINAS A6 and Yaskawa Sigma-7 "
-         "ranges), rounded; assumed, not one product's datasheet: check against the chosen "
-         "motor")
+SERVO = ("typical of the permanent-magnet AC servo motors of 1000 W, 3000 r/min and the "
+         "200 V class in manufacturers' catalogues (such as the Panasonic MINAS A6 and "
+         "Yaskawa Sigma-7 ranges), rounded; assumed, not one product's datasheet: check "
+         "against the chosen motor")
 
 
 @_document

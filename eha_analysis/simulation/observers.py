@@ -11,15 +11,18 @@ with :math:`R_1 = y_3/m_L - \hat B_m y_2/m_L` and
 :math:`R_2 = -\hat\alpha(y_1) y_2 + \hat\beta(y_1) D_p u`, evaluated with the
 controller's model copy (0.95 beta_e, 0.95 B_m).
 
-**Sign correction** (docs/paper-notes.md, "Observers" O1): the paper prints
-``+ alpha2/eps1^2`` in the x4-hat and x5-hat equations. Since x4 and x5
-enter eq. (7) with a minus sign, that gives the error polynomial
-s^2 + (alpha1/eps1) s - alpha2/eps1^2, which is unstable; we use the minus
-sign, giving s^2 + (alpha1/eps1) s + alpha2/eps1^2 (Hurwitz for alpha1,
-alpha2, eps1 > 0).
+**Sign correction** (the notes on the paper, "Observers" O1): the paper prints
+:math:`+\alpha_2/\varepsilon_1^{2}` in the equations of :math:`\hat{x}_4` and
+:math:`\hat{x}_5`. Since :math:`x_4` and :math:`x_5` enter eq. (7) with a minus sign,
+that gives the error polynomial
+:math:`s^{2} + (\alpha_1/\varepsilon_1) s - \alpha_2/\varepsilon_1^{2}`, which is
+unstable; we use the minus sign, giving
+:math:`s^{2} + (\alpha_1/\varepsilon_1) s + \alpha_2/\varepsilon_1^{2}` (stable for any
+positive gains).
 
-Discretisation: forward Euler at the controller sample time (the paper's
-fixed 1 ms step), i.e. z[k+1] = z[k] + dt f(z[k], y[k], u[k]).
+Discretisation: forward Euler at the controller sample time (the paper's fixed 1 ms
+step): each sample the observer state moves by :math:`dt` times its rate at the held
+measurements and input.
 """
 
 from __future__ import annotations

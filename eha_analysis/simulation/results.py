@@ -75,8 +75,9 @@ def tracking_metrics(time, z1) -> dict:
         ||e||_max = max |z1| [m].
     ``e_1_m_s``, ``e_1_mm_s``
         ||e||_1 = integral of |z1| dt (trapezoidal rule) [m s] and [mm s]. The
-        paper's column (0.538 ... 125) is too large to be m*s for errors of
-        1e-5 to 1e-2 m over 30 s; it is most likely mm*s, so both are given.
+        paper's column (0.538 to 125, printed in m s) is too large to be in m s for
+        errors of 0.01 mm to 10 mm over 30 s; it is most likely in mm s, so both are
+        given.
     ``e_s_m``
         ||e||_s = |z1(t_f)|, the literal "final error" of section 3.2 [m].
     ``e_F_m``

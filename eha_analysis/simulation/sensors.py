@@ -1,10 +1,12 @@
-"""Sensor model: seeded Gaussian noise and quantization of x1, x2, P1, P2.
+r"""Sensor model: seeded Gaussian noise and quantization of x1, x2, P1, P2.
 
 The measured load force is computed from the measured pressures,
-y3 = (P1m - Ps) A1 - (P2m - Ps) A2, as a controller with two pressure
-transducers would. Noise for sample k is row k of a table drawn once from
-``numpy.random.default_rng(seed)``, so a run is a pure function of its seed
-and two runs with one seed are identical.
+:math:`(P_1 - P_{s0}) A_1 - (P_2 - P_{s0}) A_2` with the measured :math:`P_1`,
+:math:`P_2`, as a controller with two pressure transducers would. The noise of each
+sample is drawn once from the run's seed, so a run is a pure function of its seed and
+two runs with one seed are identical.
+
+(The noise of sample k is row k of a table drawn from ``numpy.random.default_rng(seed)``.)
 """
 
 from __future__ import annotations

@@ -18,6 +18,7 @@ from eha_analysis.report.sections import (  # noqa: F401
     depth,
     figures,
     findings,
+    glossary,
     linear,
     model,
     montecarlo,
@@ -34,7 +35,8 @@ from eha_analysis.report.sections import (  # noqa: F401
 #: built after the others (they read their results and build times; builder.py).
 ORDER = ("findings", "table2", "robustness", "theorems", "figures", "adrc", "linear",
          "observer_poles",
-         "sensitivity", "depth", "montecarlo", "model", "assumptions", "notebooks", "provenance")
+         "sensitivity", "depth", "montecarlo", "model", "assumptions", "notebooks", "glossary",
+         "provenance")
 
 _by_id = {s.id: s for s in SECTIONS}
 if set(_by_id) != set(ORDER):  # pragma: no cover - a module or an id missing

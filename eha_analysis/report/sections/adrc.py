@@ -6,6 +6,7 @@ from __future__ import annotations
 from eha_analysis.analysis import adrc_study as studies_adrc
 from eha_analysis.figures import studies as study_figures
 from eha_analysis.infra.parallel import LocalExecutor
+from eha_analysis.infra.units import fmt
 from eha_analysis.report.blocks import (
     Column,
     Figure,
@@ -37,39 +38,42 @@ def build_adrc(ctx):
              p["Ms"] if p["Ms"] is not None else "–", p.get("e_max_m", float("nan"))]
             for p in st.points]
     return [
-        Text(f"**Verdict: the chosen point ($\\omega_o$ = {g.omega_o:g} rad/s, $\\omega_c$ = "
-             f"{g.omega_c:g} rad/s) {'shows no limit cycle' if safe else 'OSCILLATES'}** "
-             f"(oscillation index {ch['oscillation_rad_s']:.3g} rad/s against the threshold "
-             f"{ch['threshold_rad_s']:.3g} rad/s); its linearized loop at the lowest hydraulic "
-             f"mode has a gain margin of {ch['gain_margin']:.3g} and a sensitivity peak of "
-             f"{ch['Ms']:.3g}. On the grid the cycle starts at $\\omega_o$ = "
+        Text(f"**Verdict: the chosen point ($\\omega_{{o}}$ = {g.omega_o:g} rad/s, "
+             f"$\\omega_{{c}}$ = {g.omega_c:g} rad/s) "
+             f"{'shows no limit cycle' if safe else 'oscillates'}** (oscillation index "
+             f"{fmt(ch['oscillation_rad_s'], 3)} rad/s against the threshold "
+             f"{fmt(ch['threshold_rad_s'], 3)} rad/s); its linearized loop at the lowest "
+             f"hydraulic mode has a gain margin of {fmt(ch['gain_margin'], 3)} and a sensitivity "
+             f"peak $M_{{s}}$ of {fmt(ch['Ms'], 3)}. On the grid the cycle starts at "
+             f"$\\omega_{{o}}$ = "
              f"{min(first) if first else float('nan'):g} to "
              f"{max(first) if first else float('nan'):g} rad/s (depending on $\\omega_c$), "
              f"where the linear gain margin falls to 1: "
-             f"{min(first) / g.omega_o if first else float('nan'):.2g}x the chosen observer "
-             f"bandwidth."),
+             f"{fmt(min(first) / g.omega_o if first else float('nan'), 2)}× the chosen "
+             f"observer bandwidth."),
         Text(("**Quick build:** two grid points only. " if ctx.quick else "") +
              "The paper gives C5 only $\\delta$ = 0.5 and $h$ = 0.1. Its gains follow Gao's "
-             "bandwidth parameterization: in fal's linear zone the ESO is linear, "
-             "$\\beta_{1} = 2\\omega_o$ and $\\beta_{2} = \\omega_o^{2}\\delta^{0.75}$ place "
-             "both observer poles at $-\\omega_o$, and $k_p = \\omega_c \\delta^{0.5}$ gives "
-             f"the feedback gain $\\omega_c$. The first-order model leaves out the hydraulic "
-             f"mode, whose lowest natural frequency along the stroke is "
-             f"{st.omega_h_min_rad_s:.4g} rad/s (full plant, retracting at $x_L$ = 0); "
-             f"$\\omega_o$ = {g.omega_o:g} rad/s is about a quarter of it and "
-             f"$\\omega_c = \\omega_o/4$. The grid below ({st.duration_s:g} s runs, fast "
-             "engine) measures the pump speed's oscillation in the retraction and the linear "
-             "loop's margins at that operating point."),
+             "bandwidth parameterization: in the linear zone of fal the ESO is linear, "
+             "$\\beta_{1} = 2\\omega_{o}$ and $\\beta_{2} = \\omega_{o}^{2}\\delta^{0.75}$ "
+             "place both observer poles at $-\\omega_{o}$, and "
+             "$k_{p} = \\omega_{c} \\delta^{0.5}$ gives the feedback gain $\\omega_{c}$. "
+             f"The first-order model leaves out the hydraulic mode, whose lowest natural "
+             f"frequency along the stroke is {fmt(st.omega_h_min_rad_s, 4)} rad/s (full plant, "
+             f"retracting at $x_{{L}}$ = 0); $\\omega_{{o}}$ = {g.omega_o:g} rad/s is about a "
+             f"quarter of it and $\\omega_{{c}} = \\omega_{{o}}/4$. The grid below "
+             f"({st.duration_s:g} s runs) measures the pump speed's oscillation in the "
+             "retraction and the linear loop's margins at that operating point."),
         Figure(ctx.save_figure(study_figures.plot_adrc_study(st), "adrc_study"),
                "C5 gain study: oscillation index of the pump speed in the retraction (left; "
                "dashed: the limit-cycle threshold) and the gain margin of the linearized loop "
-               "at $x_L$ = 0, retracting (right; dash-dotted: 1), over the observer bandwidth, per "
+               "at $x_{L}$ = 0, retracting (right; dash-dotted: 1), over the observer "
+               "bandwidth, per "
                "controller bandwidth; the star is the chosen point."),
         Table("adrc_study", "C5 gain study: per grid point, the retraction's oscillation index, "
               "the linear loop's gain margin and sensitivity peak at the critical point, and "
               "the run's maximum tracking error.",
-              [Column(r"$\omega_o$", "rad/s", 4), Column(r"$\omega_c$", "rad/s", 3),
+              [Column(r"$\omega_{o}$", "rad/s", 4), Column(r"$\omega_{c}$", "rad/s", 3),
                Column("oscillation", "rad/s", 3), Column("limit cycle"),
-               Column("gain margin", "", 3), Column("$M_s$", "", 3),
+               Column("gain margin", "", 3), Column("$M_{s}$", "", 3),
                Column(r"$\|e\|_{\max}$", "m", 3)], rows),
     ]

@@ -1,32 +1,39 @@
-"""Section 'assumptions': where the paper is silent or wrong, the choice the code makes.
+"""Section 'assumptions': one table of every place we differ from or add to the paper
+(:func:`eha_analysis.report.assumptions.deviations`: each reason read from where the code makes
+the choice).
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 from eha_analysis.report import assumptions
-from eha_analysis.report.blocks import (
-    Column,
-    Items,
-    Table,
-    Text,
-)
+from eha_analysis.report.blocks import Column, Table, Text
 from eha_analysis.report.context import section
 
+#: How the table names each kind of deviation.
+KINDS = {"typo": "typo corrected", "value": "value not given", "model": "plant model",
+         "scenario": "scenario", "control": "controllers", "depth": "depth study"}
 
-@section("assumptions", "Assumptions and deviations from the paper")
+
+@section("assumptions", "Deviations from the paper and assumptions")
 def build_assumptions(ctx):
-    items = assumptions.items()
-    ctx.save_json("assumptions", [{"topic": t, "text": x, "where": w} for t, x, w in items])
-    chosen = assumptions.chosen_parameters(ctx.cfg)
+    rows = assumptions.deviations(ctx.cfg)
+    ctx.save_json("assumptions", [dataclasses.asdict(d) for d in rows])
+    counts = {k: sum(d.kind == k for d in rows) for k in KINDS}
     return [
-        Text("Where the paper is silent, inconsistent or has a typo, the code makes one "
-             "documented choice; the notes on the paper are `docs/paper-notes.md` in the "
-             "repository (each item with the code that makes the choice and the test that "
-             "pins it). The texts below are read from the docstring or comment at the place "
-             "in the code that makes each choice."),
-        Items([f"**{t}.** {x} (code: {w})" for t, x, w in items]),
-        Table("chosen_parameters", "Parameters the paper does not give (or gives doubtfully), "
-              "with the reason for our value.",
-              [Column("key"), Column("value", "", 6), Column("unit"), Column("source")],
-              [[f"`{k}`", v, u, s] for k, v, u, s in chosen]),
+        Text("Every place this report differs from or adds to the paper, in one table: "
+             + ", ".join(f"{n} {KINDS[k]}" for k, n in counts.items() if n)
+             + ". Each row gives our value or choice, what the paper prints, the reason and "
+               "the sections that use it. The reasons are read from the code at the place "
+               "that makes each choice, so the table cannot describe a choice the code does "
+               "not make; the notes on the paper in the repository give the test that pins "
+               "each one."),
+        Table("deviations", "Deviations from the paper and assumptions: kind, what, ours, "
+              "what the paper prints, why, and where the report uses it.",
+              [Column("kind"), Column("what"), Column("ours"), Column("the paper"),
+               Column("why"), Column("used in")],
+              [[KINDS[d.kind], d.topic, d.ours, d.paper, d.reason,
+                ", ".join(f"[{assumptions.SECTION_NAMES.get(s, s)}](#sec-{s})"
+                          for s in d.used_in)] for d in rows]),
     ]

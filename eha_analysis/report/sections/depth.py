@@ -187,14 +187,15 @@ def build_depth(ctx):
                 text += (f" With the oil models off, its runs work for "
                          f"$\\beta_{{plant}}/\\beta_{{ctrl}}$ from "
                          f"{rng(b['sim_lower'], b['sim_upper'])}, its linearized loop (stable "
-                         f"at x₁ = {', '.join(fmt_number(x, 2) for x in POSITIONS)} m) from "
+                         f"at $x_{{1}}$ = {', '.join(fmt_number(1e3 * x, 3) for x in POSITIONS)} "
+                         f"mm) from "
                          f"{rng(b['linear_lower'], b['linear_upper'])}; the fixed model meets "
                          f"{fmt_number(bd['ratio_range'][0], 2)} to "
                          f"{fmt_number(bd['ratio_range'][1], 3)} between the surface and "
                          f"{_m(bd['depths_m_range'][1])}")
                 lower = bd.get("sim_lower") or []
-                text += (f", so it leaves that range in the top {_m(max(lower))} (the oil too "
-                         "soft)." if lower else ", inside that range.")
+                text += (f", so it leaves that range in the top {_m(max(lower))} of water "
+                         "(the oil too soft)." if lower else ", inside that range.")
                 soft = b.get("matched_softest_Pa")
                 if soft:
                     text += (f" The range is measured around Table 1's 0.70 GPa; its gains "
@@ -255,11 +256,12 @@ def build_depth(ctx):
         + " of its travel it keeps " + ", ".join(f"{fmt_number(1e3 * f['travel_left_m'], 3)} mm"
                                                  for f in c["fill_sensitivity"])
         + f" at {_m(zmax)}. Filled full at {fmt_number(p.T_fill - 273.15, 2)} °C it has no "
-        f"room for the oil's expansion on a warm deck ({fmt_number(1e6 * warm, 2)} mL, "
+        f"room for the oil's expansion on a warm deck ({fmt_number(1e3 * warm, 2)} L, "
         f"{fmt_number(1e3 * warm / ctx.cfg.plant.A_e, 2)} mm of travel, per kelvin). Table 1's "
         f"$V_{{c0}}$ = {fmt_number(1e3 * c['V_c0_m3'], 3)} L cannot be this oil: behind "
         f"{fmt_number(1e4 * ctx.cfg.plant.A_e, 3)} cm² it would need "
-        f"{fmt_number(c['V_c0_travel_m'], 2)} m of travel; it stays eq. (5)'s compressible "
+        f"{fmt_number(1e3 * c['V_c0_travel_m'], 2)} mm of travel; it stays eq. (5)'s "
+        f"compressible "
         f"volume, where it changes the loop by less than a part per million (the sensitivity "
         f"section's tornado); the budget counts the fill, {fmt_number(1e3 * fill, 3)} L.")
     if st.variants:
@@ -269,25 +271,9 @@ def build_depth(ctx):
                                        for v in st.variants))
     blocks.insert(1, Items(items))  # the definitions above, then the conclusions
 
-    blocks.append(Table(
-        "depth_assumptions", "The oil, compensator, seal and mission assumptions of the depth "
-        "study (ours; the paper gives none of them).",
-        [Column("item"), Column("value", "", 4), Column("unit"), Column("why")],
-        [["oil", st.oil.name, "", "a common hydraulic oil, not a deep-sea one"],
-         ["free air at 1 atm", 100 * a.air_fraction, "%", "vacuum-filled circuit"],
-         ["walls' modulus", a.beta_mech_Pa / 1e9 if math.isfinite(a.beta_mech_Pa) else None,
-          "GPa", "fits Table 1's 0.70 GPa at the design point"],
-         ["air-release pressure", st.oil.P_air_release / 1e3, "kPa",
-          "the oil saturated with air at the fill"],
-         ["diaphragm travel", 1e3 * p.travel, "mm", "0.74 × the diaphragm's diameter"],
-         ["fill at the surface", 1e3 * fill, "L",
-          f"{fmt_number(100 * p.fill_fraction, 3)} % of $A_{{e}}$ × travel"],
-         ["spring preload at the fill", p.dp_fill / 1e3, "kPa", "0.1-0.5 bar is usual"],
-         ["seal's minimum overpressure", p.dp_min / 1e3, "kPa", "keeps the seals loaded"],
-         ["seal's reverse margin", p.seal_margin / 1e3, "kPa", "a lip seal seals one way"],
-         ["mission time", p.mission_time / 3600, "h", "external leakage counted"],
-         ["fill temperature", p.T_fill - 273.15, "°C", "workshop"],
-         ["valve", "laminar", "", "its conductance falls with the viscosity"]]))
+    blocks.append(Text("The oil, compensator, seal and mission assumptions of this study (ours; "
+                       "the paper gives none of them) are in the [table of deviations]"
+                       "(#tab-deviations), each with its reason."))
     rows = [[r["depth_m"], r["pressure_abs_Pa"] / 1e6, r["water_temperature_C"],
              r["beta_rest_Pa"] / 1e9, r["beta_ratio_fixed"], r["mu_ratio"],
              r["B_m_eff_N_s_m"] / (ctx.cfg.plant.B_m * ctx.cfg.mismatch.B_m_factor),
@@ -300,7 +286,8 @@ def build_depth(ctx):
         "effective $\\beta_{e}$ at the chambers' rest pressure and its ratio to the fixed "
         "model's 0.665 GPa, the oil's viscosity over the design point's and the plant's "
         "friction over the fixed model's, the full plant's hydraulic natural frequency at "
-        f"$x_{{1}}$ = {dmod.LINEAR_POSITION:g} m holding the load (it rises faster than "
+        f"$x_{{1}}$ = {units.fmt_quantity(dmod.LINEAR_POSITION, 'm')} holding the load (it "
+        f"rises faster than "
         "$\\sqrt{\\beta_{e}}$ because the thick oil's valve decouples the compensator), and "
         "the compensator after the mission (full stroke, 8 h of leakage): its displacement "
         "$x_{c}$ from the surface fill, the travel left, its overpressure and its verdict.",
@@ -323,7 +310,7 @@ def build_depth(ctx):
     blocks.append(Table(
         "depth_runs", "Per policy, controller and depth: the run's class; for stable runs "
         "$\\|e\\|_{\\max}$, the electrical energy drawn per cycle, the peak electrical power, "
-        "the RMS and peak motor torque against the 1 kW servo motor's ratings "
+        "the RMS and peak motor torque against the ratings of the 1000 W servo motor "
         f"({fmt_number(st.motor.T_cont, 3)} N m continuous, {fmt_number(st.motor.T_peak, 3)} "
         "N m peak) and how far the lowest chamber falls below the sea (negative: it stays "
         "above); for the others the single change that makes them stable.",
@@ -361,7 +348,7 @@ def build_depth(ctx):
     if st.boundaries:
         blocks.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
                              "With the oil models off: the linearized sampled loop's gain "
-                             "margin, at the least stable of x₁ = 0.05, 0.15 and 0.25 m, "
+                             "margin, at the least stable of $x_{1}$ = 50, 150 and 250 mm, "
                              "against the ratio of the plant's bulk modulus to the controller's "
                              "model (a gap: the linear loop is unstable there), the ratios "
                              "beyond which the simulated runs stop being stable (dashed), and "

@@ -28,9 +28,7 @@ def runs_text(stems, duration_s) -> str:
             f"scenario, {duration_s:g} s), and the pressures against their limits. Which run "
             "each figure shows: " + "; ".join(parts) + ". The paper does not say which run "
             "its Figures 6-8 show; its text discusses the proposed controller, so they show "
-            "C1-high. The scenario's load and mismatch terms are drawn in the model section. "
-            "The SVG files are in `results/`; `eha-analysis figures --out DIR` writes "
-            "them with PNG copies.")
+            "C1-high. The scenario's load and mismatch terms are drawn in the model section.")
 
 
 @section("figures", "Figures 3-8 of the paper, replicated")

@@ -6,7 +6,7 @@ checks, the loop study, the study of the scenario assumptions; nothing is comput
 from __future__ import annotations
 
 from eha_analysis.analysis import claims as claims_mod
-from eha_analysis.analysis.table2 import FACTOR, KEYS
+from eha_analysis.analysis.table2 import FACTOR, KEYS, NOISE_SEEDS
 from eha_analysis.infra.units import fmt, fmt_quantity
 from eha_analysis.report.blocks import Column, Items, Section, Table, Text
 from eha_analysis.report.context import section
@@ -95,15 +95,19 @@ def build_findings(ctx):
     blocks += [
         Text(summary),
         Text(f"**{head}** A claim holds when it is true of our model (a Table 2 cell within "
-             f"{FACTOR:g}× of the paper's, a ranking under every perturbation, a bound or a "
+             f"{FACTOR:g}× of the paper's, a ranking at the nominal run and under every "
+             f"perturbation (a one-sample time shift of the run either way, sensor noise with "
+             f"seeds {NOISE_SEEDS[0]} and {NOISE_SEEDS[1]}, each cell moved by its spread), a "
+             f"bound or a "
              f"stability statement that is true, a magnitude stated as \"about X\" within "
              f"{claims_mod.ABOUT:g}× of X) and fails when it is false; a Table 2 cell off the "
              f"paper's is explained when one change of one assumption brings its whole row "
              f"within {FACTOR:g}×, partly explained when such a change fixes the cell but not "
              f"its row, open otherwise. Factors, windows and thresholds are ours and stated "
-             f"with each claim; \"paper prints\" holds only numbers the paper prints "
-             f"(`docs/paper-excerpts.md`); robustness says whether a conclusion survives each "
-             f"assumption of ours over its documented range ([the study](#sec-robustness))."),
+             f"with each claim; \"paper prints\" holds only numbers the paper prints (each "
+             f"checked against its quoted passage); robustness says whether a conclusion "
+             f"survives each assumption of ours over its documented range ([the study]"
+             f"(#sec-robustness)). Symbols and terms: [the glossary](#sec-glossary)."),
         _glance(cl, a),
         _table("findings", "The paper's other claims: where the paper makes them, our value, "
                "the number it prints (– where none), the verdict, its robustness, and how we "

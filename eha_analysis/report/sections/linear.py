@@ -1,4 +1,5 @@
-"""Section 'linear': transfer functions, Bode plots, loop margins and the hydraulic mode along the stroke.
+"""Section 'linear': transfer functions, Bode plots, loop margins (Bode and Nyquist diagrams of
+the loops, C5 beside the paper's four) and the hydraulic mode along the stroke.
 
 The calls of ``eha-analysis linearize`` and ``margins`` (:mod:`eha_analysis.analysis.linear`);
 formulas printed by ``sympy.latex`` from the library's expressions, every number from a
@@ -22,6 +23,7 @@ from eha_analysis.report.blocks import (
     Text,
     fmt_number,
 )
+from eha_analysis.infra.units import fmt_quantity
 from eha_analysis.report.context import section
 from eha_analysis.report.sections.common import (
     EPS_VALUES,
@@ -46,12 +48,11 @@ def build_linear(ctx):
     tex = equations.latex
     vol = linear.volume_subs()
     blocks = [
-        Text("Small-signal models at rest ($x_{2} = 0$, $w = 0$), from the `sympy` Jacobians of "
-             "the one model definition (`eha_analysis.analysis.linear`, as `eha-analysis linearize` and "
-             "`eha-analysis margins`). The **control model** is paper eq. (6) in "
+        Text("Small-signal models at rest ($x_{2} = 0$, $w = 0$), from the symbolic Jacobians "
+             "of the one model definition. The **control model** is paper eq. (6) in "
              "$(x_{1}, x_{2}, x_{3})$ with inputs $(w, F, \\gamma)$ and the leakage left out; "
-             "its $w \\to x_{1}$ transfer function has the closed form below (derived by "
-             "`linear.closed_form`, printed by `sympy.latex`). The **full plant** is the "
+             "its $w \\to x_{1}$ transfer function has the closed form below (derived and "
+             "printed from the same symbolic model). The **full plant** is the "
              "5-state simulation model with the valve branch of the motion direction "
              "(extend: rod side tied, retract: head side tied), the compensator and the "
              "leakage."),
@@ -81,31 +82,32 @@ def build_linear(ctx):
         ["number of zeros", "", len(c["zeros"]), len(f["zeros"])],
         ["poles", "rad/s", complex_list(c["poles"]), complex_list(f["poles"])],
         ["zeros", "rad/s", complex_list(c["zeros"]), complex_list(f["zeros"])],
-        row("zpk gain $k$", "", "gain"),
-        row("velocity gain $\\lim s G(s)$", "m/rad", "velocity_gain_m_rad"),
+        row("gain $k$", "", "gain"),
+        ["velocity gain $\\lim s G(s)$", "mm/rad", 1e3 * c["velocity_gain_m_rad"],
+         1e3 * f["velocity_gain_m_rad"]],
         row("$\\omega_{h}$ (lowest complex pole pair)", "rad/s", "natural_frequency_rad_s"),
         row("$\\zeta_{h}$", "", "damping"),
-        ["valve rule at the point", "", "–", f["valve_rule"]],
+        ["the plant's valve at the point", "", "–", VALVE_RULE[f["valve_rule"]]],
     ]
     rel = abs(cfv["natural_frequency"] / c["natural_frequency_rad_s"] - 1.0)
     blocks += [
-        Text(f"At mid-stroke, $x_{{1}} = {mid:g}$ m, extend branch, no load, the closed forms "
-             f"give $K_{{h}} = {fmt_number(cfv['stiffness'], 5)}$ N/m, "
-             f"$\\omega_{{h}} = {fmt_number(cfv['natural_frequency'], 5)}$ rad/s and "
-             f"$\\zeta_{{h}} = {fmt_number(cfv['damping'], 4)}$ (relative difference of "
+        Text(f"At mid-stroke, $x_{{1}}$ = {fmt_quantity(mid, 'm')}, extend branch, no load, "
+             f"the closed forms give $K_{{h}}$ = {fmt_number(cfv['stiffness'], 5)} N/m, "
+             f"$\\omega_{{h}}$ = {fmt_number(cfv['natural_frequency'], 5)} rad/s and "
+             f"$\\zeta_{{h}}$ = {fmt_number(cfv['damping'], 4)} (relative difference of "
              f"$\\omega_{{h}}$ to the numeric eigenvalues: {fmt_number(rel, 2)}). The full "
-             f"plant at this point: valve rule `{f['valve_rule']}` (at zero load both chamber "
+             f"plant at this point: {VALVE_RULE[f['valve_rule']]} (at zero load both chamber "
              f"pressures are equal, so the point lies on the valve's switching surface and the "
              f"extend branch is a one-sided linearization)."),
         Table("linear_tf_mid", f"The $w \\to x_{{1}}$ transfer function at "
-              f"$x_{{1}} = {mid:g}$ m (extend, no load): control model (eq. 6) and full "
-              f"plant. $G(s) = k \\prod (s - z_{{i}}) / \\prod (s - p_{{i}})$, output m per "
-              f"input rad/s.",
+              f"$x_{{1}}$ = {fmt_quantity(mid, 'm')} (extend, no load): control model (eq. 6) "
+              f"and full plant. $G(s) = k \\prod (s - z_{{i}}) / \\prod (s - p_{{i}})$, "
+              f"output in m per input in rad/s (SI, as the gain $k$).",
               [Column("quantity"), Column("unit"), Column("control model", "", 5),
                Column("full plant", "", 5)], rows,
-              note=f"Poles and zeros below {linear.SLOW_MODE_RAD_S:g} rad/s are the leakage's "
-                   f"pressure-level mode and the integrator, round-off dominated; they count as "
-                   f"at the origin for the velocity gain (`linear.SLOW_MODE_RAD_S`)."),
+              note=f"Poles and zeros below {fmt_number(linear.SLOW_MODE_RAD_S, 2)} rad/s are the "
+                   f"leakage's pressure-level mode and the integrator, round-off dominated; they "
+                   f"count as at the origin for the velocity gain."),
     ]
 
     # --- natural frequency and damping along the stroke (both models, both directions)
@@ -123,7 +125,7 @@ def build_linear(ctx):
             r += [float(series[(m, d, "natural_frequency_rad_s")][i]),
                   float(series[(m, d, "damping")][i])]
         table.append(r)
-    cols = [Column("$x_{1}$", "m", 3)]
+    cols = [Column("$x_{1}$", "m", 3)]  # shown in mm
     for m, d in keys:
         label = "control" if m == "control" else "full"
         cols += [Column(f"$\\omega_{{h}}$ {label}, {d}", "rad/s", 4),
@@ -172,16 +174,20 @@ def build_linear(ctx):
     fig = linear_figures.plot_bode_family(
         curves, r"$w \to x_1$ along the stroke (extend branch, no load)")
     blocks.append(Figure(ctx.save_figure(fig, "linear_bode_stroke"),
-                         f"Bode diagram of $w \\to x_{{1}}$ at "
-                         f"{', '.join(f'{x:g}' for x in positions)} m: control model (solid) "
-                         f"and full plant (dashed), extend branch, no load."))
+                         f"Bode diagram of the plant, $w \\to x_{{1}}$, at "
+                         f"{', '.join(f'{1e3 * x:g}' for x in positions)} mm: control model "
+                         f"(solid) and full plant (dashed), extend branch, no load."))
 
     # --- loop margins of the sampled-data loop as implemented
     ls = ctx.loops()
     ctx.conclude(claims.verdict_of(claims.loop_claims(ls)))
+    # C5 beside them (linearized in the linear zone of fal; not part of the paper's claim)
+    c5 = ctx.cached("loops_c5", lambda: margins.loop_study(
+        cfg, ("C5",), tuple(sorted({r.position for r in ls.results})), progress=ctx.bars()))
+    every = margins.LoopStudy(ls.results + c5.results)
     nyq = math.pi / cfg.simulation.dt
-    lrows = ls.rows
-    for r, res in zip(lrows, ls.results):
+    lrows = every.rows
+    for r, res in zip(lrows, every.results):
         r["L_at_nyquist_abs"] = float(abs(np.squeeze(res.L(-1.0))))
         r["closed_loop_poles"] = res.closed_loop_poles
     obs = paper_gains("C1-high").observer
@@ -210,42 +216,64 @@ def build_linear(ctx):
                    r["Ms"], r["L_at_nyquist_abs"], r["max_closed_loop_pole_magnitude"],
                    r["stable"]])
     force = ls.results[0].force
+    worst = {}
+    for res in every.results:
+        if res.controller not in worst or res.delay_margin_s < worst[res.controller].delay_margin_s:
+            worst[res.controller] = res
+    least = min(worst.values(), key=lambda r: r.delay_margin_s)
     blocks += [
-        Text(f"Loop margins of the sampled-data loop **as implemented** "
-             f"(`margins.loop_analysis`): the full plant discretized with a zero-order hold at "
-             f"$\\Delta t = {cfg.simulation.dt:g}$ s, the forward-Euler ESOs and the control "
-             f"law linearized at rest holding {force:g} N, loop broken at the plant input "
-             f"$w$. Margins from python-control's `stability_margins` on the exact frequency "
-             f"response between {margins.MARGIN_OMEGA_MIN:g} rad/s and Nyquist "
-             f"($\\pi/\\Delta t$ = {fmt_number(nyq, 4)} rad/s); PM is python-control's, the "
-             f"crossover of smallest |PM| with its sign; the delay margin is the smallest "
-             f"extra input delay that destabilizes, over all crossovers."),
+        Text(f"Loop margins of the sampled-data loop **as implemented**: the full plant "
+             f"discretized with a zero-order hold at $\\Delta t$ = "
+             f"{fmt_quantity(cfg.simulation.dt, 's')}, the forward-Euler ESOs and the control "
+             f"law linearized at rest holding {force:g} N, the loop broken at the plant input "
+             f"$w$. The margins are python-control's, on the exact frequency response between "
+             f"{fmt_number(margins.MARGIN_OMEGA_MIN, 2)} rad/s and Nyquist "
+             f"($\\pi/\\Delta t$ = {fmt_number(nyq, 4)} rad/s); PM is that of the crossover "
+             f"of smallest magnitude, with its sign; the delay margin is the smallest extra input "
+             f"delay that destabilizes, over all crossovers. C5 is linearized in the linear "
+             f"zone of fal, where a rest point's errors lie; it is not part of the paper's "
+             f"stability claim (the findings count the other four)."),
         Table("linear_margins", "Loop margins at the plant input (GM: smallest destabilizing "
               "gain increase, – where none; crossovers: gain crossovers in the band).",
               [Column("controller"), Column("$x_{1}$", "m", 3), Column("GM", "", 3),
-               Column("GM", "dB", 3), Column("PM", "deg", 3), Column("$\\omega_{c}$", "rad/s", 4),
+               Column("GM", "dB", 3), Column("PM", "°", 3), Column("$\\omega_{c}$", "rad/s", 4),
                Column("crossovers"), Column("negative-PM crossovers"),
                Column("delay margin", "ms", 3), Column("$M_{s}$", "", 3),
                Column("$|L|$ at Nyquist", "", 3), Column("max $|z|$ closed loop", "", 4),
                Column("stable")], mt),
+        Figure(ctx.save_figure(linear_figures.plot_loop_margins(list(worst.values())),
+                               "linear_loop_bode"),
+               "Bode diagram of the loop gain $L$ of each controller at the position of its "
+               "smallest delay margin, with the margins marked: each gain crossover dotted, "
+               "its phase margin a bar from $-180$°, each gain margin a bar from 0 dB; the "
+               "title of each row states the margins."),
+        Figure(ctx.save_figure(linear_figures.plot_nyquist(least), "linear_nyquist"),
+               f"Nyquist diagram of the loop with the smallest delay margin, {least.controller} "
+               f"at $x_{{1}}$ = {fmt_quantity(least.position, 'm')}: $L$ over the band and "
+               f"its mirror image, the unit circle and the critical point $-1$ (right: near "
+               f"$-1$)."),
     ]
     blocks += _margin_remarks(lrows, eso, z_neg, nyq, cfg.simulation.dt)
     w_top = max(w for w, _ in chk_row["crossovers"]) if chk_row["crossovers"] else math.nan
     n_neg = sum(1 for _, pm in chk_row["crossovers"] if pm < 0)
     blocks.append(Text(
-        f"Counter-check: C1-high at $x_{{1}} = {mid:g}$ m with $\\varepsilon_{{1}} = "
-        f"{eps_chk:g}$ s instead of {obs.eps1:g} s (implemented ESO poles "
+        f"Counter-check: C1-high at $x_{{1}}$ = {fmt_quantity(mid, 'm')} with "
+        f"$\\varepsilon_{{1}}$ = {fmt_quantity(eps_chk, 's')} instead of "
+        f"{fmt_quantity(obs.eps1, 's')} (implemented ESO poles "
         f"$z$ = {complex_list(eso_chk.discrete_poles, 3)}): $|L(z = -1)|$ = "
         f"{fmt_number(chk_row['L_at_nyquist_abs'], 3)}, highest crossover "
-        f"{fmt_number(w_top, 4)} rad/s, python-control's PM "
-        f"{fmt_number(chk.phase_margin_deg, 3)} deg at {fmt_number(chk.gain_crossover_rad_s, 4)} "
-        f"rad/s ({n_neg} of {len(chk_row['crossovers'])} crossovers beyond $-180$ deg), delay "
+        f"{fmt_number(w_top, 4)} rad/s, PM "
+        f"{fmt_number(chk.phase_margin_deg, 3)}° at {fmt_number(chk.gain_crossover_rad_s, 4)} "
+        f"rad/s ({n_neg} of {len(chk_row['crossovers'])} crossovers beyond $-180$°), delay "
         f"margin {fmt_number(1e3 * chk.delay_margin_s, 3)} ms, "
-        f"{'stable' if chk.stable else 'NOT stable'}."))
-    blocks.append(Figure(ctx.save_figure(linear_figures.plot_loops(ls), "linear_loops"),
-                         "Loop gain $|L|$, sensitivity $|S|$ and complementary sensitivity "
-                         "$|T|$ of each loop up to the Nyquist frequency."))
+        f"{'stable' if chk.stable else 'not stable'}."))
     return blocks
+
+
+#: How the report states whether the plant's own valve picks the linearized branch.
+VALVE_RULE = {"agrees": "the plant's valve picks the linearized branch",
+              "boundary": "the point lies on the valve's switching surface",
+              "disagrees": "the plant's valve picks the other branch"}
 
 
 def _margin_remarks(rows, eso, z_neg, nyq, dt):
@@ -263,7 +291,7 @@ def _margin_remarks(rows, eso, z_neg, nyq, dt):
         stable = all(r["stable"] for r in c1)
         dm = min(r["delay_margin_s"] for r in c1)
         text = (f"**Negative phase margins of C1.** python-control reports PM "
-                f"{range_text(pm, 3)} deg for {', '.join(sorted({r['controller'] for r in neg}))}, "
+                f"{range_text(pm, 3)}° for {', '.join(sorted({r['controller'] for r in neg}))}, "
                 f"at crossovers of {range_text(wc)} rad/s")
         if near:
             text += (f"{', the last crossovers' if last else ''}, close to the Nyquist frequency "
@@ -271,31 +299,31 @@ def _margin_remarks(rows, eso, z_neg, nyq, dt):
                      f"a discrete error pole at $z = {complex_text(z_neg, 4)}$ (continuous equivalent "
                      f"$\\ln z / \\Delta t$ = {zs_s} rad/s, i.e. at the Nyquist frequency), "
                      f"and $|L|$ rises above 1 again near Nyquist ($|L(z = -1)| \\geq$ "
-                     f"{fmt_number(lny, 3)}), so that crossover lies beyond $-180$ deg.")
+                     f"{fmt_number(lny, 3)}), so that crossover lies beyond $-180$°.")
         else:
             text += (f" (Nyquist: {fmt_number(nyq, 4)} rad/s; $|L(z = -1)| \\geq$ "
                      f"{fmt_number(lny, 3)}).")
         text += (f" The column of negative-PM crossovers shows how many of the crossings pass "
-                 f"beyond $-180$ deg. A negative PM is not instability here: the closed-loop "
-                 f"poles are {'all' if stable else 'NOT all'} inside the unit circle (column "
+                 f"beyond $-180$°. A negative PM is not instability here: the closed-loop "
+                 f"poles are {'all' if stable else 'not all'} inside the unit circle (column "
                  f"max $|z|$). The robust number is the delay margin, the smallest over all "
                  f"crossovers: {fmt_number(1e3 * dm, 3)} ms for C1, "
                  f"{'less' if dm < dt else 'more'} than one sample ($\\Delta t$ = "
-                 f"{1e3 * dt:g} ms).")
+                 f"{fmt_quantity(dt, 's')}).")
         out.append(Text(text))
     other = [r for r in rows if not r["controller"].startswith("C1") and r["phase_margin_deg"] < 0]
     if other:
         names = sorted({r["controller"] for r in other})
         far = max(r["gain_crossover_rad_s"] for r in other) < 0.5 * nyq
         verdict = ("these loops are stable as well" if all(r["stable"] for r in other)
-                   else "NOT all of these loops are stable")
+                   else "not all of these loops are stable")
         out.append(Text(
             f"{', '.join(names)} {'also shows' if len(names) == 1 else 'also show'} a negative "
             f"PM, at crossovers of "
             f"{range_text([r['gain_crossover_rad_s'] for r in other])} rad/s"
             f"{', far below Nyquist' if far else ''} ($|L(z = -1)| \\leq$ "
             f"{fmt_number(max(r['L_at_nyquist_abs'] for r in other), 3)}), where $L$ crosses "
-            f"the unit circle beyond $-180$ deg; "
+            f"the unit circle beyond $-180$°; "
             f"{verdict}, with delay margins of at least "
             f"{fmt_number(1e3 * min(r['delay_margin_s'] for r in other), 3)} ms."))
     return out

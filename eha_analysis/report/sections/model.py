@@ -14,6 +14,8 @@ from eha_analysis.report.blocks import (
     Table,
     Text,
 )
+from eha_analysis.infra.units import fmt, fmt_quantity, quantity_unit
+from eha_analysis.report import notation
 from eha_analysis.report.context import section
 
 
@@ -32,32 +34,35 @@ def build_model(ctx):
                 zip(variables.INPUT_NAMES, variables.INPUT_UNITS, variables.INPUT_DOCS)])
     blocks = [
         Text("The simulation plant has five states and four inputs (paper section 2.1). "
-             "Every equation below is printed by `sympy.latex` from the one symbolic "
-             "definition in `eha_analysis.core.model`, from which the simulation code is also "
-             "generated; recurring sub-expressions are shown by name and listed after."),
+             "Every equation below is printed from the one symbolic definition of the model, "
+             "from which the simulation code is also generated; recurring sub-expressions are "
+             "shown by name and listed after."),
         Table("signals", "States and inputs of the simulation plant.",
               [Column("symbol"), Column("kind"), Column("unit"), Column("meaning")], signals),
     ]
     for label, tex, note in equations.equations(equations.plant_listing()):
         blocks.append(Equation(tex, label, note))
     blocks.append(Text("These are the paper's equations, with constant $\\beta_{e}$, $B_{m}$ "
-                       "and leakage coefficients (`plant.oil_model = 0`, every preset). The "
-                       "depth study switches the property models on in the same definition "
-                       "(`core/model.py`): $\\beta_{e}$ of each chamber and of the compensator "
-                       "from the oil at its absolute pressure and the water's temperature "
-                       "(`core/oil.py`, with free air), and $B_{m}$'s viscous part and "
-                       "$C_{i}$, $C_{e}$, $C_{p}$, $G_{v}$ scaled with the oil's viscosity."))
+                       "and leakage coefficients (the oil property models off, in every "
+                       "preset). The depth study switches the property models on in the same "
+                       "definition: $\\beta_{e}$ of each chamber and of the compensator from "
+                       "the oil at its absolute pressure and the water's temperature (with "
+                       "free air), and the viscous part of $B_{m}$ and $C_{i}$, $C_{e}$, "
+                       "$C_{p}$, $G_{v}$ scaled with the oil's viscosity."))
     blocks.append(Text("Here $s = 1$ when the compensator is tied to the rod side. The "
                        "control-oriented model of paper eq. (6) is written in the load force "
                        "$x_{3} = (P_{1} - P_{s0}) A_{1} - (P_{2} - P_{s0}) A_{2}$; the "
                        "controllers and observers use it with the controller's model copy."))
     for label, tex, note in equations.equations(equations.control_listing()):
         blocks.append(Equation(tex, label, note))
-    rows = [[f"`{k}`", v, unit, src, doc] for k, v, unit, src, doc in parameter_rows(ctx.cfg)]
-    blocks.append(Table("parameters", "The parameter set: value, unit and source of each "
-                        "entry (Table 1 = the paper's Table 1).",
-                        [Column("key"), Column("value", "", 6), Column("unit"),
-                         Column("source"), Column("meaning")], rows))
+    rows = [[notation.parameter(k), *_shown(v, "Pa (modulus)" if k in _MODULI else unit),
+             source_text(src)] for k, v, unit, src, _ in parameter_rows(ctx.cfg)]
+    blocks.append(Table("parameters", "The parameter set: each value in its display unit and "
+                        "where it comes from (Table 1: the paper's Table 1; the table of "
+                        "deviations gives the reason for each value the paper does not print). "
+                        "The symbols are in the glossary.",
+                        [Column("parameter"), Column("value", align="right"), Column("unit"),
+                         Column("source")], rows))
     blocks.append(Text("The scenario of paper section 3.1 drives every closed-loop run: the "
                        "reference trajectory ([Figure 3 of the paper, replicated]"
                        "(#fig-fig3_reference)), the external load $F(t)$ and the mismatch terms "
@@ -68,10 +73,12 @@ def build_model(ctx):
     mm = ctx.cfg.mismatch
     blocks.append(Table("controller_model", "The controllers' and observers' model copy "
                         "differs from the plant in two values (paper section 3.1).",
-                        [Column("key"), Column("plant", "", 6), Column("model copy", "", 6),
-                         Column("factor", "", 3)],
-                        [["`beta_e` [Pa]", ctx.cfg.plant.beta_e, cm.beta_e, mm.beta_e_factor],
-                         ["`B_m` [N s/m]", ctx.cfg.plant.B_m, cm.B_m, mm.B_m_factor]]))
+                        [Column("parameter"), Column("plant", align="right"),
+                         Column("model copy", align="right"), Column("factor", "", 3)],
+                        [[r"$\beta_{e}$", fmt_quantity(ctx.cfg.plant.beta_e, "Pa (modulus)", 4),
+                          fmt_quantity(cm.beta_e, "Pa (modulus)", 4), mm.beta_e_factor],
+                         ["$B_{m}$", f"{fmt(ctx.cfg.plant.B_m, 4)} N s/m",
+                          f"{fmt(cm.B_m, 4)} N s/m", mm.B_m_factor]]))
     return blocks
 
 
@@ -79,3 +86,31 @@ def _scenario_figure(ctx) -> str:
     """The scenario's load and mismatch terms over the whole run (the trajectory is the
     paper's Figure 3, in the figures section)."""
     return ctx.save_figure(scenario_figure(ctx.cfg), "scenario")
+
+
+#: Parameters in these SI units are shown in another display unit than their kind's default.
+_MODULI = {"plant.beta_e", "plant.K_oil"}
+
+
+def _shown(v, unit):
+    """(value, unit) of a parameter as the report shows it: numbers in the display unit of
+    their kind (:func:`eha_analysis.infra.units.quantity_unit`), switches and names as
+    words."""
+    if isinstance(v, bool):
+        return ("yes" if v else "no"), ""
+    if isinstance(v, str):
+        return v, ""
+    if unit in ("", "-"):
+        return fmt(v, 6, trim=True), "–"
+    shown, k = quantity_unit(v, unit)
+    return fmt(v * k, 6, trim=True), shown
+
+
+def source_text(src: str) -> str:
+    """A parameter's source as the parameter table gives it: the paper's reference, or "ours"
+    for a value the paper does not give (its reason is in the table of deviations)."""
+    if src.startswith(("chosen", "inferred")):
+        return "ours (deviations table)"
+    if "(" in src and src.startswith("Table 1"):
+        return "Table 1"
+    return src

@@ -23,15 +23,22 @@ def build_notebooks(ctx):
     runs = notebooks.run_all(ctx.out / "notebooks", quick=ctx.quick,
                              params_path=ctx.params_path, progress=ctx.progress)
     ctx.save_json("notebooks", [dataclasses.asdict(r) for r in runs])
-    table = Table("notebooks", "The notebooks executed headless in this build and exported "
-                  "to HTML (offline, equations as MathML).",
-                  [Column("notebook"), Column("status"), Column("run time", "s", 3),
-                   Column("HTML")],
-                  [[f"`{r.name}`", r.status, r.elapsed_s, f"`notebooks/{r.html}`"]
+    table = Table("notebooks", "The notebooks executed in this build, each exported to an "
+                  "offline HTML page (equations as MathML) in the notebooks folder beside the "
+                  "report.",
+                  [Column("notebook"), Column("executed")],
+                  [[_title(r.name), "without error" if r.status == "ok" else "with an error"]
                    for r in runs])
     failed = [r for r in runs if r.status != "ok"]
     if failed:
         return Section("notebooks", "Notebooks", [table], status="failed",
                        error="\n\n".join(f"{r.name}: {r.error}" for r in failed))
-    return [Text("Thin notebooks over the package, for JupyterLab (`make lab`); each has a "
-                 "cell tagged `parameters` (papermill convention)."), table]
+    return [Text("Five thin notebooks over the workbench's Python interface, to open in "
+                 "JupyterLab; each can be rerun with other parameters."), table]
+
+
+def _title(name: str) -> str:
+    """A notebook's file name as a title: '02 Closed loop comparison'."""
+    stem = name.rsplit(".", 1)[0]
+    number, _, rest = stem.partition("_")
+    return f"{number} {rest.replace('_', ' ').capitalize()}"

@@ -17,6 +17,7 @@ from eha_analysis.report.blocks import (
     Text,
     fmt_number,
 )
+from eha_analysis.infra.units import fmt_quantity
 from eha_analysis.report.context import section
 from eha_analysis.report.sections.common import EPS_VALUES, complex_list, complex_text, fast_runner
 from eha_analysis.simulation.controllers import paper_gains
@@ -53,6 +54,22 @@ def _eso_symbolic():
           + tex(sp.expand(cz[2]), order="grlex"))
     return {"A": tex(A), "M": tex(M), "char_s": tex(pc, order="grlex"), "char_z": pz,
             "l1": tex(g.l1), "l2": tex(g.l2)}
+
+
+def divergence_text(error: str) -> str:
+    """A run's divergence error in words: where it stopped and the quantity that left its
+    range, without the solver's state dump ("the run diverged at t = 1.6960 s: a chamber
+    pressure beyond 1.00 GPa")."""
+    import re
+
+    m = re.search(r"t = ([\d.]+) s", error)
+    when = f" at $t$ = {m.group(1)} s" if m else ""
+    g = re.search(r"beyond ([-+\d.eE]+) Pa", error)
+    if g and "pressure" in error:
+        what = f"a chamber pressure beyond {fmt_quantity(float(g.group(1)), 'Pa (modulus)')}"
+    else:
+        what = "a state beyond its range"
+    return f"the run diverged{when}: {what}"
 
 
 def _stability_limit(so, g, dt, lo=1e-5, hi=None):
@@ -101,10 +118,9 @@ def build_observer_poles(ctx):
     blocks = [
         Text("Both linear ESOs (eqs. 8-9, sign corrected) share the gains "
              "$(\\alpha_{1}, \\alpha_{2}, \\varepsilon_{1})$, so one error system describes "
-             "both. Its matrix $A$ and the forward-Euler update $M = I + \\Delta t A$ "
-             "actually implemented are taken from `eha_analysis.simulation.observers` on symbols "
-             "(printed by `sympy.latex`); the numbers come from "
-             "`studies_observer.observer_poles` (as `eha-analysis observer-poles`)."),
+             "both. Its matrix $A$ and the forward-Euler update $M = I + \\Delta t A$ that "
+             "the loop runs are printed from the observers' own code applied to symbols, so "
+             "they are the implemented ones."),
         Equation(r"A = " + sym["A"] + r",\qquad M = I + \Delta t\, A = " + sym["M"],
                  "eso-matrices", "error dynamics"),
         Equation(r"\det(sI - A) = " + sym["char_s"], "eso-char-s", "continuous"),
@@ -120,9 +136,9 @@ def build_observer_poles(ctx):
             v = complex(v)
             pole_rows.append([name, k, v.real, v.imag])
     blocks.append(Table("observer_poles", f"ESO error poles at the paper's gains "
-                        f"($\\alpha_{{1}} = {g.alpha1:g}$, $\\alpha_{{2}} = {g.alpha2:g}$, "
-                        f"$\\varepsilon_{{1}} = {g.eps1:g}$ s, $\\Delta t = {dt:g}$ s); "
-                        f"$s$ in rad/s, $z$ dimensionless.",
+                        f"($\\alpha_{{1}}$ = {g.alpha1:g}, $\\alpha_{{2}}$ = {g.alpha2:g}, "
+                        f"$\\varepsilon_{{1}}$ = {fmt_quantity(g.eps1, 's')}, $\\Delta t$ = "
+                        f"{fmt_quantity(dt, 's')}); $s$ in rad/s, $z$ dimensionless.",
                         [Column("pole"), Column("k"), Column("real part", "", 6),
                          Column("imaginary part", "", 6)], pole_rows))
     num_rows = [
@@ -137,12 +153,12 @@ def build_observer_poles(ctx):
         ["noise gain of the filtered measurement", "", res.noise_gain_state],
         ["steady $e_{4}$ per unit constant $g$ ($\\alpha_{1}\\varepsilon_{1}/\\alpha_{2}$)",
          "s", res.dc_gain_e4],
-        ["smallest $\\varepsilon_{1}$ with a stable implemented update", "s", eps_min],
+        ["smallest $\\varepsilon_{1}$ with a stable implemented update", "ms", 1e3 * eps_min],
     ]
     blocks.append(Table("observer_numbers", "Derived numbers at the paper's gains "
                         "(bandwidth: -3 dB of the true-to-estimated extended state; noise "
-                        "gain: steady std of the estimate per unit std of white measurement "
-                        "noise; definitions in `studies_observer`).",
+                        "gain: the steady standard deviation of the estimate per unit "
+                        "standard deviation of white measurement noise).",
                         [Column("quantity"), Column("unit"), Column("value", "", 5)], num_rows))
     zr = min(res.discrete_poles, key=lambda v: complex(v).real)
     margin = g.eps1 / eps_min if eps_min else float("nan")
@@ -152,7 +168,7 @@ def build_observer_poles(ctx):
         f"{complex_list(res.discrete_poles, 4)}, the second one on the negative real axis "
         f"($z = {complex_text(zr, 4)}$, an oscillation at the Nyquist frequency, seen as C1's loop-gain "
         f"rise near Nyquist in the linear analysis). The implemented update "
-        f"is stable down to $\\varepsilon_{{1}} = {fmt_number(eps_min, 4)}$ s, a factor "
+        f"is stable down to $\\varepsilon_{{1}}$ = {fmt_quantity(eps_min, 's', 4)}, a factor "
         f"{fmt_number(margin, 3)} below the paper's value; the continuous error dynamics are "
         f"stable for any positive gains."))
     blocks.append(Figure(ctx.save_figure(study_figures.plot_pole_sweeps(sweeps, g), "observer_pole_sweeps"),
@@ -162,29 +178,31 @@ def build_observer_poles(ctx):
     blocks.append(Figure(ctx.save_figure(study_figures.plot_stability_region(dt, g),
                                          "observer_stability_region"),
                          "Stability region of the implemented (forward-Euler, "
-                         f"$\\Delta t = {dt:g}$ s) ESO in $(l_{{1}}, l_{{2}}) = "
+                         f"$\\Delta t$ = {fmt_quantity(dt, 's')}) ESO in $(l_{{1}}, l_{{2}}) = "
                          "(\\alpha_{1}/\\varepsilon_{1}, \\alpha_{2}/\\varepsilon_{1}^{2})$; "
                          "the paper's gains marked, the dotted line varies $\\varepsilon_{1}$."))
 
     trows, diverged = [], []
     for r in tracking.rows:
         ok = "e_max_m" in r
-        trows.append([r["eps1"], r["max_abs_z"], r["stable_discrete"], r["bandwidth_rad_s"],
+        trows.append([1e3 * r["eps1"], r["max_abs_z"], r["stable_discrete"],
+                      r["bandwidth_rad_s"],
                       r["bandwidth_discrete_rad_s"], r["noise_gain_ext"],
                       r["e_max_m"] if ok else "diverged", r["e_1_mm_s"] if ok else None,
                       r["e_s_m"] if ok else None])
         if not ok:
-            diverged.append(f"$\\varepsilon_{{1}} = {r['eps1']:g}$ s: {r['error']}")
+            diverged.append(f"$\\varepsilon_{{1}}$ = {fmt_quantity(r['eps1'], 's')}: "
+                            f"{divergence_text(r['error'])}")
     blocks.append(Text(
         f"Tracking error of C1-high on the paper scenario ({T:g} s runs"
         f"{', quick build' if ctx.quick else ''}) with $\\varepsilon_{{1}}$ varied and "
-        f"$\\alpha_{{1}}, \\alpha_{{2}}$ at the paper's values "
-        f"(`studies_observer.tracking_tradeoff`). A smaller $\\varepsilon_{{1}}$ widens the "
+        f"$\\alpha_{{1}}, \\alpha_{{2}}$ at the paper's values. A smaller "
+        f"$\\varepsilon_{{1}}$ widens the "
         f"estimation bandwidth and amplifies measurement noise (ideal sensors here, so only "
         f"the bandwidth shows in the errors)."))
     blocks.append(Table("observer_tracking", "Bandwidth, noise gain and C1-high tracking error "
                         "versus $\\varepsilon_{1}$.",
-                        [Column("$\\varepsilon_{1}$", "s", 3), Column("max $|z|$", "", 3),
+                        [Column("$\\varepsilon_{1}$", "ms", 3), Column("max $|z|$", "", 3),
                          Column("stable"), Column("bandwidth cont.", "rad/s", 4),
                          Column("bandwidth impl.", "rad/s", 4),
                          Column("noise gain", "1/s", 4),

@@ -1,4 +1,8 @@
-"""Section 'provenance': package, commit, parameter set, libraries, build log.
+"""Section 'provenance': how to rebuild this report (command, commit, seeds, versions, machine).
+
+The build's status (which sections were built, how long each took, the lint's findings) is not
+part of the report's text: it is in the status file beside the report
+(:data:`eha_analysis.report.builder.STATUS_NAME`).
 """
 
 from __future__ import annotations
@@ -6,42 +10,48 @@ from __future__ import annotations
 from eha_analysis.report import provenance
 from eha_analysis.report.blocks import (
     Column,
+    Pre,
     Table,
     Text,
 )
 from eha_analysis.report.context import section
 
 
-@section("provenance", "Provenance", last=True)
+@section("provenance", "Reproducibility", last=True)
 def build_provenance(ctx):
     prov = provenance.collect(ctx)
     ctx.save_json("provenance", prov)
-    commit = prov["commit"]
-    if prov["dirty"]:
-        commit += " (working tree has uncommitted changes)"
-    mode = ("full: closed-loop runs of the whole scenario" if not ctx.quick else
-            f"quick: closed-loop runs of {ctx.duration:g} s only (for tests; not comparable "
-            f"with the paper)")
-    rows = [["package", f"`eha_analysis` {prov['version']}"],
-            ["git commit", f"`{commit}`"],
-            ["parameter set", "paper preset" + (f" with overrides from `{prov['parameter_file']}`"
-                                                if prov["parameter_file"] else "")],
-            ["parameter hash (SHA-256, first 16 hex digits)", f"`{prov['parameter_digest']}`"],
-            ["mode", mode],
-            ["date (UTC)", prov["date_utc"]],
-            ["analysis run time", f"{prov['analysis_time_s']:.1f} s"],
-            ["platform", prov["platform"]],
-            ["reproduces", prov["paper"]]]
-    libs = [[k, v] for k, v in prov["libraries"].items()]
-    log = [[s.id, s.status, s.elapsed_s] for s in ctx.sections]
+    dirty = {True: "yes: the working tree had uncommitted changes, so the commit alone does "
+                   "not rebuild this report",
+             False: "no: the commit rebuilds this report", None: "unknown"}[prov["dirty"]]
+    mode = ("full: every closed-loop run over the whole scenario" if not ctx.quick else
+            f"quick: closed-loop runs of {ctx.duration:g} s only, not comparable with the "
+            f"paper")
+    params = ("the paper preset" if not prov["parameter_file"] else
+              f"the paper preset with the overrides of {prov['parameter_file']}")
+    m = prov["machine"]
+    rows = [["commit", prov["commit"]], ["uncommitted changes", dirty],
+            ["parameter set", params],
+            ["parameter digest (SHA-256, first 16 hexadecimal digits)",
+             prov["parameter_digest"]],
+            ["closed-loop runs", mode], ["date (UTC)", prov["date_utc"]],
+            ["machine", "in the block above"]]
+    seeds = [[k, ", ".join(str(x) for x in v) if isinstance(v, list) else str(v)]
+             for k, v in prov["seeds"].items()]
+    libs = [[k.replace("_", "-"), v] for k, v in prov["libraries"].items()]
     return [
-        Table("provenance", "Provenance of this report (also in results/provenance.json).",
+        Text("This report was made by the command below, from the commit in the table; "
+             "every run in it is deterministic but for the seeded draws listed, so the same "
+             "command at the same commit and library versions rebuilds it number for number. "
+             "Every number it shows is also in the results folder beside it (CSV and JSON, in "
+             "SI units), the figures as SVG."),
+        Pre(f"git checkout {prov['commit']}\nmake setup\n.venv/bin/{prov['command']}\n\n"
+            f"# built on: {m['cpu']}, {m['cores']} cores; {m['system']}; Python "
+            f"{m['python']}"),
+        Table("provenance", "What this report was made from.",
               [Column("item"), Column("value")], rows),
+        Table("seeds", "The seeds of the report's random draws.",
+              [Column("draws"), Column("seed")], seeds),
         Table("library_versions", "Library versions.", [Column("library"), Column("version")],
               libs),
-        Table("build_log", "Sections of this build: status and build time.",
-              [Column("section"), Column("status"), Column("time", "s", 3)], log),
-        Text("The complete parameter set is in `results/params.json` (the keys of "
-             "`eha-analysis params --json`); every number the report shows is in "
-             "`results/*.csv` or `results/*.json`, the figures as SVG in `results/`."),
     ]

@@ -14,14 +14,18 @@ _METRIC = {"e_max_m": r"$\|e\|_{\max}$", "e_1_m_s": r"$\|e\|_{1}$", "e_s_m": r"$
            "e_F_m": "$e_{F}$"}
 
 
+def _value(a, v) -> str:
+    """One level of an assumption in its display unit (a scale factor as a plain number)."""
+    return fmt_quantity(v, a.unit, 3) if a.unit != "-" else fmt(v, 3)
+
+
 def _levels(a) -> str:
-    return ", ".join(fmt_quantity(v, a.unit, 3) if a.unit != "-" else fmt(v, 3)
-                     for v in a.levels)
+    return ", ".join(_value(a, v) for v in a.levels)
 
 
 def _label(cid) -> str:
     if cid == "figure5.shock":
-        return "Figure 5: C2's pump speed at the shock fluctuates ≥ 2× C1-high's"
+        return "Figure 5: C2's pump speed at the shock swings at least 2× C1-high's"
     parts = cid.split(".")
     if parts[0] == "table2":
         return f"{parts[1]} {_METRIC[parts[2]]}"
@@ -39,12 +43,11 @@ def build_robustness(ctx):
     blocks.append(Text(
         f"The paper describes its trajectory without giving it, does not size its shock, does "
         f"not say where its disturbances enter, does not give the pump displacement, and reads "
-        f"its load's onset from (t - 1) shifts. Each is an assumption of ours. The study runs "
+        f"its load's onset from $(t - 1)$ shifts. Each is an assumption of ours. The study runs "
         f"all five controllers at every level below, one assumption at a time with the others "
-        f"at our values ({st.runs} runs on the fast engine"
+        f"at our values ({st.runs} runs"
         + (f", and C1-high and C2 again to the end of the shock's window" if st.figure5 else "")
-        + f", in {fmt(st.wall_s, 3)} s on {st.workers} worker "
-        f"process{'es' if st.workers > 1 else ''}), and marks each Table 2 cell (within "
+        + f"), and marks each Table 2 cell (within "
         f"{FACTOR:g}× of the paper's value, below or above it), each ranking claim and Figure "
         f"5's claim (true or false) **robust** if no level changes it, else **depends on** the "
         f"assumptions that do. **{n['robust']} of {n['robust'] + n['depends']} conclusions "
@@ -52,19 +55,17 @@ def build_robustness(ctx):
     blocks.append(Table(
         "robustness_assumptions", "The assumptions, our value, the levels tried and why that "
         "range.", [Column("assumption"), Column("ours", align="right"),
-                   Column("levels tried", align="right"), Column("why this range"),
-                   Column("parameters")],
-        [[a.label, fmt_quantity(a.nominal, a.unit, 3) if a.unit != "-" else fmt(a.nominal, 3),
-          _levels(a), a.why, ", ".join(f"`{p}`" for p in a.paths)
-          + (" (scaled)" if a.scale else "")] for a in st.assumptions]))
+                   Column("levels tried", align="right"), Column("why this range")],
+        [[a.label, _value(a, a.nominal), _levels(a), a.why] for a in st.assumptions]))
     labels = {a.key: a.label for a in st.assumptions}
+    by_key = {a.key: a for a in st.assumptions}
     rows = []
     for cid, c in st.conclusions.items():
         nominal = c["nominal"]
         shown = nominal if isinstance(nominal, str) else ("true" if nominal else
                                                           "false" if nominal is False else "–")
         detail = "; ".join(
-            f"{labels[k]} at " + ", ".join(fmt(v, 3) for v in d["values"])
+            f"{labels[k]} at " + ", ".join(_value(by_key[k], v) for v in d["values"])
             + (f" ({', '.join(d['sides'])})" if "sides" in d else "")
             for k, d in c["depends_on"].items())
         rows.append([_label(cid), shown, st.conclusion(cid), detail or "–"])

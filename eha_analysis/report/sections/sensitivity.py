@@ -1,18 +1,19 @@
-"""Section 'sensitivity': compensator stiffness, area, volume and depth sweeps and the tornado
-(:mod:`eha_analysis.analysis.sensitivity`; runs on the fast engine).
+"""Section 'sensitivity': compensator stiffness, area and volume sweeps and the tornado
+(:mod:`eha_analysis.analysis.sensitivity`; runs on the fast engine), summarised in a sentence
+and one table where they change nothing (the figures only where something changes).
 """
 
 from __future__ import annotations
 
 from eha_analysis.analysis import sensitivity as sv
 from eha_analysis.figures import studies as study_figures
+from eha_analysis.infra.units import fmt, quantity_unit
+from eha_analysis.report import notation
 from eha_analysis.report.blocks import (
     Column,
     Figure,
-    Items,
     Table,
     Text,
-    fmt_number,
 )
 from eha_analysis.report.context import section
 from eha_analysis.report.sections.common import fast_runner, number_or_none
@@ -26,7 +27,7 @@ SWEEPS = (("K_x", (0.5, 1.0, 2.0, 10.0), ("C1-high", "C2")),
 # physics; a sweep of P_s0 alone changes nothing by construction.
 
 
-@section("sensitivity", "Compensator and depth sensitivity")
+@section("sensitivity", "Compensator sensitivity")
 def build_sensitivity(ctx):
     import numpy as np
 
@@ -53,17 +54,7 @@ def build_sensitivity(ctx):
             return depth0
         return getattr(p0, res.param)
 
-    blocks = [Text(
-        f"One plant parameter at a time (`sensitivity.sweep`, as `eha-analysis sensitivity`): "
-        f"the compensator spring $K_{{x}}$, the diaphragm area $A_{{e}}$, the compensator "
-        f"volume $V_{{c0}}$. Per value: the "
-        f"coefficient $\\partial\\gamma/\\partial\\dot{{x}}_{{c}}$ of eq. (6) (extend branch, "
-        f"$x_{{1}} = {position:g}$ m, $x_{{c}} = 0$), the static estimate of $\\gamma$ at the "
-        f"trajectory's peak speed, the hydraulic mode of the full plant (holding "
-        f"{abs(cfg.scenario.load.amplitude):g} N) and of the control model, and closed-loop "
-        f"runs on the paper scenario ({T:g} s{', quick build' if ctx.quick else ''}) with "
-        f"their Table 2 metrics and the peak $|\\gamma(t)|$ of the run.")]
-
+    # the detail of every swept value: the results folder (the report shows the summary)
     static, runs = [], []
     for param, res in results.items():
         for r in res.rows:
@@ -72,27 +63,18 @@ def build_sensitivity(ctx):
                            number_or_none(r["zeta_full"]), number_or_none(r["wn_control_rad_s"])])
             for c in res.controllers:
                 m = r["runs"].get(c, {})
-                if "error" in m:
-                    runs.append([param, r["value"], res.unit, c, "diverged", None, None, None])
-                else:
-                    runs.append([param, r["value"], res.unit, c, m["e_max_m"], m["e_1_mm_s"],
-                                 m["e_s_m"], m["gamma_max_N_s"]])
-    blocks.append(Table("sensitivity_static", "Compensator coefficient, static $\\gamma$ "
-                        "estimate and hydraulic mode per swept value.",
-                        [Column("parameter"), Column("value", "", 4), Column("unit"),
-                         Column("$\\partial\\gamma/\\partial\\dot{x}_{c}$", "N/m", 4),
-                         Column("$\\gamma$ estimate", "N/s", 4),
-                         Column("$\\omega_{h}$ full", "rad/s", 5),
-                         Column("$\\zeta_{h}$ full", "", 4),
-                         Column("$\\omega_{h}$ control", "rad/s", 5)], static))
-    blocks.append(Table("sensitivity_runs", "Closed-loop metrics per swept value.",
-                        [Column("parameter"), Column("value", "", 4), Column("unit"),
-                         Column("controller"), Column("$\\|e\\|_{\\max}$", "m", 4),
-                         Column("$\\|e\\|_{1}$", "mm s", 4), Column("$\\|e\\|_{s}$", "m", 4),
-                         Column("max $|\\gamma(t)|$", "N/s", 4)], runs))
+                runs.append([param, r["value"], res.unit, c] + (
+                    [None] * 4 if "error" in m else
+                    [m["e_max_m"], m["e_1_mm_s"], m["e_s_m"], m["gamma_max_N_s"]]))
+    ctx.save_csv("sensitivity_static", ["parameter", "value", "unit", "dgamma/dxc_dot [N/m]",
+                                        "gamma estimate [N/s]", "omega_h full [rad/s]",
+                                        "zeta_h full", "omega_h control [rad/s]"], static)
+    ctx.save_csv("sensitivity_runs", ["parameter", "value", "unit", "controller", "e_max [m]",
+                                      "e_1 [mm s]", "e_s [m]", "max |gamma| [N/s]"], runs)
 
-    # the spread of each quantity over each sweep, relative to the nominal row
     def spread(res, key, controller=None):
+        """The largest relative change of a quantity over a sweep, against the nominal row
+        (None where a value is missing)."""
         y = res.series(key, controller)
         x = np.array(res.values)
         k = int(np.argmin(np.abs(x - nominal(res))))
@@ -100,85 +82,74 @@ def build_sensitivity(ctx):
             return None
         return float(np.max(np.abs(y / y[k] - 1.0)))
 
-    def pct(v):
-        return "–" if v is None else f"{fmt_number(100 * v, 3)} %"
-
-    #: a sweep's figure is shown when one of its curves changes by more than this (relative)
-    flat_below = 1e-3
-    items, figures, flat = [], [], []
+    rows, largest = [], 0.0
     for param, res in results.items():
         lo, hi = min(res.values), max(res.values)
-        sp_ = {"gamma": spread(res, "gamma_coef_extend_N_m"), "wn": spread(res, "wn_full_rad_s")}
-        parts = [f"$\\partial\\gamma/\\partial\\dot{{x}}_{{c}}$ {pct(sp_['gamma'])}",
-                 f"$\\omega_{{h}}$ full {pct(sp_['wn'])}"]
+        shown, k = quantity_unit(max(abs(lo), abs(hi)), res.unit)
+        outcome = []
         for c in res.controllers:
-            sp_[c] = spread(res, "e_max_m", c)
-            sp_[c + " gamma"] = spread(res, "gamma_max_N_s", c)
-            parts.append(f"{c} $\\|e\\|_{{\\max}}$ {pct(sp_[c])}, "
-                         f"max $|\\gamma(t)|$ {pct(sp_[c + ' gamma'])}")
-        items.append(f"**{param}** {fmt_number(lo, 4)}-{fmt_number(hi, 4)} {res.unit}: "
-                     + "; ".join(parts) + ".")
-        if any(v is None or v > flat_below for v in sp_.values()):
-            figures.append(res)
-        else:
-            flat.append(param)
-    blocks.append(Text("Largest relative change over each sweep, against the nominal value "
-                       "(computed from the tables):"))
-    blocks.append(Items(items))
+            for key in ("e_max_m", "e_1_m_s", "e_s_m"):
+                v = spread(res, key, c)
+                outcome.append(v)
+                largest = max(largest, v if v is not None else np.inf)
+        wn = spread(res, "wn_full_rad_s")
+        largest = max(largest, wn if wn is not None else np.inf)
+        rows.append([notation.parameter(f"plant.{param}"),
+                     f"{fmt(lo * k, 3)} to {fmt(hi * k, 3)} {shown}", ", ".join(res.controllers),
+                     _pct(max((v for v in outcome if v is not None), default=None)), _pct(wn),
+                     _pct(spread(res, "gamma_coef_extend_N_m")),
+                     _pct(spread(res, "gamma_peak_estimate_N_s"))])
+    k_t = tor.metric
+    tor_max = max((abs(e[f"{k_t}_rel_{side}"]) for e in tor.entries for side in ("low", "high")
+                   if e[f"{k_t}_rel_{side}"] is not None), default=0.0)
     est = [r["gamma_peak_estimate_N_s"] for res in results.values() for r in res.rows]
     est_spread = (max(est) - min(est)) / max(abs(v) for v in est)
-    notes = []
-    if est_spread < 1e-9:
-        notes.append(f"The static $\\gamma$ estimate is the same for every swept value "
-                     f"(relative spread {fmt_number(est_spread, 2)}): the compensator has to "
-                     f"supply the flow $(A_{{1}} - A_{{2}}) v$ whatever its stiffness, area or "
-                     f"volume, and the coefficient and the diaphragm speed change inversely.")
-    else:
-        notes.append(f"The static $\\gamma$ estimate varies by a relative spread of "
-                     f"{fmt_number(est_spread, 3)} over the sweeps.")
-    notes.append("Depth has its own section ([Deep-sea physics](#sec-depth)): with constant "
-                 "oil properties it would enter only through pressure differences to "
-                 "$P_{s0}$ and change nothing.")
-    blocks.append(Text(" ".join(notes)))
-    if flat:
-        blocks.append(Text(f"Sweeps without a figure, every quantity above changing by less "
-                           f"than {fmt_number(100 * flat_below, 2)} %: {', '.join(flat)} "
-                           f"(their values are in the tables)."))
-    for res in figures:
-        param = res.param
-        blocks.append(Figure(ctx.save_figure(study_figures.plot_sweep(res), f"sensitivity_{param}"),
-                             f"Sensitivity to `{param}`: tracking errors, $\\gamma$ (static "
-                             f"estimate and peak of the runs) and hydraulic natural frequency "
-                             f"versus the swept value; curves marked constant change by less "
-                             f"than {fmt_number(100 * study_figures.FLAT_REL, 2)} %."))
-
-    k = tor.metric
-    trows = []
-    for e in tor.entries:
-        trows.append([e["param"], e["low"], e["high"], e["unit"], e[f"{k}_rel_low"],
-                      e[f"{k}_rel_high"], e[f"{k}_elasticity"],
-                      e["wn_full_rad_s_rel_low"], e["wn_full_rad_s_rel_high"]])
-    blocks.append(Text(
-        f"Tornado summary (`sensitivity.tornado`, C1-high, {T:g} s runs): each parameter "
-        f"from its low to its high value with the others nominal, normalised per parameter "
-        f"as the relative change of the metric against the nominal run at both ends and as "
-        f"the elasticity (log-ratio of the metric over log-ratio of the parameter, "
-        f"$P_{{s0}}$ for depth), as `sensitivity.tornado` defines them; "
-        f"nominal $\\|e\\|_{{\\max}}$ = {fmt_number(tor.nominal['runs']['C1-high'][k], 4)} m."
-        if "e_max_m" in tor.nominal["runs"].get("C1-high", {}) else
-        "Tornado summary (`sensitivity.tornado`, C1-high): the nominal run diverged."))
-    blocks.append(Table("sensitivity_tornado", "Normalised one-at-a-time sensitivities of "
-                        "C1-high's $\\|e\\|_{\\max}$ and of the full plant's $\\omega_{h}$ "
-                        "(relative changes as fractions).",
-                        [Column("parameter"), Column("low", "", 4), Column("high", "", 4),
-                         Column("unit"), Column("$\\|e\\|_{\\max}$ change, low", "", 3),
-                         Column("$\\|e\\|_{\\max}$ change, high", "", 3),
-                         Column("elasticity", "", 3),
-                         Column("$\\omega_{h}$ change, low", "", 3),
-                         Column("$\\omega_{h}$ change, high", "", 3)], trows))
-    blocks.append(Figure(ctx.save_figure(study_figures.plot_tornado(tor), "sensitivity_tornado"),
-                         "Tornado: relative change of C1-high's $\\|e\\|_{\\max}$, of the "
-                         "static $\\gamma$ estimate and of $\\omega_{h}$ at the low (blue) and "
-                         "high (red) end of each parameter; a change below $10^{-9}$ (relative, "
-                         "round-off) is written 'no effect' instead of drawn."))
+    flat = largest < FLAT and tor_max < FLAT
+    blocks = [Text(
+        f"**{'None of' if flat else 'Not all of'} the compensator's parameters moves the "
+        f"tracking or the hydraulic mode by more than {fmt(100 * FLAT, 2)} %**: over the "
+        f"ranges below, the Table 2 metrics of the closed-loop runs ({T:g} s on the paper "
+        f"scenario{', quick build' if ctx.quick else ''}) change by at most "
+        f"{_pct(largest)} and the full plant's $\\omega_{{h}}$ (holding "
+        f"{abs(cfg.scenario.load.amplitude):g} N) by no more; the one-at-a-time tornado over "
+        f"the same parameters and the sea pressure moves C1-high's $\\|e\\|_{{\\max}}$ by at "
+        f"most {_pct(tor_max)}. What does change is the compensator's coefficient "
+        f"$\\partial\\gamma/\\partial\\dot{{x}}_{{c}}$ of eq. (6), but not the disturbance "
+        f"it makes: the static $\\gamma$ estimate at the trajectory's peak speed is the same "
+        f"for every swept value (relative spread {fmt(est_spread, 2)}), because the "
+        f"compensator supplies the flow $(A_{{1}} - A_{{2}})\\,\\dot{{x}}_{{1}}$ whatever "
+        f"its stiffness, area or volume, and the coefficient and the diaphragm speed change "
+        f"inversely. Depth has its own section ([the deep sea](#sec-depth)): with constant "
+        f"oil properties it would enter only through pressure differences to $P_{{s0}}$.")]
+    blocks.append(Table("sensitivity_summary", "The sweeps (one parameter at a time, the "
+                        "others nominal): the range, the controllers run, and the largest "
+                        "relative change over the range of their Table 2 metrics, of the full "
+                        "plant's hydraulic natural frequency, of the compensator coefficient "
+                        "and of the static disturbance estimate.",
+                        [Column("parameter"), Column("range"), Column("runs"),
+                         Column(r"$\|e\|_{\max}$, $\|e\|_{1}$, $\|e\|_{s}$"),
+                         Column(r"$\omega_{h}$"),
+                         Column(r"$\partial\gamma/\partial\dot{x}_{c}$"),
+                         Column(r"static $\gamma$")], rows))
+    if not flat:  # a sweep that changes something is drawn
+        for res in results.values():
+            blocks.append(Figure(ctx.save_figure(study_figures.plot_sweep(res),
+                                                 f"sensitivity_{res.param}"),
+                                 f"Sensitivity to {notation.parameter('plant.' + res.param)}: "
+                                 f"tracking errors, $\\gamma$ and the hydraulic natural "
+                                 f"frequency versus the swept value."))
+        blocks.append(Figure(ctx.save_figure(study_figures.plot_tornado(tor),
+                                             "sensitivity_tornado"),
+                             "Tornado: relative change of C1-high's $\\|e\\|_{\\max}$, of the "
+                             "static $\\gamma$ estimate and of $\\omega_{h}$ at the low (blue) "
+                             "and high (red) end of each parameter."))
     return blocks
+
+
+#: Below this largest relative change (1 %) a sweep changes nothing a reader needs to see:
+#: the section states it and shows the table, no figure.
+FLAT = 0.01
+
+
+def _pct(v) -> str:
+    return "–" if v is None else f"{fmt(100 * v, 2)} %"

@@ -17,6 +17,7 @@ from eha_analysis.report.blocks import (
     Text,
 )
 from eha_analysis.report.context import section
+from eha_analysis.infra.units import fmt_quantity
 from eha_analysis.report.sections.common import nan_for_none, number_text, percent_text, svg_stem
 from eha_analysis.simulation.run import simulator
 
@@ -66,7 +67,8 @@ def _observer_table(o, o_dt) -> Table:
            f"stated; $M$ = sup $|\\dot{{x}}_{{{e}}}|$ inside the samples) and as implemented "
            f"({hz} forward Euler; $M$ from the sample-rate derivative), each measurement "
            f"against its own segment's bound, after the observer transient; a bound passes if "
-           f"measured <= bound + sup of the zero-input part in the window.")
+           f"the measured value is at most the bound plus the largest zero-input part in the "
+           f"window.")
     return Table(f"theorem1_{o.name}", cap, cols, rows)
 
 
@@ -81,7 +83,7 @@ def _gain_study_table(study) -> Table:
                   p["load"]["ratio_theorem1"], p["comp"]["ratio_theorem1"],
                   p["load"]["ratio_discrete"], p["comp"]["ratio_discrete"], _yes(p["loop_ok"])]
         else:
-            r += [None] * 6 + ["not run" if "error" not in p else "diverged"]
+            r += [None] * 6 + ["not simulated" if "error" not in p else "diverged"]
         rows.append(r)
     cols = [Column(r"$\alpha_{1}$", "", 3), Column(r"$\alpha_{2}$", "", 3),
             Column(r"$\varepsilon_{1}$", "s", 3), Column(r"$\zeta$", "", 3),
@@ -90,13 +92,14 @@ def _gain_study_table(study) -> Table:
             Column("$e_{4}$ cont. / Thm 1", "", 3), Column("$e_{5}$ cont. / Thm 1", "", 3),
             Column(f"$e_{{4}}$ {hz} / Thm 1", "", 3), Column(f"$e_{{5}}$ {hz} / Thm 1", "", 3),
             Column("$e_{4}$ / discrete", "", 3), Column("$e_{5}$ / discrete", "", 3),
-            Column("loop ok")]
+            Column("loop on track")]
     return Table("theorem1_gain_study",
                  f"Theorem 1 over a grid of observer gains ({study.controller}, "
                  f"{study.duration:g} s runs on the fast engine): analytic verdict, discrete "
-                 f"L1 norm over the DC gain (> 1: the formula is not a bound at {hz}) and "
-                 f"measured sup|e| / bound (> 1: exceeded) of the continuous observer and of "
-                 f"the {hz} one, each at its binding segment.", cols, rows)
+                 f"L1 norm over the DC gain (above 1: the formula is not a bound at {hz}) and "
+                 f"the measured $\\sup|e|$ over the bound (above 1: exceeded) of the "
+                 f"continuous observer and of the {hz} one, each at its binding segment.",
+                 cols, rows)
 
 
 @section("theorems", "Theorem 1 and Theorem 2 checks")
@@ -129,13 +132,11 @@ def build_theorems(ctx):
     # ------------------------------------------------------------ Theorem 1
     eu = res1.euler
     blocks += [
-        Text(f"Both checks use the Table 2 run of {run.controller} ({T:g} s, engine "
-             f"`{run.engine}`, paper gains $\\alpha_{{1}} = {g.alpha1:g}$, "
-             f"$\\alpha_{{2}} = {g.alpha2:g}$, $\\varepsilon_{{1}} = {g.eps1:g}$ s, sampled at "
-             f"$dt = {res1.dt:g}$ s); the numbers are in `results/theorem1.json` and "
-             f"`results/theorem2.json`, the conventions in `eha_analysis.analysis.theorem1` and "
-             f"`theorem2`. **The event policy** (ours, one for Figure 6, Theorem 1 and Theorem "
-             f"2; `eha_analysis.analysis.events`): {events.POLICY}. In this run the windows "
+        Text(f"Both checks use the Table 2 run of {run.controller} ({T:g} s, the paper's "
+             f"gains $\\alpha_{{1}}$ = {g.alpha1:g}, $\\alpha_{{2}}$ = {g.alpha2:g}, "
+             f"$\\varepsilon_{{1}}$ = {fmt_quantity(g.eps1, 's')}, sampled every "
+             f"{fmt_quantity(res1.dt, 's')}). **The event policy** (ours, one for Figure 6, "
+             f"Theorem 1 and Theorem 2): {events.POLICY}. In this run the windows "
              f"are " + ", ".join(f"{w} {number_text(a, 4)} to {number_text(b, 4)} s"
                                 for a, b, w in res1.excluded) + ". **Theorem 1** bounds the "
              f"extended-state errors of the two ESOs after their transient by"),
@@ -145,23 +146,28 @@ def build_theorems(ctx):
                  "theorem1", "paper Theorem 1"),
         Text(f"**Two readings, two verdicts.** *The theorem as stated* is about the observers "
              f"of eqs. (8)-(9) in continuous time: we run them as such on the run's plant, "
-             f"each 1 ms sample re-integrated at {theorem1.FINE_STEPS} points with the pump "
+             f"each {fmt_quantity(dt, 's')} sample re-integrated at {theorem1.FINE_STEPS} "
+             f"points with the pump "
              f"speed held, and take the exact response of the continuous error system to the "
              f"true $x_{{4}}$, $x_{{5}}$ (halving that step moves every segment's "
              f"$\\sup|e|$ by at most "
              f"{number_text(100 * max(o.verdicts['theorem']['halving_change'] for o in res1.observers), 2)} %; "
              f"we require under {100 * theorem1.HALVING_TOL:g} %); $M$ is "
              f"$\\sup|\\dot{{x}}|$ inside the samples. *The {1 / dt:g} Hz implementation* is the "
-             f"forward-Euler observer the paper simulated and the loop runs; its $M$ is the sup "
-             f"of the sample-rate derivative $g_{{d}}$ ({d1['conventions']['g']}), and beside "
-             f"the formula we check the rigorous bound of that implemented error system, "
+             f"forward-Euler observer the paper simulated and the loop runs; its $M$ is the "
+             f"largest sample-rate derivative $g_{{d}}$ of the true $x_{{4}}$, $x_{{5}}$ (the "
+             f"forward difference over one sample, the held input's jumps included), and "
+             f"beside the formula we check the rigorous bound of that implemented error "
+             f"system, "
              f"$\\|h_{{d,g}}\\|_{{1}} M + \\|h_{{d,\\rho}}\\|_{{1}} \\sup|\\rho|$ "
-             f"($\\|h_{{d,g}}\\|_{{1}}$ = {number_text(res1.gain_discrete, 6)} s, "
+             f"($\\|h_{{d,g}}\\|_{{1}}$ = {fmt_quantity(res1.gain_discrete, 's', 6)}, "
              f"$\\|h_{{d,\\rho}}\\|_{{1}}$ = {number_text(res1.gain_discrete_rho, 4)}; $\\rho$ is "
              f"the one-step Euler residual of the measured state)."),
         Text(f"**Where the formula is a valid bound.** For the continuous observer: "
-             f"`{v['condition_continuous']}`; for the observer as implemented: "
-             f"`{v['condition_discrete']}`. The paper's gains have $\\zeta$ = "
+             f"$\\alpha_{{1}}^{{2}} \\geq 4 \\alpha_{{2}}$; for the observer as "
+             f"implemented: $\\alpha_{{1}}^{{2}} \\geq 4 \\alpha_{{2}}$ and "
+             f"$dt\\,\\alpha_{{1}}/\\varepsilon_{{1}} \\leq 2$. The paper's gains have "
+             f"$\\zeta$ = "
              f"{number_text(v['zeta'], 4)} and $dt \\alpha_{{1}} / \\varepsilon_{{1}}$ = "
              f"{number_text(v['dt_alpha1_over_eps1'], 4)}, so the formula is a valid bound for the "
              f"continuous observer: **{_yes(v['continuous_valid'])}** "
@@ -174,51 +180,52 @@ def build_theorems(ctx):
     for o in res1.observers:
         vd, e = o.verdicts, o.estimates[1]
         th, im = vd["theorem"], vd["implementation"]
+        q = lambda v: fmt_quantity(v, o.unit_error, 4)  # noqa: E731
+        name = "load" if o.name == "load" else "compensator"
         verdicts.append(
-            f"$e_{{{e}}}$ ({o.name} ESO), **the theorem: {_verdict(th['holds'])}** -- the "
-            f"continuous observer's largest error, {number_text(th['measured'])} {o.unit_error} "
-            f"at {number_text(th['measured_at_s'], 6)} s, against its segment's bound "
-            f"{number_text(th['bound'])} (segment {th['segment'] + 1}; measured / bound = "
-            f"{number_text(th['ratio'], 6)}). **The {1 / dt:g} Hz implementation: "
-            f"{_verdict(im['holds'])} against the formula** -- "
-            f"{number_text(im['measured'])} at {number_text(im['measured_at_s'], 6)} s against "
-            f"{number_text(im['bound'])} (segment {im['segment'] + 1}; "
-            f"{number_text(im['ratio'], 4)}×); against its rigorous bound "
-            f"{number_text(im['rigorous_bound'])}: **{_verdict(im['holds_rigorous'])}**. Split "
-            f"of that 1 kHz error (sup over the window): zero-input "
-            f"{number_text(o.measured_parts['zero_input'], 3)}, $g$-driven "
-            f"{number_text(o.measured_parts['g'])}, $\\rho$-driven "
-            f"{number_text(o.measured_parts['rho'])} {o.unit_error}.")
+            f"**$e_{{{e}}}$ ({name} ESO), the theorem: {_verdict(th['holds'])}.** The "
+            f"continuous observer's largest error, {q(th['measured'])} at "
+            f"{number_text(th['measured_at_s'], 6)} s, against its segment's bound "
+            f"{q(th['bound'])} (segment {th['segment'] + 1}; {number_text(th['ratio'], 6)} of "
+            f"it). **At {1 / dt:g} Hz: {_verdict(im['holds'])} against the formula**, "
+            f"{q(im['measured'])} at {number_text(im['measured_at_s'], 6)} s against "
+            f"{q(im['bound'])} (segment {im['segment'] + 1}; {number_text(im['ratio'], 4)}×); "
+            f"against its rigorous bound {q(im['rigorous_bound'])}: "
+            f"**{_verdict(im['holds_rigorous'])}**. That error splits (largest over the "
+            f"window) into a zero-input part {q(o.measured_parts['zero_input'])}, a part "
+            f"driven by $g$ of {q(o.measured_parts['g'])} and a part driven by $\\rho$ of "
+            f"{q(o.measured_parts['rho'])}.")
         if o.held_input:
             hi = o.held_input
-            verdicts[-1] += (f" Held-input split of $g_{{d}}$: largest jump per sample "
-                             f"{number_text(hi['sample_jump_max'], 3)} {o.unit_error}, "
-                             f"intra-sample slope up to {number_text(hi['M_intra_sample'], 4)} "
-                             f"{o.unit_g}.")
+            verdicts[-1] += (f" Of $g_{{d}}$, the largest jump per sample is "
+                             f"{q(hi['sample_jump_max'])}, the slope inside a sample up to "
+                             f"{fmt_quantity(hi['M_intra_sample'], o.unit_g, 4)}.")
     verdicts.append(
         f"**The margin of $\\varepsilon_{{1}}$ over the Euler observer's stability limit** "
-        f"(a finding of its own): at dt = {number_text(1e3 * dt, 3)} ms the forward-Euler "
-        f"observer is unstable for $\\varepsilon_{{1}}$ < "
-        f"{number_text(1e3 * eu['eps1_stable_min_s'], 4)} ms; the paper's "
-        f"{number_text(1e3 * eu['eps1_s'], 3)} ms is **{number_text(eu['stability_margin'], 3)}×** "
+        f"(a finding of its own): sampled every {fmt_quantity(dt, 's')}, the forward-Euler "
+        f"observer is unstable for $\\varepsilon_{{1}}$ below "
+        f"{fmt_quantity(eu['eps1_stable_min_s'], 's', 4)}; the paper's "
+        f"{fmt_quantity(eu['eps1_s'], 's')} is **{number_text(eu['stability_margin'], 3)}×** "
         f"that limit (spectral radius {number_text(eu['spectral_radius'], 4)}), and "
         f"Theorem 1's formula is a bound of that observer only above "
-        f"{number_text(1e3 * eu['eps1_sign_min_s'], 3)} ms "
+        f"{fmt_quantity(eu['eps1_sign_min_s'], 's')} "
         f"({number_text(eu['sign_margin'], 3)}× ours). An observer "
         f"{number_text(100 * (1 - 1 / eu['stability_margin']), 2)} % faster (smaller "
         f"$\\varepsilon_{{1}}$) would not run.")
     blocks.append(Items(verdicts))
-    ex = [[j["what"], j["t_jump_s"], j["end_s"], o.name, j["jump_in_truth"],
+    ex = [[j["what"], j["t_jump_s"], j["end_s"], "load" if o.name == "load" else
+           "compensator", j["jump_in_truth"],
            j["sup_g_excluded"], j["peak_error_excluded"], j["peak_error_excluded_at_s"],
            j.get("peak_error_excluded_continuous")]
           for o in res1.observers for j in o.excluded]
     if ex:
         blocks.append(Table(
             "theorem1_excluded", "The event windows excluded from Theorem 1 (and Figure 6, "
-            "Theorem 2): the jump of the truth there, sup|g| and the largest errors of both "
-            "observers inside (N/kg for the load ESO, N/s for the compensator ESO).",
+            "Theorem 2): the jump of the true disturbance there, its largest rate $|g|$ and "
+            "the largest errors of both observers inside (N/kg and N/(kg s) for the load ESO, "
+            "N/s and N/s² for the compensator ESO).",
             [Column("event"), Column("from", "s", 5), Column("to", "s", 5),
-             Column("observer"), Column("jump of x", "", 4), Column("sup |g|", "", 3),
+             Column("observer"), Column("jump of $x$", "", 4), Column(r"$\sup|g|$", "", 3),
              Column(f"peak $|e|$ {1 / dt:g} Hz", "", 4), Column("at", "s", 6),
              Column("peak $|e|$ continuous", "", 4)], ex))
     blocks.append(Figure(svg_stem(theorem_figures.plot_theorem1(res1, ctx.results,
@@ -238,8 +245,10 @@ def build_theorems(ctx):
 
     blocks += [
         Text(f"**Gain study.** {len(study.points)} observer gain sets around the paper's: "
-             f"{len(ran)} run, {n_unstable} not run (unstable {1 / dt:g} Hz Euler observer), "
-             f"{n_error} diverged; {len(good)} of the runs keep the closed loop on track. "
+             f"{len(ran)} simulated, {n_unstable} not (unstable {1 / dt:g} Hz Euler "
+             f"observer), "
+             f"{n_error} diverged; {len(good)} of the runs keep the closed loop on track "
+             f"($|z_{{1}}|$ within its limit). "
              f"Continuous observer above Theorem 1's formula (either ESO): "
              f"{n_above(ran, 'ratio_continuous')} of the {len(ran)} runs "
              f"({n_above(good, 'ratio_continuous')} of the {len(good)} with the loop on track); "
@@ -293,9 +302,9 @@ def build_theorems(ctx):
              f"**With $z_{{3}}/m_{{L}}$:** "
              f"{percent_text(nan_for_none(alt['violated_fraction_outside_events']))} outside the "
              f"windows ({percent_text(alt['violated_fraction'])} of all samples, at the events). "
-             f"Max |z1| = {number_text(d2['max_abs']['z1_m'], 3)} m, |z2| = "
-             f"{number_text(d2['max_abs']['z2_m_s'], 3)} m/s, |z3| = "
-             f"{number_text(d2['max_abs']['z3_N'], 4)} N."),
+             f"The largest $|z_{{1}}|$ is {fmt_quantity(d2['max_abs']['z1_m'], 'm')}, "
+             f"$|z_{{2}}|$ {fmt_quantity(d2['max_abs']['z2_m_s'], 'm/s')} and $|z_{{3}}|$ "
+             f"{fmt_quantity(d2['max_abs']['z3_N'], 'N', 4)}."),
         Text(f"**What the robust terms guarantee.** Completing the square, "
              f"$-z^{{2}}/(4\\varepsilon) + z\\Delta \\leq \\varepsilon \\Delta^{{2}}$ for every "
              f"$z$ (equality at $z = 2\\varepsilon\\Delta$): the term $-z_{{3}}/(4\\varepsilon_{{3}}"
@@ -306,8 +315,8 @@ def build_theorems(ctx):
              f"where $|\\Delta| \\leq 1$ in the channel's unit. Dimensionally the robust terms "
              f"make $\\varepsilon_{{2}}$ s/kg and $\\varepsilon_{{3}}$ s, eq. (18) makes them "
              f"N m/s and N²/s: the printed envelope is not well posed. Measured on the run "
-             f"(outside the event windows, `analysis.theorem2.residuals`): "
-             f"$\\sup|\\Delta_{{2}}|$ = {number_text(w['sup_D2'], 4)} m/s² at "
+             f"(outside the event windows): "
+             f"$\\sup|\\Delta_{{2}}|$ = {fmt_quantity(w['sup_D2'], 'm/s^2', 4)} at "
              f"{number_text(w['sup_D2_at_s'], 5)} s, $\\sup|\\Delta_{{3}}|$ = "
              f"{number_text(w['sup_D3'], 4)} N/s at {number_text(w['sup_D3_at_s'], 5)} s, so "
              f"$\\varepsilon_{{eff}}$ = $\\varepsilon_{{2}} m_{{L}} \\Delta_{{2}}^{{2}} + "

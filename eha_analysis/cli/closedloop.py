@@ -9,6 +9,7 @@ from eha_analysis.cli import (
     add_duration_option,
     add_engine_option,
     add_params_option,
+    add_step_timeout_option,
     add_substeps_option,
     print_json,
     with_substeps,
@@ -16,6 +17,7 @@ from eha_analysis.cli import (
 from eha_analysis.cli.foundation import add_yes_large_option, check_work
 from eha_analysis.core.catalog import CONTROLLER_HELP, controller_option
 from eha_analysis.core.params import load_config
+from eha_analysis.core.validate import check_w_max
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.files import check_output, write_json
 from eha_analysis.infra.units import plain_text
@@ -31,13 +33,6 @@ GAINS_HELP = ("override one gain of the chosen controller, e.g. --gain k1=20 or 
 #: the fit of the x5 fraction (both sides of f = 1, about 10 evaluations of the two C1 rows
 #: each, and the rows at the fit: 42), about 62 of 30 s.
 TABLE2_DIAGNOSTIC_RUNS = 62
-
-
-def check_w_max(w_max):
-    """``--w-max``: a finite number > 0 [rad/s] or None (no limit)."""
-    if w_max is not None and (not math.isfinite(w_max) or w_max <= 0):
-        raise ParameterError(f"--w-max {w_max!r}: the motor speed limit must be a finite "
-                             "number > 0 [rad/s] (leave it out for no limit)")
 
 
 def _parse_gain(text):
@@ -106,6 +101,7 @@ def add_commands(sub):
                    help="save the run (all signals, truth, estimates, metadata) as netCDF-4")
     add_engine_option(p)
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    add_step_timeout_option(p)
     add_yes_large_option(p)
     p.set_defaults(func=cmd_simulate)
 
@@ -137,6 +133,7 @@ def add_commands(sub):
     add_engine_option(p)
     p.add_argument("--json", action="store_true",
                    help="print {'rows': [...], 'cells': [...], ...} as JSON")
+    add_step_timeout_option(p)
     add_yes_large_option(p)
     p.set_defaults(func=cmd_table2)
 
@@ -169,7 +166,7 @@ def cmd_simulate(args):
     cfg, gains, sensor = _setup(args)
     if args.out and not args.out.endswith(".nc"):
         raise ParameterError(f"--out {args.out}: the run file must end in .nc (netCDF-4)")
-    check_w_max(args.w_max)
+    check_w_max(args.w_max, "--w-max")  # the API's rule (core.validate)
     torque = None
     if args.torque_max is not None:
         from eha_analysis.simulation.controllers import TorqueLimit

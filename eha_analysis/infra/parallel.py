@@ -36,17 +36,79 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _worker_init(warmup):
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # terminate() ends a worker at once
-    try:  # Linux: end with the parent, never run on as an orphan
+#: How often a worker process checks that its parent still runs [s] (:func:`watch_parent`).
+PARENT_CHECK_S = 0.5
+_EXIT = os._exit  # bound now: user code may have os._exit replaced while it runs
+
+
+def watch_parent(parent: int) -> None:
+    """End this (child) process when process ``parent`` ends, ``kill -9`` included.
+
+    Linux ends it at once (``PR_SET_PDEATHSIG``, SIGKILL); everywhere a daemon thread
+    checks every :data:`PARENT_CHECK_S` whether this process was handed to another
+    parent (the parent died), which also covers a parent gone before the call and the
+    case where the thread that started this process ended while its process runs on.
+    Without it a killed parent left its workers running (the report's second process
+    held 363 MB for more than 30 minutes, waiting on the dead parent's pipes).
+    """
+    import threading
+    import time
+
+    try:
         import ctypes
 
-        ctypes.CDLL(None).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):  # pragma: no cover  other systems
         pass
+    if os.getppid() != parent:
+        _EXIT(1)
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_S)
+        _EXIT(1)
+
+    threading.Thread(target=watch, name="eha-watch-parent", daemon=True).start()
+
+
+def worker_init(warmup=None, parent=None):
+    """Initializer of every worker process: Ctrl-C ignored (the parent handles it and ends
+    the workers), SIGTERM ends it at once, it ends with its parent (:func:`watch_parent`;
+    ``parent``: the parent's PID, default the current parent), then ``warmup()``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # terminate() ends a worker at once
+    watch_parent(os.getppid() if parent is None else parent)
     if warmup is not None:
         warmup()
+
+
+def stop_pool(pool) -> None:
+    """End a :class:`concurrent.futures.ProcessPoolExecutor`'s processes at once (on an
+    error or an interruption; ``shutdown`` alone waits for the running tasks)."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            proc.kill()
+        except (OSError, ValueError, AttributeError):
+            pass
+    # the executor's thread sees the process gone, fails its futures and closes its queues
+    # (their semaphores released, so the resource tracker has nothing to warn about)
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+def check_workers(workers, allow_large=False, option="--workers") -> int:
+    """``workers`` as an int: a whole number >= 1, and at most the cores available
+    (:func:`default_workers`) unless ``allow_large`` (``--yes-large``): a process per worker
+    each loads numpy and the compiled model (about 200 MB), so 100000 of them never fit."""
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ParameterError(f"{option} {workers!r}: must be a whole number >= 1")
+    cores = default_workers()
+    if workers > cores and not allow_large:
+        raise ParameterError(f"{option} {workers}: more worker processes than the {cores} "
+                             f"cores available to this process (each is about 200 MB and they "
+                             "share the cores); give at most {cores}, or pass --yes-large "
+                             "(allow_large=True) to start that many (never more than the "
+                             "tasks)")
+    return int(workers)
 
 
 class LocalExecutor:
@@ -54,18 +116,24 @@ class LocalExecutor:
 
     If the consumer stops early (an error, Ctrl-C), :meth:`close` terminates
     the workers at once instead of letting them finish their tasks; workers
-    also end if this process dies.
+    also end if this process dies. ``workers`` is checked by :func:`check_workers`
+    (more than the cores needs ``allow_large``) and the pool never has more
+    processes than tasks (:meth:`limit`).
     """
 
-    def __init__(self, workers: int | None = None, warmup=None):
+    def __init__(self, workers: int | None = None, warmup=None, allow_large=False):
         workers = default_workers() if workers is None else workers
-        if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-            raise ParameterError(f"--workers {workers!r}: must be a whole number >= 1")
-        self.workers = int(workers)
+        self.workers = check_workers(workers, allow_large)
         self.warmup = warmup
         self._pool = None
         self._abort = False
         self._warm = False
+
+    def limit(self, tasks: int):
+        """No more worker processes than ``tasks`` (before they start; at least 1)."""
+        if self._pool is None:
+            self.workers = max(1, min(self.workers, int(tasks)))
+        return self
 
     def start(self):
         """Start the worker processes now (``warmup`` run first, here)."""
@@ -83,14 +151,15 @@ class LocalExecutor:
 
             self._warmup()
             method = "fork" if "fork" in mp.get_all_start_methods() else None
-            self._pool = mp.get_context(method).Pool(self.workers, initializer=_worker_init,
-                                                     initargs=(self.warmup,))
+            self._pool = mp.get_context(method).Pool(self.workers, initializer=worker_init,
+                                                     initargs=(self.warmup, os.getpid()))
         return self._pool
 
     def map_unordered(self, fn, tasks: dict):
         """Iterator of ``(key, fn(*args))`` for ``tasks = {key: args tuple or single arg}``,
         in completion order. The pool starts and the tasks are submitted before this returns.
         """
+        self.limit(len(tasks))
         pool = self._ensure()
         if pool is None:
             return ((key, fn(*_args(arg))) for key, arg in tasks.items())
@@ -262,11 +331,12 @@ def _args(arg):
     return arg if isinstance(arg, tuple) else (arg,)
 
 
-def make_executor(workers=None, dask_scheduler=None, warmup=None):
-    """:class:`DaskExecutor` if an address is given, else :class:`LocalExecutor`."""
+def make_executor(workers=None, dask_scheduler=None, warmup=None, allow_large=False):
+    """:class:`DaskExecutor` if an address is given, else :class:`LocalExecutor`
+    (``allow_large``: more workers than cores, :func:`check_workers`)."""
     if dask_scheduler:
         return DaskExecutor(dask_scheduler)
-    return LocalExecutor(workers, warmup=warmup)
+    return LocalExecutor(workers, warmup=warmup, allow_large=allow_large)
 
 
 @contextmanager

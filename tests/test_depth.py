@@ -364,9 +364,14 @@ def test_energy_columns_beside_table2():
     assert e["energy_J"] == pytest.approx(159.70, rel=1e-4)
     assert e["motor_verdict"] == "within ratings" and e["torque_rms_Nm"] < e["T_cont_Nm"]
     assert abs(e["relative_residual"]) < 1e-6
-    (table,) = _energy_blocks([{"controller": "C1-high", "energy": e}], "", "paper preset")
+    (table,) = _energy_blocks([{"controller": "C1-high", "energy": e}], "", "paper preset",
+                              "depends on the pump displacement.")
     assert isinstance(table, Table) and table.rows[0][1] == e["energy_J"]
-    assert _energy_blocks([{"controller": "C1-high"}], "", "x") == []
+    # the columns that scale with the unknown pump displacement are marked, with why
+    marked = [c.name for c in table.columns if c.name.endswith("†")]
+    assert "peak el. power †" in marked and "energy per cycle" not in marked
+    assert table.caption.endswith("†: depends on the pump displacement.")
+    assert _energy_blocks([{"controller": "C1-high"}], "", "x", "") == []
 
 
 def test_report_depth_section_quick(tmp_path):
@@ -377,7 +382,8 @@ def test_report_depth_section_quick(tmp_path):
     ctx = Context(Config(), tmp_path, quick=True, progress=False)
     blocks = section.build_depth(ctx)
     tables = {b.id: b for b in blocks if isinstance(b, Table)}
-    assert set(tables) == {"depth_assumptions", "depth_plant", "depth_runs"}
+    # the study's assumptions are rows of the report's one table of deviations and assumptions
+    assert set(tables) == {"depth_plant", "depth_runs"}
     z_star = dmod.design_point().depth_m
     assert [r[0] for r in tables["depth_plant"].rows] == sorted(section.QUICK_DEPTHS + (z_star,))
     assert {r[1] for r in tables["depth_runs"].rows} == set(section.QUICK_CONTROLLERS)

@@ -3,8 +3,9 @@ style (inspected on the matplotlib Axes), figures shown at their own size.
 
 The table check runs in chromium where it is installed (Debian's ``chromium``; not on CI). The
 equivalent check that runs everywhere computes each table's narrowest possible width from the
-CSS rules the report uses: text cells wrap anywhere (``overflow-wrap: anywhere``), so only
-numbers (``td.right``, never wrapped) and the words of the headers bound a column; their width
+CSS rules the report uses: text cells wrap between words, never inside one
+(``overflow-wrap: break-word``), so numbers (``td.right``, never wrapped) and the longest word
+of each cell bound a column; their width
 is estimated at 0.62 em per character (DejaVu Sans' digits are 0.64 em, at 0.82 rem = 13.1 px),
 plus the cell padding. The chromium test checks the estimate is not optimistic.
 """
@@ -37,7 +38,8 @@ def _css_value(selector, prop):
 
 
 def test_css_rules_the_estimate_relies_on():
-    assert _css_value("th, td", "overflow-wrap") == "anywhere"
+    # words are not broken inside a cell ("explain ed"): a long word widens its column
+    assert _css_value("th, td", "overflow-wrap") == "break-word"
     assert _css_value("td.right", "white-space") == "nowrap"
     assert _css_value("main", "max-width") == "1100px"
     assert ".82rem" in _css_value("table", "font-size")
@@ -61,12 +63,10 @@ def table_min_widths(page: str) -> dict:
             cells = re.findall(r'<(t[hd]) class="(\w+)">(.*?)</t[hd]>', r, re.S)
             for j, (tag, cls, content) in enumerate(cells):
                 text = _text(content)
-                if tag == "th":
-                    need = max((len(w) for w in text.split()), default=0)
-                elif cls == "right":
+                if cls == "right" and tag == "td":
                     need = len(text)
-                else:
-                    need = 1
+                else:  # the longest word (words are not broken)
+                    need = max((len(w) for w in text.split()), default=0)
                 width[j] = max(width[j], need * CHAR_EM * FONT_PX + PAD_PX)
         out[tid] = sum(width)
     return out
@@ -135,10 +135,15 @@ def test_figures_are_shown_at_their_own_size(quick_report):
 def test_replicas_carry_the_papers_numbers(quick_report):
     page = (quick_report.result.out / "eha_report.html").read_text(encoding="utf-8")
     for n in range(3, 9):
-        assert f"Figure {n} of the paper, replicated." in page, n
-    # the report's own figures are numbered from 1 without gaps
-    own = [int(x) for x in re.findall(r"<b>Figure (\d+)\.</b>", page)]
-    assert own == list(range(1, len(own) + 1))
+        assert f"The paper&#x27;s Figure {n}, replicated." in page, n
+    # the report's own figures are numbered by section (so that none can be taken for one of
+    # the paper's), from 1 in each section without gaps; one series in the whole report
+    own = [tuple(int(v) for v in x) for x in re.findall(r"<b>Figure (\d+)\.(\d+)\.</b>", page)]
+    assert len(own) >= 20 and len(set(own)) == len(own)
+    assert own == sorted(own)
+    for sec in {s for s, _ in own}:
+        assert [n for s, n in own if s == sec] == list(range(1, 1 + sum(s == sec for s, _ in own)))
+    assert not re.findall(r"<b>Figure \d+\.</b>", page)  # no bare, paper-like number
 
 
 def test_text_has_one_number_format(quick_report):
@@ -161,3 +166,56 @@ def test_math_inside_bold_is_rendered_in_both_formats():
     strong = page[page.index("<strong>"):page.index("</strong>")]
     assert "<math" in strong and "$" not in strong
     assert "700×10⁶." in page  # a number that ends a sentence, in the one number format
+
+
+# ----------------------------------------------------------------------------- the PDF's pages
+def test_page_fill_is_measured_from_the_rendered_page(tmp_path):
+    """A page with text down to about half its text height measures about half filled."""
+    import typst
+
+    from eha_analysis.report import layout
+
+    lines = "\n\n".join(f"Line {i} of the test page." for i in range(18))
+    src = tmp_path / "p.typ"
+    src.write_text('#set page(paper: "a4", margin: (x: 1.8cm, y: 2cm))\n'
+                   '#set text(size: 10pt)\n' + lines + "\n#pagebreak()\nOne line.\n")
+    pngs = typst.compile(str(src), format="png", ppi=layout.PPI)
+    fills = [layout.page_fill(b) for b in pngs]
+    assert len(fills) == 2
+    assert 0.35 < fills[0] < 0.65, fills
+    assert fills[1] < 0.05, fills
+
+
+def test_layout_rules_find_each_breach():
+    from eha_analysis.report.layout import Layout, problems
+
+    marks = [
+        {"kind": "section", "id": "a", "page": 1, "y": 60},
+        {"kind": "table-start", "id": "small", "page": 2, "y": 700, "height": 200.0},
+        {"kind": "table-end", "id": "small", "page": 3, "y": 120},
+        {"kind": "table-start", "id": "long", "page": 3, "y": 200, "height": 2000.0},
+        {"kind": "figure", "id": "inside", "page": 4, "y": 100},
+        {"kind": "table-end", "id": "long", "page": 5, "y": 300},
+        {"kind": "section", "id": "b", "page": 7, "y": 60},
+    ]
+    fill = {1: 0.9, 2: 0.5, 3: 1.0, 4: 1.0, 5: 0.9, 6: 0.3, 7: 0.2}
+    out = problems(Layout(fill, marks))
+    assert out == [
+        "page 2: 50 % filled (at least 60 % unless a section heading follows)",
+        "table small: split over pages 2-3 although it fits on a page (200 of 689 pt)",
+        "table long (pages 3-5): split by figure inside",
+    ], out  # page 6 precedes a section heading, page 7 is the last
+
+
+def test_built_pdf_pages_filled_and_tables_whole(quick_report):
+    """The built PDF, rendered page by page: every page at least 60 % filled except before a
+    section heading (and the last); no table that fits on a page split; no table split by a
+    figure."""
+    from eha_analysis.report import layout
+
+    lay = layout.measure(quick_report.result.out / "eha_report.typ")
+    assert lay.pages > 20
+    assert sum(m["kind"] == "table-start" for m in lay.marks) > 20
+    assert sum(m["kind"] == "figure" for m in lay.marks) > 10
+    bad = layout.problems(lay)
+    assert not bad, layout.summary(lay)

@@ -28,6 +28,9 @@ MIN_FILL = 0.60
 #: The page and its text area [pt]: A4 with the preamble's margins (2 cm top and bottom).
 PAGE_H, MARGIN_Y = 841.89, 2.0 / 2.54 * 72
 TEXT_H = PAGE_H - 2 * MARGIN_Y
+#: A table fits on a page when its body is at most this tall [pt] (the text height less room
+#: for its caption; the preamble of :mod:`eha_analysis.report.pdf` uses the same rule).
+FITS_PT = TEXT_H - 40.0
 #: Resolution of the rendered pages [pixels per inch]: a pixel is 1.8 pt, finer than a line.
 PPI = 40
 #: A pixel darker than this (of 255, the mean of its channels) is ink.
@@ -99,9 +102,9 @@ def problems(lay: Layout) -> list[str]:
         b = ends.get(tid)
         if b is None or b["page"] == a["page"]:
             continue
-        if a.get("height", TEXT_H) < TEXT_H:
+        if a.get("height", FITS_PT) < FITS_PT:
             out.append(f"table {tid}: split over pages {a['page']}-{b['page']} although it "
-                       f"fits on a page ({a['height']:.0f} of {TEXT_H:.0f} pt)")
+                       f"fits on a page ({a['height']:.0f} of {FITS_PT:.0f} pt)")
         inside = [f["id"] for f in figures
                   if (a["page"], a["y"]) < (f["page"], f["y"]) < (b["page"], b["y"])]
         if inside:

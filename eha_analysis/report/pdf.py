@@ -56,33 +56,32 @@ PREAMBLE = r"""
 #show figure.where(kind: table): set block(breakable: true)
 #show figure: set block(spacing: 1.4em)
 // Layout by rule (the report's layout test checks the built PDF):
-// - a table that fits on a page floats (top or bottom of its page or the next) and is never
-//   split; one taller than a page is set in the flow after the pending figures (place.flush),
-//   breaks with its header repeated, and the figures after it go to the bottom of a page, so
-//   that no figure splits it;
-// - figures float, so no page is left mostly blank before a figure that does not fit;
+// - tables are set in the flow, in the order of their numbers: one that fits on a page is
+//   never broken (it moves to the next page whole); one taller than a page is set after the
+//   pending figures (place.flush) and breaks with its header repeated;
+// - figures float to the top of a page (so no page is left mostly blank before a figure that
+//   does not fit); those after a table taller than a page, in its section, are set in the
+//   flow, so that no figure splits it;
 // - every table and figure, and every section heading, leaves a marker (metadata labelled
 //   <layout>: kind, id, page, y) for that test.
 #let layout-mark(kind, id, extra: (:)) = context [#metadata((kind: kind, id: id,
   page: here().page(), y: here().position().y.pt(), ..extra)) <layout>]
 #let long-table = state("long-table", false)
 #let body-height = 297mm - 4cm
-#let report-table(body, cap, lbl, id) = context {
-  let h = measure(block(width: 100%, body)).height
-  let fits = h < 0.85 * body-height
-  long-table.update(not fits)
+// a table "fits" when it and its caption fit in the text height (layout.FITS_PT)
+#let report-table(body, cap, lbl, id) = layout(size => {
+  let h = measure(body, width: size.width).height
+  let fits = h < body-height - 40pt
+  if not fits { long-table.update(true) }
   let inner = [#layout-mark("table-start", id, extra: (height: h.pt()))#body#layout-mark(
     "table-end", id)]
-  if fits {
-    [#figure(inner, caption: cap, kind: table, placement: auto) #label(lbl)]
-  } else {
-    place.flush()
-    [#figure(inner, caption: cap, kind: table) #label(lbl)]
-  }
-}
+  if not fits { place.flush() }
+  block(breakable: not fits, width: 100%)[#figure(inner, caption: cap, kind: table) #label(lbl)]
+})
 #let report-figure(body, cap, lbl, id) = context {
-  let where = if long-table.get() { bottom } else { auto }
-  [#figure([#layout-mark("figure", id)#body], caption: cap, placement: where) #label(lbl)]
+  let fig = figure([#layout-mark("figure", id)#body], caption: cap,
+                   placement: if long-table.get() { none } else { top })
+  if long-table.get() { block(breakable: false, width: 100%)[#fig #label(lbl)] } else [#fig #label(lbl)]
 }
 #set table(stroke: (x, y) => if y == 0 { (bottom: 0.7pt) } else { (bottom: 0.3pt + luma(200)) },
            inset: (x: 4pt, y: 3pt))

@@ -320,22 +320,27 @@ def build_depth(ctx):
          Column("peak torque", "N m", 3), Column("below the sea", "kPa", 3),
          Column("motor, or the cure")], runs))
     if st.variants:
-        vrows = []
+        # one row per variant, policy and controller, one column per depth: a stable run's
+        # lowest chamber below the sea [kPa], else its class
+        depths = sorted({r["depth_m"] for v in st.variants for r in v.get("runs", [])})
+        cells: dict = {}
         for v in st.variants:
             for r in v.get("runs", []):
-                vrows.append([v["variant"], r["policy"], r["controller"], r["depth_m"],
-                              r["status"], r["below_sea_Pa"] / 1e3
-                              if r["status"] == "stable" and r.get("below_sea_Pa") is not None
-                              else None])
+                key = (v["variant"], r["policy"], r["controller"])
+                stable = r["status"] == "stable" and r.get("below_sea_Pa") is not None
+                cells.setdefault(key, {})[r["depth_m"]] = (r["below_sea_Pa"] / 1e3 if stable
+                                                            else r["status"])
+        vrows = [list(key) + [c.get(z) for z in depths] for key, c in cells.items()]
         blocks.append(Table(
             "depth_variants", "What the conclusions depend on: the runs again with one "
             "assumption changed ('air': Table 1's modulus from 15 % free air instead of the "
             "walls; 'more air': 0.5 % free air; 'orifice valve': a valve whose flow does not "
-            "depend on the viscosity); 'not run': the scheduled model would lie beyond the "
-            "mismatch's allowed range (the circuit at the surface is then a few MPa stiff).",
-            [Column("variant"), Column("policy"), Column("controller"),
-             Column("depth", "m (depth)", 5, trim=True), Column("class"),
-             Column("below the sea", "kPa", 3)], vrows))
+            "depend on the viscosity). Each depth's column: how far the lowest chamber of a "
+            "stable run falls below the sea (negative: it stays above), or the run's class; "
+            "'not run': the scheduled model would lie beyond the mismatch's allowed range (the "
+            "circuit at the surface is then a few MPa stiff).",
+            [Column("variant"), Column("policy"), Column("controller")]
+            + [Column(f"depth {_m(z)}", "kPa", 3, align="right") for z in depths], vrows))
     blocks.append(Figure(ctx.save_figure(plot_depth(st), "depth_study"),
                          "The depth study against depth (dotted vertical line: the paper's "
                          "depth): the fixed model's $\\beta$ ratio against each controller's "

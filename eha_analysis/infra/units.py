@@ -103,6 +103,9 @@ def unit_problem(value, unit: str, context: str = "", before: str = "") -> str:
         return RULES["bulk modulus"]
     if v is None or v == 0.0:
         return ""
+    # 10 m or more in mm is a depth (no length of the actuator reaches it): depths are in m
+    if unit == "mm" and v >= 1e4:
+        return rule
     if (unit == "kPa" and v >= 1000) or (unit == "MPa" and not 1 <= v < 1e4):
         return rule
     if (unit == "s" and v < 0.01) or (unit == "ms" and v >= 10):

@@ -168,7 +168,7 @@ def unit_findings(text: str, context: str = "") -> list[tuple[str, str]]:
 
 
 # ----------------------------------------------------------------------------- math symbols
-_ACCENTS = {"^": "\u0302", "~": "\u0303", "˙": "\u0307", "¨": "\u0308", "¯": "\u0304",
+_ACCENTS = {"^": "\u0302", "~": "\u0303", "¨": "\u0308", "¯": "\u0304",
             "\u02d9": "\u0307", "\u02c6": "\u0302", "\u02dc": "\u0303", "→": "\u20d7"}
 
 
@@ -257,6 +257,7 @@ class Block:
 _MATH = re.compile(r"<math\b.*?</math>", re.S)
 _SVG = re.compile(r"<svg\b.*?</svg>", re.S)
 _SVG_TEXT = re.compile(r"<text\b[^>]*>(.*?)</text>", re.S)
+_SVG_COMMENT = re.compile(r"<g id=\"[^\"]*text_\d+\">\s*<!-- (.*?) -->", re.S)
 
 
 class _Parser(HTMLParser):
@@ -324,8 +325,10 @@ def html_blocks(page: str) -> tuple[list[Block], list[tuple[str, str, str]]]:
         if m.group(1) is not None:
             sec = html_mod.unescape(re.sub(r"<[^>]+>", "", m.group(1))).strip()
             continue
+        # text elements, and the comment matplotlib writes before a text it draws as paths
+        # (mathtext)
         texts = [html_mod.unescape(re.sub(r"<[^>]+>", "", t)) for t in
-                 _SVG_TEXT.findall(m.group(3))]
+                 _SVG_TEXT.findall(m.group(3)) + _SVG_COMMENT.findall(m.group(3))]
         figures.append((sec, m.group(2), " | ".join(t.strip() for t in texts if t.strip())))
     page = _SVG.sub("", re.sub(r"<style>.*?</style>", "", page, flags=re.S))
     maths = []
@@ -459,10 +462,9 @@ _CONTROLLER = re.compile(r"\bC\d(?:-(?:high|low|plain))?\b")
 
 
 def _glossary(blocks) -> list[Finding]:
+    # a report without a glossary has its every symbol and term reported (one that uses
+    # none needs none)
     syms, terms = glossary_entries(blocks)
-    if not syms and not terms:
-        return [Finding("html", "the report", "glossary", "no glossary section (a table of "
-                        "symbols and one of terms)")]
     out, reported = [], set()
     for b in blocks:
         if b.sid == GLOSSARY or b.kind == "pre":
@@ -513,7 +515,9 @@ def lint_pdf(path) -> list[Finding]:
             for rule, hit in _prose_findings(re.sub(r"⟨m⟩", " ", text)):
                 out.append(Finding("pdf", where, rule, _clip(_around(text, hit))))
             # a table's header puts the units under the names: the line above is the context
-            for rule, hit in unit_findings(text, previous):
+            # of a table's line (set smaller than the body text), not of a line of prose
+            small = max(r.size for r in line) < 9.5
+            for rule, hit in unit_findings(text, previous if small else ""):
                 out.append(Finding("pdf", where, rule, _clip(_around(text, hit))))
             previous = text
             m = _CAPTION.match(text)
@@ -521,8 +525,8 @@ def lint_pdf(path) -> list[Finding]:
             # is a sentence about the paper's figure
             if m and line[0].kind == "prose" and "." in m.group(2):
                 caps.append((m.group(1), m.group(2), where))
-            if max(r.size for r in line) >= 9.5:
-                body.append((page, text))
+            # body text is 10 pt; a heading, caption or table line ends a paragraph
+            body.append((page, text if 9.5 <= max(r.size for r in line) <= 10.5 else "¶"))
     _check_series(caps, "pdf", out)
     # sentences of the body text (10 pt lines joined page by page, hyphenation undone)
     joined = {}
@@ -530,11 +534,11 @@ def lint_pdf(path) -> list[Finding]:
         joined.setdefault(page, []).append(text)
     for page, texts in joined.items():
         flow = re.sub(r"\u00ad\s*|(?<=[a-z])- (?=[a-z])", "", " ".join(texts))
-        for s in re.split(r"(?<=[.:;])\s+(?=[A-Z•])", flow):
+        for s in re.split(r"\s*¶\s*|(?<=[.:;])\s+(?=[A-Z•])", flow):
             words = re.findall(r"\w+", s)
             if len(words) >= REPEAT_WORDS:
                 key = " ".join(words).lower()
-                if key in sentences and sentences[key] != f"page {page}":
+                if key in sentences:
                     out.append(Finding("pdf", f"page {page}", "repeated paragraph",
                                        _clip(s, 100) + f" (also on {sentences[key]})"))
                 sentences.setdefault(key, f"page {page}")

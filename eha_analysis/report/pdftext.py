@@ -14,7 +14,6 @@ figure text Typst puts on the page itself).
 
 from __future__ import annotations
 
-import codecs
 import re
 import sys
 from array import array
@@ -70,11 +69,23 @@ def _to_unicode(font) -> dict:
     return out
 
 
+#: A literal string's escapes (PDF 1.7, 7.3.4.2): a named one, an octal code, or a line break.
+_ESCAPE = re.compile(rb"\\(?:([nrtbf()\\])|([0-7]{1,3})|(\r\n|\r|\n))")
+_NAMED = {b"n": b"\n", b"r": b"\r", b"t": b"\t", b"b": b"\b", b"f": b"\f", b"(": b"(", b")": b")",
+          b"\\": b"\\"}
+
+
+def _unescape(m) -> bytes:
+    if m.group(1):
+        return _NAMED[m.group(1)]
+    if m.group(2):
+        return bytes([int(m.group(2), 8) & 0xFF])
+    return b""
+
+
 def _decode(operand: bytes, cmap: dict) -> str:
     if operand[:1] == b"(":
-        raw = codecs.escape_decode(operand[1:-1])[0]
-        if b"\\" in raw:  # escape_decode keeps the PDF-only escapes \( and \)
-            raw = raw.replace(b"\\(", b"(").replace(b"\\)", b")")
+        raw = _ESCAPE.sub(_unescape, operand[1:-1])
     else:
         raw = bytes.fromhex(operand[1:-1].decode("ascii"))
     codes = array("H", raw[:len(raw) - len(raw) % 2])

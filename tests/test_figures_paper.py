@@ -137,10 +137,20 @@ def test_pressures_figure_shows_the_relief_limit(figs, runs):
     top, bottom = [a for a in fig.axes if a.lines]
     relief_mpa = run.config.plant.dP_relief * 1e-6
     dashed = sorted(ln.get_ydata()[0] for ln in bottom.lines if ln.get_linestyle() == "--")
-    assert dashed == pytest.approx([-relief_mpa, relief_mpa])
-    assert bottom.get_ylabel() == "$P_1 - P_2$ [MPa]"
-    dP = (run.signals["P1"] - run.signals["P2"]) * 1e-6
+    # below 1 MPa, in kPa (the report's rule for pressures)
+    assert bottom.get_ylabel() == "$P_1 - P_2$ [kPa]"
+    dP = (run.signals["P1"] - run.signals["P2"]) * 1e-3
     np.testing.assert_allclose(bottom.lines[0].get_ydata(), paper.thin(run.time, dP)[1])
+    dP = dP * 1e-3  # MPa
+    # the signal sets its own scale: C1-high's |P1 - P2| stays near 0.13 MPa, far below the
+    # 20 MPa relief setting, so the relief is stated in the title, not drawn (drawn, it would
+    # make the signal a flat line)
+    assert np.abs(dP).max() * paper.RELIEF_SHOWN < relief_mpa
+    assert dashed == []
+    lo, hi = bottom.get_ylim()
+    assert hi - lo < 3 * 1e3 * (dP.max() - dP.min())  # kPa
+    assert "of the relief setting 21 MPa" in bottom.get_title(loc="left")
+    assert "= 128 kPa" in bottom.get_title(loc="left")
     # P_c = P_s0 + K_x x_c / A_e, drawn in MPa beside P1 and P2
     pp = run.config.plant
     Pc = (pp.P_s0 + pp.K_x * run.signals["xc"] / pp.A_e) * 1e-6

@@ -16,7 +16,7 @@ from eha_analysis.report import (
     build_report,
     builder,
 )
-from eha_analysis.report.blocks import fmt_number
+from eha_analysis.report.blocks import fmt_number, shown
 from eha_analysis.report.context import SectionSpec
 from eha_analysis.report.html import inline_svg
 from eha_analysis.report.latex import LatexError, to_mathml, to_typst
@@ -54,7 +54,7 @@ def test_build_writes_files_and_sections(built):
         assert (out / name).stat().st_size > 1000, name
     res = out / "results"
     for name in ("table2.json", "table2.csv", "params.json", "parameters.csv",
-                 "provenance.json", "sections.json", "ranking.csv"):
+                 "provenance.json", "ranking.csv"):
         assert (res / name).exists(), name
     for stem in ("fig3_reference", "fig4_tracking_error", "fig5_pump_speed", "fig6_observers",
                  "fig7_diaphragm", "fig8_volumes", "scenario"):
@@ -67,7 +67,13 @@ def test_build_writes_files_and_sections(built):
         assert status[sid] == "ok", next(s.error for s in built.sections if s.id == sid)
     assert built.ok
     assert not list(out.glob(".build-*")), "temporary build directory left behind"
-    assert json.loads((res / "sections.json").read_text())[1]["id"] == "table2"
+    # the build's status is beside the report, not in its text: every section, its status and
+    # build time, the lint's findings (none)
+    status = json.loads((out / "eha_report.json").read_text())
+    assert [s["id"] for s in status["sections"]] == EXPECTED_SECTIONS
+    assert status["sections"][1]["id"] == "table2" and status["complete"] is True
+    assert status["lint"]["findings"] == []
+    assert status["command"].startswith("eha-analysis report --out ")
 
 
 def test_html_is_self_contained_with_mathml_and_contents(built):
@@ -77,8 +83,10 @@ def test_html_is_self_contained_with_mathml_and_contents(built):
     assert "<script" not in page and "<link" not in page and "@import" not in page
     assert page.count("<math") > 20 and "<mfrac>" in page
     assert page.count("<svg") >= 7
-    for s in built.sections:  # contents list with an anchor per section
+    for s in shown(built.sections):  # contents list with an anchor per section shown
         assert f'href="#sec-{s.id}"' in page and f'id="sec-{s.id}"' in page
+    # a section not requested (the notebooks without --notebooks) is not in the text
+    assert 'id="sec-notebooks"' not in page and "not requested" not in page
     ids = re.findall(r'\bid="([^"]+)"', page)
     assert len(ids) == len(set(ids)), "duplicate ids (figure ids must be prefixed)"
 
@@ -202,7 +210,12 @@ def test_failed_section_is_shown_and_command_exits_nonzero(tmp_path, monkeypatch
     failed = tmp_path / "failed-build"  # a build with failed sections goes beside the report
     page = (failed / "eha_report.html").read_text()
     assert "This section failed" in page and "study exploded: 42" in page
-    assert "no_such_study" in page and 'class="badge unavailable"' in page
+    # the section not requested is left out of the text; the status file beside it says why
+    assert "no_such_study" not in page and "badge" not in page
+    status = {x["id"]: x for x in json.loads((failed / "eha_report.json").read_text())["sections"]}
+    assert status["c"]["status"] == "unavailable" and "no_such_study" in status["c"]["note"]
+    assert status["b"]["status"] == "failed" and not json.loads(
+        (failed / "eha_report.json").read_text())["complete"]
     assert (failed / "results" / "t_ok.csv").read_text().splitlines() == ["a,b", "1,2.5"]
     assert (failed / "eha_report.pdf").read_bytes().startswith(b"%PDF-")
     note = (failed / "FAILED.txt").read_text()

@@ -15,10 +15,12 @@ from eha_analysis.core.params import Config
 from eha_analysis.report import builder, html, pdf
 from eha_analysis.report.blocks import Figure, Table, Text, fmt_number
 from eha_analysis.report.context import SECTIONS, Context
+from eha_analysis.report.sections import sensitivity as sensitivity_section
 from eha_analysis.simulation import closedloop
 from eha_analysis.simulation.run import simulator
 
 IDS = ("linear", "observer_poles", "sensitivity")
+
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +39,11 @@ def _table(section, tid):
 
 def _text(section):
     return "\n".join(b.text for b in section.blocks if isinstance(b, Text))
+
+
+def _csv(ctx, tid):
+    with (ctx.results / f"{tid}.csv").open() as fh:
+        return list(csv.reader(fh))[1:]
 
 
 def _header(ctx, tid):
@@ -63,13 +70,12 @@ def test_tables_and_columns(built):
     ctx, _ = built
     expect = {
         "linear_tf_mid": ["quantity", "unit", "control model", "full plant"],
-        "linear_margins": ["controller", "$x_{1}$ [m]", "GM", "GM [dB]", "PM [deg]"],
+        "linear_margins": ["controller", "$x_{1}$ [m]", "GM", "GM [dB]", "PM [°]"],
         "observer_poles": ["pole", "k", "real part", "imaginary part"],
-        "observer_tracking": ["$\\varepsilon_{1}$ [s]", "max $|z|$", "stable"],
+        "observer_tracking": ["$\\varepsilon_{1}$ [ms]", "max $|z|$", "stable"],
         "sensitivity_static": ["parameter", "value", "unit"],
-        "sensitivity_runs": ["parameter", "value", "unit", "controller",
-                             "$\\|e\\|_{\\max}$ [m]"],
-        "sensitivity_tornado": ["parameter", "low", "high", "unit"],
+        "sensitivity_runs": ["parameter", "value", "unit", "controller", "e_max [m]"],
+        "sensitivity_summary": ["parameter", "range", "runs"],
     }
     for tid, cols in expect.items():
         assert _header(ctx, tid)[:len(cols)] == cols, tid
@@ -78,6 +84,8 @@ def test_tables_and_columns(built):
     for name in ("linear_tf_mid", "linear_stroke", "linear_margins", "linear_bode",
                  "observer_poles", "sensitivity_sweeps", "sensitivity_tornado"):
         assert (ctx.results / f"{name}.json").exists(), name
+    for name in ("sensitivity_static", "sensitivity_runs", "sensitivity_summary"):
+        assert (ctx.results / f"{name}.csv").exists(), name
 
 
 def test_linear_numbers_are_the_library_values(built):
@@ -94,7 +102,7 @@ def test_linear_numbers_are_the_library_values(built):
     cf = linear.closed_form().evaluate(cfg.plant, 0.15)
     assert fmt_number(cf["natural_frequency"], 5) in _text(sec)
     rows = {(m[0], m[1]): m for m in _table(sec, "linear_margins").rows}
-    assert set(c for c, _ in rows) == {"C1-high", "C1-low", "C2", "C4"}
+    assert set(c for c, _ in rows) == {"C1-high", "C1-low", "C2", "C4", "C5"}
     lr = margins.loop_analysis(cfg, "C1-high", 0.15)
     row = rows[("C1-high", 0.15)]
     assert row[4] == pytest.approx(lr.phase_margin_deg, rel=1e-9)
@@ -112,23 +120,36 @@ def test_observer_poles_at_the_paper_gains(built):
     disc = sorted(r[2] for r in rows if r[0].startswith("implemented $z$"))
     assert disc == pytest.approx(sorted(complex(z).real for z in ref.discrete_poles), rel=1e-12)
     track = {r[0]: r for r in _table(secs["observer_poles"], "observer_tracking").rows}
-    assert track[0.004][6] == "diverged" and track[0.005][2] is True
-    numbers = {r[0]: r[2] for r in _table(secs["observer_poles"], "observer_numbers").rows}
-    eps_min = numbers["smallest $\\varepsilon_{1}$ with a stable implemented update"]
+    assert track[4.0][6] == "diverged" and track[5.0][2] is True  # eps1 in ms
+    numbers = {r[0]: r[1:] for r in _table(secs["observer_poles"], "observer_numbers").rows}
+    unit, value = numbers["smallest $\\varepsilon_{1}$ with a stable implemented update"]
+    assert unit == "ms"  # times below 10 ms in ms
+    eps_min = 1e-3 * value
     assert studies_observer.observer_poles(10.8, 20.8, eps_min * 1.001, 1e-3).stable_discrete
     assert not studies_observer.observer_poles(10.8, 20.8, eps_min * 0.999, 1e-3).stable_discrete
 
 
 def test_sensitivity_sweeps(built):
-    _, secs = built
+    ctx, secs = built
     sec = secs["sensitivity"]
-    static = _table(sec, "sensitivity_static").rows
-    assert [r[1] for r in static if r[0] == "K_x"] == pytest.approx([1550, 3100, 6200, 31000])
+    static = _csv(ctx, "sensitivity_static")
+    assert [float(r[1]) for r in static if r[0] == "K_x"] == pytest.approx([1550, 3100, 6200,
+                                                                          31000])
     assert not [r for r in static if r[0] == "depth"]  # depth: its own section (test_depth.py)
-    runs = _table(sec, "sensitivity_runs").rows
+    runs = _csv(ctx, "sensitivity_runs")
     assert {r[3] for r in runs if r[0] == "K_x"} == {"C1-high", "C2"}
-    assert {r[0] for r in _table(sec, "sensitivity_tornado").rows} == {"K_x", "A_e", "V_c0",
-                                                                       "depth"}
+    # flat results: one sentence and one table, no figure of flat lines
+    summary = _table(sec, "sensitivity_summary").rows
+    assert [r[0] for r in summary] == ["$K_{x}$", "$A_{e}$", "$V_{c0}$"]
+    assert summary[0][2] == "C1-high, C2"
+    from eha_analysis.report.lint import _value  # the report's number format read back
+
+    largest = max(_value(r[3].split()[0]) for r in summary)  # [%]
+    assert largest < 100 * sensitivity_section.FLAT
+    assert "**None of the compensator's parameters moves" in _text(sec)
+    assert not [b for b in sec.blocks if isinstance(b, Figure)]
+    # the effect that is none is said so, not written as a percentage of round-off
+    assert all(r[6] == "none (round-off)" for r in summary), [r[6] for r in summary]
 
 
 def test_fast_engine_in_the_studies_gives_the_reference_values():

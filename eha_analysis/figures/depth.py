@@ -81,7 +81,7 @@ def plot_depth(study: DepthStudy):
     wn = study.series("wn_rad_s")
     if np.isfinite(wn).any():
         ax2.plot(z, wn, marker="^", color="C9", ls="--",
-                 label=r"$\omega_h$ at $x_1$ = 0.15 m (right axis)")
+                 label=r"$\omega_h$ at $x_1$ = 150 mm (right axis)")
     ax2.set_ylabel(r"$\omega_h$ [rad/s]")
 
     def per_run(ax, key, scale, ylabel, log=False, stable_only=False, depth_key=None):

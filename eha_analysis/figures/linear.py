@@ -14,6 +14,7 @@ from eha_analysis.analysis.linear import DIRECTIONS, MODELS, StrokeStudy, freque
 from eha_analysis.analysis.margins import MARGIN_OMEGA_MIN, LoopStudy
 from eha_analysis.figures.style import label
 from eha_analysis.infra.plotting import figure, legend_above
+from eha_analysis.infra import units
 
 #: Line style per linear model (solid: control model of eq. 6, dashed: full plant).
 MODEL_STYLE = {"control": "-", "full": "--"}
@@ -51,9 +52,9 @@ def plot_bode_family(curves, title=r"$w \to x_1$"):
     for c in curves:
         col = f"C{positions.index(float(c.position)) % 10}"
         ls = MODEL_STYLE.get(c.model, ":")
-        a1.semilogx(c.omega, 20 * np.log10(c.magnitude), ls, color=col)
+        a1.semilogx(c.omega, 20 * np.log10(1e3 * c.magnitude), ls, color=col)  # mm s/rad
         a2.semilogx(c.omega, c.phase_deg, ls, color=col)
-    a1.set_ylabel(r"$|G|$ [dB re 1 m s/rad]")
+    a1.set_ylabel(r"$|G|$ [dB re 1 mm s/rad]")
     a2.set_ylabel(r"phase $\angle G$ [°]")
     a2.set_xlabel(_OMEGA)
     a1.set_title(title)
@@ -149,7 +150,7 @@ def margin_text(r) -> str:
     if math.isfinite(r.phase_margin_deg):
         parts.append(f"PM {r.phase_margin_deg:.3g}° at {r.gain_crossover_rad_s:.4g} rad/s")
     if math.isfinite(r.delay_margin_s):
-        parts.append(f"delay margin {1e3 * r.delay_margin_s:.3g} ms")
+        parts.append(f"delay margin {units.fmt_quantity(r.delay_margin_s, 's')}")
     return ", ".join(parts)
 
 

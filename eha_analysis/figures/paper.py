@@ -31,6 +31,7 @@ from eha_analysis.figures.style import (
     scaled,
     symbol,
 )
+from eha_analysis.infra import units
 from eha_analysis.infra.plotting import FONT_PT, PNG_DPI, WIDTH, pyplot, save_figures
 
 #: Figure stem -> (number of the paper's figure it replicates, or None; caption). The report
@@ -464,8 +465,10 @@ def fig_pressures(run):
     ax[0].set_title(f"smallest pressure {number(lim['min_Pa'] * 1e-6, 4)} MPa ({sym} at "
                     f"{lim['min_at_s']:.1f} s): {number(lim['cavitation_margin_Pa'] * 1e-6, 4)}"
                     f" MPa above the cavitation limit (0 MPa absolute)")
-    relief = scaled("dP", lim["dP_relief_Pa"])
-    dP = scaled("dP", np.asarray(s["P1"]) - np.asarray(s["P2"]))
+    # the signal's own unit (kPa below 1 MPa, by the report's rule) and scale
+    unit, k = units.quantity_unit(lim["dP_max_Pa"], "Pa")
+    relief = lim["dP_relief_Pa"] * k
+    dP = (np.asarray(s["P1"], float) - np.asarray(s["P2"], float)) * k
     ax[1].plot(*thin(run.time, dP), color="k", label=r"$P_1 - P_2$")
     # the signal sets the scale; the relief setting is drawn only where it is near enough to
     # be read on that scale (else the title states the margin)
@@ -473,10 +476,11 @@ def fig_pressures(run):
         ax[1].axhline(relief, ls="--", color="C3", lw=1.0,
                       label=r"relief $\pm\Delta P_{\mathrm{relief}}$")
         ax[1].axhline(-relief, ls="--", color="C3", lw=1.0)
-    ax[1].set_ylabel(label("dP"))
+    ax[1].set_ylabel(label("dP", unit=unit))
     share = 100 * lim["dP_max_Pa"] / lim["dP_relief_Pa"]
-    ax[1].set_title(f"largest $|P_1 - P_2|$ = {number(lim['dP_max_Pa'] * 1e-6, 3)} MPa, "
-                    f"{number(share, 2)} % of the relief setting {number(relief, 2)} MPa")
+    ax[1].set_title(f"largest $|P_1 - P_2|$ = {units.fmt_quantity(lim['dP_max_Pa'], 'Pa')}, "
+                    f"{number(share, 2)} % of the relief setting "
+                    f"{units.fmt_quantity(lim['dP_relief_Pa'], 'Pa', 2)}")
     _time(ax[1])
     legend_above(fig)
     return fig

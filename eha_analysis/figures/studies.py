@@ -49,6 +49,7 @@ from eha_analysis.infra.plotting import figure, legend_above, save_figure, state
 from eha_analysis.simulation.observers import ESOGains
 from eha_analysis.simulation.results import SIGNALS
 from eha_analysis.simulation.sensors import SensorParams
+from eha_analysis.infra import units
 
 #: A tornado bar whose relative effect is below this is "no effect" (round-off), not a bar.
 NO_EFFECT_REL = 1e-9
@@ -164,9 +165,14 @@ def param_unit(path: str) -> str:
     return f.metadata.get("unit", "") if f is not None else ""
 
 
+def _depth_unit(name: str, unit: str) -> str:
+    """A depth's unit: metres below the sea surface are shown in m, not as a length in mm."""
+    return "m (depth)" if name == "depth" and unit == "m" else unit
+
+
 def _param_axis(name: str, unit: str, values):
     """(label, factor from SI) of a parameter axis in a display unit for ``values``."""
-    u, f = param_display(unit, values)
+    u, f = param_display(_depth_unit(name, unit), values)
     return param_label(name, "-" if u in ("", "-") else u), f
 
 
@@ -210,7 +216,7 @@ def plot_pole_sweeps(sweeps, mark: ESOGains = PAPER_GAINS):
         a1.set_ylabel("$|z|$ [-]")
         if j == 0:
             a0.set_title("continuous error poles $s$")
-            a1.set_title(rf"implemented (forward Euler, $\Delta t$ = {sw.dt:g} s)")
+            a1.set_title(rf"implemented (forward Euler, $\Delta t$ = {units.fmt_quantity(sw.dt, 's')})")
     legend_above(fig, ncol=4)
     return fig
 
@@ -246,7 +252,7 @@ def plot_stability_region(dt=1.0e-3, mark: ESOGains = PAPER_GAINS, extra=()):
     ax.set_ylim(0, l2[-1] * k2)
     ax.set_xlabel(r"$l_1 = \alpha_1 / \varepsilon_1$ [1/ms]")
     ax.set_ylabel(r"$l_2 = \alpha_2 / \varepsilon_1^2$ [1/ms²]")
-    handles = [_patch(color="#cde", label=rf"stable at $\Delta t$ = {dt:g} s (forward Euler)"),
+    handles = [_patch(color="#cde", label=rf"stable at $\Delta t$ = {units.fmt_quantity(dt, 's')} (forward Euler)"),
                _proxy(color="b", lw=1, label="stability boundary")]
     h, lab = ax.get_legend_handles_labels()
     legend_above(fig, handles + h, [x.get_label() for x in handles] + lab, ncol=2,
@@ -419,7 +425,7 @@ def _tornado_unit(vals):
 
 
 def _tornado_row_label(e) -> str:
-    u, f = param_display(e["unit"], [e["low"], e["high"]])
+    u, f = param_display(_depth_unit(e["param"], e["unit"]), [e["low"], e["high"]])
     # depth here is the sea pressure alone (the oil's constants held; the depth study has the rest)
     what = "depth (P_s0 only)" if e["param"] == "depth" else param_symbol(e["param"])
     return f"{what} {_plain(e['low'] * f)}–{_plain(e['high'] * f)} {pretty_unit(u)}"
@@ -633,12 +639,10 @@ def plot_mc_bands(bands: dict):
                 top = float(np.max(k * q[4]))
                 ax.set_ylim(top * 1e-5, top * 2)
                 ax.set_title(f"{n}: largest $|z_1|$ of each 0.05 s")
-                if j == 0:
-                    ax.set_ylabel(r"$|z_1|$ [mm]")
+                ax.set_ylabel(r"$|z_1|$ [mm]")  # each panel on its own scale
             else:
                 ax.set_title(f"{n}: pump speed $w$")
-                if j == 0:
-                    ax.set_ylabel(label("w"))
+                ax.set_ylabel(label("w"))
                 ax.set_xlabel(TIME_LABEL)
     legend_above(fig, *axes[0, 0].get_legend_handles_labels())
     return fig

@@ -14,6 +14,7 @@ from eha_analysis.analysis.theorem2 import Theorem2Result
 from eha_analysis.figures.style import TIME_LABEL, number, pretty_unit, symbol
 from eha_analysis.infra.plotting import figure, legend_above, save_figure
 from eha_analysis.simulation.observers import ESOGains
+from eha_analysis.infra import units
 
 #: The paper's observer gains (marked in the gain study).
 PAPER_GAINS = ESOGains()
@@ -112,7 +113,7 @@ def theorem1_figure(res: Theorem1Result):
     g = res.gains
     legend_above(fig, handles, labels, ncol=3,
                  title=(f"Theorem 1, {res.controller}: $\\alpha_1$ = {g.alpha1:g}, "
-                        f"$\\alpha_2$ = {g.alpha2:g}, $\\varepsilon_1$ = {g.eps1:g} s"))
+                        f"$\\alpha_2$ = {g.alpha2:g}, $\\varepsilon_1$ = {units.fmt_quantity(g.eps1, 's')}"))
     return fig
 
 
@@ -219,7 +220,7 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
                 cs = ax.contour(a1, a2, rd, levels=[1.01, 1.1, 1.5, 2, 4], colors="0.3",
                                 linewidths=0.5)
                 ax.clabel(cs, fontsize=7, fmt="%g")
-                ax.set_title(rf"$\varepsilon_1$ = {e:g} s: verdict")
+                ax.set_title(rf"$\varepsilon_1$ = {units.fmt_quantity(e, 's')}: verdict")
             else:
                 for p in (p for p in study.points if p["eps1"] == e):
                     if not p["ran"]:
@@ -246,7 +247,7 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
     handles = [_patch(color=c, label=lab) for c, lab in zip(VERDICT_COLORS, VERDICT_LABELS)]
     handles += [_proxy(color="k", lw=0.8, label=r"$\alpha_2 = \alpha_1^2 / 4$"),
                 _proxy(color="k", lw=0.8, ls="--",
-                       label=rf"$\alpha_1 = 2 \varepsilon_1 / \Delta t$ ($\Delta t$ = {dt:g} s)"),
+                       label=rf"$\alpha_1 = 2 \varepsilon_1 / \Delta t$ ($\Delta t$ = {units.fmt_quantity(dt, 's')})"),
                 _proxy(color="k", marker="*", ms=9, mfc="white", ls="none",
                        label="the paper's gains")]
     if study is not None:

@@ -51,18 +51,9 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def seeds() -> dict:
-    """Every seed the report's random draws use (the runs are otherwise deterministic)."""
-    from eha_analysis.analysis import table2
-    from eha_analysis.report.sections import montecarlo
-
-    return {"Monte Carlo (each run i draws from the stream [seed, i])": montecarlo.MC_SEED,
-            "sensor noise of the Table 2 perturbations": list(table2.NOISE_SEEDS),
-            "sensor noise of the noise diagnostic": table2.NOISE_CHECK["seed"]}
-
-
-def collect(ctx) -> dict:
-    """The provenance record of a build (also written to ``results/provenance.json``)."""
+def collect(ctx, seeds: dict) -> dict:
+    """The provenance record of a build (also written to ``results/provenance.json``), with
+    ``seeds`` (every seed of the report's random draws, by what it draws)."""
 
     return {
         "package": "eha_analysis", "version": __version__, **infra_provenance.git_commit(),
@@ -76,7 +67,7 @@ def collect(ctx) -> dict:
         "platform": platform.platform(),
         "machine": {"cpu": cpu_model(), "cores": os.cpu_count(),
                     "python": platform.python_version(), "system": platform.platform()},
-        "seeds": seeds(),
+        "seeds": dict(seeds),
         "libraries": library_versions(),
         "paper": "Nie, Liu, Lao, Chen, Electronics 2022, 11, 1286",
     }

@@ -17,9 +17,19 @@ from eha_analysis.report.blocks import (
 from eha_analysis.report.context import section
 
 
+def seeds() -> dict:
+    """Every seed the report's random draws use (the runs are otherwise deterministic)."""
+    from eha_analysis.analysis import table2
+    from eha_analysis.report.sections import montecarlo
+
+    return {"Monte Carlo (each run i draws from the stream [seed, i])": montecarlo.MC_SEED,
+            "sensor noise of the Table 2 perturbations": list(table2.NOISE_SEEDS),
+            "sensor noise of the noise diagnostic": table2.NOISE_CHECK["seed"]}
+
+
 @section("provenance", "Reproducibility", last=True)
 def build_provenance(ctx):
-    prov = provenance.collect(ctx)
+    prov = provenance.collect(ctx, seeds())
     ctx.save_json("provenance", prov)
     dirty = {True: "yes: the working tree had uncommitted changes, so the commit alone does "
                    "not rebuild this report",

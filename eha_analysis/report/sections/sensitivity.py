@@ -151,5 +151,11 @@ def build_sensitivity(ctx):
 FLAT = 0.01
 
 
+#: A relative change below this is floating-point round-off, not an effect (stated as such).
+ROUND_OFF = 1e-12
+
+
 def _pct(v) -> str:
-    return "–" if v is None else f"{fmt(100 * v, 2)} %"
+    if v is None:
+        return "–"
+    return "none (round-off)" if abs(v) < ROUND_OFF else f"{fmt(100 * v, 2)} %"

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import re
+
 
 import numpy as np
 
@@ -144,7 +146,7 @@ def _diagnostics_table(a) -> Table:
                   Column(r"$\|e\|_{s}$ ratio", "", 3), Column("cells within")], data)
 
 
-def _evidence_items(a) -> Items:
+def _evidence_items(a) -> list:
     """The evidence of each cell; a row whose cells share one text (C2's) gets one item."""
     items = []
     for n in [r["controller"] for r in a.rows]:
@@ -156,9 +158,41 @@ def _evidence_items(a) -> Items:
                          f"one-sample $\\|e\\|_{{s}}$ over its whole spread).")
             continue
         for c in cells:
-            items.append(f"**{c.controller}, {comparison.LABEL[c.metric]}: {c.verdict}.** "
-                         f"{c.evidence}")
-    return Items(items)
+            items.append((f"**{c.controller}, {comparison.LABEL[c.metric]}: {c.verdict}.**",
+                          c.evidence))
+    return _shared_once(items)
+
+
+#: A sentence of at least this many words that several cells' evidence shares is said once.
+SHARED_WORDS = 10
+_SENTENCE = re.compile(r"(?<=[.:])\s+(?=[A-Z$])")
+
+
+def _shared_once(items) -> list:
+    """The evidence items, each a (lead, text) pair or a plain string; a long sentence that
+    several items share verbatim is taken out of them and said once, before the list, with
+    the cells it applies to (a reader should not read it five times)."""
+    where: dict = {}
+    for i, it in enumerate(items):
+        if isinstance(it, tuple):
+            for s in _SENTENCE.split(it[1]):
+                if len(re.findall(r"\w+", s)) >= SHARED_WORDS:
+                    where.setdefault(s, []).append(i)
+    shared = {s: ix for s, ix in where.items() if len(set(ix)) > 1}
+    out = []
+    for it in items:
+        if isinstance(it, tuple):
+            lead, text = it
+            kept = [s for s in _SENTENCE.split(text) if s not in shared]
+            out.append(f"{lead} " + " ".join(kept) if kept else lead)
+        else:
+            out.append(it)
+    blocks = []
+    for s, ix in shared.items():
+        cells = "; ".join(dict.fromkeys(re.sub(r"\*\*|:[^:]*$", "", items[i][0]).strip()
+                                        for i in ix))
+        blocks.append(Text(f"**For {cells}:** {s}"))
+    return blocks + [Items(out)]
 
 
 def _ranking_blocks(a, tag: str) -> list:
@@ -304,7 +338,7 @@ def build_table2(ctx):
              "its ratios are given once below, and each cell's item says what our runs show "
              "and how the verdict follows."),
         _diagnostics_table(a),
-        _evidence_items(a),
+        *_evidence_items(a),
     ]
     blocks += _x5_text(a)
     blocks += _ranking_blocks(a, "")

@@ -196,15 +196,18 @@ def test_layout_rules_find_each_breach():
         {"kind": "table-start", "id": "long", "page": 3, "y": 200, "height": 2000.0},
         {"kind": "figure", "id": "inside", "page": 4, "y": 100},
         {"kind": "table-end", "id": "long", "page": 5, "y": 300},
-        {"kind": "section", "id": "b", "page": 7, "y": 60},
+        {"kind": "section-end", "id": "a", "page": 6, "y": 200},
+        {"kind": "section", "id": "b", "page": 8, "y": 60},
+        {"kind": "section-end", "id": "b", "page": 9, "y": 300},
     ]
-    fill = {1: 0.9, 2: 0.5, 3: 1.0, 4: 1.0, 5: 0.9, 6: 0.3, 7: 0.2}
+    fill = {1: 0.9, 2: 0.5, 3: 1.0, 4: 1.0, 5: 0.9, 6: 0.3, 7: 0.2, 8: 0.7, 9: 0.2}
     out = problems(Layout(fill, marks))
     assert out == [
-        "page 2: 50 % filled (at least 60 % unless a section heading follows)",
+        "page 2: 50 % filled (at least 60 % unless a section heading follows or a section's "
+        "text ends on it)",
         "table small: split over pages 2-3 although it fits on a page (200 of 689 pt)",
         "table long (pages 3-5): split by figure inside",
-    ], out  # page 6 precedes a section heading, page 7 is the last
+    ], out  # section a's text ends on page 6, page 7 precedes a heading, page 9 is the last
 
 
 def test_built_pdf_pages_filled_and_tables_whole(quick_report):

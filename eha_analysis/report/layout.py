@@ -10,8 +10,10 @@ PDF library is needed: the same layout engine, and the PNG decoder that matplotl
 
 The rules (:func:`problems`):
 
-- no page is less than :data:`MIN_FILL` filled, except the last and a page followed by a
-  section heading on the next page (the section starts on a new page rather than below);
+- no page is less than :data:`MIN_FILL` filled, except the last, a page followed by a
+  section heading on the next page, and the page where a section's text ends (its figures
+  that did not fit there follow on the next page, before the next section: a section keeps
+  its figures, so its last page may be short, as a chapter's is);
 - a table that fits on a page (its natural height below the text height) is never split;
 - no figure lies inside a split table's extent (between its start and its end).
 """
@@ -89,17 +91,19 @@ def problems(lay: Layout) -> list[str]:
     """Every breach of the layout rules (module docstring), one line each."""
     out = []
     sections = {m["page"] for m in lay.marks if m["kind"] == "section"}
+    ends = {m["page"] for m in lay.marks if m["kind"] == "section-end"}
     for page, fill in sorted(lay.fill.items()):
-        if page == lay.pages or (page + 1) in sections:
+        if page == lay.pages or (page + 1) in sections or page in ends:
             continue
         if fill < MIN_FILL:
             out.append(f"page {page}: {100 * fill:.0f} % filled (at least "
-                       f"{100 * MIN_FILL:.0f} % unless a section heading follows)")
+                       f"{100 * MIN_FILL:.0f} % unless a section heading follows or a "
+                       f"section's text ends on it)")
     starts = {m["id"]: m for m in lay.marks if m["kind"] == "table-start"}
-    ends = {m["id"]: m for m in lay.marks if m["kind"] == "table-end"}
+    stops = {m["id"]: m for m in lay.marks if m["kind"] == "table-end"}
     figures = [m for m in lay.marks if m["kind"] == "figure"]
     for tid, a in starts.items():
-        b = ends.get(tid)
+        b = stops.get(tid)
         if b is None or b["page"] == a["page"]:
             continue
         if a.get("height", FITS_PT) < FITS_PT:

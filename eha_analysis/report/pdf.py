@@ -62,8 +62,8 @@ PREAMBLE = r"""
 // - figures float to the top of a page (so no page is left mostly blank before a figure that
 //   does not fit); those after a table taller than a page, in its section, are set in the
 //   flow, so that no figure splits it;
-// - every table and figure, and every section heading, leaves a marker (metadata labelled
-//   <layout>: kind, id, page, y) for that test.
+// - every table and figure, every section heading and the end of every section's text leave
+//   a marker (metadata labelled <layout>: kind, id, page, y) for that test.
 #let layout-mark(kind, id, extra: (:)) = context [#metadata((kind: kind, id: id,
   page: here().page(), y: here().position().y.pt(), ..extra)) <layout>]
 #let long-table = state("long-table", false)
@@ -81,7 +81,9 @@ PREAMBLE = r"""
 #let report-figure(body, cap, lbl, id) = context {
   let fig = figure([#layout-mark("figure", id)#body], caption: cap,
                    placement: if long-table.get() { none } else { top })
-  if long-table.get() { block(breakable: false, width: 100%)[#fig #label(lbl)] } else [#fig #label(lbl)]
+  if long-table.get() {
+    block(breakable: false, width: 100%)[#fig #label(lbl)]
+  } else [#fig #label(lbl)]
 }
 #set table(stroke: (x, y) => if y == 0 { (bottom: 0.7pt) } else { (bottom: 0.3pt + luma(200)) },
            inset: (x: 4pt, y: 3pt))
@@ -202,6 +204,10 @@ def _section(s: Section, results_rel: str, results_dir=None) -> str:
                      f"width: 100%)[#strong[This section failed.] The error:\n\n"
                      f"#raw({string(s.error)}, block: true)]\n")
     parts += [_block(b, results_rel, results_dir) for b in s.blocks]
+    # where the section's text ends (its floating figures may follow on the next pages)
+    # (in a block of its own: a bare marker would be placed with the content after it)
+    parts.append(f"#block(above: 0pt, below: 0pt)[#layout-mark(\"section-end\", "
+                 f"{string(s.id)})]\n")
     return "\n".join(parts)
 
 

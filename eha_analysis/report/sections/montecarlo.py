@@ -98,6 +98,7 @@ def build_montecarlo(ctx):
               [Column("parameter"), Column("distribution"), Column("arguments"),
                Column("unit")], dist_rows),
     ]
+    head = len(blocks)  # the figures go here, after the definitions
     # ------------------------------------------------------------ statistics
     stat_rows = []
     for c in MC_CONTROLLERS:
@@ -161,23 +162,25 @@ def build_montecarlo(ctx):
                              f"s" for c, d in div]))
     else:
         blocks.append(Text(f"No run diverged ({len(MC_CONTROLLERS) * n} runs)."))
-    # ------------------------------------------------------------ figures
+    # ------------------------------------------------------------ figures (shown before the
+    # statistics: they float to the top of a page while the tables fill the rest)
+    figures = []
     bands = {c: {**study_figures.mc_band_percentiles(_recorded(specs[c], n, ctx.duration)),
                  "nominal": study_figures.band_series(ctx.runs()[c])} for c in BAND_CONTROLLERS}
-    blocks.append(Figure(ctx.save_figure(study_figures.plot_mc_bands(bands), "mc_bands"),
-                         f"The Monte Carlo runs over time ({n} plants each): percentile bands "
-                         f"of the tracking error and the pump speed of "
-                         f"{' and '.join(BAND_CONTROLLERS)}, with the nominal plant's run "
-                         f"dashed."))
-    blocks.append(Figure(ctx.save_figure(study_figures.plot_mc_ecdf(rows), "mc_metrics_ecdf"),
+    figures.append(Figure(ctx.save_figure(study_figures.plot_mc_bands(bands), "mc_bands"),
+                          f"The Monte Carlo runs over time ({n} plants each): percentile bands "
+                          f"of the tracking error and the pump speed of "
+                          f"{' and '.join(BAND_CONTROLLERS)}, with the nominal plant's run "
+                          f"dashed."))
+    figures.append(Figure(ctx.save_figure(study_figures.plot_mc_ecdf(rows), "mc_metrics_ecdf"),
                          "Empirical distribution functions of the three metrics per "
                          "controller over the Monte Carlo runs (dashed: median, dotted: 95th "
                          "percentile)."))
-    blocks.append(Figure(ctx.save_figure(study_figures.plot_mc_sensitivity(rows, dists),
+    figures.append(Figure(ctx.save_figure(study_figures.plot_mc_sensitivity(rows, dists),
                                          "mc_sensitivity"),
                          "$\\|e\\|_{\\max}$ of each run against each uncertain parameter, "
                          "every controller (same plants)."))
-    return blocks
+    return blocks[:head] + figures + blocks[head:]
 
 
 #: The metrics' labels (inline markup).

@@ -46,8 +46,8 @@ def build_provenance(ctx):
              prov["parameter_digest"]],
             ["closed-loop runs", mode], ["date (UTC)", prov["date_utc"]],
             ["machine", "in the block above"]]
-    seeds = [[k, ", ".join(str(x) for x in v) if isinstance(v, list) else str(v)]
-             for k, v in prov["seeds"].items()]
+    seed_rows = [[k, ", ".join(str(x) for x in v) if isinstance(v, list) else str(v)]
+                 for k, v in prov["seeds"].items()]
     libs = [[k.replace("_", "-"), v] for k, v in prov["libraries"].items()]
     return [
         Text("This report was made by the command below, from the commit in the table; "
@@ -61,7 +61,7 @@ def build_provenance(ctx):
         Table("provenance", "What this report was made from.",
               [Column("item"), Column("value")], rows),
         Table("seeds", "The seeds of the report's random draws.",
-              [Column("draws"), Column("seed")], seeds),
+              [Column("draws"), Column("seed")], seed_rows),
         Table("library_versions", "Library versions.", [Column("library"), Column("version")],
               libs),
     ]

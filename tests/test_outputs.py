@@ -745,7 +745,7 @@ def test_user_folder_in_the_way_at_publish_is_refused(tmp_path, monkeypatch):
     def appear(ctx):
         (tmp_path / "notebooks").mkdir()
         (tmp_path / "notebooks" / "analysis.ipynb").write_text("{}")
-        return [Text("ok")]
+        return [Text("fine")]
 
     real = builder.build_sections
 

@@ -24,7 +24,7 @@ from eha_analysis.report.latex import LatexError, to_mathml, to_typst
 EXPECTED_SECTIONS = ["findings", "table2", "robustness", "theorems", "figures", "adrc", "linear",
                      "observer_poles", "sensitivity", "depth", "montecarlo", "model",
                      "assumptions",
-                     "notebooks", "provenance"]
+                     "notebooks", "glossary", "provenance"]
 
 
 @pytest.fixture(scope="module")

@@ -18,8 +18,9 @@ IDS = ("theorems", "montecarlo")  # ctx.runs() (the Table 2 runs) is computed la
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     out = tmp_path_factory.mktemp("report_checks")
-    specs = [s for s in SECTIONS if s.id in IDS]
-    assert [s.id for s in specs] == list(IDS)
+    # with the glossary: the report lint requires an entry for every symbol and term used
+    specs = [s for s in SECTIONS if s.id in IDS + ("glossary",)]
+    assert [s.id for s in specs] == list(IDS) + ["glossary"]
     return build_report(Config(), out, quick=True, progress=False, specs=specs)
 
 

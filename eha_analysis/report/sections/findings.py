@@ -13,9 +13,10 @@ from eha_analysis.report.context import section
 from eha_analysis.report.sections.common import quick_note
 
 #: Where each topic's evidence is (the anchor of a section, a table or a figure).
-_LABEL = {"tab-table2": "Table 2", "tab-ranking": "ranking", "sec-theorems": "theorems",
-          "fig-fig5_pump_speed": "Figure 5 replica", "fig-fig6_observers": "Figure 6 replica",
-          "tab-linear_margins": "margins"}
+_LABEL = {"tab-table2": "our Table 2", "tab-ranking": "the ranking table",
+          "sec-theorems": "the theorems section", "fig-fig5_pump_speed": "the Figure 5 replica",
+          "fig-fig6_observers": "the Figure 6 replica",
+          "tab-linear_margins": "the loop-margins table"}
 
 
 def _value(v, unit):
@@ -33,9 +34,10 @@ def all_claims(ctx):
 
 
 def _table(tid, caption, cl, paper):
-    cols = [Column("claim" + (" (where)" if paper else "")), Column("ours", align="right")]
+    # numbers right-aligned; a text (a ranking) left, so that it wraps
+    cols = [Column("claim" + (" (where)" if paper else "")), Column("ours")]
     if paper:
-        cols.append(Column("paper prints", align="right"))
+        cols.append(Column("paper prints"))
     cols += [Column("verdict"), Column("robustness"),
              Column("how we decided (ours)" if paper else "criterion, threshold and why (ours)"),
              Column("details and evidence")]

@@ -222,3 +222,27 @@ def test_built_pdf_pages_filled_and_tables_whole(quick_report):
     assert sum(m["kind"] == "figure" for m in lay.marks) > 10
     bad = layout.problems(lay)
     assert not bad, layout.summary(lay)
+
+
+def test_a_column_of_paragraphs_gets_the_width_the_short_ones_leave():
+    """In a table with a column of sentences (the deviations table's 'why'), the short columns
+    take what their cells need and the text column the rest; a table of short cells stays
+    content-sized."""
+    from eha_analysis.report import pdf
+    from eha_analysis.report.blocks import Column, Table
+
+    why = "because the paper prints it without the factor and the text says otherwise " * 3
+    t = Table("t", "A table.", [Column("kind"), Column("ours"), Column("why")],
+              [["typo corrected", "0.665 GPa", why], ["value not given", "1.6 cm³/rev", why]])
+    spec = pdf._column_widths(t)
+    kind, ours, rest = spec.strip("()").split(", ")
+    assert rest.endswith("fr") and kind.endswith("pt") and ours.endswith("pt")
+    # "value not given" (15 characters) and "1.6 cm³/rev" (11) each on one line
+    assert float(kind[:-2]) == pytest.approx(15 * pdf.CHAR_PT + pdf.CELL_PAD_PT)
+    assert float(ours[:-2]) == pytest.approx(11 * pdf.CHAR_PT + pdf.CELL_PAD_PT)
+    # a longer short cell wraps at SHORT_CHARS characters (its longest word permitting)
+    t.rows[0][1] = "a value of thirty-two characters"
+    assert pdf._column_widths(t).split(", ")[1] == \
+        f"{pdf.SHORT_CHARS * pdf.CHAR_PT + pdf.CELL_PAD_PT:.1f}pt"
+    short = Table("s", "A table.", [Column("a"), Column("b")], [["x", "y" * 30]])
+    assert pdf._column_widths(short) == "2"

@@ -277,7 +277,9 @@ def write_tables(ctx: Context, sections) -> None:
                 if b.id in seen:
                     raise ValueError(f"two tables with id {b.id!r}")
                 seen.add(b.id)
-                header = [f"{c.name} [{c.unit}]" if c.unit else c.name for c in b.columns]
+                # the SI unit, without the display qualifier ("m (depth)": m)
+                header = [f"{c.name} [{c.unit.split(' (')[0]}]" if c.unit else c.name
+                          for c in b.columns]
                 ctx.save_csv(b.id, header, b.rows)
 
 

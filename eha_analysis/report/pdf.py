@@ -14,6 +14,8 @@ directory so it finds that font.
 
 from __future__ import annotations
 
+import re
+
 from pathlib import Path
 
 from eha_analysis.report.blocks import (
@@ -153,13 +155,71 @@ def _table(t: Table) -> str:
     cells = []
     for r in t.rows:
         cells += [_content(cell_text(v, c)) for c, v in zip(t.columns, r)]
-    ncol = len(t.columns)
     body = ",\n    ".join(cells)
+    widths = _column_widths(t)
     note = (f"\n  #block(width: 100%, above: 0.6em)[#set align(left)\n#set text(size: 8pt)\n"
             f"{inline(t.note)}]" if t.note else "")
-    return (f"#report-table([\n  #table(columns: {ncol}, align: ({aligns},),\n    table.header("
+    return (f"#report-table([\n  #table(columns: {widths}, align: ({aligns},),\n    table.header("
             f"{', '.join(head)}),\n    {body}\n  ){note}\n], {_content(t.caption)}, "
             f"\"tab-{t.id}\", {string(t.id)})\n")
+
+
+#: A column whose longest cell has more characters than this is text: it shares the width
+#: left by the others in proportion to its cells' mean length (:func:`_column_widths`).
+TEXT_COLUMN_CHARS = 40
+#: Width of a character of the tables' 7.5 pt text [pt] (a bold or digit-heavy cell's, a
+#: little more than the mean), and a cell's horizontal padding [pt].
+CHAR_PT, CELL_PAD_PT = 3.6, 8.0
+#: The widths are shared only in a table with a column of paragraphs (cells of this many
+#: characters on average); others are content-sized.
+PROSE_MEAN_CHARS = 150
+#: A short column of a table with text columns wraps at this many characters (or its longest
+#: word).
+SHORT_CHARS = 18
+
+
+def _plain(text: str) -> str:
+    """A cell's markup as about the characters it shows (a formula by half its source)."""
+    text = re.sub(r"\$([^$]*)\$", lambda m: "x" * (len(m.group(1)) // 2), text)
+    return re.sub(r"\*\*|\[([^\]]*)\]\([^)]*\)", lambda m: m.group(1) or "", text)
+
+
+def _column_widths(t: Table) -> str:
+    """Typst column widths. A table of short cells: every column sized by its content. One
+    with text columns (a cell longer than :data:`TEXT_COLUMN_CHARS`): each short column as wide
+    as its longest cell, the text columns sharing the rest by their cells' mean length (each
+    at least as wide as its longest word), so that a column of sentences is not squeezed into
+    a narrow strip beside short ones; if the short ones leave too little, content-sized."""
+    ncol = len(t.columns)
+    cells = [[_plain(cell_text(r[j], c)) for r in t.rows] for j, c in enumerate(t.columns)]
+    longest = [max((len(x) for x in col), default=0) for col in cells]
+    if not t.rows or max(longest) <= TEXT_COLUMN_CHARS:
+        return str(ncol)
+    word = [max([len(w) for x in col + [_plain(c.name)] for w in x.split()] or [1])
+            for col, c in zip(cells, t.columns)]
+    text = [j for j in range(ncol) if longest[j] > TEXT_COLUMN_CHARS]
+    if max(sum(len(x) for x in cells[j]) / len(cells[j]) for j in text) < PROSE_MEAN_CHARS:
+        return str(ncol)  # no column of paragraphs: content-sized
+    # a short column wraps to a few lines of at least SHORT_CHARS characters
+    short = {j: max(min(longest[j], SHORT_CHARS), word[j]) * CHAR_PT + CELL_PAD_PT
+             for j in range(ncol) if j not in text}
+    # a text column's share of what the short ones leave, by its mean length; one whose share
+    # is below its longest word gets that width and the others share the rest again
+    least = {j: word[j] * CHAR_PT + CELL_PAD_PT for j in text}
+    mean = {j: max(sum(len(x) for x in cells[j]) / len(cells[j]), 1.0) for j in text}
+    fixed = dict(short)
+    while True:
+        free = [j for j in text if j not in fixed]
+        rest = TEXT_WIDTH_PT - sum(fixed.values())
+        if not free or rest <= 0:
+            return str(ncol)
+        share = {j: rest * mean[j] / sum(mean[k] for k in free) for j in free}
+        low = [j for j in free if share[j] < least[j]]
+        if not low:
+            break
+        fixed.update({j: least[j] for j in low})
+    return "(" + ", ".join(f"{fixed[j]:.1f}pt" if j in fixed else f"{mean[j]:.0f}fr"
+                           for j in range(ncol)) + ")"
 
 
 #: The PDF's text width [pt]: A4 (595.3 pt) less two 1.8 cm margins.

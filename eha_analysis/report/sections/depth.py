@@ -45,6 +45,15 @@ def _depths(zs):
     return ", ".join(_m(z)[:-2] for z in zs) + " m" if zs else "no depth"
 
 
+def _cure(cures: dict, cause) -> str:
+    """A run's cure as a letter of the table's note (the same cure, the same letter)."""
+    if not cause:
+        return ""
+    if cause not in cures:
+        cures[cause] = "abcdefghijklmnopqrstuvwxyz"[len(cures) % 26]
+    return f"cure ({cures[cause]})"
+
+
 def _kpa(pa, digits=3):
     return f"{fmt_number(pa / 1e3, digits)} kPa"
 
@@ -316,7 +325,7 @@ def build_depth(ctx):
          Column("$\\omega_{h}$", "rad/s", 4), Column("$x_{c}$", "mm", 3),
          Column("travel left", "mm", 3), Column("$P_{c} - P_{sea}$", "kPa", 3),
          Column("compensator")], rows))
-    runs = []
+    runs, cures = [], {}  # a cure's text is said once, in the table's note, by letter
     for r in st.run_rows:
         pr = r.get("pressures") or {}
         stable = r["status"] == "stable"
@@ -325,19 +334,21 @@ def build_depth(ctx):
                      r.get("energy_drawn_J"), r.get("peak_electrical_W"), r.get("torque_rms_Nm"),
                      r.get("torque_peak_Nm"),
                      pr["worst_below_sea_Pa"] / 1e3 if stable and pr else None,
-                     r["motor_verdict"] if stable else (r.get("cause") or "")])
+                     r["motor_verdict"] if stable else _cure(cures, r.get("cause"))])
     blocks.append(Table(
         "depth_runs", "Per policy, controller and depth: the run's class; for stable runs "
         "$\\|e\\|_{\\max}$, the electrical energy drawn per cycle, the peak electrical power, "
         "the RMS and peak motor torque against the ratings of the 1000 W servo motor "
         f"({fmt_number(st.motor.T_cont, 3)} N m continuous, {fmt_number(st.motor.T_peak, 3)} "
         "N m peak) and how far the lowest chamber falls below the sea (negative: it stays "
-        "above); for the others the single change that makes them stable.",
+        "above); for the others the single change that makes them stable (by letter: the "
+        "note below the table).",
         [Column("policy"), Column("controller"), Column("depth", "m (depth)", 5, trim=True),
          Column("class"), Column("$\\|e\\|_{\\max}$", "mm", 3), Column("energy drawn", "J", 3),
          Column("peak el. power", "W", 3), Column("RMS torque", "N m", 3),
          Column("peak torque", "N m", 3), Column("below the sea", "kPa", 3),
-         Column("motor, or the cure")], runs))
+         Column("motor, or the cure")], runs,
+        note="; ".join(f"({k}) {text}" for text, k in cures.items()) + "." if cures else ""))
     if st.variants:
         # one row per variant, policy and controller, one column per depth: a stable run's
         # lowest chamber below the sea [kPa], else its class

@@ -290,7 +290,7 @@ def build_depth(ctx):
              r["overpressure_Pa"] / 1e3,
              r["verdict"] + (" (design point)" if r["design_point"] else "")]
             for r in st.depth_rows]
-    # the figures first: they float to the top of a page while the tables fill the rest
+    # the study's figure first: it floats to the top of a page while the tables fill the rest
     blocks.append(Figure(ctx.save_figure(plot_depth(st), "depth_study"),
                          "The depth study against depth (dotted vertical line: the paper's "
                          "depth): the fixed model's $\\beta$ ratio against each controller's "
@@ -300,15 +300,6 @@ def build_depth(ctx):
                          "rating, the energy drawn per cycle and how far the lowest chamber "
                          "falls below the sea; the compensator's travel and overpressure after "
                          "the dive and after the mission against the seal's minimum."))
-    if st.boundaries:
-        blocks.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
-                             "With the oil models off: the linearized sampled loop's gain "
-                             "margin, at the least stable of $x_{1}$ = 50, 150 and 250 mm, "
-                             "against the ratio of the plant's bulk modulus to the controller's "
-                             "model (a gap: the linear loop is unstable there), the ratios "
-                             "beyond which the simulated runs stop being stable (dashed), and "
-                             "the range of ratios the fixed model meets between the surface "
-                             "and the deepest depth of the study (shaded)."))
     blocks.append(Table(
         "depth_plant", "Per depth: absolute sea pressure, water temperature, the circuit's "
         "effective $\\beta_{e}$ at the chambers' rest pressure and its ratio to the fixed "
@@ -371,4 +362,14 @@ def build_depth(ctx):
             "circuit at the surface is then a few MPa stiff).",
             [Column("variant"), Column("policy"), Column("controller")]
             + [Column(f"depth {_m(z)}", "kPa", 3, align="right") for z in depths], vrows))
+    # the boundary figure last: it floats beside the runs' tables
+    if st.boundaries:
+        blocks.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
+                             "With the oil models off: the linearized sampled loop's gain "
+                             "margin, at the least stable of $x_{1}$ = 50, 150 and 250 mm, "
+                             "against the ratio of the plant's bulk modulus to the controller's "
+                             "model (a gap: the linear loop is unstable there), the ratios "
+                             "beyond which the simulated runs stop being stable (dashed), and "
+                             "the range of ratios the fixed model meets between the surface "
+                             "and the deepest depth of the study (shaded)."))
     return blocks

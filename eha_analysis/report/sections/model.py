@@ -14,7 +14,7 @@ from eha_analysis.report.blocks import (
     Table,
     Text,
 )
-from eha_analysis.infra.units import fmt, fmt_quantity, quantity_unit
+from eha_analysis.infra.units import display, fmt, fmt_quantity, quantity_unit
 from eha_analysis.report import notation
 from eha_analysis.report.context import section
 
@@ -28,9 +28,10 @@ def build_model(ctx):
     def symbol(name):
         return "$" + sym(sp.Symbol(name, real=True)) + "$"
 
-    signals = ([[symbol(n), "state", u, d] for n, u, d in
+    # the equations are in SI; the report shows each signal in its display unit
+    signals = ([[symbol(n), "state", u, display(u)[0], d] for n, u, d in
                 zip(variables.STATE_NAMES, variables.STATE_UNITS, variables.STATE_DOCS)] +
-               [[symbol(n), "input", u, d] for n, u, d in
+               [[symbol(n), "input", u, display(u)[0], d] for n, u, d in
                 zip(variables.INPUT_NAMES, variables.INPUT_UNITS, variables.INPUT_DOCS)])
     blocks = [
         Text("The simulation plant has five states and four inputs (paper section 2.1). "
@@ -38,7 +39,8 @@ def build_model(ctx):
              "from which the simulation code is also generated; recurring sub-expressions are "
              "shown by name and listed after."),
         Table("signals", "States and inputs of the simulation plant.",
-              [Column("symbol"), Column("kind"), Column("unit"), Column("meaning")], signals),
+              [Column("symbol"), Column("kind"), Column("unit in the equations (SI)"),
+               Column("shown in"), Column("meaning")], signals),
     ]
     for label, tex, note in equations.equations(equations.plant_listing()):
         blocks.append(Equation(tex, label, note))

@@ -572,3 +572,27 @@ def test_theorem1_analytic_verdict_without_a_run(cli_run):
 def test_theorem_commands_reject_controllers_without_eso(cli_run):
     code, _, err = cli_run("theorem2", "--controller", "C4")
     assert code == 2 and "invalid choice" in err
+
+
+def test_gain_study_colour_scale_spans_the_ratios():
+    """The measured / Theorem 1 ratios span decades: the log colour scale covers them all, so
+    that 4.2 and 5177 do not share the saturated end of the scale."""
+    import types
+
+    from matplotlib.collections import PathCollection
+
+    from eha_analysis.figures.theorems import gain_study_figure
+    from eha_analysis.infra.plotting import check_figure
+
+    pts = [{"eps1": 0.005, "alpha1": 10.8, "alpha2": 20.8, "ran": True, "loop_ok": True,
+            "load": {"ratio_theorem1": 0.05}, "comp": {"ratio_theorem1": 5177.0}},
+           {"eps1": 0.005, "alpha1": 15.0, "alpha2": 30.0, "ran": True, "loop_ok": True,
+            "load": {"ratio_theorem1": 4.2}, "comp": {"ratio_theorem1": 1.02}}]
+    fig = gain_study_figure(types.SimpleNamespace(eps1s=(0.005,), points=pts), 1e-3)
+    assert check_figure(fig) == []
+    norms = {(c.norm.vmin, c.norm.vmax) for ax in fig.axes for c in ax.collections
+             if isinstance(c, PathCollection)}
+    assert norms == {(0.05, 5177.0)}
+    norm = next(c.norm for ax in fig.axes for c in ax.collections
+                if isinstance(c, PathCollection))
+    assert norm(4.2) < 0.6 < norm(1000.0)  # distinct colours

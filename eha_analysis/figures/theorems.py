@@ -198,7 +198,13 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
     a2 = np.linspace(*alpha2_range, 61)
     cmap = ListedColormap(VERDICT_COLORS)
     norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5, 3.5], 4)
-    rnorm = LogNorm(1e-2, 2.0)
+    # the colour scale spans the measured ratios (log: they span decades), so that no two
+    # distinct ratios share the saturated end of the scale
+    ratios = [p[k]["ratio_theorem1"] for p in (study.points if study else []) if p["ran"]
+              for k in kinds
+              if k != "verdict" and np.isfinite(p[k]["ratio_theorem1"])
+              and p[k]["ratio_theorem1"] > 0]
+    rnorm = LogNorm(min(ratios, default=1e-2), max(ratios, default=2.0))
     sc = None
     for j, e in enumerate(eps1s):
         vm = validity_map(a1, a2, e, dt)

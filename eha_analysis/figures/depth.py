@@ -57,7 +57,7 @@ def plot_depth(study: DepthStudy):
     []
     """
     z = np.array(study.depths_m, float)
-    fig, axes = figure(4, 2, height=9.6)
+    fig, axes = figure(4, 2, height=8.4)  # with its legend and caption within a page
     colors = {c: f"C{i % 10}" for i, c in enumerate(study.controllers)}
     cross = {"fixed": "x", "scheduled": "+"}
 
@@ -82,7 +82,7 @@ def plot_depth(study: DepthStudy):
     wn = study.series("wn_rad_s")
     if np.isfinite(wn).any():
         ax2.plot(z, wn, marker="^", color="C9", ls="--",
-                 label=r"$\omega_h$ at $x_1$ = 0.15 m (right axis)")
+                 label=r"$\omega_h$ at $x_1$ = 150 mm (right axis)")
     ax2.set_ylabel(r"$\omega_h$ [rad/s]")
 
     def per_run(ax, key, scale, ylabel, log=False, stable_only=False, depth_key=None):

@@ -14,6 +14,7 @@ from eha_analysis.analysis.theorem2 import Theorem2Result
 from eha_analysis.figures.style import TIME_LABEL, number, pretty_unit, symbol
 from eha_analysis.infra.plotting import figure, legend_above, save_figure
 from eha_analysis.simulation.observers import ESOGains
+from eha_analysis.infra import units
 
 #: The paper's observer gains (marked in the gain study).
 PAPER_GAINS = ESOGains()
@@ -76,7 +77,7 @@ def theorem1_figure(res: Theorem1Result):
     for ax, o in zip(axes, res.observers):
         s = res.series[o.name]
         t = s["time"]
-        ax.semilogy(*_peaks(t, s["e_x"]), lw=0.7, color="k", label="1 kHz observer $|e|$")
+        ax.semilogy(*_peaks(t, s["e_x"]), lw=0.7, color="k", label="1000 Hz observer $|e|$")
         if "e_x_continuous_max" in s:
             ax.semilogy(*_peaks(t, s["e_x_continuous_max"]), lw=0.6, color="tab:purple",
                         alpha=0.85, label="continuous observer $|e|$")
@@ -84,14 +85,14 @@ def theorem1_figure(res: Theorem1Result):
             xs = [sg.window_start_s, sg.end_s]
             lab = i == 0
             ax.plot(xs, [sg.theorem1_bound] * 2, color="tab:blue", lw=1.6,
-                    label=r"$\alpha_1 \varepsilon_1 M / \alpha_2$, $M$ at 1 kHz" if lab else None)
+                    label=r"$\alpha_1 \varepsilon_1 M / \alpha_2$, $M$ at 1000 Hz" if lab else None)
             if sg.continuous:
                 ax.plot([sg.continuous["window_start_s"], sg.end_s], [sg.continuous["bound"]] * 2,
                         color="tab:purple", ls="--", lw=1.4,
                         label=r"$\alpha_1 \varepsilon_1 M / \alpha_2$, $M$ continuous"
                         if lab else None)
             ax.plot(xs, [sg.discrete_bound] * 2, color="tab:red", ls=":", lw=1.6,
-                    label="rigorous bound at 1 kHz" if lab else None)
+                    label="rigorous bound at 1000 Hz" if lab else None)
             ax.axvspan(sg.start_s, sg.window_start_s, color="0.85", lw=0)
         for j in o.excluded:
             excluded = True
@@ -112,7 +113,7 @@ def theorem1_figure(res: Theorem1Result):
     g = res.gains
     legend_above(fig, handles, labels, ncol=3,
                  title=(f"Theorem 1, {res.controller}: $\\alpha_1$ = {g.alpha1:g}, "
-                        f"$\\alpha_2$ = {g.alpha2:g}, $\\varepsilon_1$ = {g.eps1:g} s"))
+                        f"$\\alpha_2$ = {g.alpha2:g}, $\\varepsilon_1$ = {units.fmt_quantity(g.eps1, 's')}"))
     return fig
 
 
@@ -197,7 +198,13 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
     a2 = np.linspace(*alpha2_range, 61)
     cmap = ListedColormap(VERDICT_COLORS)
     norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5, 3.5], 4)
-    rnorm = LogNorm(1e-2, 2.0)
+    # the colour scale spans the measured ratios (log: they span decades), so that no two
+    # distinct ratios share the saturated end of the scale
+    ratios = [p[k]["ratio_theorem1"] for p in (study.points if study else []) if p["ran"]
+              for k in kinds
+              if k != "verdict" and np.isfinite(p[k]["ratio_theorem1"])
+              and p[k]["ratio_theorem1"] > 0]
+    rnorm = LogNorm(min(ratios, default=1e-2), max(ratios, default=2.0))
     sc = None
     for j, e in enumerate(eps1s):
         vm = validity_map(a1, a2, e, dt)
@@ -219,7 +226,7 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
                 cs = ax.contour(a1, a2, rd, levels=[1.01, 1.1, 1.5, 2, 4], colors="0.3",
                                 linewidths=0.5)
                 ax.clabel(cs, fontsize=7, fmt="%g")
-                ax.set_title(rf"$\varepsilon_1$ = {e:g} s: verdict")
+                ax.set_title(rf"$\varepsilon_1$ = {units.fmt_quantity(e, 's')}: verdict")
             else:
                 for p in (p for p in study.points if p["eps1"] == e):
                     if not p["ran"]:
@@ -246,7 +253,7 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
     handles = [_patch(color=c, label=lab) for c, lab in zip(VERDICT_COLORS, VERDICT_LABELS)]
     handles += [_proxy(color="k", lw=0.8, label=r"$\alpha_2 = \alpha_1^2 / 4$"),
                 _proxy(color="k", lw=0.8, ls="--",
-                       label=rf"$\alpha_1 = 2 \varepsilon_1 / \Delta t$ ($\Delta t$ = {dt:g} s)"),
+                       label=rf"$\alpha_1 = 2 \varepsilon_1 / \Delta t$ ($\Delta t$ = {units.fmt_quantity(dt, 's')})"),
                 _proxy(color="k", marker="*", ms=9, mfc="white", ls="none",
                        label="the paper's gains")]
     if study is not None:

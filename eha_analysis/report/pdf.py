@@ -14,10 +14,11 @@ directory so it finds that font.
 
 from __future__ import annotations
 
+import re
+
 from pathlib import Path
 
 from eha_analysis.report.blocks import (
-    STATUS_LABELS,
     Equation,
     Figure,
     Items,
@@ -29,6 +30,7 @@ from eha_analysis.report.blocks import (
     cell_text,
     column_unit,
     inline_tokens,
+    shown,
     svg_size_pt,
 )
 from eha_analysis.report.latex import to_typst
@@ -39,11 +41,52 @@ PREAMBLE = r"""
 #set text(font: ("Libertinus Serif", "New Computer Modern"), size: 10pt, lang: "en")
 #set par(justify: true)
 #set heading(numbering: "1.1")
-#set math.equation(numbering: "(1)")
+// figures, tables and equations numbered by section ("Table 2.1", "(12.3)"), so that none can
+// be taken for one of the paper's ("Table 2", "eq. (6)")
+#show heading.where(level: 1): it => {
+  counter(figure.where(kind: image)).update(0)
+  counter(figure.where(kind: table)).update(0)
+  counter(math.equation).update(0)
+  it
+}
+#set figure(numbering: n => numbering("1.1", counter(heading).get().first(), n))
+#set figure.caption(separator: [. ])
+#set math.equation(numbering: n => numbering("(1.1)", counter(heading).get().first(), n))
 #show math.equation.where(block: true): set text(size: 9pt)
 #show raw: set text(font: "DejaVu Sans Mono", size: 0.85em)
 #show figure.where(kind: table): set figure.caption(position: top)
 #show figure.where(kind: table): set block(breakable: true)
+#show figure: set block(spacing: 1.4em)
+// Layout by rule (the report's layout test checks the built PDF):
+// - tables are set in the flow, in the order of their numbers: one that fits on a page is
+//   never broken (it moves to the next page whole); one taller than a page is set after the
+//   pending figures (place.flush) and breaks with its header repeated;
+// - figures float to the top of a page (so no page is left mostly blank before a figure that
+//   does not fit); those after a table taller than a page, in its section, are set in the
+//   flow, so that no figure splits it;
+// - every table and figure, every section heading and the end of every section's text leave
+//   a marker (metadata labelled <layout>: kind, id, page, y) for that test.
+#let layout-mark(kind, id, extra: (:)) = context [#metadata((kind: kind, id: id,
+  page: here().page(), y: here().position().y.pt(), ..extra)) <layout>]
+#let long-table = state("long-table", false)
+#let body-height = 297mm - 4cm
+// a table "fits" when it and its caption fit in the text height (layout.FITS_PT)
+#let report-table(body, cap, lbl, id) = layout(size => {
+  let h = measure(body, width: size.width).height
+  let fits = h < body-height - 40pt
+  if not fits { long-table.update(true) }
+  let inner = [#layout-mark("table-start", id, extra: (height: h.pt()))#body#layout-mark(
+    "table-end", id)]
+  if not fits { place.flush() }
+  block(breakable: not fits, width: 100%)[#figure(inner, caption: cap, kind: table) #label(lbl)]
+})
+#let report-figure(body, cap, lbl, id) = context {
+  let fig = figure([#layout-mark("figure", id)#body], caption: cap,
+                   placement: if long-table.get() { none } else { top })
+  if long-table.get() {
+    block(breakable: false, width: 100%)[#fig #label(lbl)]
+  } else [#fig #label(lbl)]
+}
 #set table(stroke: (x, y) => if y == 0 { (bottom: 0.7pt) } else { (bottom: 0.3pt + luma(200)) },
            inset: (x: 4pt, y: 3pt))
 #show table: set text(size: 7.5pt)
@@ -112,12 +155,71 @@ def _table(t: Table) -> str:
     cells = []
     for r in t.rows:
         cells += [_content(cell_text(v, c)) for c, v in zip(t.columns, r)]
-    ncol = len(t.columns)
     body = ",\n    ".join(cells)
-    note = f"\n{inline(t.note)}\n" if t.note else ""
-    return (f"#figure(\n  table(columns: {ncol}, align: ({aligns},),\n    table.header("
-            f"{', '.join(head)}),\n    {body}\n  ),\n  caption: {_content(t.caption)},\n"
-            f"  kind: table,\n) <tab-{t.id}>\n{note}")
+    widths = _column_widths(t)
+    note = (f"\n  #block(width: 100%, above: 0.6em)[#set align(left)\n#set text(size: 8pt)\n"
+            f"{inline(t.note)}]" if t.note else "")
+    return (f"#report-table([\n  #table(columns: {widths}, align: ({aligns},),\n    table.header("
+            f"{', '.join(head)}),\n    {body}\n  ){note}\n], {_content(t.caption)}, "
+            f"\"tab-{t.id}\", {string(t.id)})\n")
+
+
+#: A column whose longest cell has more characters than this is text: it shares the width
+#: left by the others in proportion to its cells' mean length (:func:`_column_widths`).
+TEXT_COLUMN_CHARS = 40
+#: Width of a character of the tables' 7.5 pt text [pt] (a bold or digit-heavy cell's, a
+#: little more than the mean), and a cell's horizontal padding [pt].
+CHAR_PT, CELL_PAD_PT = 3.6, 8.0
+#: The widths are shared only in a table with a column of paragraphs (cells of this many
+#: characters on average); others are content-sized.
+PROSE_MEAN_CHARS = 150
+#: A short column of a table with text columns wraps at this many characters (or its longest
+#: word).
+SHORT_CHARS = 18
+
+
+def _plain(text: str) -> str:
+    """A cell's markup as about the characters it shows (a formula by half its source)."""
+    text = re.sub(r"\$([^$]*)\$", lambda m: "x" * (len(m.group(1)) // 2), text)
+    return re.sub(r"\*\*|\[([^\]]*)\]\([^)]*\)", lambda m: m.group(1) or "", text)
+
+
+def _column_widths(t: Table) -> str:
+    """Typst column widths. A table of short cells: every column sized by its content. One
+    with text columns (a cell longer than :data:`TEXT_COLUMN_CHARS`): each short column as wide
+    as its longest cell, the text columns sharing the rest by their cells' mean length (each
+    at least as wide as its longest word), so that a column of sentences is not squeezed into
+    a narrow strip beside short ones; if the short ones leave too little, content-sized."""
+    ncol = len(t.columns)
+    cells = [[_plain(cell_text(r[j], c)) for r in t.rows] for j, c in enumerate(t.columns)]
+    longest = [max((len(x) for x in col), default=0) for col in cells]
+    if not t.rows or max(longest) <= TEXT_COLUMN_CHARS:
+        return str(ncol)
+    word = [max([len(w) for x in col + [_plain(c.name)] for w in x.split()] or [1])
+            for col, c in zip(cells, t.columns)]
+    text = [j for j in range(ncol) if longest[j] > TEXT_COLUMN_CHARS]
+    if max(sum(len(x) for x in cells[j]) / len(cells[j]) for j in text) < PROSE_MEAN_CHARS:
+        return str(ncol)  # no column of paragraphs: content-sized
+    # a short column wraps to a few lines of at least SHORT_CHARS characters
+    short = {j: max(min(longest[j], SHORT_CHARS), word[j]) * CHAR_PT + CELL_PAD_PT
+             for j in range(ncol) if j not in text}
+    # a text column's share of what the short ones leave, by its mean length; one whose share
+    # is below its longest word gets that width and the others share the rest again
+    least = {j: word[j] * CHAR_PT + CELL_PAD_PT for j in text}
+    mean = {j: max(sum(len(x) for x in cells[j]) / len(cells[j]), 1.0) for j in text}
+    fixed = dict(short)
+    while True:
+        free = [j for j in text if j not in fixed]
+        rest = TEXT_WIDTH_PT - sum(fixed.values())
+        if not free or rest <= 0:
+            return str(ncol)
+        share = {j: rest * mean[j] / sum(mean[k] for k in free) for j in free}
+        low = [j for j in free if share[j] < least[j]]
+        if not low:
+            break
+        fixed.update({j: least[j] for j in low})
+    return "(" + ", ".join(f"{fixed[j]:.1f}pt" if j in fixed else f"{mean[j]:.0f}fr"
+                           for j in range(ncol)) + ")"
 
 
 #: The PDF's text width [pt]: A4 (595.3 pt) less two 1.8 cm margins.
@@ -145,44 +247,27 @@ def _block(b, results_rel: str, results_dir=None) -> str:
         # its own size (the figure style makes it the text width), at most ``width`` of it
         width = (f"{min(size[0], b.width * TEXT_WIDTH_PT):.1f}pt" if size
                  else f"{100 * b.width:g}%")
-        if b.replica_of is not None:  # the paper's number, none of the report's own
-            return (f"#figure(image({string(path)}, width: {width}), placement: auto, "
-                    f"kind: \"replica\", "
-                    f"supplement: none, numbering: none, caption: [#strong"
-                    f"({string(b.heading(None))}) {inline(b.caption)}]) <fig-{b.stem}>\n")
-        # floating (top or bottom of this page or the next) so that no page is left mostly
-        # blank before a figure that does not fit
-        return (f"#figure(image({string(path)}, width: {width}), placement: auto, "
-                f"caption: {_content(b.caption)}) <fig-{b.stem}>\n")
+        # floating (the layout rules of the preamble's report-figure)
+        return (f"#report-figure(image({string(path)}, width: {width}), "
+                f"{_content(b.full_caption)}, \"fig-{b.stem}\", {string(b.stem)})\n")
     if isinstance(b, Pre):
         return f"#block(fill: luma(245), inset: 6pt, width: 100%)[#raw({string(b.text)})]\n"
     raise TypeError(f"unknown block {type(b).__name__}")
 
 
-_VERDICT_COLOR = {"holds": "#1d6b2c", "fails": "#a31b12", "explained": "#1f4f8f",
-                  "open": "#7a5200"}
-
-
-def _badges(s: Section) -> str:
-    grey = "luma(150)" if s.status == "unavailable" else "luma(90)"
-    out = f"#text(size: 8pt, fill: {grey}, {string(STATUS_LABELS[s.status])})"
-    if s.verdict and s.status == "ok":
-        out += (f" #h(0.6em) #text(size: 8pt, weight: \"bold\", "
-                f"fill: rgb(\"{_VERDICT_COLOR[s.verdict]}\"), {string('verdict: ' + s.verdict)})")
-    return out
-
-
 def _section(s: Section, results_rel: str, results_dir=None) -> str:
     # floating figures of the previous section are placed before this heading
-    parts = ["#place.flush()\n", f"= {inline(s.title)} <sec-{s.id}>\n", _badges(s) + "\n"]
+    parts = ["#place.flush()\n#long-table.update(false)\n",
+             f"#layout-mark(\"section\", {string(s.id)})\n= {inline(s.title)} <sec-{s.id}>\n"]
     if s.status == "failed":
         parts.append(f"#block(fill: rgb(\"#fff1f0\"), stroke: rgb(\"#e8a6a1\"), inset: 8pt, "
                      f"width: 100%)[#strong[This section failed.] The error:\n\n"
                      f"#raw({string(s.error)}, block: true)]\n")
-    elif s.status == "unavailable":
-        parts.append(f"#block(fill: luma(245), stroke: (dash: \"dashed\", paint: luma(170)), "
-                     f"inset: 8pt, width: 100%)[#strong[Not available.] {inline(s.note)}]\n")
     parts += [_block(b, results_rel, results_dir) for b in s.blocks]
+    # where the section's text ends (its floating figures may follow on the next pages)
+    # (in a block of its own: a bare marker would be placed with the content after it)
+    parts.append(f"#block(above: 0pt, below: 0pt)[#layout-mark(\"section-end\", "
+                 f"{string(s.id)})]\n")
     return "\n".join(parts)
 
 
@@ -190,6 +275,7 @@ def source(sections: list[Section], title: str, subtitle: str, results_rel="resu
            results_dir=None) -> str:
     """The Typst document; ``results_dir`` (the figures' folder) sizes the figures."""
     global _LABELS
+    sections = shown(sections)
     _LABELS = labels(sections)
     try:
         return _source(sections, title, subtitle, results_rel, results_dir)

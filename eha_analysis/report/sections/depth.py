@@ -45,6 +45,15 @@ def _depths(zs):
     return ", ".join(_m(z)[:-2] for z in zs) + " m" if zs else "no depth"
 
 
+def _cure(cures: dict, cause) -> str:
+    """A run's cure as a letter of the table's note (the same cure, the same letter)."""
+    if not cause:
+        return ""
+    if cause not in cures:
+        cures[cause] = "abcdefghijklmnopqrstuvwxyz"[len(cures) % 26]
+    return f"cure ({cures[cause]})"
+
+
 def _kpa(pa, digits=3):
     return f"{fmt_number(pa / 1e3, digits)} kPa"
 
@@ -231,7 +240,8 @@ def build_depth(ctx):
                 text += (f" With the oil models off, its runs work for "
                          f"$\\beta_{{plant}}/\\beta_{{ctrl}}$ from "
                          f"{rng(b['sim_lower'], b['sim_upper'])}, its linearized loop (stable "
-                         f"at x₁ = {', '.join(fmt_number(x, 2) for x in POSITIONS)} m) from "
+                         f"at $x_{{1}}$ = {', '.join(fmt_number(1e3 * x, 3) for x in POSITIONS)} "
+                         f"mm) from "
                          f"{rng(b['linear_lower'], b['linear_upper'])}; the fixed model meets "
                          f"{fmt_number(bd['ratio_range'][0], 2)} to "
                          f"{fmt_number(bd['ratio_range'][1], 3)} between the surface and "
@@ -241,8 +251,8 @@ def build_depth(ctx):
                              "chatter where the sampled linear loop loses stability: both are "
                              f"bisected to {fmt_number(100 * RATIO_RTOL, 2)} % on the same grid)")
                 lower = bd.get("sim_lower") or []
-                text += (f", so it leaves that range in the top {_m(max(lower))} (the oil too "
-                         "soft)." if lower else ", inside that range.")
+                text += (f", so it leaves that range in the top {_m(max(lower))} of water "
+                         "(the oil too soft)." if lower else ", inside that range.")
                 soft = b.get("matched_softest_Pa")
                 if soft:
                     text += (f" The range is measured around Table 1's 0.70 GPa; its gains "
@@ -326,11 +336,12 @@ def build_depth(ctx):
         + " of its travel it keeps " + ", ".join(f"{fmt_number(1e3 * f['travel_left_m'], 3)} mm"
                                                  for f in c["fill_sensitivity"])
         + f" at {_m(zmax)}. Filled full at {fmt_number(p.T_fill - 273.15, 2)} °C it has no "
-        f"room for the oil's expansion on a warm deck ({fmt_number(1e6 * warm, 2)} mL, "
+        f"room for the oil's expansion on a warm deck ({fmt_number(1e3 * warm, 2)} L, "
         f"{fmt_number(1e3 * warm / ctx.cfg.plant.A_e, 2)} mm of travel, per kelvin). Table 1's "
         f"$V_{{c0}}$ = {fmt_number(1e3 * c['V_c0_m3'], 3)} L cannot be this oil: behind "
         f"{fmt_number(1e4 * ctx.cfg.plant.A_e, 3)} cm² it would need "
-        f"{fmt_number(c['V_c0_travel_m'], 2)} m of travel; it stays eq. (5)'s compressible "
+        f"{fmt_number(1e3 * c['V_c0_travel_m'], 2)} mm of travel; it stays eq. (5)'s "
+        f"compressible "
         f"volume, where it changes the loop by less than a part per million (the sensitivity "
         f"section's tornado); the budget counts the fill, {fmt_number(1e3 * fill, 3)} L.")
     if st.variants:
@@ -340,37 +351,9 @@ def build_depth(ctx):
                                        for v in st.variants))
     blocks.insert(1, Items(items))  # the definitions above, then the conclusions
 
-    blocks.append(Table(
-        "depth_assumptions", "The oil, compensator, seal and mission assumptions of the depth "
-        "study (ours; the paper gives none of them).",
-        [Column("item"), Column("value", "", 4), Column("unit"), Column("why")],
-        [["oil", st.oil.name, "", "a common hydraulic oil, not a deep-sea one"],
-         ["free air at 1 atm", 100 * a.air_fraction, "%", "vacuum-filled circuit"],
-         ["walls' modulus", a.beta_mech_Pa / 1e9 if math.isfinite(a.beta_mech_Pa) else None,
-          "GPa", "fits Table 1's 0.70 GPa at the design point"],
-         ["air-release pressure", st.oil.P_air_release / 1e3, "kPa",
-          "the oil saturated with air at the fill"],
-         ["diaphragm travel", 1e3 * p.travel, "mm", "0.74 × the diaphragm's diameter"],
-         ["fill at the surface", 1e3 * fill, "L",
-          f"{fmt_number(100 * p.fill_fraction, 3)} % of $A_{{e}}$ × travel"],
-         ["spring preload at the fill", p.dp_fill / 1e3, "kPa", "0.1-0.5 bar is usual"],
-         ["seal's minimum overpressure", p.dp_min / 1e3, "kPa", "keeps the seals loaded"],
-         ["seal's reverse margin", p.seal_margin / 1e3, "kPa", "a lip seal seals one way"],
-         ["mission time", p.mission_time / 3600, "h", "external leakage counted"],
-         ["fill temperature", p.T_fill - 273.15, "°C", "workshop"],
-         ["valve", "laminar", "", "its conductance falls with the viscosity"],
-         ["valve's switch", "at $P_{1}$ = $P_{2}$", "",
-          "the paper's ideal switch, no hysteresis: the limit cycles on it may be the model's"],
-         ["valve conductance $G_{v}$ at the design point", ctx.cfg.plant.G_v * 1e9, "L/(s MPa)",
-          "chosen (the paper gives none): sets the reverse pressure at the rod seal"],
-         ["viscous share of $B_{m}$", ctx.cfg.plant.f_visc, "-",
-          "chosen: the share of Table 1's friction that scales with the viscosity"],
-         ["chamber pressure for the external leakage", p.dp_chamber / 1e3, "kPa",
-          "a fixed allowance over the mission time, the same at every depth"],
-         ["latitude", st.env.latitude, "°",
-          "TEOS-10's gravity; a typical open-ocean temperature profile, not site data"],
-         ["shock at 20 s, peak", ctx.cfg.scenario.shock.amplitude / 1e3, "kN/s",
-          "ours (the paper gives no size): it sets off the saturated limit cycles"]]))
+    blocks.append(Text("The oil, compensator, seal and mission assumptions of this study (ours; "
+                       "the paper gives none of them) are in the [table of deviations]"
+                       "(#tab-deviations), each with its reason."))
     rows = [[r["depth_m"], r["pressure_abs_Pa"] / 1e6, r["water_temperature_C"],
              r["beta_rest_Pa"] / 1e9, r["beta_ratio_fixed"], r["mu_ratio"],
              r["B_m_eff_N_s_m"] / (ctx.cfg.plant.B_m * ctx.cfg.mismatch.B_m_factor),
@@ -378,60 +361,7 @@ def build_depth(ctx):
              r["overpressure_Pa"] / 1e3,
              r["verdict"] + (" (design point)" if r["design_point"] else "")]
             for r in st.depth_rows]
-    blocks.append(Table(
-        "depth_plant", "Per depth: absolute sea pressure, water temperature, the circuit's "
-        "effective $\\beta_{e}$ at the chambers' rest pressure and its ratio to the fixed "
-        "model's 0.665 GPa, the oil's viscosity over the design point's and the plant's "
-        "friction over the fixed model's, the full plant's hydraulic natural frequency at "
-        f"$x_{{1}}$ = {dmod.LINEAR_POSITION:g} m holding the load (it rises faster than "
-        "$\\sqrt{\\beta_{e}}$ because the thick oil's valve decouples the compensator), and "
-        "the compensator after the mission (full stroke, 8 h of leakage): its displacement "
-        "$x_{c}$ from the surface fill, the travel left, its overpressure and its verdict.",
-        [Column("depth", "m (depth)", 5, trim=True), Column("$P_{sea}$", "MPa", 4), Column("$T$", "°C", 3),
-         Column("$\\beta_{e}$", "GPa", 3), Column("ratio", "", 3),
-         Column("$\\mu/\\mu^{*}$", "", 3), Column("friction ratio", "", 3),
-         Column("$\\omega_{h}$", "rad/s", 4), Column("$x_{c}$", "mm", 3),
-         Column("travel left", "mm", 3), Column("$P_{c} - P_{sea}$", "kPa", 3),
-         Column("compensator")], rows))
-    runs = []
-    for r in st.run_rows:
-        pr = r.get("pressures") or {}
-        stable = r["status"] == "stable"
-        runs.append([r["policy"], r["controller"], r["depth_m"], r["status"],
-                     1e3 * r["e_max_m"] if stable and r.get("e_max_m") is not None else None,
-                     r.get("energy_drawn_J"), r.get("peak_electrical_W"), r.get("torque_rms_Nm"),
-                     r.get("torque_peak_Nm"),
-                     pr["worst_below_sea_Pa"] / 1e3 if stable and pr else None,
-                     r["motor_verdict"] if stable else (r.get("cause") or "")])
-    blocks.append(Table(
-        "depth_runs", "Per policy, controller and depth: the run's class; for stable runs "
-        "$\\|e\\|_{\\max}$, the electrical energy drawn per cycle, the peak electrical power, "
-        "the RMS and peak motor torque against the 1 kW servo motor's ratings "
-        f"({fmt_number(st.motor.T_cont, 3)} N m continuous, {fmt_number(st.motor.T_peak, 3)} "
-        "N m peak) and how far the lowest chamber falls below the sea (negative: it stays "
-        "above); for the others the single change that makes them stable.",
-        [Column("policy"), Column("controller"), Column("depth", "m (depth)", 5, trim=True),
-         Column("class"), Column("$\\|e\\|_{\\max}$", "mm", 3), Column("energy drawn", "J", 3),
-         Column("peak el. power", "W", 3), Column("RMS torque", "N m", 3),
-         Column("peak torque", "N m", 3), Column("below the sea", "kPa", 3),
-         Column("motor, or the cure")], runs))
-    if st.variants:
-        vrows = []
-        for v in st.variants:
-            for r in v.get("runs", []):
-                vrows.append([v["variant"], r["policy"], r["controller"], r["depth_m"],
-                              r["status"], r["below_sea_Pa"] / 1e3
-                              if r["status"] == "stable" and r.get("below_sea_Pa") is not None
-                              else None])
-        blocks.append(Table(
-            "depth_variants", "What the conclusions depend on: the runs again with one "
-            "assumption changed ('air': Table 1's modulus from 15 % free air instead of the "
-            "walls; 'more air': 0.5 % free air; 'orifice valve': a valve whose flow does not "
-            "depend on the viscosity); 'not run': the scheduled model would lie beyond the "
-            "mismatch's allowed range (the circuit at the surface is then a few MPa stiff).",
-            [Column("variant"), Column("policy"), Column("controller"),
-             Column("depth", "m (depth)", 5, trim=True), Column("class"),
-             Column("below the sea", "kPa", 3)], vrows))
+    # the study's figure first: it floats to the top of a page while the tables fill the rest
     blocks.append(Figure(ctx.save_figure(plot_depth(st), "depth_study"),
                          "The depth study against depth (dotted vertical line: the paper's "
                          "depth): the fixed model's $\\beta$ ratio against each controller's "
@@ -441,10 +371,73 @@ def build_depth(ctx):
                          "rating, the energy drawn per cycle and how far the lowest chamber "
                          "falls below the sea; the compensator's travel and overpressure after "
                          "the dive and after the mission against the seal's minimum."))
+    blocks.append(Table(
+        "depth_plant", "Per depth: absolute sea pressure, water temperature, the circuit's "
+        "effective $\\beta_{e}$ at the chambers' rest pressure and its ratio to the fixed "
+        "model's 0.665 GPa, the oil's viscosity over the design point's and the plant's "
+        "friction over the fixed model's, the full plant's hydraulic natural frequency at "
+        f"$x_{{1}}$ = {units.fmt_quantity(dmod.LINEAR_POSITION, 'm')} holding the load (it "
+        f"rises faster than "
+        "$\\sqrt{\\beta_{e}}$ because the thick oil's valve decouples the compensator), and "
+        "the compensator after the mission (full stroke, 8 h of leakage): its displacement "
+        "$x_{c}$ from the surface fill, the travel left, its overpressure and its verdict.",
+        [Column("depth", "m (depth)", 5, trim=True), Column("$P_{sea}$", "MPa", 4), Column("$T$", "°C", 3),
+         Column("$\\beta_{e}$", "GPa", 3), Column("ratio", "", 3),
+         Column("$\\mu/\\mu^{*}$", "", 3), Column("friction ratio", "", 3),
+         Column("$\\omega_{h}$", "rad/s", 4), Column("$x_{c}$", "mm", 3),
+         Column("travel left", "mm", 3), Column("$P_{c} - P_{sea}$", "kPa", 3),
+         Column("compensator")], rows))
+    runs, cures = [], {}  # a cure's text is said once, in the table's note, by letter
+    for r in st.run_rows:
+        pr = r.get("pressures") or {}
+        stable = r["status"] == "stable"
+        runs.append([r["policy"], r["controller"], r["depth_m"], r["status"],
+                     1e3 * r["e_max_m"] if stable and r.get("e_max_m") is not None else None,
+                     r.get("energy_drawn_J"), r.get("peak_electrical_W"), r.get("torque_rms_Nm"),
+                     r.get("torque_peak_Nm"),
+                     pr["worst_below_sea_Pa"] / 1e3 if stable and pr else None,
+                     r["motor_verdict"] if stable else _cure(cures, r.get("cause"))])
+    blocks.append(Table(
+        "depth_runs", "Per policy, controller and depth: the run's class; for stable runs "
+        "$\\|e\\|_{\\max}$, the electrical energy drawn per cycle, the peak electrical power, "
+        "the RMS and peak motor torque against the ratings of the 1000 W servo motor "
+        f"({fmt_number(st.motor.T_cont, 3)} N m continuous, {fmt_number(st.motor.T_peak, 3)} "
+        "N m peak) and how far the lowest chamber falls below the sea (negative: it stays "
+        "above); for the others the single change that makes them stable (by letter: the "
+        "note below the table).",
+        [Column("policy"), Column("controller"), Column("depth", "m (depth)", 5, trim=True),
+         Column("class"), Column("$\\|e\\|_{\\max}$", "mm", 3), Column("energy drawn", "J", 3),
+         Column("peak el. power", "W", 3), Column("RMS torque", "N m", 3),
+         Column("peak torque", "N m", 3), Column("below the sea", "kPa", 3),
+         Column("motor, or the cure")], runs,
+        note="; ".join(f"({k}) {text}" for text, k in cures.items()) + "." if cures else ""))
+    if st.variants:
+        # one row per variant, policy and controller, one column per depth: a stable run's
+        # lowest chamber below the sea [kPa], else its class
+        depths = sorted({r["depth_m"] for v in st.variants for r in v.get("runs", [])})
+        cells: dict = {}
+        for v in st.variants:
+            for r in v.get("runs", []):
+                key = (v["variant"], r["policy"], r["controller"])
+                stable = r["status"] == "stable" and r.get("below_sea_Pa") is not None
+                cells.setdefault(key, {})[r["depth_m"]] = (r["below_sea_Pa"] / 1e3 if stable
+                                                            else r["status"])
+        vrows = [list(key) + [c.get(z) for z in depths] for key, c in cells.items()]
+        blocks.append(Table(
+            "depth_variants", "What the conclusions depend on: the runs again with one "
+            "assumption changed ('air': Table 1's modulus from 15 % free air instead of the "
+            "walls; 'more air': 0.5 % free air; 'orifice valve': a valve whose flow does not "
+            "depend on the viscosity). Each depth's column: how far the lowest chamber of a "
+            "stable run falls below the sea (negative: it stays above), or the run's class; "
+            "'not run': the scheduled model would lie beyond the mismatch's allowed range (the "
+            "circuit at the surface is then a few MPa stiff).",
+            [Column("variant"), Column("policy"), Column("controller")]
+            + [Column(f"depth {_m(z)}", "kPa", 3, align="right") for z in depths], vrows))
+    # the boundary figure last: it floats beside the runs' tables
     if st.boundaries:
         blocks.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
                              "With the oil models off: the linearized sampled loop's gain "
-                             "margin, at the least stable of x₁ = 0.05, 0.15 and 0.25 m, "
+                             "margin, at the least stable of $x_{1}$ = 50, 150 and 250 mm, "
                              "against the ratio of the plant's bulk modulus to the controller's "
                              "model (a gap: the linear loop is unstable there), the ratios "
                              "beyond which the simulated runs stop being stable (dashed), and "

@@ -289,8 +289,11 @@ def deviations(cfg) -> list[Deviation]:
                   "not given", source(C, "dp_chamber"), ("depth",)),
         Deviation("depth", "sea water", f"latitude {_field(env, E, 'latitude')}, a typical "
                   "open-ocean temperature profile, not site data", "not given",
-                  _join(source(E, "latitude"), environment.PROFILE_SOURCE[0].upper()
-                        + environment.PROFILE_SOURCE[1:] + "."), ("depth",)),
+                  _join(source(E, "latitude"), "The water's temperature from a rounded annual-mean "
+                        "open-ocean profile (the World Ocean Atlas 2018's shape to 5000 m, the "
+                        f"adiabat of the 5000 m water below: {fmt(env.profile.temperatures[-1], 3)} °C at "
+                        f"{fmt(env.profile.depths[-1], 5)} m); a measured "
+                        "cast replaces it (the depth command reads one)."), ("depth",)),
         Deviation("depth", "mission", f"{_field(comp, C, 'mission_time')}, filled at "
                   f"{_field(comp, C, 'T_fill')}", "not given",
                   _join(source(C, "mission_time"), source(C, "T_fill")), ("depth",)),

@@ -150,7 +150,9 @@ def test_stopped_loop_ends_within_a_sample_and_a_direct_run_is_bitwise_the_same(
     rec_direct = rec.copy()
     helper = stops.run_stoppable(loop, args)
     assert direct[:2] == helper[:2] == (-1, engine.RUN_COMPLETED)
-    assert np.array_equal(direct[2], helper[2]) and np.array_equal(rec_direct, rec)
+    # bitwise, NaN-safe: the rows a controller does not record stay as the memory had them
+    # (np.empty; NaN left there by an earlier test made array_equal False under the suite)
+    assert direct[2].tobytes() == helper[2].tobytes() and rec_direct.tobytes() == rec.tobytes()
 
 
 def test_time_limit_abandons_a_run_and_names_it():

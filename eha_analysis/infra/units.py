@@ -320,6 +320,7 @@ def display_choices(unit: str) -> tuple:
     """The display units of an SI unit a tool may offer, as (name, factor from SI): the
     project's (:data:`DISPLAY`) first, then the others of common use (bar, rpm, L, L/min);
     names as written (``mm/s^2``), not :func:`pretty_unit`'s."""
-    out = [DISPLAY[unit]] if unit in DISPLAY else []
+    # a display unit that is the SI unit itself (rad/s, Hz) is no choice to offer
+    out = [DISPLAY[unit]] if unit in DISPLAY and DISPLAY[unit][0] != unit else []
     out += [d for d in _OTHER_DISPLAY.get(unit, ()) if d[0] not in {n for n, _ in out}]
     return tuple(out)

@@ -1,4 +1,4 @@
-"""C4's integrator with anti-windup at the motor speed limit (issue 16, item 5).
+"""C4's integrator with anti-windup at the motor speed limit.
 
 Conditional integration (:func:`eha_analysis.simulation.controllers.pid_integrate`): the
 integrator holds while the unsaturated PID output lies beyond ``w_max`` and the error

@@ -403,7 +403,7 @@ def test_report_depth_section_quick(tmp_path):
 
 
 def test_cli_depth_takes_a_user_controller(run_cli):
-    # the worked example of issue 17 beside C2; measured e_max 4.68e-6 m (0 m) and
+    # the README's LQR example beside C2; measured e_max 4.68e-6 m (0 m) and
     # 6.90e-6 m (6000 m) in runs of 3 s, C2 6.71e-4 m and 1.59e-3 m
     spec = str(Path(__file__).resolve().parents[1] / "examples" / "lqr_controller.py") + ":LQR"
     code, out, err = run_cli("depth", "--depths", "0,6000", "--controllers", f"C2,{spec}",

@@ -19,7 +19,7 @@ NOISY = SensorParams(noise_x1=1e-6, noise_x2=1e-4, noise_P=500.0, seed=7)
 
 
 def assert_agree(a, b):
-    """Issue 7: max |x1 difference| <= 1e-9 m, every metric <= 1e-6 relative."""
+    """The engines agree: max |x1 difference| <= 1e-9 m, every metric <= 1e-6 relative."""
     assert b.engine == "fast" and a.engine == "python-control"
     assert list(b.signals) == list(a.signals)
     np.testing.assert_array_equal(b.time, a.time)

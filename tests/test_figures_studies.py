@@ -1,4 +1,4 @@
-"""The study figures in the one figure style (issue 14, item 3): every figure function of
+"""The study figures in the one figure style: every figure function of
 figures.studies, figures.linear and figures.theorems passes ``check_figure`` on small
 studies; round-off is stated, not drawn."""
 

@@ -1,4 +1,4 @@
-"""Issue 15, items 1 and 3: every defect of the input files, the option values and the size of
+"""Every defect of the input files, the option values and the size of
 the work, replayed through the command line in one process. Each ends in exit code 2 and one
 line on stderr naming the item (never a traceback, never a wrong answer with exit 0)."""
 

@@ -1,4 +1,4 @@
-"""Monte Carlo study integrity (GitHub issue 15, item 4): study identity, damaged rows, the
+"""Monte Carlo study integrity: study identity, damaged rows, the
 lock, the plan line and the size guard. Each test replays one measured defect.
 
 Runs here are a fake ``StudySpec.run`` that records the indices it runs (no simulation):

@@ -1,4 +1,4 @@
-"""Outputs (issue 15, item 2): every --out checked before any work, every file written
+"""Outputs: every --out checked before any work, every file written
 atomically, a failed write one line with the previous file intact, the report's previous
 complete version kept, stale build folders removed, Dask addresses refused cleanly.
 
@@ -210,7 +210,7 @@ def test_failed_replace_keeps_the_previous_file(tmp_path, monkeypatch):
 
 
 def test_no_direct_writes_left_in_the_package():
-    """Every file goes through infra.files (the audit of issue 15.2, kept): no open(..., "w"),
+    """Every file goes through infra.files (an audit, kept): no open(..., "w"),
     write_text/write_bytes, savefig to a path or to_netcdf to a path outside it."""
     import re
 

@@ -1,4 +1,4 @@
-"""Actuator presets (issue 17.2): every shipped preset loads, validates and simulates finitely;
+"""Actuator presets: every shipped preset loads, validates and simulates finitely;
 the smaller actuator's values follow their stated sources and scaling rules; presets are
 listed and selected by name on the command line."""
 
@@ -98,7 +98,7 @@ def test_presets_on_the_command_line(run_cli):
 
 
 def test_linearize_out_writes_mat_matching_json(run_cli, tmp_path):
-    """issue 17.4: linearize --out writes linearization.mat (scipy.io.savemat) beside the
+    """linearize --out writes linearization.mat (scipy.io.savemat) beside the
     JSON; loaded back with scipy.io.loadmat it holds the same matrices and transfer
     functions. Run on the smaller actuator's preset (any preset works the same)."""
     import scipy.io

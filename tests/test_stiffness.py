@@ -1,4 +1,4 @@
-"""The plant's sub-steps from its stiffness (simulation/stiffness.py; issue 15, item 5).
+"""The plant's sub-steps from its stiffness (simulation/stiffness.py).
 
 RK4 is stable only while h lambda stays in its stability region; the sub-steps
 per sample are chosen per run from the eigenvalues of the plant's Jacobian
@@ -147,7 +147,7 @@ def test_stiff_physical_plants_are_simulated_stably(name):
 
 
 def test_pilot_valve_run_agrees_with_eight_times_the_substeps():
-    # the acceptance of issue 15, item 5: C2 with G_v = 1e-8 (36 sub-steps) against 288;
+    # the stiff case: C2 with G_v = 1e-8 (36 sub-steps) against 288;
     # measured 5e-13 relative, against the 4.0e-5 benchmarks/accuracy.py states for the default
     cfg = Config().with_overrides(PILOT)
     st = stiffness.for_config(cfg)

@@ -1,4 +1,4 @@
-"""Theorem 1 (observer error bounds) and Theorem 2 (Lyapunov envelope) checks (issue 5)."""
+"""Theorem 1 (observer error bounds) and Theorem 2 (Lyapunov envelope) checks."""
 
 import json
 import math

@@ -1,4 +1,4 @@
-"""User controllers (issue 17.1): the shipped LQR example on both engines (bitwise), in
+"""User controllers: the shipped LQR example on both engines (bitwise), in
 table2 as an extra row, through montecarlo with 8 runs; broken controllers (exception,
 NaN, wrong signature, wrong return) give one line naming them and exit code 2.
 

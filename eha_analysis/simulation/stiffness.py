@@ -15,7 +15,7 @@ the paper's parameters: 2 sub-steps of 0.5 ms put :math:`h\lambda` at -6.2,
 which is why the plant pushed onto the rod-end stop used to rest in a false
 state, 20.54 MPa with the relief valves shut instead of 21.08 MPa).
 
-Method (the choice of issue 15, item 5: explicit RK4 kept, sub-steps chosen per run)
+Method (explicit RK4 kept, sub-steps chosen per run)
 ------------------------------------------------------------------------------------
 1. The Jacobian :math:`\partial f/\partial x` of the one sympy definition
    (:func:`eha_analysis.core.model.plant_jacobian`, printed and compiled as

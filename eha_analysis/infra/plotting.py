@@ -188,10 +188,26 @@ def check_figure(fig) -> list[str]:
 
 
 def figure_bytes(fig, fmt: str) -> bytes:
-    """``fig`` rendered as ``fmt`` (``svg``, ``png``)."""
+    """``fig`` rendered as ``fmt`` (``svg``, ``png``).
+
+    The SVG is drawn once. ``savefig`` draws a figure with a layout engine twice (a draw
+    without output to run the layout, then the output's draw, which runs it again), and the
+    draws are most of a report build's figure time (text layout, mathtext); the SVG
+    canvas's own print draws once, and the constrained layout, which iterates internally,
+    places the axes the same to within a hundredth of a point
+    (``tests/test_plotting.py``).
+    """
     buf = io.BytesIO()
-    kw = {"dpi": PNG_DPI} if fmt == "png" else {}
-    fig.savefig(buf, format=fmt, **kw)
+    if fmt == "svg":
+        from matplotlib.backends.backend_svg import FigureCanvasSVG
+
+        before = fig.canvas
+        try:
+            FigureCanvasSVG(fig).print_svg(buf)
+        finally:
+            fig.set_canvas(before)
+        return buf.getvalue()
+    fig.savefig(buf, format=fmt, dpi=PNG_DPI)
     return buf.getvalue()
 
 

@@ -84,7 +84,7 @@ def quick_report(tmp_path_factory):
     for m, name in patched:
         setattr(m, name, checked(name))
     # one process: the sections the builder would run in its second process
-    # (builder.PARALLEL) must save their figures through the patched function too
+    # (builder.build_sections) must save their figures through the patched function too
     serial = os.environ.get("EHA_REPORT_SERIAL")
     os.environ["EHA_REPORT_SERIAL"] = "1"
     try:

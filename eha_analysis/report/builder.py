@@ -172,17 +172,55 @@ def build_section(spec, ctx: Context) -> Section:
     return sec
 
 
-#: Sections built in a second process while this one builds the others (when the machine has
-#: two or more cores): studies that share no computation with the rest of the report (the
-#: findings read the robustness study back from its results/robustness.json).
-PARALLEL = ("adrc", "sensitivity", "depth", "montecarlo", "robustness")
+#: Sections that stay in the build's own process: they share the Table 2 runs and the loop
+#: analyses (:meth:`Context.runs`, :meth:`Context.loops`, ...) with each other and with the
+#: findings, which are built last, here, from the same cache.
+HERE = ("table2", "theorems", "figures", "linear")
+
+#: Seconds each section took in a full build on the 2-core machine (the order in which the
+#: two processes take the other sections: longest first, so the last one taken is short and
+#: the processes finish together). Only the order depends on them; a section not listed
+#: comes last.
+COST_S = {"depth": 19.6, "montecarlo": 13.7, "robustness": 7.3, "adrc": 5.2,
+          "sensitivity": 2.5, "observer_poles": 2.4, "model": 0.9}
+
+
+def _shared_order(specs) -> list:
+    """The sections the two processes share, longest first (:data:`COST_S`)."""
+    rest = [s for s in specs if not s.last and s.id not in HERE]
+    return sorted(rest, key=lambda s: -COST_S.get(s.id, 0.0))
+
+
+def _claim(counter, n: int):
+    """The next index of the shared list (a ``multiprocessing.Value`` both processes count
+    up), or None when every section is taken."""
+    with counter.get_lock():
+        i = counter.value
+        if i >= n:
+            return None
+        counter.value = i + 1
+        return i
+
+
+_COUNTER = None  # the shared counter in the second process (set by its initializer)
+
+
+def _second_init(counter, parent) -> None:
+    global _COUNTER
+    _COUNTER = counter
+    worker_init(None, parent)
 
 
 def _build_elsewhere(cfg, out, quick, params_path, notebooks, ids) -> list:
-    """Build the sections ``ids`` in a fresh process into the same build directory."""
+    """Build, in a fresh process into the same build directory, the sections of ``ids``
+    (the shared list) that this process takes from the shared counter before the other."""
     ctx = Context(cfg, out, quick=quick, params_path=params_path, notebooks=notebooks,
                   progress=False)
-    return [build_section(s, ctx) for s in SECTIONS if s.id in ids]
+    by_id = {s.id: s for s in SECTIONS}
+    built = []
+    while (i := _claim(_COUNTER, len(ids))) is not None:
+        built.append(build_section(by_id[ids[i]], ctx))
+    return built
 
 
 def _workers() -> int:
@@ -195,50 +233,62 @@ def _workers() -> int:
 def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
     """All sections, in report order (those marked ``last`` are built after the others).
 
-    With ``workers`` = 2 (the default on a multi-core machine, :func:`_workers`) the sections
-    of :data:`PARALLEL` are built in a second process (spawned, so it shares no state) while
-    this one builds the others; each writes its own files into the build directory. A second
-    process that dies takes its sections down as failed, not the build.
+    With ``workers`` = 2 (the default on a multi-core machine, :func:`_workers`) a second
+    process (spawned, so it shares no state) builds sections while this one does: this one
+    builds :data:`HERE` first, the second starts on the others at once, longest first
+    (:data:`COST_S`), and from then on each process takes the next section of that list when
+    it is done with one, so neither waits while the other has work left. Each writes its own
+    files into the build directory. A second process that dies takes its sections down as
+    failed, not the build (those it took; this one takes the rest).
     """
     specs = list(SECTIONS if specs is None else specs)
-    order = [s for s in specs if not s.last] + [s for s in specs if s.last]
     workers = _workers() if workers is None else workers
-    away = [s for s in order if s.id in PARALLEL] if workers > 1 else []
-    here = [s for s in order if s not in away]
-    built, n = {}, len(order)
-    pool = future = None
-    if len(away) > 0 and len(here) > 1:
+    here_first = [s for s in specs if not s.last and s.id in HERE]
+    shared = _shared_order(specs)
+    last = [s for s in specs if s.last]
+    built, n = {}, len(specs)
+    pool = future = counter = None
+    if workers > 1 and len(shared) > 0 and len(here_first) + len(shared) > 1:
         import concurrent.futures as cf
         import multiprocessing as mp
 
+        spawn = mp.get_context("spawn")
+        counter = spawn.Value("i", 0)
         # its process ignores Ctrl-C and ends with this one, kill -9 included (parallel)
-        pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"),
-                                      initializer=worker_init, initargs=(None, os.getpid()))
+        pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=spawn,
+                                      initializer=_second_init,
+                                      initargs=(counter, os.getpid()))
         future = pool.submit(_build_elsewhere, ctx.cfg, ctx.out, ctx.quick, ctx.params_path,
-                             ctx.notebooks, tuple(s.id for s in away))
+                             ctx.notebooks, tuple(s.id for s in shared))
         if ctx.progress:
-            print(f"building {', '.join(s.id for s in away)} in a second process",
+            print("building sections in two processes", file=sys.stderr, flush=True)
+    done, i = False, 0
+
+    def build_here(spec):
+        nonlocal i
+        i += 1
+        if ctx.progress:
+            print(f"[{i}] {spec.id} ...", file=sys.stderr, flush=True)
+        sec = build_section(spec, ctx)
+        built[spec.id] = sec
+        ctx.sections.append(sec)
+        if ctx.progress:
+            print(f"[{i}] {spec.id}: {STATUS_LABELS[sec.status]} ({sec.elapsed_s:.1f} s)",
                   file=sys.stderr, flush=True)
-    else:
-        here, away = order, []
-    done = False
+
     try:
-        i = 0
-        for spec in here:
-            if spec.last and future is not None:  # the last ones read the others' results
-                _collect(future, away, built, ctx)
-                future = None
-            i += 1
-            if ctx.progress:
-                print(f"[{i}/{n - len(away)}] {spec.id} ...", file=sys.stderr, flush=True)
-            sec = build_section(spec, ctx)
-            built[spec.id] = sec
-            ctx.sections.append(sec)
-            if ctx.progress:
-                print(f"[{i}/{n - len(away)}] {spec.id}: {STATUS_LABELS[sec.status]} "
-                      f"({sec.elapsed_s:.1f} s)", file=sys.stderr, flush=True)
-        if future is not None:
-            _collect(future, away, built, ctx)
+        for spec in here_first:
+            build_here(spec)
+        if counter is None:
+            for spec in shared:
+                build_here(spec)
+        else:
+            while (k := _claim(counter, len(shared))) is not None:
+                build_here(shared[k])
+            _collect(future, shared, built, ctx)
+            future = None
+        for spec in last:  # the last ones read the others' results
+            build_here(spec)
         done = True
     finally:
         if pool is not None:
@@ -249,15 +299,16 @@ def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
     return [built[s.id] for s in specs]
 
 
-def _collect(future, away, built, ctx) -> None:
-    """The second process's sections (or, if it died, each of them as failed)."""
+def _collect(future, shared, built, ctx) -> None:
+    """The second process's sections (or, if it died, the shared sections this process did
+    not build, each as failed)."""
     t0 = time.perf_counter()
     try:
         secs = future.result()
     except Exception as exc:  # noqa: BLE001 - the process died: its sections failed
         secs = [Section(s.id, s.title, status="failed",
                         error=f"the second build process failed:\n{_error_text(exc)}")
-                for s in away]
+                for s in shared if s.id not in built]
     for sec in secs:
         built[sec.id] = sec
         ctx.sections.append(sec)

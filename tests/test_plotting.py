@@ -1,0 +1,50 @@
+"""Figure rendering: the report's SVG is drawn once and lands where savefig puts it."""
+
+import io
+import re
+
+import numpy as np
+
+from eha_analysis.infra import plotting
+
+
+def _figure():
+    plt = plotting.pyplot()
+    fig, axs = plt.subplots(2, 2, figsize=(plotting.WIDTH, 4.0), layout="constrained")
+    for ax in axs.flat:
+        ax.semilogy(np.arange(10.0), np.logspace(-3, 2, 10), label="$|z_{1}|$")
+        ax.set_xlabel("time $t$ [s]")
+        ax.set_ylabel("$|z_{1}|$ [mm]")
+    im = axs[1, 1].pcolormesh(np.arange(25.0).reshape(5, 5))
+    fig.colorbar(im, ax=axs[1, 1], label="ratio [-]")
+    plotting.legend_above(axs[0, 0])
+    return fig
+
+
+def _positions(fig):
+    w, h = fig.get_size_inches() * 72.0
+    return np.array([a.get_position().bounds for a in fig.axes]) * [w, h, w, h]
+
+
+def test_the_svg_is_drawn_once_and_its_axes_sit_where_savefig_puts_them(monkeypatch):
+    ref = _figure()
+    ref.savefig(io.BytesIO(), format="svg")
+    draws = []
+    fig = _figure()
+    real = type(fig).draw
+    monkeypatch.setattr(type(fig), "draw", lambda self, r: (draws.append(1), real(self, r)))
+    svg = plotting.figure_bytes(fig, "svg").decode()
+    assert len(draws) == 1  # savefig draws a figure with a layout engine twice
+    # the constrained layout, run once instead of twice, places every axes the same
+    assert np.max(np.abs(_positions(fig) - _positions(ref))) < 0.01  # pt
+    assert svg.startswith("<?xml") and svg.rstrip().endswith("</svg>")
+    assert re.search(r'width="[\d.]+pt"', svg)
+    # the figure keeps its own canvas (pyplot can still close it)
+    assert fig.canvas.figure is fig and type(fig.canvas).__name__ != "FigureCanvasSVG"
+
+
+def test_png_still_goes_through_savefig_at_the_report_dpi():
+    png = plotting.figure_bytes(_figure(), "png")
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    w = int.from_bytes(png[16:20], "big")
+    assert abs(w - plotting.WIDTH * plotting.PNG_DPI) <= 2

@@ -335,12 +335,15 @@ def write_tables(ctx: Context, sections) -> None:
                 ctx.save_csv(b.id, header, b.rows)
 
 
-def check_text(ctx: Context, files: dict) -> list:
+def check_text(ctx: Context, files: dict, html_findings=None) -> list:
     """The report lint over both outputs (:mod:`eha_analysis.report.lint`): ``[]`` for a clean
     report, else one failed section "lint" whose error lists every finding (so the build goes
-    to ``failed-build/`` like one with a failed section)."""
+    to ``failed-build/`` like one with a failed section). ``html_findings``: the HTML's,
+    when :func:`render` linted it while Typst compiled (else it is linted here)."""
     t0 = time.perf_counter()
-    findings = lint.lint_report(files["html"], files["pdf"])
+    if html_findings is None:
+        html_findings = lint.lint_html(Path(files["html"]).read_text(encoding="utf-8"))
+    findings = html_findings + lint.lint_pdf(files["pdf"])
     ctx.lint = {"findings": [vars(f) for f in findings], "elapsed_s": time.perf_counter() - t0}
     if ctx.progress:
         print(lint.summary(findings), file=sys.stderr, flush=True)
@@ -365,20 +368,23 @@ def write_status(ctx: Context, sections) -> Path:
         "lint": getattr(ctx, "lint", None)})
 
 
-def render(ctx: Context, sections) -> dict:
-    """Write HTML, Typst source and PDF into the build directory; return their paths."""
+def render(ctx: Context, sections) -> tuple[dict, list]:
+    """Write HTML, Typst source and PDF into the build directory: (their paths, the report
+    lint's findings in the HTML)."""
 
     import concurrent.futures as cf
 
     typ = write_text(ctx.out / TYP_NAME,
                      pdf.source(sections, TITLE, SUBTITLE, results_dir=ctx.results))
-    # Typst compiles in a thread (it releases the GIL: 2 s) while the HTML is rendered
+    # Typst compiles in a thread (it releases the GIL) while the HTML is rendered and linted
     with cf.ThreadPoolExecutor(max_workers=1) as pool:
         job = pool.submit(pdf.compile_pdf, typ)
-        page = write_text(ctx.out / HTML_NAME,
-                          html.render(sections, ctx.results, TITLE, SUBTITLE))
+        text = html.render(sections, ctx.results, TITLE, SUBTITLE)
+        page = write_text(ctx.out / HTML_NAME, text)
+        html_findings = lint.lint_html(text)
         pdf_bytes = job.result()
-    return {"html": page, "typ": typ, "pdf": write_atomic(ctx.out / PDF_NAME, pdf_bytes)}
+    files = {"html": page, "typ": typ, "pdf": write_atomic(ctx.out / PDF_NAME, pdf_bytes)}
+    return files, html_findings
 
 
 # ----------------------------------------------------------------------------- processes
@@ -673,8 +679,8 @@ def build_report(cfg, out, *, params_path=None, quick=False, notebooks=False, pr
         ctx.target = out
         sections = build_sections(ctx, specs)
         write_tables(ctx, sections)
-        files = render(ctx, sections)
-        sections = sections + check_text(ctx, files)
+        files, html_findings = render(ctx, sections)
+        sections = sections + check_text(ctx, files, html_findings)
         files["status"] = write_status(ctx, sections)
         if all(s.status != "failed" for s in sections):
             write_manifest(build_dir)

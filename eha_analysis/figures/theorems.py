@@ -167,6 +167,42 @@ def theorem2_figure(res: Theorem2Result):
     return fig
 
 
+def label_contours(ax, cs, fmt="{:g}", min_gap_pt=24.0, fontsize=7) -> list:
+    """One label per contour level, on its longest line and at least ``min_gap_pt`` from
+    every other label and from the panel's edge; a level with no such place goes unlabelled
+    (``clabel`` labels every segment, and where the contours crowd into a narrow strip
+    their labels overlap). Returns the labels drawn (matplotlib ``Text``)."""
+    trans = ax.transData
+    box = ax.get_window_extent()
+    scale = ax.figure.dpi / 72.0
+    gap = min_gap_pt * scale
+    placed, texts = [], []
+    for level, path in zip(cs.levels, cs.get_paths()):
+        lines = [np.asarray(v) for v in path.to_polygons(closed_only=False) if len(v) >= 2]
+        lines.sort(key=lambda v: -np.sum(np.hypot(*np.diff(trans.transform(v), axis=0).T)))
+        where = None
+        for v in lines:
+            pts = trans.transform(v)
+            inside = ((pts[:, 0] > box.x0 + gap / 2) & (pts[:, 0] < box.x1 - gap / 2)
+                      & (pts[:, 1] > box.y0 + gap / 2) & (pts[:, 1] < box.y1 - gap / 2))
+            # candidates from the middle of the line outwards
+            order = np.argsort(np.abs(np.arange(len(pts)) - (len(pts) - 1) / 2))
+            for i in order:
+                if inside[i] and all(np.hypot(*(pts[i] - q)) >= gap for q in placed):
+                    where = (v[i], pts[i])
+                    break
+            if where is not None:
+                break
+        if where is None:
+            continue
+        placed.append(where[1])
+        texts.append(ax.text(*where[0], fmt.format(level), fontsize=fontsize, ha="center",
+                             va="center", color="0.2", zorder=4,
+                             bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
+                                       alpha=0.85)))
+    return texts
+
+
 def plot_gain_study(study: GainStudy | None, outdir, dt, eps1s=(0.005, 0.01, 0.02),
                     stem="theorem1_gain_study", alpha1_range=(1.0, 25.0),
                     alpha2_range=(1.0, 80.0)) -> list:
@@ -225,7 +261,7 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
                 rd = np.where(np.isfinite(vm["ratio_d"]), vm["ratio_d"], np.nan)
                 cs = ax.contour(a1, a2, rd, levels=[1.01, 1.1, 1.5, 2, 4], colors="0.3",
                                 linewidths=0.5)
-                ax.clabel(cs, fontsize=7, fmt="%g")
+                label_contours(ax, cs)
                 ax.set_title(rf"$\varepsilon_1$ = {units.fmt_quantity(e, 's')}: verdict")
             else:
                 for p in (p for p in study.points if p["eps1"] == e):
@@ -237,9 +273,11 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
                     sc = ax.scatter([p["alpha1"]], [p["alpha2"]], c=[r], cmap="viridis",
                                     norm=rnorm, s=50, edgecolors="k" if ok else "red",
                                     linewidths=0.5 if ok else 1.5, zorder=6)
+                    # centred above its point: the points are 5 apart in alpha_1, more
+                    # than a label's width, and 11 or more in alpha_2, more than its height
                     ax.annotate(f"{r:.3g}" if r < 1e3 else f"{r:.0f}", (p["alpha1"], p["alpha2"]),
-                                fontsize=7,
-                                xytext=(4, 4), textcoords="offset points")
+                                fontsize=7, ha="center", va="bottom",
+                                xytext=(0, 4.5), textcoords="offset points")
                 ax.set_title(_OBSERVER_NAME[kind])
     for ax in axes.flat:
         ax.set_xlabel(r"$\alpha_1$ [-]")

@@ -340,10 +340,17 @@ def check_text(ctx: Context, files: dict, html_findings=None) -> list:
     report, else one failed section "lint" whose error lists every finding (so the build goes
     to ``failed-build/`` like one with a failed section). ``html_findings``: the HTML's,
     when :func:`render` linted it while Typst compiled (else it is linted here)."""
+    import concurrent.futures as cf
+
     t0 = time.perf_counter()
     if html_findings is None:
         html_findings = lint.lint_html(Path(files["html"]).read_text(encoding="utf-8"))
-    findings = html_findings + lint.lint_pdf(files["pdf"])
+    # the layout is measured (Typst renders the pages: it releases the GIL) while the PDF's
+    # text is linted
+    with cf.ThreadPoolExecutor(max_workers=1) as pool:
+        job = pool.submit(check_layout, ctx, files["typ"])
+        findings = html_findings + lint.lint_pdf(files["pdf"])
+        job.result()
     ctx.lint = {"findings": [vars(f) for f in findings], "elapsed_s": time.perf_counter() - t0}
     if ctx.progress:
         print(lint.summary(findings), file=sys.stderr, flush=True)
@@ -351,6 +358,22 @@ def check_text(ctx: Context, files: dict, html_findings=None) -> list:
         return []
     return [Section("lint", "Report lint", status="failed", error=lint.summary(findings),
                     elapsed_s=time.perf_counter() - t0)]
+
+
+def check_layout(ctx: Context, typ_path) -> list[str]:
+    """The PDF's layout rules (:mod:`eha_analysis.report.layout`) over this build: the
+    breaches, each one line (also in the status file; a warning on stderr, not a failed
+    build: how the pages break depends on the text, which a parameter set changes)."""
+    from eha_analysis.report import layout
+
+    lay = layout.measure(typ_path)
+    bad = layout.problems(lay)
+    ctx.layout = {"pages": lay.pages, "problems": bad,
+                  "fill": {str(p): round(f, 3) for p, f in sorted(lay.fill.items())}}
+    if ctx.progress:
+        print(f"layout: {len(bad)} problem(s) in {lay.pages} pages" + "".join(
+            f"\n  {b}" for b in bad), file=sys.stderr, flush=True)
+    return bad
 
 
 def write_status(ctx: Context, sections) -> Path:
@@ -365,7 +388,7 @@ def write_status(ctx: Context, sections) -> Path:
         "sections": [{"id": s.id, "title": s.title, "status": s.status, "verdict": s.verdict,
                       "error": s.error, "note": s.note, "elapsed_s": round(s.elapsed_s, 3)}
                      for s in sections],
-        "lint": getattr(ctx, "lint", None)})
+        "lint": getattr(ctx, "lint", None), "layout": getattr(ctx, "layout", None)})
 
 
 def render(ctx: Context, sections) -> tuple[dict, list]:

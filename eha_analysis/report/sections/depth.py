@@ -387,6 +387,17 @@ def build_depth(ctx):
          Column("$\\omega_{h}$", "rad/s", 4), Column("$x_{c}$", "mm", 3),
          Column("travel left", "mm", 3), Column("$P_{c} - P_{sea}$", "kPa", 3),
          Column("compensator")], rows))
+    # the boundary figure fills the page of the plant's table (it floats to the top); the
+    # runs' table, a page long, follows whole on the next
+    if st.boundaries:
+        blocks.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
+                             "With the oil models off: the linearized sampled loop's gain "
+                             "margin, at the least stable of $x_{1}$ = 50, 150 and 250 mm, "
+                             "against the ratio of the plant's bulk modulus to the controller's "
+                             "model (a gap: the linear loop is unstable there), the ratios "
+                             "beyond which the simulated runs stop being stable (dashed), and "
+                             "the range of ratios the fixed model meets between the surface "
+                             "and the deepest depth of the study (shaded)."))
     runs, cures = [], {}  # a cure's text is said once, in the table's note, by letter
     for r in st.run_rows:
         pr = r.get("pressures") or {}
@@ -433,14 +444,4 @@ def build_depth(ctx):
             "circuit at the surface is then a few MPa stiff).",
             [Column("variant"), Column("policy"), Column("controller")]
             + [Column(f"depth {_m(z)}", "kPa", 3, align="right") for z in depths], vrows))
-    # the boundary figure last: it floats beside the runs' tables
-    if st.boundaries:
-        blocks.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
-                             "With the oil models off: the linearized sampled loop's gain "
-                             "margin, at the least stable of $x_{1}$ = 50, 150 and 250 mm, "
-                             "against the ratio of the plant's bulk modulus to the controller's "
-                             "model (a gap: the linear loop is unstable there), the ratios "
-                             "beyond which the simulated runs stop being stable (dashed), and "
-                             "the range of ratios the fixed model meets between the surface "
-                             "and the deepest depth of the study (shaded)."))
     return blocks

@@ -246,3 +246,16 @@ def test_a_column_of_paragraphs_gets_the_width_the_short_ones_leave():
         f"{pdf.SHORT_CHARS * pdf.CHAR_PT + pdf.CELL_PAD_PT:.1f}pt"
     short = Table("s", "A table.", [Column("a"), Column("b")], [["x", "y" * 30]])
     assert pdf._column_widths(short) == "2"
+
+
+def test_a_deviation_every_run_uses_says_so_in_two_words_not_eight_links():
+    from eha_analysis.report import assumptions as a
+
+    assert a.used_in_text(a.RUNS) == "every run"
+    assert a.used_in_text(a.RUNS + ("linear",)) == "every run, [linear analysis](#sec-linear)"
+    assert a.used_in_text(("depth", "table2")) == "[depth](#sec-depth), [Table 2](#sec-table2)"
+    from eha_analysis.core.params import Config
+
+    rows = a.deviations(Config())
+    every = [d for d in rows if set(a.RUNS) <= set(d.used_in)]
+    assert every, "the plant's and the scenario's choices reach every run"

@@ -120,6 +120,18 @@ SECTION_NAMES = {"table2": "Table 2", "robustness": "assumptions study",
 #: Every closed-loop run of the report (the plant's and the scenario's choices).
 RUNS = ("table2", "robustness", "theorems", "figures", "adrc", "sensitivity", "depth",
         "montecarlo")
+#: How the table names :data:`RUNS` as a whole (the section's text lists them once).
+EVERY_RUN = "every run"
+
+
+def used_in_text(used) -> str:
+    """The sections of a deviation's ``used_in`` as report links; a deviation every
+    closed-loop run uses (:data:`RUNS`) reads :data:`EVERY_RUN` (then any other section)."""
+    used = list(used)
+    link = lambda s: f"[{SECTION_NAMES.get(s, s)}](#sec-{s})"  # noqa: E731
+    if set(RUNS) <= set(used):
+        return ", ".join([EVERY_RUN] + [link(s) for s in used if s not in RUNS])
+    return ", ".join(link(s) for s in used)
 
 
 def _q(v, unit, digits=3) -> str:

@@ -28,12 +28,14 @@ def build_assumptions(ctx):
                "the sections that use it. The reasons are read from the code at the place "
                "that makes each choice, so the table cannot describe a choice the code does "
                "not make; the notes on the paper in the repository give the test that pins "
-               "each one."),
+               f"each one. \"{assumptions.EVERY_RUN.capitalize()}\" in the last column: every "
+               "section that simulates the closed loop ("
+             + ", ".join(f"[{assumptions.SECTION_NAMES[s]}](#sec-{s})" for s in assumptions.RUNS)
+             + ")."),
         Table("deviations", "Deviations from the paper and assumptions: kind, what, ours, "
               "what the paper prints, why, and where the report uses it.",
               [Column("kind"), Column("what"), Column("ours"), Column("the paper"),
                Column("why"), Column("used in")],
               [[KINDS[d.kind], d.topic, d.ours, d.paper, d.reason,
-                ", ".join(f"[{assumptions.SECTION_NAMES.get(s, s)}](#sec-{s})"
-                          for s in d.used_in)] for d in rows]),
+                assumptions.used_in_text(d.used_in)] for d in rows]),
     ]

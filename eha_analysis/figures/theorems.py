@@ -198,8 +198,8 @@ def label_contours(ax, cs, fmt="{:g}", min_gap_pt=24.0, fontsize=7) -> list:
         placed.append(where[1])
         texts.append(ax.text(*where[0], fmt.format(level), fontsize=fontsize, ha="center",
                              va="center", color="0.2", zorder=4,
-                             bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none",
-                                       alpha=0.85)))
+                             bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none",
+                                   "alpha": 0.85}))
     return texts
 
 

@@ -128,7 +128,10 @@ def used_in_text(used) -> str:
     """The sections of a deviation's ``used_in`` as report links; a deviation every
     closed-loop run uses (:data:`RUNS`) reads :data:`EVERY_RUN` (then any other section)."""
     used = list(used)
-    link = lambda s: f"[{SECTION_NAMES.get(s, s)}](#sec-{s})"  # noqa: E731
+
+    def link(s):
+        return f"[{SECTION_NAMES.get(s, s)}](#sec-{s})"
+
     if set(RUNS) <= set(used):
         return ", ".join([EVERY_RUN] + [link(s) for s in used if s not in RUNS])
     return ", ".join(link(s) for s in used)

@@ -246,7 +246,7 @@ def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
     here_first = [s for s in specs if not s.last and s.id in HERE]
     shared = _shared_order(specs)
     last = [s for s in specs if s.last]
-    built, n = {}, len(specs)
+    built = {}
     pool = future = counter = None
     if workers > 1 and len(shared) > 0 and len(here_first) + len(shared) > 1:
         import concurrent.futures as cf

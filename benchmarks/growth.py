@@ -77,12 +77,12 @@ def main():
 
     head = (f"{'runs':>7s} {'duration [s]':>13s} {'wall [s]':>9s} {'runs/s':>8s} "
             f"{'ms per run':>11s} {'ms per sim. s':>14s} {'kB per case':>12s} "
-            f"{'worker RSS [MB]':>16s} {'failed':>7s}")
+            f"{'max worker RSS [MB]':>20s} {'failed':>7s}")
 
     def row(r):
         print(f"{r['n']:7d} {r['duration']:13g} {r['wall']:9.2f} {r['n'] / r['wall']:8.1f} "
               f"{1e3 * r['per_run']:11.2f} {1e3 * r['per_sim_s']:14.3f} "
-              f"{r['bytes_per_case'] / 1e3:12.1f} {r["worker_rss"] / 1e6:20.0f} "
+              f"{r['bytes_per_case'] / 1e3:12.1f} {r['worker_rss'] / 1e6:20.0f} "
               f"{r['failed']:7d}")
 
     print("\nruns sweep (pool start included)")

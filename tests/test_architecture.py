@@ -67,8 +67,9 @@ def test_generated_model_key_covers_the_parameter_field_order(monkeypatch):
     assert gencache.cache_key(generated.SOURCES, names) != key
     assert gencache.cache_key(generated.SOURCES, variables.PARAM_NAMES + ("new_field",)) != key
     # every file the generated code is made from is in the key
-    assert {p.name for p in generated.SOURCES} == {"model.py", "kernels.py", "scenario.py",
-                                                   "params.py", "variables.py"}
+    assert {p.name for p in generated.SOURCES} == {"model.py", "scenario.py", "params.py",
+                                                   "variables.py", "integrator.py",
+                                                   "oil_dispatch.py"}
 
 
 def test_every_data_file_of_the_package_is_package_data():

@@ -1,4 +1,4 @@
-"""The plant's sample integrator (core.kernels): valve switches, sliding, the load jump.
+"""The plant's sample integrator (core/templates/integrator.py, core.kernels): valve switches, sliding, the load jump.
 
 The valve's switch moves the compensator flow from one chamber to the other,
 and the load jumps at t_switch. Fixed-step RK4 across either has an O(h)
@@ -95,22 +95,22 @@ def test_input_table_reproduces_direct_evaluation_bitwise():
         x = a
 
 
-def test_kernels_module_runs_as_plain_python_like_the_compiled_code(monkeypatch):
-    # core/kernels.py is appended to the generated module and compiled there; bound to the
-    # printed equations it also runs as itself, in Python (what linters and coverage see)
+def test_kernels_module_runs_as_plain_python_like_the_compiled_code():
+    # the integrator's template assembled with the printed equations runs as plain Python
+    # (what a debugger steps through) like the compiled code; core.kernels gives the
+    # compiled functions by name (the module is what it says it is)
     from eha_analysis.core import kernels
 
-    fn = generated.compiled()
-    for name in ("plant_rhs", "plant_rhs_mode", "valve_switch", "plant_out", "stiff_regime"):
-        f = getattr(fn, name)
-        monkeypatch.setattr(kernels, name, getattr(f, "py_func", f), raising=False)
+    fn, py = generated.compiled(), generated.compiled(jit=False)
+    assert kernels.plant_step is fn.plant_step and "plant_truth_fine" in kernels.names()
+    assert not hasattr(py.plant_step, "py_func")  # plain Python indeed
     cfg = Config().with_overrides(LITERAL)
     pm, dt = PlantModel.from_config(cfg), cfg.simulation.dt
     x = engine.prepare(cfg, "C4").x0
     for k, w in enumerate((0.0, 300.0, -250.0, 5.0)):  # valve switches along the way
         t = 0.2 + k * dt
-        a = kernels.plant_step(x, w, np.zeros(3), t, dt, 4, pm.pvec, pm.svec)
-        b = fn.plant_step(x, w, np.zeros(3), t, dt, 4, pm.pvec, pm.svec)
+        a = py.plant_step(x, w, np.zeros(3), t, dt, 4, pm.pvec, pm.svec)
+        b = kernels.plant_step(x, w, np.zeros(3), t, dt, 4, pm.pvec, pm.svec)
         # same operations in Python and machine code: equal to round-off (1e-12 relative)
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
         x = b

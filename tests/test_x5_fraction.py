@@ -82,7 +82,8 @@ def test_no_disk_cached_function_calls_a_generated_module():
         pytest.skip("compilation is off")
     offenders, checked = [], 0
     for info in pkgutil.walk_packages(eha_analysis.__path__, "eha_analysis."):
-        if ".export." in info.name or info.name.endswith("__main__"):
+        if ".export." in info.name or info.name.endswith("__main__") or \
+                ".templates." in info.name:  # text for core.generated, not modules
             continue
         mod = importlib.import_module(info.name)
         for name, obj in vars(mod).items():

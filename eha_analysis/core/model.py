@@ -1,7 +1,8 @@
 r"""The model equations, written once (paper section 2.1, eqs. (1)-(6)).
 
 Everything that simulates, linearizes or compiles the EHA starts from the
-sympy expressions built here.
+sympy expressions built here. This module is sympy only: the numeric functions are
+printed from these expressions and assembled by :mod:`eha_analysis.core.generated`.
 
 Simulation plant (states ``x1, x2, P1, P2, xc``; inputs ``w, F, d1, d2``)
 ---------------------------------------------------------------------------
@@ -119,11 +120,9 @@ evaluated with the plant's valve state or with the paper's direction rule.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import sympy as sp
 
-from eha_analysis.core import kernels, variables
+from eha_analysis.core import variables
 from eha_analysis.core.params import PlantParams
 from eha_analysis.core.variables import (  # noqa: F401
     AUX_DOCS,
@@ -138,7 +137,6 @@ from eha_analysis.core.variables import (  # noqa: F401
     STATE_UNITS,
     param_vector,
 )
-from eha_analysis.infra.codegen import function_source
 
 # ----------------------------------------------------------------------------- symbols
 X = sp.symbols(STATE_NAMES, real=True)
@@ -419,56 +417,17 @@ def control_model_equations():
     return (x1, x2, x3), (w, F, g), rhs
 
 
-# ----------------------------------------------------------------------------- numeric
-def _oil_dispatched(name, args, exprs) -> str:
-    """Source of ``name(args)`` that evaluates the paper's equations when ``oil_model = 0``
-    and the property models' otherwise, each printed as its own function.
+# ----------------------------------------------------------------------------- variants
+def paper_variant(exprs) -> list:
+    """``exprs`` with ``oil_model = 0`` substituted: the paper's equations, as the numeric
+    model evaluates them when the oil's property models are off.
 
-    With the models off (every preset) the oil expressions (powers and logarithms of the
-    bulk-modulus model, three per right-hand side) are not evaluated at all: the loop
-    runs as fast as before the models existed (they doubled its time), and the values are
-    those of the full definition with ``oil_model = 0`` (``beta_e + 0 (...)`` is beta_e
-    exactly), i.e. bitwise the paper's.
+    The values are those of the full definition with ``oil_model = 0`` (``beta_e + 0
+    (...)`` is beta_e exactly), i.e. bitwise the paper's; an entry that becomes a number is
+    a Float wherever the full one is not a number, so both variants return the same element
+    types (numba unifies the two returns of the dispatch, ``core/templates/oil_dispatch.py``).
     """
     off = {SYM["oil_model"]: sp.Integer(0)}
     paper = [e.xreplace(off) for e in exprs]
-    # the same element types in both variants (numba unifies the two returns)
-    paper = [sp.Float(a) if a.is_Number and not b.is_Number else a
-             for a, b in zip(paper, exprs)]
-    idx = PARAM_NAMES.index("oil_model")
-    names = ", ".join(a for a, _ in args)
-    return (function_source(f"_{name}_paper", args, paper) + "\n\n"
-            + function_source(f"_{name}_oil", args, exprs) + "\n\n"
-            + f"def {name}({names}):\n"
-            + f"    if p[{idx}] == 0.0:  # oil_model off: the paper's equations\n"
-            + f"        return _{name}_paper({names})\n"
-            + f"    return _{name}_oil({names})\n")
-
-
-def generated_sources() -> list:
-    """The generated module's source: the equations printed by codegen, then the kernels
-    (:mod:`eha_analysis.core.kernels`, appended as text; :mod:`eha_analysis.core.generated`).
-
-    The functions that carry the oil's property models are split by :func:`_oil_dispatched`.
-    """
-    rhs, aux = plant_equations()
-    x1, xc, xcd, rod, P1, P2 = sp.symbols("x1 xc xcd rod P1 P2", real=True)
-    sc = lambda n: (n, [])  # noqa: E731  scalar argument
-    return [
-        _oil_dispatched("plant_rhs", [("x", X), ("u", U), ("p", P)], list(rhs)),
-        _oil_dispatched("plant_rhs_mode", [("x", X), ("u", U), ("p", P), sc("rod")],
-                        list(plant_equations(rod=ROD)[0])),
-        function_source("valve_switch", [("x", X), ("p", P)], [valve_switch(X[1], X[2], X[3])]),
-        function_source("stiff_regime", [("x", X), ("p", P)], [stiff_regime(X[0], X[2], X[3])]),
-        function_source("plant_jacobian_mode", [("x", X), ("u", U), ("p", P), sc("rod")],
-                        [sp.Float(e) if e.is_Number else e for e in plant_jacobian()]),
-        _oil_dispatched("plant_aux", [("x", X), ("u", U), ("p", P)], list(aux)),
-        # x3 and xc' depend on the state only: the plant block has no direct feedthrough
-        _oil_dispatched("plant_out", [("x", X), ("p", P)], [aux[0], aux[1]]),
-        function_source("cm_alpha", [sc("x1"), ("p", P)], [alpha(x1)]),
-        function_source("cm_beta", [sc("x1"), ("p", P)], [beta(x1)]),
-        function_source("cm_gamma", [sc("x1"), sc("xc"), sc("xcd"), sc("rod"), ("p", P)],
-                        [gamma(x1, xc, xcd, rod)]),
-        function_source("cm_phi", [sc("x1"), sc("P1"), sc("P2"), ("p", P)], [phi(x1, P1, P2)]),
-        Path(kernels.__file__).read_text(),
-    ]
+    return [sp.Float(a) if a.is_Number and not b.is_Number else a
+            for a, b in zip(paper, exprs)]

@@ -6,8 +6,9 @@ it, the sympy version that printed it, and any further strings the caller
 gives (e.g. the order of the parameter vector). It lives in a cache
 directory, is imported from there, and every function it defines is compiled
 with numba (``cache=True``, so a second process reuses the machine code), unless
-the caller asks for plain Python (``jit=False``: the linear analysis's numpy
-Jacobians, :mod:`eha_analysis.analysis.linear`). A
+the caller asks for plain Python (``jit=False``: the linear analysis's Jacobians,
+:mod:`eha_analysis.analysis.linear.jacobians`). The code itself is made in one place,
+:func:`eha_analysis.core.generated.assemble`; this module only stores and loads it. A
 change of any input gives a new name, never a stale load. With numba switched
 off (``EHA_NO_JIT=1``) the same functions run uncompiled.
 
@@ -147,24 +148,29 @@ def cache_key(sources=(), extra=()) -> str:
 
 _loaded: dict[str, object] = {}
 
+#: A generated module's imports unless the caller gives others.
+DEFAULT_HEADER = "import math\n"
 
-def module_name(tag, sources=(), extra=(), header="import math\n", jit=True) -> str:
+
+def module_name(tag, sources=(), extra=(), header=DEFAULT_HEADER, jit=True) -> str:
     """The name (and file stem) of the generated module of :func:`compile_module`'s arguments."""
     # a non-default header or jit is part of the key (the default keeps the model's key)
-    more = () if (header, jit) == ("import math\n", True) else (header, str(jit))
+    more = () if (header, jit) == (DEFAULT_HEADER, True) else (header, str(jit))
     return f"_eha_gen_{tag}_{cache_key(sources, (*extra, *more))}"
 
 
-def compile_module(tag, build, sources=(), extra=(), *, header="import math\n", jit=True):
-    """Write (once), import and compile a generated module.
+def compile_module(tag, build, sources=(), extra=(), *, header=DEFAULT_HEADER, jit=True):
+    """Write (once), import and compile a generated module (the cache of
+    :func:`eha_analysis.core.generated.assemble`, which makes the code).
 
     Parameters
     ----------
     tag : str
         Short name used in the file name.
     build : callable
-        Returns the list of function sources (from :func:`function_source`);
-        called only when no generated file for this key exists yet.
+        Returns the list of the module's parts (constants, printed functions, template
+        bodies: :func:`eha_analysis.core.generated.assemble`); called only when no
+        generated file for this key exists yet.
     sources : sequence of path
         Files whose text defines the generated code; part of the cache key, so
         editing them regenerates the code.

@@ -380,8 +380,10 @@ def test_report_refuses_a_broken_user_controller_before_work(run_cli, tmp_path):
 
 
 def test_one_compiled_loop_serves_the_papers_and_users_controllers():
-    """The paper's controllers and a user's run the same loop (engine.closed_loop): the
-    same code, compiled with the user's step bound in place of the paper's none."""
+    """The paper's controllers and a user's run the same loop (the template
+    simulation/templates/closed_loop.py): the same code, compiled with the user's step bound
+    in place of the paper's none."""
+    from eha_analysis.core import generated
     from eha_analysis.infra import jit
     from eha_analysis.simulation import engine
 
@@ -391,6 +393,8 @@ def test_one_compiled_loop_serves_the_papers_and_users_controllers():
     paper, mine = engine.kernel(), engine.user_kernel(user.resolve(EXAMPLE))
     assert paper is not mine
     assert paper.py_func.__code__.co_code == mine.py_func.__code__.co_code
-    assert paper.py_func.__code__.co_code == engine.closed_loop.__code__.co_code
+    body = compile(generated.template(engine.LOOP_TEMPLATE), "closed_loop.py", "exec")
+    code = next(c for c in body.co_consts if getattr(c, "co_name", "") == "closed_loop")
+    assert paper.py_func.__code__.co_code == code.co_code
     assert paper.py_func.__globals__["_USER_STEP"] is engine.no_user_step
     assert mine.py_func.__globals__["_USER_STEP"] is user.resolve(EXAMPLE).step

@@ -351,17 +351,26 @@ def test_cached_jacobians_compute_bitwise_what_lambdify_gives():
     from eha_analysis.analysis import linear
     from eha_analysis.core import variables
 
-    mod = linear._jacobian_module()
+    import sympy as sp
+
+    from eha_analysis.analysis.linear import jacobians
+    from eha_analysis.core import model
+
+    mod = jacobians.module()
     assert mod.__name__.startswith("_eha_gen_linear_")
     pv = variables.param_vector(Config().plant)
+    full = {rod: sp.lambdify((model.X, model.U, model.P), list(jacobians.full_jacobians(rod)),
+                             modules="numpy", cse=True) for rod in (True, False)}
+    states, inputs, A, B = jacobians.control_jacobians()
+    control = sp.lambdify((states, inputs, model.P), [A, B], modules="numpy", cse=True)
     rng = np.random.default_rng(7)
     for _ in range(5):
         x = np.array([rng.uniform(-0.01, 0.31), rng.normal(0, 0.05), rng.uniform(0, 2e7),
                       rng.uniform(0, 2e7), rng.uniform(-1e-3, 1e-3)])
         u = rng.normal(0, [50.0, 200.0, 20.0, 1.0])
-        for rod, name in ((True, "full_jacobians_rod"), (False, "full_jacobians_head")):
-            for a, b in zip(linear._lambdify_full(rod)(x, u, pv), getattr(mod, name)(x, u, pv)):
-                assert np.array_equal(np.asarray(a, float), np.asarray(b, float)), name
+        for rod in (True, False):
+            for a, b in zip(full[rod](x, u, pv), jacobians.full_matrices(rod, x, u, pv)):
+                assert np.array_equal(np.asarray(a, float), b), rod
         xs, us = x[:3], u[:3]
-        for a, b in zip(linear._lambdify_control()(xs, us, pv), mod.control_jacobians(xs, us, pv)):
-            assert np.array_equal(np.asarray(a, float), np.asarray(b, float))
+        for a, b in zip(control(xs, us, pv), jacobians.control_matrices(xs, us, pv)):
+            assert np.array_equal(np.asarray(a, float), b)

@@ -22,7 +22,7 @@ class _Printer(PythonCodePrinter):
         return f"min({self._print(a)}, {self._print(b)})"
 
 
-def function_source(name, arrays, exprs):
+def function_source(name, arrays, exprs, optimizations="basic"):
     """Python source of ``def name(*arrays): return (exprs...)``.
 
     Parameters
@@ -35,13 +35,18 @@ def function_source(name, arrays, exprs):
         scalar argument named by the string.
     exprs : list of sympy.Expr
         Returned as a tuple.
+    optimizations : str or None
+        Of ``sympy.cse``: "basic" (the model's functions) or None (sympy's default, which
+        ``sympy.lambdify(cse=True)`` uses: the linearization's Jacobians keep the numbers
+        they had when lambdify printed them).
     """
     printer = _Printer({"fully_qualified_modules": True, "standard": "python3"})
     lines = [f"def {name}({', '.join(a for a, _ in arrays)}):"]
     for arg, syms in arrays:
         for k, s in enumerate(syms):
             lines.append(f"    {s.name} = {arg}[{k}]")
-    subs, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_c"), optimizations="basic")
+    subs, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_c"),
+                           optimizations=optimizations)
     for sym, e in subs:
         lines.append(f"    {sym.name} = {printer.doprint(e)}")
     body = ", ".join(printer.doprint(e) for e in reduced)

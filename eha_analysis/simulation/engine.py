@@ -82,7 +82,7 @@ import numpy as np
 
 from eha_analysis.core import generated, variables
 from eha_analysis.core.params import Config
-from eha_analysis.core.scenario import input_key, reference
+from eha_analysis.core.scenario import input_key
 from eha_analysis.infra import jit as _jit
 from eha_analysis.infra import stops
 from eha_analysis.infra.errors import ParameterError
@@ -94,14 +94,7 @@ from eha_analysis.simulation.controllers import (
     BacksteppingGains,
     PIDGains,
     adrc_b0,
-    adrc_output,
-    adrc_update,
-    backstepping_law,
-    limit_torque,
     paper_gains,
-    pid_integrate,
-    pid_law,
-    saturate,
 )
 from eha_analysis.simulation.initial import (
     PLANT_STATES,
@@ -110,10 +103,9 @@ from eha_analysis.simulation.initial import (
     initial_states,
     state_vector,
 )
-from eha_analysis.simulation.observers import eso_pair_step
-from eha_analysis.simulation.plant import PlantModel, sane
+from eha_analysis.simulation.plant import PlantModel
 from eha_analysis.simulation.results import REFERENCE_NAMES, RunResult, assemble, tracking_metrics
-from eha_analysis.simulation.sensors import SensorParams, measure, noise_table
+from eha_analysis.simulation.sensors import SensorParams, noise_table
 
 #: Controller families of the compiled loop (KIND_USER: a user's step, simulation.user).
 KIND_BACKSTEPPING, KIND_PID, KIND_ADRC, KIND_USER = 0, 1, 2, 3

@@ -138,7 +138,7 @@ def test_code_is_generated_in_one_place():
                ("core/generated.py", "function_source"),  # ... printed by the one printer
                ("analysis/linear/jacobians.py", "function_source"),
                # the closed form of eq. (6): its few expressions evaluated in-process
-               ("analysis/linear/closed_form.py", "lambdify")}
+               ("analysis/linear/closed_forms.py", "lambdify")}
     found = []
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE).as_posix()

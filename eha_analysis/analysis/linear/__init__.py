@@ -72,7 +72,7 @@ Modules
     The symbolic Jacobians and their numeric versions (one printer, one cache).
 :mod:`~eha_analysis.analysis.linear.points`
     Operating points, the signals' names and units, the checks of the inputs.
-:mod:`~eha_analysis.analysis.linear.closed_form`
+:mod:`~eha_analysis.analysis.linear.closed_forms`
     Eq. (6)'s closed-form transfer functions, stiffness, omega_h and zeta_h.
 :mod:`~eha_analysis.analysis.linear.models`
     :func:`linearize`, :class:`LinearModel`, transfer-function summaries.
@@ -95,7 +95,7 @@ from __future__ import annotations
 
 from __future__ import annotations
 
-from eha_analysis.analysis.linear.closed_form import (
+from eha_analysis.analysis.linear.closed_forms import (
     V1_SYM,
     V2_SYM,
     ClosedForm,

@@ -136,9 +136,7 @@ def test_code_is_generated_in_one_place():
     banned_attrs = {"compile_module", "getsource", "lambdify", "function_source"}
     allowed = {("core/generated.py", "compile_module"),  # the assembler hands it to the cache
                ("core/generated.py", "function_source"),  # ... printed by the one printer
-               ("analysis/linear/jacobians.py", "function_source"),
-               # the closed form of eq. (6): its few expressions evaluated in-process
-               ("analysis/linear/closed_forms.py", "lambdify")}
+               ("analysis/linear/jacobians.py", "function_source")}
     found = []
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE).as_posix()

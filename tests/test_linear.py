@@ -374,3 +374,13 @@ def test_cached_jacobians_compute_bitwise_what_lambdify_gives():
         xs, us = x[:3], u[:3]
         for a, b in zip(control(xs, us, pv), jacobians.control_matrices(xs, us, pv)):
             assert np.array_equal(np.asarray(a, float), b)
+    # the closed forms of eq. (6) likewise: lambdify's math functions of the expressions
+    cf, plant = jacobians.closed_form(), Config().plant
+    x1, xc = sp.Symbol("x1", real=True), sp.Symbol("xc", real=True)
+    keys = ("stiffness", "natural_frequency", "damping", "gamma_coefficient_extend",
+            "gamma_coefficient_retract")
+    closed = sp.lambdify((linear.V1_SYM, linear.V2_SYM, x1, xc, model.P),
+                         [getattr(cf, k) for k in keys], modules="math")
+    for pos, dia in ((0.0, 0.0), (0.15, 1e-4), (0.3, -2e-4)):
+        want = closed(plant.V1(pos), plant.V2(pos), pos, dia, pv)
+        assert list(cf.evaluate(plant, pos, dia).values()) == [float(v) for v in want]

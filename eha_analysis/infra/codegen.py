@@ -22,7 +22,7 @@ class _Printer(PythonCodePrinter):
         return f"min({self._print(a)}, {self._print(b)})"
 
 
-def function_source(name, arrays, exprs, optimizations="basic"):
+def function_source(name, arrays, exprs, cse="basic"):
     """Python source of ``def name(*arrays): return (exprs...)``.
 
     Parameters
@@ -35,18 +35,23 @@ def function_source(name, arrays, exprs, optimizations="basic"):
         scalar argument named by the string.
     exprs : list of sympy.Expr
         Returned as a tuple.
-    optimizations : str or None
-        Of ``sympy.cse``: "basic" (the model's functions) or None (sympy's default, which
-        ``sympy.lambdify(cse=True)`` uses: the linearization's Jacobians keep the numbers
-        they had when lambdify printed them).
+    cse : "basic", "default" or None
+        Common subexpressions named: by ``sympy.cse`` with its "basic" optimizations (the
+        model's functions), by ``sympy.cse`` as it comes ("default": as
+        ``sympy.lambdify(cse=True)`` names them), or none (None: each expression printed
+        whole, as ``sympy.lambdify`` prints it by default). The linearization's numbers
+        are those lambdify gave them, bitwise (:mod:`eha_analysis.analysis.linear.jacobians`).
     """
     printer = _Printer({"fully_qualified_modules": True, "standard": "python3"})
     lines = [f"def {name}({', '.join(a for a, _ in arrays)}):"]
     for arg, syms in arrays:
         for k, s in enumerate(syms):
             lines.append(f"    {s.name} = {arg}[{k}]")
-    subs, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_c"),
-                           optimizations=optimizations)
+    if cse is None:
+        subs, reduced = [], list(exprs)
+    else:
+        subs, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_c"),
+                               optimizations="basic" if cse == "basic" else None)
     for sym, e in subs:
         lines.append(f"    {sym.name} = {printer.doprint(e)}")
     body = ", ".join(printer.doprint(e) for e in reduced)

@@ -69,11 +69,10 @@ round-off coefficients DESIGN.md warns about.
 Modules
 -------
 :mod:`~eha_analysis.analysis.linear.jacobians`
-    The symbolic Jacobians and their numeric versions (one printer, one cache).
+    The symbolic Jacobians, eq. (6)'s closed forms derived from them, and their numeric
+    versions (one printer, one cache).
 :mod:`~eha_analysis.analysis.linear.points`
     Operating points, the signals' names and units, the checks of the inputs.
-:mod:`~eha_analysis.analysis.linear.closed_forms`
-    Eq. (6)'s closed-form transfer functions, stiffness, omega_h and zeta_h.
 :mod:`~eha_analysis.analysis.linear.models`
     :func:`linearize`, :class:`LinearModel`, transfer-function summaries.
 :mod:`~eha_analysis.analysis.linear.studies`
@@ -95,18 +94,17 @@ from __future__ import annotations
 
 from __future__ import annotations
 
-from eha_analysis.analysis.linear.closed_forms import (
+from eha_analysis.analysis.linear.jacobians import (
     V1_SYM,
     V2_SYM,
     ClosedForm,
     closed_form,
-    volume_subs,
-)
-from eha_analysis.analysis.linear.jacobians import (
+    closed_form_values,
     control_jacobians,
     control_matrices,
     full_jacobians,
     full_matrices,
+    volume_subs,
 )
 from eha_analysis.analysis.linear.models import (
     LinearModel,
@@ -142,7 +140,7 @@ __all__ = [
     "DIRECTIONS", "FULL_OUTPUTS", "FULL_OUTPUT_UNITS", "FULL_SCALE", "LinearModel", "MODELS",
     "OperatingPoint", "SLOW_MODE_RAD_S", "StrokeStudy", "TFSummary", "V1_SYM", "V2_SYM",
     "bode_curve", "check_direction", "check_force", "check_model", "check_position",
-    "closed_form", "control_jacobians", "control_matrices", "frequency_response",
+    "closed_form", "closed_form_values", "control_jacobians", "control_matrices", "frequency_response",
     "full_jacobians", "full_matrices", "linearization_summary", "linearize", "numeric_subs",
     "operating_point", "rod_side_of", "stroke_study", "volume_subs",
 ]

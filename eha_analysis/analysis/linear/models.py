@@ -15,7 +15,7 @@ import control as ct
 import numpy as np
 
 from eha_analysis.analysis.linear import jacobians
-from eha_analysis.analysis.linear.closed_forms import closed_form
+from eha_analysis.analysis.linear.jacobians import closed_form
 from eha_analysis.analysis.linear.points import (
     CONTROL_INPUTS,
     CONTROL_STATES,

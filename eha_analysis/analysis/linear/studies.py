@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from eha_analysis.analysis.linear.closed_forms import closed_form
+from eha_analysis.analysis.linear.jacobians import closed_form
 from eha_analysis.analysis.linear.models import linearize
 from eha_analysis.analysis.linear.points import DIRECTIONS, MODELS, check_model
 from eha_analysis.core.params import Config

@@ -8,7 +8,6 @@ one-line ImportError that says where its code runs.
 
 import ast
 import importlib
-import re
 import subprocess
 import sys
 from pathlib import Path

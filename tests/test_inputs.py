@@ -377,10 +377,11 @@ def _unchecked(cfg, **plant):
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 def test_linear_analyses_refuse_non_finite_numbers_themselves(monkeypatch):
     from eha_analysis.analysis import linear, margins
+    from eha_analysis.analysis.linear import points
 
     # the entry check (core.validate.rebuilt) refuses such a set first (see the API tests
     # below); switched off here, the analyses' own guards must still hold
-    monkeypatch.setattr(linear, "rebuilt", lambda obj: obj)
+    monkeypatch.setattr(points, "rebuilt", lambda obj: obj)
     tiny, huge = _unchecked(Config(), m_L=1e-300), _unchecked(Config(), m_L=1e300)
     with pytest.raises(ParameterError, match="linearize --model full at x1 = 0.15 m: the "
                                              "linear model has non-finite coefficients"):

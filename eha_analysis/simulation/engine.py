@@ -171,6 +171,7 @@ _SOURCES = ("simulation/engine.py", "simulation/plant.py", "simulation/sensors.p
 #: The closed loop's template (simulation/templates/closed_loop.py).
 LOOP_TEMPLATE = Path(__file__).parent / "templates" / "closed_loop.py"
 
+
 def _loop_module(tag, what, user_step, sources, extra):
     """The compiled closed loop (:data:`LOOP_TEMPLATE`) with ``_USER_STEP`` the step of the
     user's controller ``user_step`` (a spec for :func:`~eha_analysis.simulation.user.resolve`)

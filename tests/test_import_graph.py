@@ -84,8 +84,12 @@ def find_cycle(graph: dict):
     return None
 
 
-def test_the_import_graph_has_no_cycle_type_checking_imports_included():
-    graph = import_graph()
+@pytest.fixture(scope="module")
+def graph():
+    return import_graph()
+
+
+def test_the_import_graph_has_no_cycle_type_checking_imports_included(graph):
     assert len(graph) > 100 and "eha_analysis.core.generated" in graph
     # the graph sees imports under TYPE_CHECKING and deferred ones
     assert "eha_analysis.core.generated" in graph["eha_analysis.core.templates.integrator"]
@@ -94,8 +98,7 @@ def test_the_import_graph_has_no_cycle_type_checking_imports_included():
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
 
 
-def test_the_model_is_sympy_only_and_imports_neither_kernels_nor_generated_code():
-    graph = import_graph()
+def test_the_model_is_sympy_only_and_imports_neither_kernels_nor_generated_code(graph):
     model = graph["eha_analysis.core.model"]
     assert not model & {"eha_analysis.core.kernels", "eha_analysis.core.generated",
                         "eha_analysis.infra.codegen", "eha_analysis.infra.gencache"}

@@ -351,17 +351,36 @@ def test_cached_jacobians_compute_bitwise_what_lambdify_gives():
     from eha_analysis.analysis import linear
     from eha_analysis.core import variables
 
-    mod = linear._jacobian_module()
+    import sympy as sp
+
+    from eha_analysis.analysis.linear import jacobians
+    from eha_analysis.core import model
+
+    mod = jacobians.module()
     assert mod.__name__.startswith("_eha_gen_linear_")
     pv = variables.param_vector(Config().plant)
+    full = {rod: sp.lambdify((model.X, model.U, model.P), list(jacobians.full_jacobians(rod)),
+                             modules="numpy", cse=True) for rod in (True, False)}
+    states, inputs, A, B = jacobians.control_jacobians()
+    control = sp.lambdify((states, inputs, model.P), [A, B], modules="numpy", cse=True)
     rng = np.random.default_rng(7)
     for _ in range(5):
         x = np.array([rng.uniform(-0.01, 0.31), rng.normal(0, 0.05), rng.uniform(0, 2e7),
                       rng.uniform(0, 2e7), rng.uniform(-1e-3, 1e-3)])
         u = rng.normal(0, [50.0, 200.0, 20.0, 1.0])
-        for rod, name in ((True, "full_jacobians_rod"), (False, "full_jacobians_head")):
-            for a, b in zip(linear._lambdify_full(rod)(x, u, pv), getattr(mod, name)(x, u, pv)):
-                assert np.array_equal(np.asarray(a, float), np.asarray(b, float)), name
+        for rod in (True, False):
+            for a, b in zip(full[rod](x, u, pv), jacobians.full_matrices(rod, x, u, pv)):
+                assert np.array_equal(np.asarray(a, float), b), rod
         xs, us = x[:3], u[:3]
-        for a, b in zip(linear._lambdify_control()(xs, us, pv), mod.control_jacobians(xs, us, pv)):
-            assert np.array_equal(np.asarray(a, float), np.asarray(b, float))
+        for a, b in zip(control(xs, us, pv), jacobians.control_matrices(xs, us, pv)):
+            assert np.array_equal(np.asarray(a, float), b)
+    # the closed forms of eq. (6) likewise: lambdify's math functions of the expressions
+    cf, plant = jacobians.closed_form(), Config().plant
+    x1, xc = sp.Symbol("x1", real=True), sp.Symbol("xc", real=True)
+    keys = ("stiffness", "natural_frequency", "damping", "gamma_coefficient_extend",
+            "gamma_coefficient_retract")
+    closed = sp.lambdify((linear.V1_SYM, linear.V2_SYM, x1, xc, model.P),
+                         [getattr(cf, k) for k in keys], modules="math")
+    for pos, dia in ((0.0, 0.0), (0.15, 1e-4), (0.3, -2e-4)):
+        want = closed(plant.V1(pos), plant.V2(pos), pos, dia, pv)
+        assert list(cf.evaluate(plant, pos, dia).values()) == [float(v) for v in want]

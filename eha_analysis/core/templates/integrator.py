@@ -261,11 +261,16 @@ def plant_outputs(x, p):
 
 
 def plant_rates_series(time, states, w, p, sv):
+    # plant_rate at every sample, without its two arrays and a state copy per sample (they
+    # were half of the run's true lumped disturbances' cost): the same numbers
     n = time.shape[0]
     out = _np.empty((5, n))
     extra = _np.zeros(3)
+    x = _np.empty(5)
     for k in range(n):
-        r = plant_rate(time[k], states[:, k].copy(), w[k], extra, p, sv)
+        for i in range(5):
+            x[i] = states[i, k]
+        r = plant_rhs(x, plant_inputs(time[k], w[k], extra, sv), p)
         for i in range(5):
             out[i, k] = r[i]
     return out

@@ -16,6 +16,9 @@ import time
 import pytest
 
 from eha_analysis.analysis import montecarlo as mc
+from eha_analysis.analysis.montecarlo import plan as mc_plan
+from eha_analysis.analysis.montecarlo import spec as mc_spec
+from eha_analysis.simulation import engine
 from eha_analysis.infra.errors import ParameterError
 
 N = 40
@@ -34,7 +37,7 @@ def calls(monkeypatch):
                 "e_1_m_s": 0.1 + i * 1e-3, "e_s_m": 1e-3}
 
     monkeypatch.setattr(mc.StudySpec, "run", fake_run)
-    monkeypatch.setattr(mc.engine, "warmup", lambda: 0.0)
+    monkeypatch.setattr(engine, "warmup", lambda: 0.0)
     return record
 
 
@@ -227,7 +230,7 @@ def test_resume_with_other_distributions_or_code_names_the_field(tmp_path, calls
                                              r"560000000.0, this run: 600000000.0\)"):
         mc.run_study(other, out, workers=1, progress=False, resume=True)
     code = dict(mc.code_version(), source_sha256="feedfacefeedface")
-    monkeypatch.setattr(mc, "code_version", lambda: code)
+    monkeypatch.setattr(mc_spec, "code_version", lambda: code)
     with pytest.raises(ParameterError, match=r"code.source_sha256 \(study.json: \"[0-9a-f]{16}"
                                              r"\", this run: \"feedfacefeedface\"\)"):
         study(out, calls, resume=True)
@@ -440,7 +443,7 @@ def test_huge_study_refused_at_once_with_the_estimate(run_cli, tmp_path, calls, 
 
 
 def test_too_large_needs_yes_large(run_cli, tmp_path, calls, monkeypatch):
-    monkeypatch.setattr(mc, "MAX_STUDY_HOURS", 1e-12)
+    monkeypatch.setattr(mc_plan, "MAX_STUDY_HOURS", 1e-12)
     argv = ["montecarlo", "--controller", "C4", "--n", 4, "--out", tmp_path / "s", "--workers",
             1, "--duration", 1.5, "--no-figures"]
     code, _, err = run_cli(*argv)
@@ -543,18 +546,18 @@ def test_full_disk_while_taking_the_lock_leaves_an_empty_lock(tmp_path, calls, m
     import errno
 
     out = tmp_path / "mc"
-    real = mc.os.write
+    real = os.write
 
     def full_disk(fd, data):
         if os.readlink(f"/proc/self/fd/{fd}").endswith(mc.LOCK_FILE):
             raise OSError(errno.ENOSPC, "No space left on device")
         return real(fd, data)
 
-    monkeypatch.setattr(mc.os, "write", full_disk)
+    monkeypatch.setattr(os, "write", full_disk)
     with pytest.raises(ParameterError, match=rf"{out / mc.LOCK_FILE}: cannot write the lock "
                                              r"file \(No space left on device\); nothing"):
         study(out, calls)
     assert not (out / mc.LOCK_FILE).exists()
-    monkeypatch.setattr(mc.os, "write", real)
+    monkeypatch.setattr(os, "write", real)
     s, rerun, _ = study(out, calls)  # at once, not after 60 s
     assert len(rerun) == N

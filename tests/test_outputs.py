@@ -221,7 +221,7 @@ def test_no_direct_writes_left_in_the_package():
                # writes only into the report's build directory, published all-or-nothing
                # (not yet through infra.files: reported to its owner)
                "report/notebooks.py",
-               "analysis/montecarlo.py",  # runs.jsonl: appended line by line, by design
+               "analysis/montecarlo/runs.py",  # runs.jsonl: appended line by line, by design
                "cli/__init__.py"}  # stdout to /dev/null after a broken pipe
     found = []
     for path in sorted((ROOT / "eha_analysis").rglob("*.py")):

@@ -1,0 +1,149 @@
+"""Monte Carlo: the study spec (:class:`StudySpec`: base configuration, distributions,
+seed, n) and one run of it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from eha_analysis.analysis.montecarlo.distributions import parse_distributions
+from eha_analysis.analysis.montecarlo.identity import STUDY_FORMAT, code_version
+from eha_analysis.analysis.montecarlo.statistics import METRICS
+from eha_analysis.core.params import Config
+from eha_analysis.core.validate import check_config
+from eha_analysis.infra.errors import ParameterError
+from eha_analysis.simulation import engine, user
+from eha_analysis.simulation.controllers import ALL_CONTROLLERS, check_gains, paper_gains
+from eha_analysis.simulation.results import gains_to_dict
+from eha_analysis.simulation.sensors import SensorParams
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """What a study runs: controller, N, seed, base parameters, gains, distributions.
+
+    ``dists`` is empty by default (every run the nominal plant);
+    :meth:`with_distributions` fills it from a ``[montecarlo]`` table or the
+    defaults (:data:`DEFAULT_DISTRIBUTIONS`).
+
+    Examples
+    --------
+    >>> import eha_analysis as eha
+    >>> spec = eha.MonteCarloStudy.with_distributions("C4", n=4, seed=1)
+    >>> cfg, sensor, params, seed = spec.build(0)
+    >>> sorted(params)[:2]
+    ['plant.B_m', 'plant.C_e']
+    """
+
+    controller: str
+    n: int
+    seed: int = 0
+    base: Config = field(default_factory=Config)
+    gains: object = None
+    dists: tuple = ()
+    controller_model: str = "nominal"
+    sensor: SensorParams = SensorParams()
+    duration: float | None = None
+
+    def __post_init__(self):
+        if self.controller not in ALL_CONTROLLERS and not user.is_spec(self.controller):
+            raise ParameterError(f"--controller {self.controller!r}: unknown (allowed: "
+                                 f"{', '.join(ALL_CONTROLLERS)})")
+        if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) or self.n <= 0:
+            raise ParameterError(f"--n {self.n!r}: the number of runs must be a whole number >= 1")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise ParameterError(f"--seed {self.seed!r}: must be a whole number >= 0")
+        check_config(self.base, "base")
+        self.base.run_duration(self.duration, "--duration")
+        if self.gains is None:
+            object.__setattr__(self, "gains", paper_gains(self.controller))
+        check_gains(self.controller, self.gains)
+
+    @classmethod
+    def with_distributions(cls, controller, n, seed=0, base=None, table=None, **kw):
+        """A study whose uncertain parameters come from ``table`` (a ``[montecarlo]``
+        table; None: the defaults), validated against ``base`` (default: the paper preset)."""
+        base = Config() if base is None else base
+        dists, cm = parse_distributions(table, base)
+        return cls(controller=controller, n=n, seed=seed, base=base, dists=dists,
+                   controller_model=cm, **kw)
+
+    def definition(self) -> dict:
+        """JSON-able definition (without n): what must match for ``--resume``."""
+
+        return {"controller": self.controller, "seed": int(self.seed),
+                "duration_s": self.duration, "controller_model": self.controller_model,
+                "distributions": {d.path: d.to_dict() for d in self.dists},
+                "sensor": dataclasses.asdict(self.sensor), "gains": gains_to_dict(self.gains),
+                "parameter_digest": self.base.digest()}
+
+    def identity(self) -> dict:
+        """What study.json records and ``--resume`` compares: :meth:`definition` (plain
+        JSON) plus the study file format and :func:`code_version`. Without n (a study
+        may grow); :func:`study_id` of it tags every row."""
+        return {"format": STUDY_FORMAT, **json.loads(json.dumps(self.definition())),
+                "code": code_version()}
+
+    # -------------------------------------------------------------- one run
+    def sample(self, i: int):
+        """Parameters ``{path: value}`` and the sensor seed of run ``i`` (deterministic)."""
+        rng = np.random.default_rng([int(self.seed), int(i)])
+        params = {d.path: d.sample(rng) for d in self.dists}
+        return params, int(rng.integers(0, 2 ** 31 - 1))
+
+    def build(self, i: int):
+        """(Config, SensorParams, params, sensor seed) of run ``i``; errors name run and field."""
+        params, sseed = self.sample(i)
+        nested, sensor = {}, dataclasses.asdict(self.sensor)
+        for path, v in params.items():
+            parts = path.split(".")
+            if parts[0] == "sensor":
+                sensor[parts[1]] = v
+                continue
+            d = nested
+            for part in parts[:-1]:
+                d = d.setdefault(part, {})
+            d[parts[-1]] = v
+        sensor["seed"] = sseed
+        try:
+            cfg = self.base.with_overrides(nested)
+            if self.controller_model == "nominal":
+                cfg = _hold_model(cfg, self.base)
+            sens = SensorParams(**sensor)
+        except ParameterError as exc:
+            raise ParameterError(f"montecarlo run {i}: {exc}") from None
+        return cfg, sens, params, sseed
+
+    def run(self, i: int) -> dict:
+        """Run ``i``: one row (index, parameters, sensor seed, status, metrics)."""
+
+        cfg, sensor, params, sseed = self.build(i)
+        case = engine.prepare(cfg, self.controller, self.gains, sensor, None, self.duration)
+        res = engine.run_metrics(case)
+        res.pop("wall_s", None)
+        row = {"i": int(i), "params": params, "sensor_seed": sseed, **res}
+        if row["status"] != "ok":
+            row.update({k: None for k in METRICS})
+        return row
+
+
+def _hold_model(cfg: Config, base: Config) -> Config:
+    """Mismatch factors that keep the controller model's beta_e and B_m at the base values."""
+    nom, pp = base.controller_model, cfg.plant
+    for name in ("beta_e", "B_m"):
+        if getattr(pp, name) == 0 and getattr(nom, name) != 0:
+            raise ParameterError(f"plant.{name} = 0: cannot hold the controller model at its "
+                                 f"nominal value; use controller_model = \"scaled\"")
+    f_beta = nom.beta_e / pp.beta_e
+    f_B = nom.B_m / pp.B_m if pp.B_m != 0 else 1.0
+    return cfg.with_overrides({"mismatch": {"beta_e_factor": f_beta, "B_m_factor": f_B}})
+
+
+def _run_chunk(spec: StudySpec, indices) -> list:
+    """Worker task: rows of the given run indices."""
+    return [spec.run(i) for i in indices]

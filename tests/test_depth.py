@@ -273,9 +273,11 @@ def test_a_limit_cycle_gives_no_motor_figures_and_names_its_cure():
 def test_fixed_policy_boundary_maps_to_depths():
     # the fixed model meets 0.23 (surface) to 1.25 (11,000 m); C1-high's runs work between
     # 0.42 and 1.53 (measured), so the surface layer is beyond its lower limit
+    from eha_analysis.analysis import compensator as compmod
+
     b = beta_ratio.beta_boundary(Config(), "C1-high", duration=None, linear=False).to_dict()
     z = dmod.fixed_ratio_depths(Config(), EnvironmentParams(), OilParams(), dmod.design_point(),
-                                dmod.compmod.CompensatorParams(), b)
+                                compmod.CompensatorParams(), b)
     assert z["ratio_range"][0] == pytest.approx(0.230, abs=0.005)
     assert z["ratio_range"][1] == pytest.approx(1.246, abs=0.005)
     assert len(z["sim_lower"]) == 1 and 0.0 < z["sim_lower"][0] < 50.0

@@ -1,106 +1,43 @@
-"""Table 2: all five controllers on the paper scenario, beside the paper's values, with verdicts.
-
-:func:`run_all` runs the controllers, :func:`table2` builds the rows (our
-metrics, the paper's, the ratio ours/paper), :func:`ranking` checks the
-ranking the paper claims, and :func:`assess` gives every cell a verdict from
-measured diagnostics:
-
-``matches``
-    ours is within a factor :data:`FACTOR` (1.25) of the paper's (for ||e||_s,
-    one sample, its whole spread over :data:`PERTURBATIONS` is);
-``explained``
-    one named change of one assumption (a *row diagnostic*: a run of the
-    whole row with that change) brings every cell of the row within that
-    factor together;
-``partly explained``
-    a row diagnostic brings this cell within the factor but leaves another
-    cell of the row outside it (both numbers are given);
-``inconclusive``
-    ||e||_s only: its spread over the perturbations straddles the factor;
-``open``
-    none of these; the evidence gathered is given with the verdict.
-
-A cause that predicts *our* value (the ADRC's tracking-differentiator lag
-predicts C5's ||e||_max within 0.14 %) says why our cell is where it is, not
-why the paper's is elsewhere: it is evidence, not a verdict. A diagnostic that
-shows a cause the paper's own data implies would explain a cell; none of ours
-does (C4's D_p is implied by the paper's ||e||_max but fixes that cell only).
-
-Rankings (:func:`robust_claim`) are claims about the order of the rows: one
-holds only if it holds under every perturbation of :data:`PERTURBATIONS` (a
-one-sample time shift either way, sensor noise with two seeds) and with each
-cell moved to the end of its spread that works against it; it fails only if
-it fails under all of them and with each cell moved in its favour; otherwise
-it is ``inconclusive``, with the perturbation that flips it.
-
-:func:`assess` also measures what happens before the move (the pre-move
-maximum of |z1| and the pump-speed swing of every controller, on our reading
-of the scenario and on the literal one, :class:`~eha_analysis.core.params.OnsetParams`),
-C2 without its robust terms (``C2-plain``), and whether any controller's pump
-speed oscillates in the retraction (a limit cycle, :func:`oscillation`).
-Diagnostic runs use the fast engine (:mod:`eha_analysis.simulation.engine`), which is
-bitwise equal to the python-control path.
+"""Table 2: a verdict per cell (:func:`assess`, an :class:`Assessment`) and the entry
+point :func:`run_table2`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from eha_analysis.analysis import events, x5_fraction
-from eha_analysis.analysis.printed import TABLE2, paper_row
-from eha_analysis.simulation.energy import MotorParams, run_energy
+from eha_analysis.analysis.table2.metrics import (
+    FACTOR,
+    KEYS,
+    NOISE_SEEDS,
+    PERTURBATIONS,
+    VERDICTS,
+    _div,
+    energy_columns,
+    fast_run,
+    perturbed_metrics,
+    ranking,
+    run_all,
+    spread,
+    table2,
+    within,
+)
+from eha_analysis.analysis.table2.signals import (
+    error_by_window,
+    event_windows,
+    oscillation,
+    pre_move,
+)
 from eha_analysis.core.params import Config, PlantParams, allows
-from eha_analysis.core.scenario import reference_array, scenario_vector
 from eha_analysis.infra.parallel import progress_bar
 from eha_analysis.infra.units import fmt, fmt_quantity
-from eha_analysis.simulation.controllers import CONTROLLERS, controller_name, paper_gains
-from eha_analysis.simulation.results import tracking_metrics
+from eha_analysis.simulation.controllers import paper_gains
 from eha_analysis.simulation.run import simulator
 from eha_analysis.simulation.sensors import SensorParams
-
-KEYS = ("e_max_m", "e_1_m_s", "e_s_m")
-#: Our value within this factor of the paper's: ``matches``; a row diagnostic that brings
-#: every cell of the row within it: ``explained`` (ours: a quarter either way, while the
-#: trajectory, the shock and D_p are our assumptions; C2's row agrees within 9 %).
-FACTOR = 1.25
-VERDICTS = ("matches", "explained", "partly explained", "inconclusive", "open")
-#: The perturbations rankings must survive and over which each cell's spread is taken.
-PERTURBATIONS = ("nominal", "time shift -1 sample", "time shift +1 sample", "noise seed 1",
-                 "noise seed 2")
-#: Seeds of the sensor-noise perturbations (sensor noise :data:`NOISE_CHECK`).
-NOISE_SEEDS = (1, 2)
-#: Oscillation index [rad/s] above which the retraction's pump speed counts as a limit
-#: cycle, as a fraction of the feedforward pump speed at the reference's peak speed.
-LIMIT_CYCLE_FRACTION = 0.02
-
-#: The paper's Table 2 (section 3.2): (||e||_max [m], ||e||_1 as printed, ||e||_s [m]), from
-#: :mod:`eha_analysis.analysis.printed` (its tokens checked against the paper's text). The
-#: ||e||_1 column is read as mm s (see :func:`eha_analysis.simulation.results.tracking_metrics`).
-PAPER_TABLE2 = TABLE2
-
-
-def fast_run():
-    """The fast engine's ``simulate`` (the diagnostics' runner)."""
-    return simulator("fast")
-
-
-def run_all(cfg: Config, controllers=CONTROLLERS, duration=None, progress=None, run=None):
-    """Run each controller (paper gains) on ``cfg``; returns {name: RunResult}.
-
-    ``run``: a ``simulate`` function (default: the python-control reference,
-    :func:`eha_analysis.simulation.run.simulator`); ``progress``: None = a bar
-    on a terminal, True = always, False = never.
-    """
-    run = run or simulator("python-control")
-    out = {}
-    for name in progress_bar(controllers, desc="closed-loop runs", unit="run",
-                             progress=progress):
-        out[name] = run(cfg, name, duration=duration)
-    return out
 
 
 def run_table2(cfg: Config | None = None, engine="fast", duration=None,
@@ -135,272 +72,6 @@ def run_table2(cfg: Config | None = None, engine="fast", duration=None,
     return assess(cfg, runs, progress=progress)
 
 
-def row(name, metrics) -> dict:
-    """One Table 2 row: our metrics (SI), the paper's, and the ratio ours/paper."""
-    paper = paper_row(name)
-    return {"controller": name, **{k: metrics[k] for k in KEYS},
-            "e_1_mm_s": metrics["e_1_mm_s"], "e_F_m": metrics["e_F_m"], "paper": paper,
-            "ratio": {k: _div(metrics[k], paper[k]) for k in KEYS}}
-
-
-def table2(runs: dict) -> list[dict]:
-    """Rows for the runs given (in :data:`CONTROLLERS` order)."""
-    rows = []
-    for n in CONTROLLERS:
-        if n in runs:
-            rows.append({**row(n, runs[n].metrics()), "duration_s": float(runs[n].time[-1])})
-    return rows
-
-
-def extra_rows(cfg: Config, runs: dict) -> list[dict]:
-    """Table 2 rows of controllers that are not in the paper (user controllers,
-    :mod:`eha_analysis.simulation.user`), in the order of ``runs``.
-
-    Our metrics, the pre-move numbers and the retraction's oscillation index as the
-    paper's rows have them; no paper value, ratio or verdict (``paper`` is None), and
-    they take no part in the ranking the paper claims.
-    """
-    t_move = cfg.scenario.trajectory.t_extend
-    rows = []
-    for name, res in runs.items():
-        m = res.metrics()
-        r = {"controller": name, **{k: m[k] for k in KEYS}, "e_1_mm_s": m["e_1_mm_s"],
-             "e_F_m": m["e_F_m"], "paper": None, "duration_s": float(res.time[-1]),
-             "extra": True}
-        r["pre_move"] = pre_move(res, t_move)
-        r["retraction"] = oscillation(res, cfg)
-        r["energy"] = energy_columns(res)
-        rows.append(r)
-    return rows
-
-
-def run_extra(cfg: Config, controllers, duration=None, run=None, progress=None) -> dict:
-    """Run user controllers (names or specs, default gains) for :func:`extra_rows`;
-    returns {name: RunResult} keyed by each controller's own name."""
-    run = run or simulator("python-control")
-    out = {}
-    for text in progress_bar(list(controllers), desc="extra runs", unit="run",
-                             progress=progress):
-        name = controller_name(text)
-        out[name] = run(cfg, name, gains=paper_gains(text), duration=duration)
-    return out
-
-
-def energy_columns(run, motor: MotorParams | None = None) -> dict:
-    """Energy per cycle, peak powers and motor torques of a run against the motor's ratings
-    (the columns beside Table 2; :func:`eha_analysis.simulation.energy.run_energy`, its default
-    1 kW servo motor and eta_mech = 0.9, with regeneration).
-
-    Returns ``energy_J`` (electrical energy of the whole run, the move out and back),
-    ``peak_mechanical_W``, ``peak_electrical_W``, ``torque_rms_Nm``, ``torque_peak_Nm``,
-    the ratings ``T_cont_Nm``, ``T_peak_Nm``, ``motor_verdict`` and the balance's
-    ``relative_residual``.
-    """
-    en = run_energy(run, motor)
-    return {"energy_J": en.energy_in_J, "peak_mechanical_W": en.peak_mechanical_power_W,
-            "peak_electrical_W": en.peak_electrical_power_W, "torque_rms_Nm": en.torque_rms_Nm,
-            "torque_peak_Nm": en.torque_peak_Nm, "T_cont_Nm": en.motor.T_cont,
-            "T_peak_Nm": en.motor.T_peak, "motor_verdict": en.verdict,
-            "relative_residual": en.balance.relative_residual}
-
-
-def ranking(rows, perturbations=None) -> dict:
-    """The paper's claims checked on our rows.
-
-    Returns, per metric (and for the alternative final error ``e_F_m``), the
-    order best to worst, whether C1-high is best, whether C1-low is second
-    best, and whether C4 is worst on ||e||_max. With ``perturbations``
-    ({controller: {perturbation: metrics}}, :func:`perturbed_metrics`) also
-    ``robust``: per metric the claim "C1-high is best" and, for ||e||_max,
-    "C4 is worst", each through :func:`robust_claim`.
-    """
-    out = {}
-    for key in KEYS + ("e_F_m",):
-        order = [r["controller"] for r in sorted(rows, key=lambda r: r[key])]
-        out[key] = {"order": order, "C1_high_best": order[0] == "C1-high",
-                    "C1_low_second": len(order) > 1 and order[1] == "C1-low"}
-    emax = out["e_max_m"]["order"]
-    out["C4_worst_e_max"] = emax[-1] == "C4"
-    paper_order = {k: [n for n, _ in sorted(((r["controller"], r["paper"][k]) for r in rows),
-                                            key=lambda p: p[1])] for k in KEYS}
-    out["paper_order"] = paper_order
-    if perturbations:
-        names = [r["controller"] for r in rows]
-        rb = {}
-        for key in KEYS + ("e_F_m",):
-            vals = {p: {n: perturbations[n][p][key] for n in names}
-                    for p in perturbations[names[0]]}
-            if "C1-high" in names:
-                rb[f"C1_high_best.{key}"] = robust_claim(vals, "C1-high", best=True)
-            if key == "e_max_m" and "C4" in names:
-                rb["C4_worst.e_max_m"] = robust_claim(vals, "C4", best=False)
-        out["robust"] = rb
-    return out
-
-
-def robust_claim(values: dict, who: str, best=True) -> dict:
-    """Whether "``who`` has the smallest (``best``) / largest value" survives perturbations.
-
-    ``values`` is ``{perturbation: {controller: value}}`` with a ``"nominal"`` entry.
-    The claim ``holds`` if it is true under every perturbation and with every
-    value moved to the end of its spread (its range over the perturbations) that
-    works against it (``who`` at its worst, the others at their best); it
-    ``fails`` if it is false under every perturbation and with every value moved
-    in its favour; otherwise it is ``inconclusive``, and ``flipped_by`` names the
-    first perturbation whose verdict differs from the nominal one, or "each cell
-    moved by its spread".
-    """
-
-    def claim(v):
-        others = [x for c, x in v.items() if c != who]
-        return v[who] < min(others) if best else v[who] > max(others)
-
-    per = {p: bool(claim(v)) for p, v in values.items()}
-    names = list(values["nominal"])
-    lo = {c: min(v[c] for v in values.values()) for c in names}
-    hi = {c: max(v[c] for v in values.values()) for c in names}
-    worst, good = (hi, lo) if best else (lo, hi)
-    against = {c: worst[c] if c == who else good[c] for c in names}
-    favour = {c: good[c] if c == who else worst[c] for c in names}
-    nominal = per["nominal"]
-    flip = next((p for p, v in per.items() if v != nominal), None)
-    if nominal and flip is None and claim(against):
-        verdict = "holds"
-    elif not nominal and flip is None and not claim(favour):
-        verdict = "fails"
-    else:
-        verdict = "inconclusive"
-        flip = flip or "each cell moved by its spread"
-    return {"claim": f"{who} has the {'smallest' if best else 'largest'} value",
-            "verdict": verdict, "nominal": nominal, "per_perturbation": per,
-            "flipped_by": flip if verdict == "inconclusive" else None,
-            "spread": {c: [lo[c], hi[c]] for c in names}}
-
-
-def shifted_metrics(run, shift: int) -> dict:
-    """The Table 2 metrics of ``run`` read one sample off: z1[k] = x1[k + shift] - x1d[k]
-    (a logger that samples the piston ``shift`` samples late, or early), over the samples
-    where both exist; ||e||_s then falls on the last of them."""
-    t = np.asarray(run.time, float)
-    x1 = np.asarray(run.signals["x1"], float)
-    x1d = np.asarray(run.signals["x1d"], float)
-    if shift >= 0:
-        return tracking_metrics(t[:t.size - shift], x1[shift:] - x1d[:x1d.size - shift])
-    return tracking_metrics(t[-shift:], x1[:shift] - x1d[-shift:])
-
-
-def perturbed_metrics(runs: dict, noisy: dict) -> dict:
-    """{controller: {perturbation: metrics}} over :data:`PERTURBATIONS`: the run itself, its
-    one-sample time shifts (:func:`shifted_metrics`) and the runs with sensor noise
-    (``noisy``: {(controller, seed): RunResult})."""
-    out = {}
-    for n, res in runs.items():
-        d = {"nominal": res.metrics(), "time shift -1 sample": shifted_metrics(res, -1),
-             "time shift +1 sample": shifted_metrics(res, 1)}
-        for seed in NOISE_SEEDS:
-            if (n, seed) in noisy:
-                d[f"noise seed {seed}"] = noisy[(n, seed)].metrics()
-        out[n] = d
-    return out
-
-
-def spread(pert: dict) -> dict:
-    """{controller: {metric: [min, max]}} over the perturbations of :func:`perturbed_metrics`."""
-    return {n: {k: [min(m[k] for m in d.values()), max(m[k] for m in d.values())]
-                for k in KEYS + ("e_F_m",)} for n, d in pert.items()}
-
-
-def _div(a, b):
-    """a/b, or nan where b is 0 (a run too short to have the quantity)."""
-    return a / b if b else math.nan
-
-
-def within(ratio, factor=FACTOR) -> bool:
-    """True if ours/paper lies within [1/factor, factor]."""
-    return 1.0 / factor <= ratio <= factor
-
-
-# ----------------------------------------------------------------------------- signals
-def event_windows(cfg: Config, width=events.TRACKING_SETTLE_S):
-    """Time windows [s] of the tracking-error diagnostics: the scenario's events
-    (:func:`eha_analysis.analysis.events.scenario_events`: the disturbance onset with the move,
-    the load step, the shock pulse), each to ``width`` after its end."""
-    return [(a, b) for a, b, _ in events.windows(cfg, width)]
-
-
-def event_mask(cfg: Config, t) -> np.ndarray:
-    """True at the samples ``t`` [s] inside an event window (:func:`event_windows`) or in
-    the start-up."""
-    return events.inside(cfg, t, events.TRACKING_SETTLE_S)
-
-
-def error_by_window(cfg: Config, run_result) -> dict:
-    """max |z1| [m] within the event windows and away from them (the "smooth" parts)."""
-    a = np.abs(run_result.z1)
-    inside = event_mask(cfg, run_result.time)
-    return {"events_m": float(a[inside].max()) if inside.any() else 0.0,
-            "smooth_m": float(a[~inside].max()) if (~inside).any() else 0.0}
-
-
-def pre_move(run, t_move: float) -> dict:
-    """Before the trajectory starts (t < ``t_move`` [s]): max |z1| [m] and the pump speed's
-    range and swing [rad/s]; ``z1_max_at_s`` is where the maximum is."""
-    t = np.asarray(run.time, float)
-    m = t < t_move
-    if not m.any():
-        return {"z1_max_m": 0.0, "z1_max_at_s": None, "w_min_rad_s": 0.0, "w_max_rad_s": 0.0,
-                "w_swing_rad_s": 0.0}
-    z = np.abs(np.asarray(run.z1, float)[m])
-    w = np.asarray(run.signals["w"], float)[m]
-    k = int(np.argmax(z))
-    return {"z1_max_m": float(z[k]), "z1_max_at_s": float(t[m][k]) if z[k] > 0 else None,
-            "w_min_rad_s": float(w.min()), "w_max_rad_s": float(w.max()),
-            "w_swing_rad_s": float(w.max() - w.min())}
-
-
-def feedforward_speed(cfg: Config) -> float:
-    """Pump speed [rad/s] that moves the piston at the reference's peak speed: A_1 max|x1d'|/D_p."""
-
-    T = np.arange(0.0, cfg.simulation.duration, 0.01)
-    v = reference_array(T, scenario_vector(cfg.scenario))[1]
-    return float(cfg.plant.A_1 * np.max(np.abs(v)) / cfg.plant.D_p)
-
-
-def oscillation(run, cfg: Config, window=0.5, smooth=0.025) -> dict:
-    """Whether the pump speed oscillates during the retraction (a limit cycle).
-
-    The index is the largest RMS [rad/s], over windows of ``window`` s in the
-    retraction, of the pump speed minus its moving average over ``smooth`` s
-    (what is left is the oscillation faster than about 1/smooth). It counts
-    as a limit cycle above :data:`LIMIT_CYCLE_FRACTION` of
-    :func:`feedforward_speed`. ``valve_switches`` counts the sign changes of
-    P_1 - P_2 at the samples in the retraction.
-    """
-    t = np.asarray(run.time, float)
-    w = np.asarray(run.signals["w"], float)
-    dt = float(t[1] - t[0]) if t.size > 1 else cfg.simulation.dt
-    # the smoothing window, at most the run (np.convolve's "same" keeps the longer length)
-    n = max(1, min(int(round(smooth / dt)), w.size))
-    hf = w - np.convolve(w, np.ones(n) / n, mode="same")
-    tr = cfg.scenario.trajectory
-    t0, t1 = tr.t_retract, min(tr.t_retract + tr.T_retract, float(t[-1]))
-    best, at = 0.0, None
-    for a in np.arange(t0, t1, window):
-        m = (t >= a) & (t < a + window)
-        if m.sum() > 2 * n:
-            v = float(np.sqrt(np.mean(hf[m] ** 2)))
-            if v > best:
-                best, at = v, float(a)
-    m = (t >= t0) & (t <= t1)
-    g = np.asarray(run.signals["P1"], float)[m] - np.asarray(run.signals["P2"], float)[m]
-    switches = int(np.count_nonzero(np.diff(g >= 0.0)))
-    limit = LIMIT_CYCLE_FRACTION * feedforward_speed(cfg)
-    return {"index_rad_s": best, "window_start_s": at, "threshold_rad_s": limit,
-            "limit_cycle": bool(best > limit), "valve_switches": switches,
-            "retraction_s": [t0, t1]}
-
-
-# ----------------------------------------------------------------------------- verdicts
 @dataclass
 class Diagnostic:
     """One measured diagnostic: a run with one change, or a mechanism checked on a run."""
@@ -819,84 +490,3 @@ def _evidence(cfg, n, key, r, by, runs, knobs, T) -> str:
                         f"{fmt(_div(ours, hi['e_s_m']), 3)}× its final error (the paper: "
                         f"{fmt(_div(paper, hi['paper']['e_s_m']), 3)}×).")
     return shape
-
-
-def format_table(a: Assessment) -> str:
-    """The CLI's Table 2: ours, paper, ratio and verdict per cell; then the pre-move and
-    retraction columns and the ranking."""
-    sym = {"matches": "=", "explained": "e", "partly explained": "p", "inconclusive": "~",
-           "open": "?"}
-    lines = [f"{'controller':<9} {'e_max [m]':>10} {'paper':>8} {'ratio':>6}   "
-             f"{'e_1 [mm s]':>10} {'paper':>8} {'ratio':>6}   {'e_s [m]':>9} {'paper':>8} "
-             f"{'ratio':>8}   {'e_F [m]':>9}"]
-    for r in a.rows:
-        p, q, v = r["paper"], r["ratio"], r["verdict"]
-        lines.append(
-            f"{r['controller']:<9} {r['e_max_m']:>10.3e} {p['e_max_m']:>8.2g} "
-            f"{q['e_max_m']:>5.3g}{sym[v['e_max_m']]}   {r['e_1_mm_s']:>10.4g} "
-            f"{p['e_1_as_printed']:>8.5g} {q['e_1_m_s']:>5.3g}{sym[v['e_1_m_s']]}   "
-            f"{r['e_s_m']:>9.3e} {p['e_s_m']:>8.2g} {q['e_s_m']:>7.3g}{sym[v['e_s_m']]}   "
-            f"{r['e_F_m']:>9.3e}")
-    for r in a.extra:  # controllers not in the paper: ours only
-        lines.append(
-            f"{r['controller']:<9} {r['e_max_m']:>10.3e} {'-':>8} {'':>6}   "
-            f"{r['e_1_mm_s']:>10.4g} {'-':>8} {'':>6}   {r['e_s_m']:>9.3e} {'-':>8} "
-            f"{'':>8}   {r['e_F_m']:>9.3e}   (not in the paper)")
-    c = a.counts()
-    lines.append(f"verdicts: = matches (within {FACTOR:g}x) {c['matches']}, e explained "
-                 f"{c['explained']}, p partly explained {c['partly explained']}, ~ inconclusive "
-                 f"{c['inconclusive']}, ? open {c['open']}")
-    lines.append("")
-    lines.append(f"before the move (t < {a.move_s:g} s; disturbances from {a.onset_s:g} s, "
-                 f"'literal': from t = 0) and in the retraction:")
-    lines.append(f"{'controller':<9} {'max|z1| [m]':>11} {'w [rad/s]':>15}   "
-                 f"{'literal: max|z1|':>16} {'w [rad/s]':>15}   {'retraction osc.':>15}")
-    for r in a.rows:
-        pm, pl, rt = r["pre_move"], r["pre_move_literal"], r["retraction"]
-        lines.append(
-            f"{r['controller']:<9} {pm['z1_max_m']:>11.3g} "
-            f"{_range(pm):>15}   {pl['z1_max_m']:>16.3g} {_range(pl):>15}   "
-            f"{rt['index_rad_s']:>8.3g} rad/s{' CYCLE' if rt['limit_cycle'] else ''}")
-    for r in a.extra:
-        pm, rt = r["pre_move"], r["retraction"]
-        lines.append(
-            f"{r['controller']:<9} {pm['z1_max_m']:>11.3g} {_range(pm):>15}   {'-':>16} "
-            f"{'-':>15}   {rt['index_rad_s']:>8.3g} rad/s{' CYCLE' if rt['limit_cycle'] else ''}")
-    return "\n".join(lines)
-
-
-def _range(pm):
-    return f"[{pm['w_min_rad_s']:.4g}, {pm['w_max_rad_s']:.4g}]"
-
-
-def format_ranking(rank: dict) -> str:
-    rb = rank.get("robust", {})
-
-    def robust(rid):
-        x = rb.get(rid)
-        if x is None:
-            return ""
-        return f"; under the perturbations: {x['verdict']}" + (
-            f" (flipped by {x['flipped_by']})" if x["flipped_by"] else "")
-
-    out = []
-    for key in KEYS + ("e_F_m",):
-        rk = rank[key]
-        out.append(f"ranking {key:<8}: {' < '.join(rk['order'])}"
-                   f"  (C1-high best: {'yes' if rk['C1_high_best'] else 'NO'}"
-                   f"{robust(f'C1_high_best.{key}')}; "
-                   f"C1-low second: {'yes' if rk['C1_low_second'] else 'NO'})")
-    out.append(f"C4 worst on e_max: {'yes' if rank['C4_worst_e_max'] else 'NO'}"
-               f"{robust('C4_worst.e_max_m')}")
-    return "\n".join(out)
-
-
-def format_variants(a: Assessment) -> str:
-    out = ["C2 with and without its robust terms (C2-plain), on our reading and the literal:"]
-    for v in a.variants:
-        out.append(f"  {v['controller']:<8} {v['reading']:<7}: ||e||_max {v['e_max_m']:.3e} m at "
-                   f"{v['e_max_at_s']:.3g} s (after the move {v['e_max_after_move_m']:.3e} m), "
-                   f"||e||_1 {v['e_1_mm_s']:.4g} mm s; before the move max|z1| "
-                   f"{v['pre_move']['z1_max_m']:.3g} m, w {_range(v['pre_move'])} rad/s")
-    return "\n".join(out)
-

@@ -1,0 +1,313 @@
+"""Claims: the paper's claims and our checks, built from the Table 2 assessment, the
+theorems' checks, the figures' runs and the loops (:func:`claims`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eha_analysis.analysis import events
+from eha_analysis.analysis.claims.claim import (
+    ABOUT,
+    Claim,
+    EULER_MARGIN,
+    SHOCK_WINDOW_S,
+    WILD_FACTOR,
+    _CELL,
+    _METRIC,
+    _OBS,
+    _printed,
+    _TABLE2,
+)
+from eha_analysis.analysis.printed import PRINTED
+from eha_analysis.analysis.table2 import FACTOR, KEYS
+from eha_analysis.infra.units import fmt, fmt_quantity
+
+
+def table2_claims(a) -> list:
+    out = []
+    for c in a.cells:
+        label, unit = _METRIC[c.metric]
+        out.append(Claim(f"table2.{c.controller}.{c.metric}", "Table 2", "paper", "Table 2",
+                         f"{c.controller}: {label} as printed", c.ours,
+                         _printed(f"table2.{c.controller}.{_CELL[c.metric]}"), unit,
+                         _TABLE2[c.verdict], "tab-table2",
+                         f"ours within {FACTOR:g}× (our factor)",
+                         f"ratio {fmt(c.ratio, 3)}" + (f"; row diagnostic: {c.diagnostic}"
+                                                       if c.diagnostic else ""),
+                         short=f"{c.controller} {label}"))
+    return out + ranking_claims(a)
+
+
+def _robust_note(rb) -> str:
+    if rb["verdict"] == "inconclusive":
+        return f"flipped by {rb['flipped_by']}"
+    return f"{'true' if rb['nominal'] else 'false'} under every perturbation"
+
+
+def ranking_claims(a) -> list:
+    """The ranking claims, each through :func:`eha_analysis.analysis.table2.robust_claim`."""
+    rank, out = a.ranking, []
+    rb = rank.get("robust", {})
+    crit = "true at the nominal run and under every perturbation (ours)"
+
+    def verdict(key, fallback):
+        return rb[key]["verdict"] if key in rb else ("holds" if fallback else "fails")
+
+    for key in KEYS + ("e_F_m",):
+        label, _ = _METRIC[key]
+        rid = f"C1_high_best.{key}"
+        paper = key != "e_F_m"
+        out.append(Claim(
+            f"ranking.{rid}", "Table 2 ranking", "paper" if paper else "ours",
+            "section 3.2 and Table 2" if paper else "",
+            f"C1-high has the smallest {label}", " < ".join(rank[key]["order"]),
+            " < ".join(rank["paper_order"][key]) if paper else None, "",
+            verdict(f"{rid}", rank[key]["C1_high_best"]), "tab-ranking",
+            crit if paper else f"true under every perturbation (ours); {label}, the largest "
+                               f"$|z_{{1}}|$ over the last 2 s, is less sensitive to the "
+                               f"instant than the one-sample $\\|e\\|_{{s}}$",
+            _robust_note(rb[rid]) if rid in rb else "", short=f"C1-high best on {label}"))
+    out.append(Claim("ranking.C4_worst.e_max_m", "Table 2 ranking", "paper",
+                     r"Table 2 (its largest printed $\|e\|_{\max}$)",
+                     r"the PID (C4) has the largest $\|e\|_{\max}$",
+                     " < ".join(rank["e_max_m"]["order"]),
+                     " < ".join(rank["paper_order"]["e_max_m"]), "",
+                     verdict("C4_worst.e_max_m", rank["C4_worst_e_max"]), "tab-ranking",
+                     "true under every perturbation (ours)",
+                     _robust_note(rb["C4_worst.e_max_m"]) if "C4_worst.e_max_m" in rb else "",
+                     short=r"C4 worst on $\|e\|_{\max}$"))
+    return out
+
+
+def x5_claim(a):
+    """The x5-compensation lead as a check of ours, or None when it was not run."""
+    name = next((n for n in a.diagnostics if n.startswith("C1 with ")), None)
+    if name is None:
+        return None
+    d = a.diagnostics[name]
+    v = d.values
+    ratios = {n: {k: v["ratio"][n][k] for k in KEYS} for n in v["ratio"]}
+    ok = all(FACTOR ** -1 <= q <= FACTOR for r in ratios.values() for q in r.values())
+    worst = max(((n, k) for n in ratios for k in KEYS),
+                key=lambda nk: abs(np.log(ratios[nk[0]][nk[1]])))
+    return Claim(
+        "x5_fraction", "Table 2 diagnostic", "ours", "",
+        "one fraction of $\\hat{x}_{5}$ in C1's law (the rest uncompensated, or "
+        "over-compensated) brings both C1 rows within 1.25× together",
+        f"$f$ = {fmt(v['fraction'], 4)}", None, "",
+        "holds" if ok else "fails", "tab-table2",
+        f"every cell of both C1 rows within {FACTOR:g}× at the $f$ fitted to their "
+        f"$\\|e\\|_{{\\max}}$ and $\\|e\\|_{{1}}$ (ours: a lead; the mechanism is a guess)",
+        "; ".join(f"{n}: " + ", ".join(f"{_METRIC[k][0]} {fmt(ratios[n][k], 3)}×" for k in KEYS)
+                  for n in ratios)
+        + f"; worst: {worst[0]} {_METRIC[worst[1]][0]}; both sides of $f$ = 1: "
+          + ", ".join(f"{s} $f$ = {fmt(x['fraction'], 4)} (cost {fmt(x['cost'], 3)})"
+                      for s, x in v["sides"].items()),
+        short="the x5-compensation lead")
+
+
+def _margin_text(ratio, what="the bound") -> str:
+    """measured/bound as 'within the bound by X %' or 'exceeds the bound by X %'."""
+    if ratio <= 1:
+        return f"within {what} by {fmt(100 * (1 - ratio), 2)} %"
+    return f"exceeds {what} by {fmt(100 * (ratio - 1), 3)} %"
+
+
+def theorem_claims(t1, t2) -> list:
+    out = []
+    for o in t1.observers:
+        who, e, M = _OBS[o.name]
+        v = o.verdicts
+        seg = o.segments
+        if "theorem" in v:
+            th = v["theorem"]
+            s = seg[th["segment"]]
+            out.append(Claim(
+                f"theorem1.{o.name}.theorem", "Theorem 1", "paper", "Theorem 1 (section 2.2)",
+                f"the error of {who} ($e_{{{e}}}$) converges to within "
+                f"$\\alpha_{{1}}\\varepsilon_{{1}} {M}/\\alpha_{{2}}$ (the observer in "
+                f"continuous time, as the theorem states it)", th["measured"], None,
+                o.unit_error, "holds" if th["holds"] else "fails", "sec-theorems",
+                f"$\\sup|e_{{{e}}}|$ after the transient within its own segment's bound, "
+                f"${M} = \\sup|\\dot{{x}}_{{{e}}}|$ inside the samples, outside the event "
+                f"windows (ours)",
+                f"segment {th['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
+                f"{fmt_quantity(th['bound'], o.unit_error)}, maximum at "
+                f"{fmt(th['measured_at_s'], 5)} s, {_margin_text(th['ratio'])}; halving the fine "
+                f"step: {fmt(100 * th['halving_change'], 2)} %",
+                short=f"Theorem 1 for {who}"))
+        im = v["implementation"]
+        s = seg[im["segment"]]
+        out.append(Claim(
+            f"theorem1.{o.name}.implementation", "Theorem 1", "ours", "",
+            f"Theorem 1's formula bounds the error of {who} as implemented (forward Euler at "
+            f"{fmt(1 / t1.dt, 3)} Hz)", im["measured"], None, o.unit_error,
+            "holds" if im["holds"] else "fails", "sec-theorems",
+            f"the {fmt(1 / t1.dt, 3)} Hz $e_{{{e}}}$ within the formula, ${M}$ at the sample "
+            f"rate, per segment (ours: the paper simulated this observer; the formula bounds it "
+            f"only if $dt\\,\\alpha_{{1}}/\\varepsilon_{{1}} \\leq 2$, here "
+            f"{fmt(t1.validity['dt_alpha1_over_eps1'], 3)})",
+            f"segment {im['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
+            f"{fmt_quantity(im['bound'], o.unit_error)}, maximum at "
+            f"{fmt(im['measured_at_s'], 5)} s, {_margin_text(im['ratio'])}; its rigorous bound "
+            f"{fmt_quantity(im['rigorous_bound'], o.unit_error)} "
+            f"{'holds' if im['holds_rigorous'] else 'fails'}",
+            short=f"Theorem 1's formula for {who} at {fmt(1 / t1.dt, 3)} Hz"))
+    eu = t1.euler
+    out.append(Claim(
+        "theorem1.euler_margin", "Theorem 1", "ours", "",
+        f"the {fmt(1 / t1.dt, 3)} Hz forward-Euler observer keeps $\\varepsilon_{{1}}$ at "
+        f"least {EULER_MARGIN:g}× its stability limit", f"{fmt(eu['stability_margin'], 3)}×",
+        None, "", "holds" if eu["stability_margin"] >= EULER_MARGIN else "fails",
+        "sec-theorems",
+        f"$\\varepsilon_{{1}}$ at least {EULER_MARGIN:g}× the smallest stable one (ours: the "
+        f"usual 6 dB margin, on the observer's speed $1/\\varepsilon_{{1}}$)",
+        f"$\\varepsilon_{{1}}$ = {fmt_quantity(eu['eps1_s'], 's')}; unstable below "
+        f"{fmt_quantity(eu['eps1_stable_min_s'], 's')}; Theorem 1's formula is a bound of the "
+        f"Euler observer only above {fmt_quantity(eu['eps1_sign_min_s'], 's')}",
+        short=f"$\\varepsilon_{{1}}$ {fmt(eu['stability_margin'], 3)}× the Euler stability "
+              f"limit"))
+    d = t2.to_dict()
+    alt, wp = d["z3_over_mL"], d["well_posed"]
+    pct = "violated_fraction_outside_events"
+    for cid, what, frac, ok in (
+            ("theorem2", "$z_{3}$ in N (SI values, as printed)", d[pct],
+             d[pct] == 0.0),
+            ("theorem2.z3_over_mL", "$z_{3}/m_{L}$ (the unit in which $z_{3}$ enters "
+                                    "$\\dot z_{2}$)", alt[pct], alt[pct] == 0.0)):
+        out.append(Claim(
+            cid, "Theorem 2", "paper", "Theorem 2, eq. (19) (section 2.3)",
+            f"$V_{{3}}$ stays within the envelope (19), with {what}",
+            f"{fmt(100 * frac, 3)} % above", None, "", "holds" if ok else "fails",
+            "sec-theorems",
+            f"$V_{{3}}$ with {what.split(' (')[0]} at or below the envelope at every sample "
+            f"outside the event windows (ours)",
+            f"above it {fmt(100 * (d['violated_fraction'] if cid == 'theorem2' else alt['violated_fraction']), 3)} % "
+            f"of all samples", short=f"Theorem 2's envelope with {what.split(' (')[0]}"))
+    w, wm = wp["as_printed"], wp["z3_over_mL"]
+    out.append(Claim(
+        "theorem2.well_posed", "Theorem 2", "ours", "",
+        r"with the $\varepsilon$ its robust terms guarantee ($\varepsilon_{2} m_{L} "
+        r"\Delta_{2}^{2} + \varepsilon_{3} \Delta_{3}^{2}$, not $\varepsilon_{2} + "
+        r"\varepsilon_{3}$), $V_{3}$ stays within the envelope (19)",
+        f"$\\varepsilon_{{eff}}$ = {fmt(w['eps_eff'], 3)}", None, "",
+        "holds" if (w["holds"] and wm["holds"]) else "fails", "sec-theorems",
+        r"$V_{3}$ within (19) with $\varepsilon_{eff}$, from each segment's start, $z_{3}$ "
+        r"in N and $z_{3}/m_{L}$ (ours: $-z^{2}/(4\varepsilon) + z\Delta \leq "
+        r"\varepsilon\Delta^{2}$, $\Delta$ measured on the run)",
+        f"$\\varepsilon_{{eff}}/\\varepsilon$ = {fmt(w['eps_eff_over_eps'], 3)} ($z_{{3}}$ "
+        f"in N), {fmt(wm['eps_eff_over_eps'], 3)} ($z_{{3}}/m_{{L}}$); "
+        f"$\\sup|\\Delta_{{3}}|$ = {fmt_quantity(w['sup_D3'], 'N/s')}",
+        short="Theorem 2 in its well-posed form"))
+    return out
+
+
+def shock_response(run, shock_time) -> dict:
+    """The pump speed's largest excursion [rad/s] from its value just before the shock, in the
+    :data:`SHOCK_WINDOW_S` after it, and when it last exceeded 10 % of that [s after]."""
+    t, w = np.asarray(run.time, float), np.asarray(run.signals["w"], float)
+    k = int(np.searchsorted(t, shock_time))
+    m = (t >= shock_time) & (t < shock_time + SHOCK_WINDOW_S)
+    if k == 0 or not m.any():
+        return {"excursion_rad_s": float("nan"), "settle_s": float("nan")}
+    dev = np.abs(w[m] - w[k - 1])
+    late = np.nonzero(dev > 0.1 * dev.max())[0]
+    return {"excursion_rad_s": float(dev.max()),
+            "settle_s": float(t[m][late[-1]] - shock_time) if late.size else 0.0}
+
+
+def away_from_events(cfg, run, signal) -> float:
+    """max |signal| outside the event policy's windows and the start-up
+    (:func:`eha_analysis.analysis.events.largest_outside`); NaN if no sample is outside."""
+    return events.largest_outside(cfg, run.time, signal)[0]
+
+
+def figure_claims(cfg, runs) -> list:
+    out = []
+    sh = cfg.scenario.shock
+    claim5 = ("after the shock at 20 s C1's pump speed converges quickly while C2's "
+              "fluctuates wildly")
+    crit5 = (f"C2's largest pump-speed excursion in the {SHOCK_WINDOW_S:g} s after the shock at "
+             f"least {WILD_FACTOR:g}× C1-high's (ours: a difference seen at once; the shock's "
+             f"size is ours too)")
+    if sh.enabled and "C1-high" in runs and "C2" in runs and runs["C2"].time[-1] <= sh.time:
+        out.append(Claim("figure5.shock", "Figure 5", "paper", "section 3.2, Figure 5", claim5,
+                         "not reached", None, "", "open", "fig-fig5_pump_speed", crit5,
+                         f"the runs end at {fmt(float(runs['C2'].time[-1]), 3)} s, before the "
+                         f"shock at {fmt(sh.time, 3)} s", short="Figure 5's \"wildly\""))
+    elif sh.enabled and "C1-high" in runs and "C2" in runs:
+        r1, r2 = shock_response(runs["C1-high"], sh.time), shock_response(runs["C2"], sh.time)
+        ratio = r2["excursion_rad_s"] / r1["excursion_rad_s"]
+        out.append(Claim("figure5.shock", "Figure 5", "paper", "section 3.2, Figure 5", claim5,
+                         f"{fmt(ratio, 3)}×", None, "",
+                         "holds" if ratio >= WILD_FACTOR else "fails", "fig-fig5_pump_speed",
+                         crit5, f"C2 {fmt(r2['excursion_rad_s'], 3)} rad/s, C1-high "
+                                f"{fmt(r1['excursion_rad_s'], 3)} rad/s; back within 10 % "
+                                f"after {fmt(r2['settle_s'], 3)} s and "
+                                f"{fmt(r1['settle_s'], 3)} s",
+                         short=f"Figure 5's C2 pump speed \"fluctuating wildly\" ("
+                               f"{fmt(ratio, 3)}× C1-high's)"))
+    run = runs.get("C1-high")
+    if run is not None and "x4h" in run.signals:
+        e = run.estimation_errors()
+        for key, unit, what in (("e4", "N/kg", "the load observer's error"),
+                                ("e5", "N/s", "the compensator observer's error")):
+            paper = PRINTED[f"figure6.{key}"].value
+            ours, at = events.largest_outside(cfg, run.time, e[key])
+            ok = 1 / ABOUT <= ours / paper <= ABOUT
+            out.append(Claim(f"figure6.{key}", "Figure 6", "paper", "section 3.2, Figure 6",
+                             f"{what} is about {paper:g} {unit} (printed: "
+                             f"{PRINTED[f'figure6.{key}'].unit.split(' (')[0]})",
+                             ours, paper, unit, "holds" if ok else "open",
+                             "fig-fig6_observers",
+                             f"our largest $|e_{{{key[1]}}}|$ outside the event windows "
+                             f"within {ABOUT:g}× (ours: \"about\" as the same order)",
+                             f"at {fmt(at, 5)} s; ratio {fmt(ours / paper, 3)}",
+                             short=f"Figure 6's {what.replace('the ', '').replace(chr(39) + 's', '')}"
+                                   f" of about {paper:g} {unit}"))
+    return out
+
+
+def loop_claims(loops) -> list:
+    res = loops.results
+    stable = all(r.stable for r in res)
+    worst = min(res, key=lambda r: r.delay_margin_s)
+    return [Claim("loops.stable", "Stability", "paper", "Theorem 2 and Remark 1 (section 2.3)",
+                  "the closed loop is stable (the backstepping design bounds the tracking "
+                  "error)", f"{sum(r.stable for r in res)} of {len(res)}", None, "",
+                  "holds" if stable else "fails", "tab-linear_margins",
+                  f"every linearized {fmt(1 / res[0].dt, 4)} Hz loop at the rest points "
+                  f"stable (ours)",
+                  short="the loops' stability"),
+            Claim("loops.delay_margin", "Stability", "ours", "",
+                  "the loops tolerate a sample of delay", worst.delay_margin_s * 1e3, None, "ms",
+                  "holds" if worst.delay_margin_s >= worst.dt else "fails",
+                  "tab-linear_margins",
+                  f"smallest delay margin at least one sample, {fmt(1e3 * worst.dt, 3)} ms (ours: "
+                  f"computing the law adds up to one sample of delay)",
+                  f"smallest: {worst.controller} at $x_{{1}}$ = "
+                  f"{fmt_quantity(worst.position, 'm')}",
+                  short=f"a delay margin of one sample ({fmt(worst.delay_margin_s * 1e3, 3)} "
+                        f"ms)")]
+
+
+def claims(cfg, assessment, runs, theorem1=None, theorem2=None, loops=None,
+           study=None) -> list:
+    """Every checked claim (module docstring), in the order: Table 2, its rankings, the x5
+    lead, the theorems, Figures 5 and 6, the loops' stability. Missing results are skipped;
+    with ``study`` (:func:`eha_analysis.analysis.robustness.study`) the ``robustness``
+    column is filled."""
+    out = table2_claims(assessment)
+    x5 = x5_claim(assessment)
+    if x5 is not None:
+        out.append(x5)
+    if theorem1 is not None and theorem2 is not None:
+        out += theorem_claims(theorem1, theorem2)
+    out += figure_claims(cfg, runs)
+    if loops is not None:
+        out += loop_claims(loops)
+    if study is not None:
+        for c in out:
+            c.robustness = study.conclusion(c.id) or ""
+    return out

@@ -1,0 +1,206 @@
+"""Claims: the findings and the summary, as text."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eha_analysis.analysis import events
+from eha_analysis.analysis.claims.claim import VERDICTS, _METRIC, _VERB, counts
+from eha_analysis.analysis.table2 import FACTOR, KEYS
+from eha_analysis.infra.units import fmt, fmt_quantity
+
+
+def _ratio_text(r) -> str:
+    return f"{fmt(r, 3)}×"
+
+
+def findings(cfg, assessment, runs, cl, theorem1=None, theorem2=None, loops=None,
+             study=None) -> list:
+    """The things a reader should take away, as text with inline math, from the results."""
+    q = fmt_quantity
+    out = []
+    by = {c.id: c for c in cl}
+    n = counts([c for c in cl if c.topic == "Table 2"])
+    rows = {r["controller"]: r for r in assessment.rows}
+    c2 = rows["C2"]
+    dev = max(abs(c2["ratio"][k] - 1) for k in KEYS)
+    out.append(f"**Table 2:** {n['holds']} of {sum(n.values())} cells match the paper within "
+               f"{FACTOR:g}× (our factor), {n['explained']} are explained by one change of one "
+               f"assumption, {n['partly explained']} partly explained (a change that fixes the "
+               f"cell leaves another of its row outside), {n['inconclusive']} inconclusive and "
+               f"{n['open']} open. C2 (backstepping with its robust terms, no observer "
+               f"compensation) comes closest: within {fmt(100 * dev, 2)} % on every cell.")
+    c1 = rows["C1-high"]
+    run = runs["C1-high"]
+    at = float(run.time[int(np.argmax(np.abs(run.z1)))])
+    away = events.largest_outside(cfg, run.time, run.z1, events.TRACKING_SETTLE_S)[0]
+    side = {k: ("smaller" if c1["ratio"][k] < 1 else "larger") for k in KEYS}
+    out.append(f"**The proposed controller (C1-high) against the paper's numbers:** its "
+               f"$\\|e\\|_{{1}}$ is {_ratio_text(1 / c1['ratio']['e_1_m_s'])} "
+               f"{side['e_1_m_s']} than printed ({q(c1['e_1_m_s'], 'm s')} against "
+               f"{q(c1['paper']['e_1_m_s'], 'm s')}) and its $\\|e\\|_{{s}}$ "
+               f"{side['e_s_m']} ({by['table2.C1-high.e_s_m'].verdict}: one sample), but its "
+               f"$\\|e\\|_{{\\max}}$ is {_ratio_text(c1['ratio']['e_max_m'])} the printed "
+               f"{q(c1['paper']['e_max_m'], 'm')}: {q(c1['e_max_m'], 'm')}, reached at "
+               f"{fmt(at, 4)} s at the load step; {events.TRACKING_SETTLE_S:g} s away from the "
+               f"events it stays below {q(away, 'm')}.")
+    if theorem1 is not None:
+        obs = theorem1.observers
+        th = {o.name: o.verdicts.get("theorem") for o in obs}
+        im = {o.name: o.verdicts["implementation"] for o in obs}
+        names = {o.name: f"the {'load' if o.name == 'load' else 'compensator'} observer"
+                 for o in obs}
+        held = [names[o.name] for o in obs if th[o.name] and th[o.name]["holds"]]
+        txt = "**Theorem 1:** "
+        if all(th.values()):
+            txt += (f"as stated (the observers in continuous time) it holds for "
+                    f"{_join(held) or 'neither observer'}: "
+                    + "; ".join(f"{names[o.name]}'s error "
+                                f"{q(th[o.name]['measured'], o.unit_error)} against its "
+                                f"segment's bound {q(th[o.name]['bound'], o.unit_error)} "
+                                f"({fmt(th[o.name]['ratio'], 5)} of it)" for o in obs) + ". ")
+        over = [o for o in obs if not im[o.name]["holds"]]
+        hz = fmt(1 / theorem1.dt, 3)
+        txt += (f"The {hz} Hz observers the paper simulated "
+                + (("exceed the formula: " + "; ".join(
+                    f"{names[o.name]} by {fmt(100 * (im[o.name]['ratio'] - 1), 3)} % "
+                    f"({q(im[o.name]['measured'], o.unit_error)} against "
+                    f"{q(im[o.name]['bound'], o.unit_error)})" for o in over))
+                   if over else "stay within the formula")
+                + ", and " + ("all stay" if all(im[o.name]["holds_rigorous"] for o in obs)
+                              else "not all stay")
+                + " within the rigorous bound of the implemented observer")
+        eu = theorem1.euler
+        txt += (": a sampled-data effect, not a refutation of the theorem. "
+                if over and all(th.values()) and all(t["holds"] for t in th.values()) else ". ")
+        txt += (f"$\\varepsilon_{{1}}$ = {q(eu['eps1_s'], 's')} is only "
+                f"{fmt(eu['stability_margin'], 3)}× the forward-Euler observer's stability "
+                f"limit ({q(eu['eps1_stable_min_s'], 's')}), and below "
+                f"{q(eu['eps1_sign_min_s'], 's')} the formula is no bound of that observer.")
+        out.append(txt)
+    if theorem2 is not None:
+        d = theorem2.to_dict()
+        w = d["well_posed"]["as_printed"]
+        out.append(f"**Theorem 2 as printed is not well posed:** with $z_{{3}}$ in N $V_{{3}}$ is "
+                   f"above the envelope of eq. (19) at "
+                   f"{fmt(100 * d['violated_fraction_outside_events'], 3)} % of the samples "
+                   f"outside the events, with $z_{{3}}/m_{{L}}$ at "
+                   f"{fmt(100 * d['z3_over_mL']['violated_fraction_outside_events'], 3)} %. The "
+                   f"robust terms $-z/(4\\varepsilon)$ guarantee $\\varepsilon\\Delta^{{2}}$, not "
+                   f"$\\varepsilon$: with the residuals measured on the run "
+                   f"$\\varepsilon_{{eff}}$ = {fmt(w['eps_eff'], 3)} "
+                   f"({fmt(w['eps_eff_over_eps'], 3)}× the printed $\\varepsilon$; "
+                   f"{fmt(d['well_posed']['z3_over_mL']['eps_eff_over_eps'], 3)}× with "
+                   f"$z_{{3}}/m_{{L}}$), and with it the envelope "
+                   f"{'holds' if by['theorem2.well_posed'].verdict == 'holds' else 'fails'}.")
+    rk = [c for c in cl if c.id.startswith("ranking.")]
+    if rk:
+        txt = "; ".join(f"{c.short}: {c.verdict}" + (f" ({c.robustness})" if c.robustness
+                                                      else "") for c in rk)
+        out.append(f"**Rankings** (each under a one-sample time shift, two noise seeds and each "
+                   f"cell moved by its spread; in brackets: over the scenario assumptions): "
+                   f"{txt}.")
+    if loops is not None:
+        worst = min(loops.results, key=lambda r: r.delay_margin_s)
+        stable = all(r.stable for r in loops.results)
+        thin = worst.delay_margin_s < worst.dt
+        out.append(f"**The sampled loop is {'stable' if stable else 'NOT stable'}"
+                   f"{' but thin' if stable and thin else ''}:** "
+                   f"{sum(r.stable for r in loops.results)} of {len(loops.results)} linearized "
+                   f"{fmt(1 / worst.dt, 3)} Hz loops are stable; the smallest delay margin, "
+                   f"{worst.controller}'s at $x_{{1}}$ = {q(worst.position, 'm')}, is "
+                   f"{fmt(1e3 * worst.delay_margin_s, 3)} ms, {'less' if thin else 'more'} than "
+                   f"one sample ({fmt(1e3 * worst.dt, 3)} ms).")
+    return out
+
+
+def _join(items) -> str:
+    items = [i for i in items if i]
+    if len(items) < 2:
+        return "".join(items)
+    return ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
+    """The executive summary (page 1), one paragraph from the results: what the paper's
+    claims amount to, which controller to use under which conditions and why, and what
+    cannot be checked without the paper's missing data."""
+    by = {c.id: c for c in cl}
+    paper = [c for c in cl if c.kind == "paper"]
+    n = counts(cl, "paper")
+    rows = {r["controller"]: r for r in assessment.rows}
+    txt = (f"**Summary.** Of the {len(paper)} claims of the paper we check, "
+           + _join([f"{n[v]} {_VERB[v]}" for v in VERDICTS if n[v]]) + ". ")
+    cells = [c for c in paper if c.topic == "Table 2"]
+    full = [r for r in rows if all(by[f"table2.{r}.{k}"].verdict == "holds" for k in KEYS)]
+    other = [c for c in cells if c.verdict == "holds" and c.id.split(".")[1] not in full]
+    held = ([f"Table 2's {r} row" for r in full]
+            + ([f"{len(other)} other Table 2 cell{'s' if len(other) > 1 else ''}"]
+               if other else [])
+            + [c.short for c in paper if c.topic != "Table 2" and c.verdict == "holds"])
+    failed = [c.short for c in paper if c.verdict == "fails"]
+    txt += (f"What holds: {_join(held) or 'none'}. What fails: {_join(failed) or 'none'}. ")
+    rest = [c for c in cells if c.verdict != "holds"]
+    if rest:
+        txt += (f"The other {len(rest)} Table 2 cells are "
+                + _join([f"{sum(c.verdict == v for c in rest)} {_VERB[v]}"
+                         for v in VERDICTS if any(c.verdict == v for c in rest)]) + ". ")
+    best = [k for k in KEYS + ("e_F_m",)
+            if f"ranking.C1_high_best.{k}" in by and by[f"ranking.C1_high_best.{k}"].verdict
+            == "holds"]
+    if best:
+        labels = [_METRIC[k][0] for k in best]
+        robust = [_METRIC[k][0] for k in best
+                  if by[f"ranking.C1_high_best.{k}"].robustness == "robust"]
+        txt += (f"**Use C1-high** (backstepping with both ESOs): it has the smallest "
+                f"{_join(labels)} under every perturbation we tried"
+                + (f", and {_join(robust)} at every level of every scenario assumption"
+                   if robust else "") + ". ")
+        run = runs["C1-high"]
+        at = float(run.time[int(np.argmax(np.abs(run.z1)))])
+        near = [w for a, b, w in events.windows(cfg, events.TRACKING_SETTLE_S) if a <= at < b]
+        if near:
+            txt += (f"Expect its largest error at the {near[0]} ({fmt_quantity(rows['C1-high']['e_max_m'], 'm')} at "
+                    f"{fmt(at, 4)} s). ")
+        eu = by.get("theorem1.euler_margin")
+        if eu is not None and eu.verdict == "fails" and theorem1 is not None:
+            txt += (f"Run its observers faster than {fmt(1 / theorem1.dt, 3)} Hz or with a "
+                    f"larger $\\varepsilon_{{1}}$: at the paper's gains $\\varepsilon_{{1}}$ is "
+                    f"only {fmt(theorem1.euler['stability_margin'], 3)}× the forward-Euler "
+                    f"observer's stability limit. ")
+        if "C2" in rows:
+            txt += (f"C2, the same law without observers, is the fallback where no ESO can be "
+                    f"tuned, at {fmt(rows['C2']['e_max_m'] / rows['C1-high']['e_max_m'], 2)}× "
+                    f"C1-high's $\\|e\\|_{{\\max}}$. ")
+    if study is not None:
+        labs = {a.key: a.label for a in study.assumptions}
+        deps = {}
+        for cid, c in study.conclusions.items():
+            for k in c["depends_on"]:
+                deps.setdefault(k, []).append(cid)
+        cnt = study.counts()
+        top = sorted(deps, key=lambda k: -len(deps[k]))
+        cells = []
+        for r in rows:
+            groups = {}
+            for k in KEYS:
+                d = study.conclusions.get(f"table2.{r}.{k}", {}).get("depends_on", {})
+                if d:
+                    groups.setdefault(tuple(labs[x] for x in d), []).append(_METRIC[k][0])
+            if groups:
+                cells.append(f"{r} " + "; ".join(f"{_join(ms)} on {_join(list(g))}"
+                                                 for g, ms in groups.items()))
+        txt += (f"**What cannot be checked without the paper's missing data:** "
+                f"{cnt['depends']} of the {cnt['depends'] + cnt['robust']} conclusions we "
+                f"studied (the Table 2 cells, the rankings, Figure 5's claim) change within "
+                f"the documented range of an assumption of ours ("
+                + _join([f"{labs[k]} {len(deps[k])}" for k in top]) + "): "
+                + "; ".join(cells) + ".")
+        miss = {a.missing: None for a in study.assumptions if a.missing and a.key in deps}
+        printed = [a.label for a in study.assumptions if not a.missing and a.key in deps]
+        if miss:
+            txt += (f" To check them a reproduction needs what the paper leaves out: "
+                    f"{_join(list(miss))}"
+                    + (f" (the {_join(printed)}, printed, only shows how much the cells lean on "
+                       f"it)" if printed else "") + ".")
+    return txt

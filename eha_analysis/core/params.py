@@ -1,17 +1,17 @@
 """Parameter sets: frozen dataclasses with unit, source and allowed range per field.
 
-Every numeric field carries metadata ``unit`` (SI), ``source`` (where the value
-comes from: *Table 1* of Nie et al. 2022, *inferred* from the text, or *chosen*
-by us because the paper is silent) and ``allowed`` (a predicate with a
-human-readable description). The class docstrings' attribute tables are
-generated from that metadata, so the documentation cannot drift from the
-values.
+Every numeric field is made by :func:`eha_analysis.core.fields.p`: its metadata holds
+``unit`` (SI), ``source`` (where the value comes from: *Table 1* of Nie et al. 2022,
+*inferred* from the text, or *chosen* by us because the paper is silent) and
+``allowed`` (a predicate with a human-readable description). The class docstrings'
+attribute tables are generated from that metadata, so the documentation cannot drift
+from the values.
 
-Parameter files are TOML. Each table (``[plant]``, ``[mismatch]``,
-``[scenario.trajectory]``, ``[scenario.load]``, ``[scenario.d1]``,
-``[scenario.d2]``, ``[scenario.shock]``, ``[scenario.onset]``, ``[simulation]``) overrides the keys
-it names; keys not given keep the preset's value. Keys are exactly those that
-``eha-analysis params --json`` prints.
+Parameter files are TOML (:mod:`eha_analysis.core.paramfile` reads them). Each table
+(``[plant]``, ``[mismatch]``, ``[scenario.trajectory]``, ``[scenario.load]``,
+``[scenario.d1]``, ``[scenario.d2]``, ``[scenario.shock]``, ``[scenario.onset]``,
+``[simulation]``) overrides the keys it names; keys not given keep the preset's value.
+Keys are exactly those that ``eha-analysis params --json`` prints.
 """
 
 from __future__ import annotations
@@ -22,13 +22,20 @@ import difflib
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
 
+# The field factory and the file reading have their own modules; names stay importable here.
+from eha_analysis.core.fields import (  # noqa: F401
+    _Allowed, allows, anything, between, check_fields, document, merge_overrides, nonnegative,
+    one_of, p, plausible, positive, with_overrides)
+from eha_analysis.core.fields import check_fields as _check_fields  # noqa: F401
+from eha_analysis.core.fields import document as _document  # noqa: F401
+from eha_analysis.core.paramfile import (  # noqa: F401
+    PRESET_DIR, _exists, _layer, _preset_data, _read_toml, _strip, preset_names, preset_path,
+    read_text_file)
 from eha_analysis.infra.errors import ParameterError
-from eha_analysis.infra.files import PARAMS_MAX_BYTES, read_limited
+
 
 #: Paper's range for the leakage coefficients L_1, L_2, L_p (section 2.1.3) [m^3/(s Pa)].
 PAPER_LEAKAGE_RANGE = (0.0, 2.4e-11)
@@ -37,113 +44,13 @@ LEAKAGE_SOURCE = (f", inside the paper's range, {PAPER_LEAKAGE_RANGE[0] * 1e12:g
                   f"{PAPER_LEAKAGE_RANGE[1] * 1e12:g} cm³/(s MPa)")
 
 
-# --------------------------------------------------------------------------- checks
-@dataclass(frozen=True)
-class _Allowed:
-    test: Callable[[Any], bool]
-    text: str
-
-
-def positive():
-    return _Allowed(lambda v: v > 0, "a number > 0")
-
-
-def nonnegative():
-    return _Allowed(lambda v: v >= 0, "a number >= 0")
-
-
-def between(lo, hi, *, open_lo=False):
-    if open_lo:
-        return _Allowed(lambda v: lo < v <= hi, f"a number in ({lo:g}, {hi:g}]")
-    return _Allowed(lambda v: lo <= v <= hi, f"a number in [{lo:g}, {hi:g}]")
-
-
-def one_of(*choices):
-    return _Allowed(lambda v: v in choices, "one of " + ", ".join(repr(c) for c in choices))
-
-
-def anything():
-    return _Allowed(lambda v: True, "any number")
-
-
-def plausible(lo, hi, why):
-    """A physically plausible range [lo, hi]; ``why`` says where the bounds come from.
-
-    The text states the sign rule first ("a number > 0" or, with lo = 0, ">= 0"),
-    so a negative or zero value reads as what it is.
-    """
-    if lo == 0:
-        return _Allowed(lambda v: 0 <= v <= hi, f"a number >= 0 and <= {hi:g} ({why})")
-    return _Allowed(lambda v: lo <= v <= hi, f"a number > 0 in [{lo:g}, {hi:g}] ({why})")
-
-
-def allows(cls, name, value) -> bool:
-    """Whether field ``name`` of parameter class ``cls`` allows the number ``value``."""
-    md = {f.name: f.metadata for f in dataclasses.fields(cls)}[name]
-    try:
-        return math.isfinite(value) and bool(md["allowed"].test(value))
-    except TypeError:
-        return False
-
-
-def p(default, unit, source, doc, allowed=None):
-    """Declare a parameter field with its unit, source and allowed values."""
-    if allowed is None:
-        allowed = positive()
-    return field(default=default, metadata={"unit": unit, "source": source, "doc": doc,
-                                            "allowed": allowed})
-
-
-def _document(cls):
-    """Append a numpydoc ``Attributes`` section generated from the field metadata."""
-    lines = [cls.__doc__.rstrip(), "", "Attributes", "----------"]
-    for f in dataclasses.fields(cls):
-        md = f.metadata
-        if "unit" in md:
-            lines.append(f"{f.name} : {type(f.default).__name__}, default {f.default!r}")
-            lines.append(f"    {md['doc']} Unit: {md['unit']}. Source: {md['source']}. "
-                         f"Allowed: {md['allowed'].text}.")
-        else:
-            lines.append(f"{f.name} : {f.type}")
-            lines.append("    See the class of this field.")
-    cls.__doc__ = "\n".join(lines) + "\n"
-    return cls
-
-
-def _check_fields(obj, prefix):
-    for f in dataclasses.fields(obj):
-        md = f.metadata
-        if "allowed" not in md:
-            continue
-        value = getattr(obj, f.name)
-        name = f"{prefix}.{f.name}"
-        if isinstance(f.default, str):
-            if not isinstance(value, str):
-                raise ParameterError(f"{name} = {value!r}: expected a string, {md['allowed'].text}")
-        elif isinstance(f.default, bool):
-            if not isinstance(value, bool):
-                raise ParameterError(f"{name} = {value!r}: expected true or false")
-        else:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(
-                    f"{name} = {value!r}: expected a number in {md['unit']}, {md['allowed'].text}")
-            if not math.isfinite(value):
-                raise ParameterError(f"{name} = {value!r}: must be a finite number "
-                                     f"({md['allowed'].text})")
-            object.__setattr__(obj, f.name, float(value))
-            value = float(value)
-        if not md["allowed"].test(value):
-            raise ParameterError(f"{name} = {value!r}: must be {md['allowed'].text} ({md['unit']})")
-
-
-# --------------------------------------------------------------------------- plant
 T1 = "Table 1"
 INF = ("inferred from section 2.1.3 (the range it gives for bulk modulus times area over "
        "volume, 2 to 14 GN/m³)")
 CH = "chosen (not given in the paper)"
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class PlantParams:
     """Physical parameters of the underwater EHA (simulation plant, paper section 2.1).
@@ -277,7 +184,7 @@ class PlantParams:
                      "the diaphragm there over A_e).", plausible(0.0, 1e6, "up to 10 bar"))
 
     def __post_init__(self):
-        _check_fields(self, "plant")
+        check_fields(self, "plant")
         if self.A_2 >= self.A_1:
             raise ParameterError(f"plant.A_2 = {self.A_2!r}: must be smaller than plant.A_1 = "
                                  f"{self.A_1!r} (single-rod cylinder, m^2)")
@@ -296,7 +203,7 @@ class PlantParams:
         return self.V_02 - self.A_2 * x1
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class MismatchParams:
     """How the controller's and observers' model copy differs from the plant (section 3.1)."""
@@ -307,15 +214,14 @@ class MismatchParams:
                           plausible(0.0, 10.0, "0, no friction modelled, to 10x"))
 
     def __post_init__(self):
-        _check_fields(self, "mismatch")
+        check_fields(self, "mismatch")
 
 
-# --------------------------------------------------------------------------- scenario
 #: Why a move lasts at least 1 ms: the reference's jerk divides by T^3 (1e-300 s gave 0).
 MOVE = "a move of at least one 1 ms sample, at most about 11 days"
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class TrajectoryParams:
     r"""Desired trajectory: rest, smooth extension, rest, smooth retraction (Figure 3).
@@ -337,14 +243,14 @@ class TrajectoryParams:
                          plausible(1e-3, 1e6, MOVE))
 
     def __post_init__(self):
-        _check_fields(self, "scenario.trajectory")
+        check_fields(self, "scenario.trajectory")
         if self.t_retract < self.t_extend + self.T_extend:
             raise ParameterError(
                 f"scenario.trajectory.t_retract = {self.t_retract!r}: must be >= t_extend + "
                 f"T_extend = {self.t_extend + self.T_extend:g} (s); the moves may not overlap")
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class LoadParams:
     """External load F(t) of section 3.1, entering the force balance eq. (1) as -F(t).
@@ -362,10 +268,10 @@ class LoadParams:
                         nonnegative())
 
     def __post_init__(self):
-        _check_fields(self, "scenario.load")
+        check_fields(self, "scenario.load")
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class D1Params:
     r"""Model-mismatch force Delta d~_1 = amplitude sin(omega (t - t0)) (section 3.1).
@@ -380,10 +286,10 @@ class D1Params:
     t0: float = p(1.0, "s", "section 3.1", "Time shift.", anything())
 
     def __post_init__(self):
-        _check_fields(self, "scenario.d1")
+        check_fields(self, "scenario.d1")
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class D2Params:
     r"""Model-mismatch load-force rate Delta d~_2 (section 3.1).
@@ -403,10 +309,10 @@ class D2Params:
     omega: float = p(1.0, "rad/s", "section 3.1", "Angular frequency.", nonnegative())
 
     def __post_init__(self):
-        _check_fields(self, "scenario.d2")
+        check_fields(self, "scenario.d2")
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class ShockParams:
     r"""Shock disturbance at 20 s (section 3.2, Figure 5), added to Delta d~_2.
@@ -423,10 +329,10 @@ class ShockParams:
     duration: float = p(0.05, "s", CH, "Length of the pulse.")
 
     def __post_init__(self):
-        _check_fields(self, "scenario.shock")
+        check_fields(self, "scenario.shock")
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class OnsetParams:
     r"""When the load F(t) and the mismatch terms Delta d~_1, Delta d~_2 begin (section 3.1).
@@ -455,7 +361,7 @@ class OnsetParams:
                     "20 s is not affected).", nonnegative())
 
     def __post_init__(self):
-        _check_fields(self, "scenario.onset")
+        check_fields(self, "scenario.onset")
 
 
 @dataclass(frozen=True)
@@ -470,7 +376,7 @@ class ScenarioParams:
     onset: OnsetParams = field(default_factory=OnsetParams)
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class SimulationParams:
     """Sampled-data simulation settings (section 3.1: fixed step 1 ms)."""
@@ -485,7 +391,7 @@ class SimulationParams:
     duration: float = p(30.0, "s", "section 3.1", "Length of a run.")
 
     def __post_init__(self):
-        _check_fields(self, "simulation")
+        check_fields(self, "simulation")
         if self.substeps != int(self.substeps):
             raise ParameterError(f"simulation.substeps = {self.substeps!r}: must be a whole number")
         object.__setattr__(self, "substeps", int(self.substeps))
@@ -575,92 +481,6 @@ class Config:
         return _apply(self, overrides)
 
 
-# --------------------------------------------------------------------------- loading
-#: Directory of the presets shipped with the package (``<name>.toml``, overrides of the
-#: paper preset; see :func:`preset_names`).
-PRESET_DIR = Path(__file__).parent.parent / "presets"
-#: Top-level tables of a parameter file that describe it and are not parameters.
-METADATA_TABLES = ("calibration",)
-
-
-def preset_names() -> list[str]:
-    """Names of the presets: ``paper`` (Table 1 plus our choices) and the package's files.
-
-    Examples
-    --------
-    >>> import eha_analysis as eha
-    >>> eha.presets()[:2]
-    ['paper', 'paper-calibrated']
-    """
-    files = sorted(p.stem for p in PRESET_DIR.glob("*.toml")) if PRESET_DIR.is_dir() else []
-    return ["paper"] + [n for n in files if n != "paper"]
-
-
-def preset_path(name: str) -> Path | None:
-    """The file of a shipped preset (None for ``paper``, which is the dataclass defaults)."""
-    if name == "paper":
-        return None
-    if name not in preset_names():
-        raise ParameterError(f"preset {name!r}: unknown (allowed: {', '.join(preset_names())})")
-    return PRESET_DIR / f"{name}.toml"
-
-
-def _check_type(name, current, value):
-    """Strict types for an override: a switch takes only true/false, a number only a number.
-
-    TOML's own types decide: ``use_observers = "no"`` or ``= 1`` is refused (not read as
-    a truthy string or integer), ``k1 = true`` or ``= "30"`` too, and a table or list
-    where a single value belongs. The dataclass's validation then checks the value.
-    """
-    if isinstance(current, bool):
-        if not isinstance(value, bool):
-            raise ParameterError(f"{name} = {value!r}: expected true or false (a TOML boolean, "
-                                 "unquoted)")
-    elif isinstance(current, (int, float)):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f"{name} = {value!r}: expected a number")
-    elif isinstance(current, str):
-        if not isinstance(value, str):
-            raise ParameterError(f"{name} = {value!r}: expected a string")
-    elif isinstance(value, dict):
-        raise ParameterError(f"{name} = {value!r}: expected a single value, not a table")
-
-
-def merge_overrides(obj, overrides, prefix):
-    """Copy of dataclass ``obj`` with a (nested) ``{field: value}`` mapping applied.
-
-    Unknown keys raise :class:`ParameterError` naming ``prefix.key`` with a suggestion;
-    the dataclass's own validation checks the values.
-    """
-    if not isinstance(overrides, dict):
-        raise ParameterError(f"{prefix} = {overrides!r}: expected a table of keys")
-    names = [f.name for f in dataclasses.fields(obj)]
-    changes = {}
-    for key, value in overrides.items():
-        if key not in names:
-            hint = difflib.get_close_matches(key, names, n=1, cutoff=0.5)
-            tip = f"; did you mean '{hint[0]}'?" if hint else ""
-            raise ParameterError(f"{prefix}.{key}: unknown key{tip} (allowed: {', '.join(names)})")
-        current = getattr(obj, key)
-        if dataclasses.is_dataclass(current):
-            changes[key] = merge_overrides(current, value, f"{prefix}.{key}")
-        else:
-            _check_type(f"{prefix}.{key}", current, value)
-            changes[key] = value
-    return dataclasses.replace(obj, **changes)
-
-
-def with_overrides(label, obj, overrides, prefix):
-    """``obj`` itself without ``overrides``, else :func:`merge_overrides` with its errors
-    headed by ``label`` (e.g. the controller: ``C2: controller.k1 = ...``)."""
-    if not overrides:
-        return obj
-    try:
-        return merge_overrides(obj, overrides, prefix)
-    except ParameterError as exc:
-        raise ParameterError(f"{label}: {exc}") from None
-
-
 def _apply(cfg: Config, overrides: dict) -> Config:
     if not isinstance(overrides, dict):
         raise ParameterError(f"parameter overrides must be a table, got {overrides!r}")
@@ -676,106 +496,6 @@ def _apply(cfg: Config, overrides: dict) -> Config:
             raise ParameterError(f"[{table}]: unknown table{tip} (allowed: {', '.join(tables)})")
         changes[table] = merge_overrides(getattr(cfg, table), value, table)
     return dataclasses.replace(cfg, **changes)
-
-
-#: What a parameter file must be (the end of every error about reading one).
-FILE_REQUIRED = "a parameter file must be UTF-8 text in TOML"
-
-
-def read_text_file(path, what: str, required: str = FILE_REQUIRED,
-                   limit: int = PARAMS_MAX_BYTES) -> str:
-    """The text of ``path`` as UTF-8; every failure a :class:`ParameterError` of one line.
-
-    ``what`` names the item (``--params``); ``required`` ends the message with what
-    is required. An empty path, a directory, a named pipe or a device (never read: a
-    FIFO would block, ``/dev/zero`` never ends), a file above ``limit`` bytes
-    (:func:`eha_analysis.infra.files.read_limited`), a missing or unreadable file, and
-    bytes that are not UTF-8 (Latin-1, UTF-16, binary) are each named as such; a UTF-8
-    byte-order mark is accepted.
-    """
-    shown = f"{what} {str(path)!r}"
-    data = read_limited(path, what, limit, required)
-    if data[:2] in (b"\xff\xfe", b"\xfe\xff") or (len(data) >= 2 and b"\x00" in data[:2]):
-        raise ParameterError(f"{shown}: looks like UTF-16 text, not UTF-8 ({required}; "
-                             f"convert it, e.g. iconv -f UTF-16 -t UTF-8)")
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[:exc.start].count(b"\n") + 1
-        raise ParameterError(f"{shown}: not UTF-8 (byte 0x{data[exc.start]:02x} on line "
-                             f"{line}; a Latin-1 or binary file?) ({required})") from None
-    if "\x00" in text:
-        raise ParameterError(f"{shown}: holds NUL bytes, a binary file? ({required})")
-    return text
-
-
-#: Deepest nesting of tables and arrays a parameter file may have (``[scenario.load]``
-#: is 2 levels; a [montecarlo] distribution's inline table 2, a [calibrate] fit's bounds 3).
-MAX_TOML_DEPTH = 8
-
-
-def _depth(obj, limit, level=0) -> int:
-    """Levels of tables and arrays below ``obj`` (a scalar: 0), counted up to ``limit + 1``."""
-    if level > limit:
-        return level
-    if isinstance(obj, dict):
-        items = obj.values()
-    elif isinstance(obj, list):
-        items = obj
-    else:
-        return level
-    return max((_depth(v, limit, level + 1) for v in items), default=level + 1)
-
-
-def _read_toml(path: Path, what: str) -> dict:
-    """The parsed TOML of ``path``; invalid TOML and nesting deeper than
-    :data:`MAX_TOML_DEPTH` (thousands of nested arrays or inline tables exhaust the
-    parser's recursion) are one-line errors."""
-    text = read_text_file(path, what)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{what} {path}: not valid TOML ({exc})") from None
-    except RecursionError:
-        raise ParameterError(f"{what} {path}: tables or arrays nested too deeply for the TOML "
-                             f"parser (a parameter file nests at most {MAX_TOML_DEPTH} "
-                             "levels)") from None
-    if max((_depth(v, MAX_TOML_DEPTH) for v in data.values()), default=0) > MAX_TOML_DEPTH:
-        raise ParameterError(f"{what} {path}: tables or arrays nested more than "
-                             f"{MAX_TOML_DEPTH} levels deep (a parameter file nests at most "
-                             f"{MAX_TOML_DEPTH}: [scenario.load] is 2)")
-    return data
-
-
-def _preset_data(name: str, seen=()) -> dict:
-    """The override tables of a preset, its own ``preset = ...`` base resolved first."""
-    if name in seen:
-        raise ParameterError(f"preset {name!r}: its files name each other in a cycle")
-    path = preset_path(name)
-    if path is None:
-        return {}
-    data = _read_toml(path, f"preset {name!r}:")
-    return _layer(_preset_data(data.pop("preset", "paper"), seen + (name,)), _strip(data))
-
-
-def _strip(data: dict) -> dict:
-    return {k: v for k, v in data.items() if k not in METADATA_TABLES}
-
-
-def _layer(base: dict, top: dict) -> dict:
-    """Nested tables of ``top`` over those of ``base`` (keys of ``top`` win)."""
-    out = dict(base)
-    for k, v in top.items():
-        out[k] = _layer(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
-def _exists(path) -> bool:
-    """Whether ``path`` names something on disk (a name the OS refuses: no, and no error)."""
-    try:
-        return Path(path).exists()
-    except (OSError, ValueError):  # too long, a NUL byte, ...
-        return False
 
 
 def load_config(path: str | Path | None = None, preset: str = "paper",

@@ -13,17 +13,18 @@ import dataclasses
 import numpy as np
 
 from eha_analysis.core.params import PlantParams
+from eha_analysis.infra.units import SIGNAL_UNITS
 
 STATE_NAMES = ("x1", "x2", "P1", "P2", "xc")
-STATE_UNITS = ("m", "m/s", "Pa", "Pa", "m")
+STATE_UNITS = tuple(SIGNAL_UNITS[n] for n in STATE_NAMES)
 STATE_DOCS = ("piston position", "piston velocity", "head-side pressure",
               "rod-side pressure", "diaphragm displacement (expelling oil)")
 INPUT_NAMES = ("w", "F", "d1", "d2")
-INPUT_UNITS = ("rad/s", "N", "N", "N/s")
+INPUT_UNITS = tuple(SIGNAL_UNITS[n] for n in INPUT_NAMES)
 INPUT_DOCS = ("pump (motor) speed", "external load force", "mismatch force of eq. (1)",
               "mismatch load-force rate")
 AUX_NAMES = ("x3", "xc_dot", "Qc", "Pc", "s", "V1", "V2", "L_ext")
-AUX_UNITS = ("N", "m/s", "m^3/s", "Pa", "-", "m^3", "m^3", "m^3/s")
+AUX_UNITS = tuple(SIGNAL_UNITS[n] for n in AUX_NAMES)
 AUX_DOCS = ("load force (P1-Ps)A1-(P2-Ps)A2", "diaphragm velocity", "compensator flow",
             "compensator pressure", "valve state (1: rod side tied)", "head-side volume",
             "rod-side volume", "external leakage to sea")

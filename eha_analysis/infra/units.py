@@ -324,3 +324,26 @@ def display_choices(unit: str) -> tuple:
     out = [DISPLAY[unit]] if unit in DISPLAY and DISPLAY[unit][0] != unit else []
     out += [d for d in _OTHER_DISPLAY.get(unit, ()) if d[0] not in {n for n, _ in out}]
     return tuple(out)
+
+
+# ----------------------------------------------------------------------------- unit tables
+#: SI unit of each of the plant's signals: the states, the inputs and the auxiliary outputs
+#: (:mod:`eha_analysis.core.variables` orders them), by name.
+SIGNAL_UNITS = {
+    "x1": "m", "x2": "m/s", "P1": "Pa", "P2": "Pa", "xc": "m",  # states
+    "w": "rad/s", "F": "N", "d1": "N", "d2": "N/s",  # inputs
+    "x3": "N", "xc_dot": "m/s", "Qc": "m^3/s", "Pc": "Pa", "s": "-", "V1": "m^3", "V2": "m^3",
+    "L_ext": "m^3/s",  # auxiliary outputs
+}
+#: SI unit of each gain of the paper's controllers and observers, by field name
+#: (:class:`~eha_analysis.simulation.controllers.BacksteppingGains`, ``PIDGains``,
+#: ``ADRCGains``, :class:`~eha_analysis.simulation.observers.ESOGains`); the fields take
+#: their unit from here, and every reader takes it from the field.
+GAIN_UNITS = {
+    "k1": "1/s", "k2": "1/s", "k3": "1/s", "eps2": "N m/s", "eps3": "N^2/s",
+    "alpha1": "-", "alpha2": "-", "eps1": "s",
+    "kP": "rad/(s m)", "ki": "rad/(s^2 m)", "kd": "rad/m",
+    "r": "m/s^2", "h0": "s", "delta": "m", "omega_o": "rad/s", "omega_c": "rad/s",
+}
+#: SI unit of each Table 2 metric, by its key in the metrics.
+METRIC_UNITS = {"e_max_m": "m", "e_1_m_s": "m s", "e_s_m": "m"}

@@ -131,22 +131,15 @@ import math
 import os
 import sys
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from eha_analysis.core.catalog import ALL_CONTROLLERS
-from eha_analysis.core.params import (
-    Config,
-    _Allowed,
-    _check_fields,
-    between,
-    nonnegative,
-    positive,
-    with_overrides,
-)
+from eha_analysis.core.fields import anything, between, check_fields, nonnegative, p, positive
+from eha_analysis.core.params import Config, with_overrides
 from eha_analysis.core.scenario import reference, scenario_vector
 from eha_analysis.infra import jit as _jit
 from eha_analysis.infra import stops
@@ -213,11 +206,14 @@ def time_limit_message(exc) -> str:
 
 # ----------------------------------------------------------------------------- gains
 _ALLOWED = {"positive": positive, "nonnegative": nonnegative,
-            "any": lambda: _Allowed(lambda v: True, "any finite number")}
+            "any": lambda: anything("any finite number")}
+#: The source of a user's gain (the paper's fields name the paper's section).
+USER_SOURCE = "the controller's gains class"
 
 
 def gain(default, unit, doc, allowed="positive"):
-    """A gains field with its unit, meaning and allowed values.
+    """A gains field with its unit, meaning and allowed values: the field factory of the
+    plant's parameters and the paper's gains (:func:`eha_analysis.core.fields.p`).
 
     ``allowed``: ``"positive"`` (default), ``"nonnegative"``, ``"any"`` or a
     ``(low, high)`` closed interval. A ``bool`` default makes a flag.
@@ -229,18 +225,18 @@ def gain(default, unit, doc, allowed="positive"):
     else:
         raise ParameterError(f"gain allowed = {allowed!r}: expected one of "
                              f"{', '.join(_ALLOWED)} or a (low, high) pair")
-    return field(default=default, metadata={"unit": unit, "doc": doc, "allowed": rule})
+    return p(default, unit, USER_SOURCE, doc, rule)
 
 
 def check_gains(obj, prefix="controller"):
     """Validate every :func:`gain` field of a gains dataclass (call it in ``__post_init__``).
 
-    The parameter files' check (:func:`eha_analysis.core.params._check_fields`): numbers
+    The parameter files' check (:func:`eha_analysis.core.fields.check_fields`): numbers
     must be finite and allowed (ints become floats); flags must be bools. Raises
     :class:`~eha_analysis.infra.errors.ParameterError` naming field, value, unit and
     what is allowed.
     """
-    _check_fields(obj, prefix)
+    check_fields(obj, prefix)
 
 
 def gains_table(gains) -> list[dict]:

@@ -14,13 +14,14 @@ from eha_analysis.analysis.calibration.targets import _diverged_error
 from eha_analysis.core.params import Config
 from eha_analysis.infra.errors import ParameterError, SimulationDiverged
 from eha_analysis.infra.files import DATA_MAX_BYTES, check_regular_file, read_limited
+from eha_analysis.infra.units import SIGNAL_UNITS
 from eha_analysis.simulation import engine, user
 from eha_analysis.simulation.controllers import ALL_CONTROLLERS
 from eha_analysis.simulation.plant import PlantModel, initial_state, sane
 
 
 #: Signals a measured series may hold (besides ``time`` [s]) and their units.
-SERIES_SIGNALS = {"x1": "m", "x2": "m/s", "P1": "Pa", "P2": "Pa", "w": "rad/s"}
+SERIES_SIGNALS = {n: SIGNAL_UNITS[n] for n in ("x1", "x2", "P1", "P2", "w")}
 #: Signals that may drive the plant instead of a controller (``--input``).
 INPUTS = ("w",)
 

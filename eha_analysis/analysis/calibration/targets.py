@@ -11,6 +11,7 @@ import numpy as np
 
 from eha_analysis.analysis.printed import paper_row
 from eha_analysis.core.params import Config
+from eha_analysis.infra import units
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation import engine
 from eha_analysis.simulation.controllers import CONTROLLERS
@@ -18,7 +19,7 @@ from eha_analysis.simulation.controllers import CONTROLLERS
 
 #: Table 2 metric names of --cells and their keys in the metrics (SI units).
 METRICS = {"e_max": "e_max_m", "e_1": "e_1_m_s", "e_s": "e_s_m"}
-METRIC_UNITS = {"e_max": "m", "e_1": "m s", "e_s": "m"}
+METRIC_UNITS = {k: units.METRIC_UNITS[v] for k, v in METRICS.items()}
 
 
 @dataclass(frozen=True)

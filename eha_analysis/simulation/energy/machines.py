@@ -9,10 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from eha_analysis.core.params import (
-    _check_fields,
-    _document,
+from eha_analysis.core.fields import (
     between,
+    check_fields,
+    document,
     merge_overrides,
     nonnegative,
     p,
@@ -33,7 +33,7 @@ SERVO = ("typical of the permanent-magnet AC servo motors of 1000 W, 3000 r/min 
          "against the chosen motor")
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class PumpParams:
     """The pump's mechanical efficiency (its displacement D_p and leakage C_p are the plant's)."""
@@ -45,10 +45,10 @@ class PumpParams:
                         between(0.0, 1.0, open_lo=True))
 
     def __post_init__(self):
-        _check_fields(self, "pump")
+        check_fields(self, "pump")
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class MotorParams:
     """A servo motor of about 1 kW driving the pump (defaults: typical, not one product).
@@ -78,7 +78,7 @@ class MotorParams:
     w_max: float = p(6000.0 * RPM, "rad/s", SERVO + " (6000 r/min)", "Speed limit.")
 
     def __post_init__(self):
-        _check_fields(self, "motor")
+        check_fields(self, "motor")
         if self.T_peak < self.T_cont:
             raise ParameterError(f"motor.T_peak = {self.T_peak!r}: must be >= motor.T_cont = "
                                  f"{self.T_cont!r} (N m)")

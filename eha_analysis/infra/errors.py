@@ -7,8 +7,6 @@ exit code instead of a traceback.
 
 from __future__ import annotations
 
-import math
-
 
 class EHAError(Exception):
     """Base class of all errors the CLI reports as one line."""
@@ -54,20 +52,3 @@ def _shown(v: float) -> str:
     if v in (float("inf"), float("-inf")):
         return ("+" if v > 0 else "-") + "infinite"
     return f"{v:.6g}"
-
-
-def require_positive(prefix, obj, names):
-    """Raise :class:`ParameterError` unless each named attribute of ``obj`` is a finite number > 0."""
-    for name in names:
-        v = getattr(obj, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-            raise ParameterError(f"{prefix}.{name} = {v!r}: must be a number > 0 "
-                                 "(a non-positive gain makes the loop unstable)")
-
-
-def require_nonnegative(prefix, obj, names):
-    """Raise :class:`ParameterError` unless each named attribute of ``obj`` is a finite number >= 0."""
-    for name in names:
-        v = getattr(obj, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise ParameterError(f"{prefix}.{name} = {v!r}: must be a number >= 0")

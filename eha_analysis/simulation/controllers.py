@@ -30,7 +30,7 @@ terms is C2-plain.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import MISSING, dataclass, field
 
 from eha_analysis.core.catalog import (  # noqa: F401
     ALL_CONTROLLERS,
@@ -38,14 +38,29 @@ from eha_analysis.core.catalog import (  # noqa: F401
     EXTRA_CONTROLLERS,
     USER_CONTROLLER_FORMS,
 )
+from eha_analysis.core.fields import between, check_fields, document, flag, nonnegative, p
 from eha_analysis.core.params import with_overrides
-from eha_analysis.infra.errors import ParameterError, require_nonnegative
-from eha_analysis.infra.errors import require_positive as _positive
+from eha_analysis.infra.errors import ParameterError
+from eha_analysis.infra.units import GAIN_UNITS
 from eha_analysis.infra.jit import njit
 from eha_analysis.simulation import user
 from eha_analysis.simulation.observers import ESOGains
 
 
+#: Where the paper's gains come from, and why a gain must be positive.
+PAPER_GAINS_SOURCE = "section 3.1 of the paper"
+CHOSEN = "chosen (not given in the paper)"
+UNSTABLE = "a non-positive gain makes the loop unstable"
+
+
+def _gain(default, name, source, doc, allowed=None):
+    """A paper controller's gain: :func:`eha_analysis.core.fields.p` with the unit of
+    :data:`eha_analysis.infra.units.GAIN_UNITS` (a positive gain's error says why)."""
+    return p(default, GAIN_UNITS[name], source, doc, allowed,
+             why=None if allowed is not None else UNSTABLE)
+
+
+@document
 @dataclass(frozen=True)
 class BacksteppingGains:
     """Gains of C1/C2: k1, k2, k3 [1/s]; eps2 [N m/s], eps3 [N^2/s]; observer gains.
@@ -57,19 +72,22 @@ class BacksteppingGains:
     10.8
     """
 
-    k1: float = 30.0
-    k2: float = 80.0
-    k3: float = 200.0
-    eps2: float = 0.001
-    eps3: float = 0.001
+    k1: float = _gain(30.0, "k1", PAPER_GAINS_SOURCE, "Rate of the position error z1.")
+    k2: float = _gain(80.0, "k2", PAPER_GAINS_SOURCE, "Rate of the velocity error z2.")
+    k3: float = _gain(200.0, "k3", PAPER_GAINS_SOURCE, "Rate of the force error z3.")
+    eps2: float = _gain(0.001, "eps2", PAPER_GAINS_SOURCE,
+                        "Robust term -z2/(4 eps2) of eq. (14).")
+    eps3: float = _gain(0.001, "eps3", PAPER_GAINS_SOURCE,
+                        "Robust term -z3/(4 eps3) of eq. (17).")
     observer: ESOGains = field(default_factory=ESOGains)
-    use_observers: bool = True
-    robust: bool = True
+    use_observers: bool = flag(True, "Compensate the ESOs' estimates x4, x5 (C1); off: C2.")
+    robust: bool = flag(True, "Keep the robust terms of eqs. (14) and (17); off: C2-plain.")
 
     def __post_init__(self):
-        _positive("controller", self, ("k1", "k2", "k3", "eps2", "eps3"))
+        check_fields(self, "controller")
 
 
+@document
 @dataclass(frozen=True)
 class PIDGains:
     """C4: w = kP e + ki int(e) + kd de/dt with e = x_1d - x_1 [m] -> w [rad/s].
@@ -81,15 +99,16 @@ class PIDGains:
     100.0
     """
 
-    kP: float = 10000.0
-    ki: float = 100.0
-    kd: float = 0.0
+    kP: float = _gain(10000.0, "kP", PAPER_GAINS_SOURCE, "Proportional gain.")
+    ki: float = _gain(100.0, "ki", PAPER_GAINS_SOURCE, "Integral gain.", nonnegative())
+    kd: float = _gain(0.0, "kd", CHOSEN, "Derivative gain (the paper gives kP and ki only).",
+                      nonnegative())
 
     def __post_init__(self):
-        _positive("controller", self, ("kP",))
-        require_nonnegative("controller", self, ("ki", "kd"))
+        check_fields(self, "controller")
 
 
+@document
 @dataclass(frozen=True)
 class ADRCGains:
     r"""C5, Han's ADRC (Han 2009, ref. [35]) for the first-order approximation x1' = b0 w + f.
@@ -132,14 +151,18 @@ class ADRCGains:
     (100.0, 8.8388)
     """
 
-    r: float = 50.0
-    h0: float = 0.1
-    delta: float = 0.5
-    omega_o: float = 50.0
-    omega_c: float = 12.5
+    r: float = _gain(50.0, "r", CHOSEN, "Speed factor of the tracking differentiator fhan.")
+    h0: float = _gain(0.1, "h0", "section 3.1 of the paper (its h)",
+                      "Filter factor of fhan.")
+    delta: float = _gain(0.5, "delta", "section 3.1 of the paper (its delta)",
+                         "Linear-zone width of fal.")
+    omega_o: float = _gain(50.0, "omega_o", CHOSEN + ": Gao's bandwidth rule, a quarter of "
+                           "the lowest hydraulic natural frequency", "Observer bandwidth.")
+    omega_c: float = _gain(12.5, "omega_c", CHOSEN + ": omega_o/4",
+                           "Feedback bandwidth.")
 
     def __post_init__(self):
-        _positive("controller", self, ("r", "h0", "delta", "omega_o", "omega_c"))
+        check_fields(self, "controller")
 
     @property
     def beta1(self) -> float:
@@ -255,17 +278,15 @@ class TorqueLimit:
     and 9.67 N m at their ends against T_peak = 9.55 N m (+0.19 %, +1.3 %).
     """
 
-    T_peak: float
-    J: float
-    B_v: float = 0.0
-    eta_mech: float = 0.9
+    T_peak: float = p(MISSING, "N m", "the motor's (simulation.energy.MotorParams)",
+                      "Peak torque.")
+    J: float = p(MISSING, "kg m^2", "the motor's and the pump's", "Inertia on the shaft.")
+    B_v: float = p(0.0, "N m s/rad", "the motor's", "Viscous loss.", nonnegative())
+    eta_mech: float = p(0.9, "-", "the pump's", "Mechanical efficiency of the pump.",
+                        between(0.0, 1.0, open_lo=True))
 
     def __post_init__(self):
-        _positive("torque_limit", self, ("T_peak", "J"))
-        require_nonnegative("torque_limit", self, ("B_v",))
-        if not 0.0 < self.eta_mech <= 1.0:
-            raise ParameterError(f"torque_limit.eta_mech = {self.eta_mech!r}: must be a "
-                                 "number in (0, 1]")
+        check_fields(self, "torque_limit")
 
     def vector(self, D_p):
         """(1, T_peak, J, B_v, D_p, eta_mech): the compiled loop's argument."""

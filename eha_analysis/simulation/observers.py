@@ -32,8 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from eha_analysis.infra.errors import ParameterError, require_positive
+from eha_analysis.core.fields import check_fields, document, p
+from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.jit import njit
+from eha_analysis.infra.units import GAIN_UNITS
 
 
 #: Range of the ESO's correction gains l1 = alpha1/eps1 [1/s] and l2 = alpha2/eps1^2
@@ -54,6 +56,12 @@ def correction_gains(alpha1, alpha2, eps1):
     return l1, l2
 
 
+#: Where the observer's gains come from, and why they must be positive.
+OBSERVER_SOURCE = "section 3.1 of the paper"
+HURWITZ = "a non-positive gain makes the loop unstable"
+
+
+@document
 @dataclass(frozen=True)
 class ESOGains:
     """Observer gains (section 3.1): alpha1 [-], alpha2 [-], eps1 [s].
@@ -65,13 +73,16 @@ class ESOGains:
     2160.0
     """
 
-    alpha1: float = 10.8
-    alpha2: float = 20.8
-    eps1: float = 0.005
+    alpha1: float = p(10.8, GAIN_UNITS["alpha1"], OBSERVER_SOURCE,
+                      "First gain (of the output error over eps1).", why=HURWITZ)
+    alpha2: float = p(20.8, GAIN_UNITS["alpha2"], OBSERVER_SOURCE,
+                      "Second gain (of the output error over eps1^2).", why=HURWITZ)
+    eps1: float = p(0.005, GAIN_UNITS["eps1"], OBSERVER_SOURCE,
+                    "Small constant of the high-gain observer.", why=HURWITZ)
 
     def __post_init__(self):
         # the error dynamics are Hurwitz only for positive gains
-        require_positive("observer", self, ("alpha1", "alpha2", "eps1"))
+        check_fields(self, "observer")
         l1, l2 = correction_gains(self.alpha1, self.alpha2, self.eps1)
         for what, v, (lo, hi) in (("l1 = alpha1/eps1", l1, L1_RANGE),
                                   ("l2 = alpha2/eps1^2", l2, L2_RANGE)):

@@ -11,13 +11,15 @@ two runs with one seed are identical.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from eha_analysis.core.fields import check_fields, document, integer_at_least, p, plausible
 from eha_analysis.core.params import merge_overrides
 from eha_analysis.core.variables import load_force_x3
-from eha_analysis.infra.errors import ParameterError, require_nonnegative
+from eha_analysis.infra.errors import ParameterError
+from eha_analysis.infra.units import SIGNAL_UNITS
 from eha_analysis.infra.jit import njit
 
 #: Measured signals, in the order :func:`measure` returns them.
@@ -31,6 +33,16 @@ LIMITS = {"noise_x1": 10.0, "quant_x1": 10.0, "noise_x2": 100.0, "noise_P": 1e9,
 LIMITS_WHY = "a sensor whose noise or step exceeds the whole range measures nothing"
 
 
+CHOSEN = "chosen (the paper's sensors are ideal): 0 = off"
+
+
+def _sensor(name, signal, doc):
+    """A noise or step field [unit of ``signal``] >= 0, at most :data:`LIMITS`."""
+    unit = SIGNAL_UNITS[signal]
+    return p(0.0, unit, CHOSEN, doc, plausible(0.0, LIMITS[name]), why=f"{unit}; {LIMITS_WHY}")
+
+
+@document
 @dataclass(frozen=True)
 class SensorParams:
     """Noise standard deviations and quantization steps (0 = off), and the seed.
@@ -42,24 +54,16 @@ class SensorParams:
     3
     """
 
-    noise_x1: float = field(default=0.0, metadata={"unit": "m"})
-    noise_x2: float = field(default=0.0, metadata={"unit": "m/s"})
-    noise_P: float = field(default=0.0, metadata={"unit": "Pa"})
-    quant_x1: float = field(default=0.0, metadata={"unit": "m"})
-    quant_P: float = field(default=0.0, metadata={"unit": "Pa"})
-    seed: int = field(default=0, metadata={"unit": "-"})
+    noise_x1: float = _sensor("noise_x1", "x1", "Noise standard deviation of the position.")
+    noise_x2: float = _sensor("noise_x2", "x2", "Noise standard deviation of the velocity.")
+    noise_P: float = _sensor("noise_P", "P1", "Noise standard deviation of each pressure.")
+    quant_x1: float = _sensor("quant_x1", "x1", "Quantization step of the position.")
+    quant_P: float = _sensor("quant_P", "P1", "Quantization step of each pressure.")
+    seed: int = p(0, "-", "chosen", "Seed of the noise.", integer_at_least(0), integer=True)
 
     def __post_init__(self):
-        require_nonnegative("sensor", self, ("noise_x1", "noise_x2", "noise_P", "quant_x1",
-                                             "quant_P"))
-        for name, top in LIMITS.items():  # a noise of 1e300 overflowed the noise table
-            v = getattr(self, name)
-            if v > top:
-                unit = self.__dataclass_fields__[name].metadata["unit"]
-                raise ParameterError(f"sensor.{name} = {v!r}: must be a number >= 0 and <= "
-                                     f"{top:g} ({unit}; {LIMITS_WHY})")
-        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ParameterError(f"sensor.seed = {self.seed!r}: must be an integer >= 0")
+        # the upper limits: a noise of 1e300 overflowed the noise table
+        check_fields(self, "sensor")
 
     @classmethod
     def from_table(cls, table, seed_allowed=True) -> "SensorParams":

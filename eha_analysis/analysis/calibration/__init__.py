@@ -65,7 +65,6 @@ atomically (:func:`eha_analysis.infra.files.write_atomic`).
 
 from eha_analysis.analysis.calibration.paths import (  # noqa: F401
     FitParam,
-    GAIN_UNITS,
     apply_values,
     fit_params,
     fittable,

@@ -16,13 +16,6 @@ from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation.controllers import controller_gains
 
 
-#: Units of the controller gains (the dataclasses of :mod:`eha_analysis.simulation.controllers`).
-GAIN_UNITS = {"k1": "1/s", "k2": "1/s", "k3": "1/s", "eps2": "N m/s", "eps3": "N^2/s",
-              "observer.alpha1": "-", "observer.alpha2": "-", "observer.eps1": "s",
-              "kP": "rad/(s m)", "ki": "rad/(s^2 m)", "kd": "rad/m", "r": "m/s^2", "h0": "s",
-              "delta": "m", "omega_o": "rad/s", "omega_c": "rad/s"}
-
-
 def _numeric_fields(obj, prefix) -> dict:
     """{dotted path: (value, unit)} of the numeric fields of a (nested) dataclass."""
     out = {}
@@ -46,9 +39,8 @@ def fittable(cfg: Config, gains=None) -> dict:
     out = {}
     for table in ("plant", "mismatch", "scenario"):
         out.update(_numeric_fields(getattr(cfg, table), table))
-    if gains is not None:
-        for path, (v, _) in _numeric_fields(gains, "").items():
-            out[f"controller.{path}"] = (v, GAIN_UNITS.get(path, "-"))
+    if gains is not None:  # each gain's unit is its field's (core.fields)
+        out.update(_numeric_fields(gains, "controller"))
     return out
 
 

@@ -82,3 +82,40 @@ def test_notebooks_use_only_the_public_api(path):
             if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) \
                     and node.value.id == "eha":
                 assert node.attr in eha.__all__, f"{path.name}: eha.{node.attr}"
+            # the notebook helpers: eha.nb.<name>
+            if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Attribute) \
+                    and node.value.attr == "nb" and isinstance(node.value.value, ast.Name) \
+                    and node.value.value.id == "eha":
+                assert node.attr in eha.nb.__all__, f"{path.name}: eha.nb.{node.attr}"
+
+
+def test_public_names_are_the_names_they_are_defined_with():
+    """No renaming on export: eha.X is the object defined as X (constants aside)."""
+    renamed = [(n, o.__name__) for n, o in _public()
+               if n != "nb" and hasattr(o, "__name__") and o.__name__ != n]
+    assert renamed == []
+    assert {"nb", "run_table2", "theorem1_check", "controller_gains", "preset_names",
+            "sensitivity_sweep", "montecarlo", "MonteCarloStudy", "fit"} <= set(eha.__all__)
+
+
+def test_notebook_helpers_live_in_their_own_namespace():
+    helpers = {"model_equations", "parameter_rows", "sliders", "show", "table", "figure",
+               "legend_above", "trace", "figure_problems", "sweep_table", "sweep_summary"}
+    assert set(eha.nb.__all__) == helpers and not helpers & set(eha.__all__)
+    assert all(getattr(eha.nb, n).__name__ == n for n in helpers)
+    # the former top-level names still resolve (scripts, the README), to the same objects
+    assert eha.show is eha.nb.show and eha.gains is eha.controller_gains
+    assert eha.table2 is eha.run_table2 and eha.theorem1 is eha.theorem1_check
+    with pytest.raises(AttributeError, match="no attribute 'nothing_here'"):
+        eha.nb.nothing_here  # noqa: B018
+
+
+def test_every_entry_point_takes_the_configuration_first():
+    """An entry point that takes a configuration takes it as its first argument, ``cfg``."""
+    wrong = []
+    for n, o in _public():
+        if inspect.isfunction(o):
+            params = list(inspect.signature(o).parameters)
+            if "cfg" in params and params[0] != "cfg":
+                wrong.append(n)
+    assert wrong == []

@@ -120,7 +120,7 @@ def test_tornado_of_a_real_study_with_depth(cfg, fast):
 
 # ----------------------------------------------------------------------------- sweeps
 def test_sweep_without_runs_states_what_does_not_vary(cfg):
-    res = sv.sweep(cfg, "K_x", [1550.0, 3100.0, 31000.0], run=False, progress=False)
+    res = sv.sensitivity_sweep(cfg, "K_x", [1550.0, 3100.0, 31000.0], run=False, progress=False)
     fig = sf.plot_sweep(res)
     assert_style(fig)
     a_err, a_e1, a_gam, a_wn = fig.axes
@@ -141,7 +141,7 @@ def test_sweep_without_runs_states_what_does_not_vary(cfg):
 
 
 def test_sweep_with_runs(cfg, fast):
-    res = sv.sweep(cfg, "V_c0", [0.0358, 0.143], ("C1-high",), SHORT, progress=False,
+    res = sv.sensitivity_sweep(cfg, "V_c0", [0.0358, 0.143], ("C1-high",), SHORT, progress=False,
                    simulate=fast)
     fig = sf.plot_sweep(res)
     assert_style(fig)
@@ -201,9 +201,9 @@ def mc_rows(tmp_path_factory, fast):
     dists, cm = mc.parse_distributions(None)
     rows = {}
     for c in ("C1-high", "C4"):
-        spec = mc.StudySpec(c, 3, seed=1, dists=dists, controller_model=cm, duration=SHORT)
+        spec = mc.MonteCarloStudy(c, 3, seed=1, dists=dists, controller_model=cm, duration=SHORT)
         out = tmp_path_factory.mktemp(c)
-        mc.run_study(spec, out, workers=1, progress=False)
+        mc.montecarlo(spec, out, workers=1, progress=False)
         rows[c] = [r for _, r in sorted(mc.read_rows(out / mc.RUNS_FILE).items())]
     return rows, dists, spec
 
@@ -237,7 +237,7 @@ def run(cfg, fast):
 def test_theorem_figures(cfg, fast, run):
     assert_style(tf.theorem1_figure(theorem1.theorem1_check(run)))
     assert_style(tf.theorem2_figure(theorem2.theorem2_check(run)))
-    study = theorem1.gain_study(cfg, "C1-high", (6.0, 10.8, 16.0), (20.8,), (0.005, 0.01),
+    study = theorem1.theorem1_gain_study(cfg, "C1-high", (6.0, 10.8, 16.0), (20.8,), (0.005, 0.01),
                                 duration=SHORT, runner=fast, progress=False)
     fig = tf.gain_study_figure(study, 1e-3)
     assert_style(fig)

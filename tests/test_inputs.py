@@ -490,18 +490,18 @@ def test_linearize_full_with_a_huge_force_linalgerror(run_cli):
 
 
 def test_api_simulate_with_gains_of_another_controller_runs_it_under_the_wrong_name():
-    # eha.simulate(cfg, "C1-high", gains=eha.gains("C4")) ran C4 and labelled it C1-high
+    # eha.simulate(cfg, "C1-high", gains=eha.controller_gains("C4")) ran C4 and labelled it C1-high
     import eha_analysis as eha
 
     for engine in ("fast", "python-control"):
         with pytest.raises(ParameterError, match=r"gains = PIDGains\(\.\.\.\): the gains of C4, "
                                                  r"not of C1-high \(which takes Backstepping"):
-            eha.simulate(Config(), "C1-high", gains=eha.gains("C4"), engine=engine,
+            eha.simulate(Config(), "C1-high", gains=eha.controller_gains("C4"), engine=engine,
                          duration=0.1)
     with pytest.raises(ParameterError, match="the gains of C1-high / C1-low / C2 / C2-plain, "
                                              "not of C5"):
-        eha.MonteCarloStudy("C5", n=2, gains=eha.gains("C2"))
-    run = eha.simulate(Config(), "C1-high", gains=eha.gains("C1-low"), duration=0.1)
+        eha.MonteCarloStudy("C5", n=2, gains=eha.controller_gains("C2"))
+    run = eha.simulate(Config(), "C1-high", gains=eha.controller_gains("C1-low"), duration=0.1)
     assert run.controller == "C1-high"  # the same type: C1-high run with other gains
 
 

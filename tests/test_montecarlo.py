@@ -17,7 +17,7 @@ DURATION = 30.0 if FULL else 1.5  # s: the move starts at 1 s
 
 def spec(controller="C1-high", n=N, seed=3, table=None):
     dists, cm = mc.parse_distributions(table)
-    return mc.StudySpec(controller, n, seed=seed, dists=dists, controller_model=cm,
+    return mc.MonteCarloStudy(controller, n, seed=seed, dists=dists, controller_model=cm,
                         duration=DURATION)
 
 
@@ -82,19 +82,19 @@ def test_order_statistics_interval_covers_the_quantile():
 
 # ----------------------------------------------------------------------------- studies
 def test_same_seed_same_study_and_paired_plants(tmp_path):
-    a = mc.run_study(spec(), tmp_path / "a", workers=1, progress=False)
-    b = mc.run_study(spec(), tmp_path / "b", workers=1, progress=False)
+    a = mc.montecarlo(spec(), tmp_path / "a", workers=1, progress=False)
+    b = mc.montecarlo(spec(), tmp_path / "b", workers=1, progress=False)
     assert rows(tmp_path / "a") == rows(tmp_path / "b") and stats(a) == stats(b)
     assert a["n_ok"] == N and set(a["metrics"]) == set(mc.METRICS)
-    mc.run_study(spec("C5"), tmp_path / "c", workers=1, progress=False)
+    mc.montecarlo(spec("C5"), tmp_path / "c", workers=1, progress=False)
     # same seed: every controller sees the same plants and noise seeds
     assert [r["params"] for r in rows(tmp_path / "c")] == [r["params"] for r in rows(tmp_path / "a")]
-    d = mc.run_study(spec(seed=4), tmp_path / "d", workers=1, progress=False)
+    d = mc.montecarlo(spec(seed=4), tmp_path / "d", workers=1, progress=False)
     assert d["metrics"]["e_max_m"] != a["metrics"]["e_max_m"]
 
 
 def test_interrupted_study_resumed_equals_uninterrupted(tmp_path):
-    full = mc.run_study(spec(), tmp_path / "full", workers=2, progress=False)
+    full = mc.montecarlo(spec(), tmp_path / "full", workers=2, progress=False)
 
     def stop(n_done):
         if n_done >= 2:
@@ -102,15 +102,15 @@ def test_interrupted_study_resumed_equals_uninterrupted(tmp_path):
 
     part = tmp_path / "part"
     with pytest.raises(KeyboardInterrupt):
-        mc.run_study(spec(), part, workers=1, chunk=1, progress=False, on_chunk=stop)
+        mc.montecarlo(spec(), part, workers=1, chunk=1, progress=False, on_chunk=stop)
     assert len(rows(part)) == 2  # nothing computed was lost
     with open(part / mc.RUNS_FILE, "a") as fh:  # a write torn by the interruption
         fh.write('{"i": 5, "params": {"plant.B')
     with pytest.raises(ParameterError, match="--resume"):
-        mc.run_study(spec(), part, workers=1, progress=False)
+        mc.montecarlo(spec(), part, workers=1, progress=False)
     with pytest.raises(ParameterError, match=r"different study: seed \(study.json: 3, this run: 9\)"):
-        mc.run_study(spec(seed=9), part, workers=1, progress=False, resume=True)
-    resumed = mc.run_study(spec(), part, workers=1, progress=False, resume=True)
+        mc.montecarlo(spec(seed=9), part, workers=1, progress=False, resume=True)
+    resumed = mc.montecarlo(spec(), part, workers=1, progress=False, resume=True)
     assert resumed["timing"]["runs_this_call"] == N - 2
     assert rows(part) == rows(tmp_path / "full") and stats(resumed) == stats(full)
 
@@ -118,7 +118,7 @@ def test_interrupted_study_resumed_equals_uninterrupted(tmp_path):
 def test_damaged_middle_row_rerun_equals_uninterrupted(tmp_path):
     """One corrupt line in the middle of runs.jsonl: only its run is rerun (it used to drop
     every row after it); the resumed study equals the uninterrupted one."""
-    full = mc.run_study(spec(), tmp_path / "full", workers=1, progress=False)
+    full = mc.montecarlo(spec(), tmp_path / "full", workers=1, progress=False)
     part = tmp_path / "part"
     part.mkdir()
     for name in (mc.STUDY_FILE, mc.RUNS_FILE):
@@ -127,7 +127,7 @@ def test_damaged_middle_row_rerun_equals_uninterrupted(tmp_path):
     lines[2] = lines[2][:60] + b"\n"  # a torn write in the middle (e.g. two writers)
     (part / mc.RUNS_FILE).write_bytes(b"".join(lines))
     log = []
-    resumed = mc.run_study(spec(), part, workers=1, progress=False, resume=True, log=log.append)
+    resumed = mc.montecarlo(spec(), part, workers=1, progress=False, resume=True, log=log.append)
     assert resumed["timing"]["runs_this_call"] == 1
     assert log[0].startswith(f"warning: {part / mc.RUNS_FILE} line 3: invalid JSON")
     assert rows(part) == rows(tmp_path / "full") and stats(resumed) == stats(full)
@@ -135,23 +135,23 @@ def test_damaged_middle_row_rerun_equals_uninterrupted(tmp_path):
 
 def test_dask_local_cluster_equals_local_processes(tmp_path):
     distributed = pytest.importorskip("distributed")
-    local = mc.run_study(spec("C4"), tmp_path / "local", workers=2, progress=False)
+    local = mc.montecarlo(spec("C4"), tmp_path / "local", workers=2, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                                   dashboard_address=":0") as cluster:
         with DaskExecutor(cluster.scheduler_address) as ex:
             assert ex.workers == 2
-            dask = mc.run_study(spec("C4"), tmp_path / "dask", executor=ex, progress=False)
+            dask = mc.montecarlo(spec("C4"), tmp_path / "dask", executor=ex, progress=False)
     assert rows(tmp_path / "dask") == rows(tmp_path / "local") and stats(dask) == stats(local)
 
 
 def test_dask_worker_processes_equal_local(tmp_path):
     distributed = pytest.importorskip("distributed")
 
-    local = mc.run_study(spec("C5"), tmp_path / "local", workers=1, progress=False)
+    local = mc.montecarlo(spec("C5"), tmp_path / "local", workers=1, progress=False)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   dashboard_address=":0") as cluster:
         with DaskExecutor(cluster.scheduler_address) as ex:
-            dask = mc.run_study(spec("C5"), tmp_path / "dask", executor=ex, progress=False)
+            dask = mc.montecarlo(spec("C5"), tmp_path / "dask", executor=ex, progress=False)
     assert rows(tmp_path / "dask") == rows(tmp_path / "local") and stats(dask) == stats(local)
 
 

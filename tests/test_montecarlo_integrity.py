@@ -1,7 +1,7 @@
 """Monte Carlo study integrity: study identity, damaged rows, the
 lock, the plan line and the size guard. Each test replays one measured defect.
 
-Runs here are a fake ``StudySpec.run`` that records the indices it runs (no simulation):
+Runs here are a fake ``MonteCarloStudy.run`` that records the indices it runs (no simulation):
 the file handling is what is tested, and rerun counts are exact.
 """
 
@@ -26,7 +26,7 @@ N = 40
 
 @pytest.fixture
 def calls(monkeypatch):
-    """Indices run, in order; StudySpec.run replaced by a deterministic fake."""
+    """Indices run, in order; MonteCarloStudy.run replaced by a deterministic fake."""
     record = []
 
     def fake_run(self, i):
@@ -36,13 +36,13 @@ def calls(monkeypatch):
                 "e_max_m": 0.01 + 1e-4 * params["plant.C_i"] / 2.4e-11,
                 "e_1_m_s": 0.1 + i * 1e-3, "e_s_m": 1e-3}
 
-    monkeypatch.setattr(mc.StudySpec, "run", fake_run)
+    monkeypatch.setattr(mc.MonteCarloStudy, "run", fake_run)
     monkeypatch.setattr(engine, "warmup", lambda: 0.0)
     return record
 
 
 def spec(n=N, seed=3):
-    return mc.StudySpec.with_distributions("C4", n=n, seed=seed, duration=1.5)
+    return mc.MonteCarloStudy.with_distributions("C4", n=n, seed=seed, duration=1.5)
 
 
 def study(out, calls, n=N, seed=3, **kw):
@@ -50,7 +50,7 @@ def study(out, calls, n=N, seed=3, **kw):
     log = []
     kw.setdefault("workers", 1)
     start = len(calls)
-    s = mc.run_study(spec(n, seed), out, progress=False, log=log.append, **kw)
+    s = mc.montecarlo(spec(n, seed), out, progress=False, log=log.append, **kw)
     return s, sorted(calls[start:]), log
 
 
@@ -224,11 +224,11 @@ def test_resume_with_other_distributions_or_code_names_the_field(tmp_path, calls
                                                                  monkeypatch):
     _, ref_dir = full
     out = copy_study(ref_dir, tmp_path / "part")
-    other = mc.StudySpec.with_distributions("C4", n=N, seed=3, duration=1.5, table={
+    other = mc.MonteCarloStudy.with_distributions("C4", n=N, seed=3, duration=1.5, table={
         "beta_e": {"dist": "uniform", "low": 6e8, "high": 8e8}})
     with pytest.raises(ParameterError, match=r"distributions.plant.beta_e.low \(study.json: "
                                              r"560000000.0, this run: 600000000.0\)"):
-        mc.run_study(other, out, workers=1, progress=False, resume=True)
+        mc.montecarlo(other, out, workers=1, progress=False, resume=True)
     code = dict(mc.code_version(), source_sha256="feedfacefeedface")
     monkeypatch.setattr(mc_spec, "code_version", lambda: code)
     with pytest.raises(ParameterError, match=r"code.source_sha256 \(study.json: \"[0-9a-f]{16}"
@@ -325,7 +325,7 @@ def test_two_concurrent_runs_of_one_study(tmp_path, calls, monkeypatch):
     """A real second resume while the first one runs: refused, the first one finishes."""
     out = tmp_path / "s"
     started, go = threading.Event(), threading.Event()
-    fake = mc.StudySpec.run
+    fake = mc.MonteCarloStudy.run
 
     def slow_run(self, i):
         if i == 3:
@@ -333,16 +333,16 @@ def test_two_concurrent_runs_of_one_study(tmp_path, calls, monkeypatch):
             go.wait(10)
         return fake(self, i)
 
-    monkeypatch.setattr(mc.StudySpec, "run", slow_run)
+    monkeypatch.setattr(mc.MonteCarloStudy, "run", slow_run)
     result = {}
     first = threading.Thread(target=lambda: result.update(
-        s=mc.run_study(spec(8), out, workers=1, chunk=1, progress=False, log=lambda _: None)))
+        s=mc.montecarlo(spec(8), out, workers=1, chunk=1, progress=False, log=lambda _: None)))
     first.start()
     try:
         assert started.wait(10)
         with pytest.raises(ParameterError, match=f"study.lock: the study is in use by PID "
                                                  f"{os.getpid()}"):
-            mc.run_study(spec(8), out, workers=1, progress=False, resume=True)
+            mc.montecarlo(spec(8), out, workers=1, progress=False, resume=True)
     finally:
         go.set()
         first.join(10)
@@ -405,9 +405,9 @@ def test_plan_line_comes_first(run_cli, tmp_path, calls):
 
 def test_plan_before_the_runs(tmp_path, calls, monkeypatch):
     events = []
-    fake = mc.StudySpec.run
-    monkeypatch.setattr(mc.StudySpec, "run", lambda self, i: events.append(i) or fake(self, i))
-    mc.run_study(spec(6), tmp_path / "s", workers=1, progress=False, log=events.append)
+    fake = mc.MonteCarloStudy.run
+    monkeypatch.setattr(mc.MonteCarloStudy, "run", lambda self, i: events.append(i) or fake(self, i))
+    mc.montecarlo(spec(6), tmp_path / "s", workers=1, progress=False, log=events.append)
     # the one run that measures the time per run, then the plan, then the other runs
     assert events[0] == 0 and events[1].startswith("montecarlo C4: plan: 6 runs")
     assert events[2:] == [1, 2, 3, 4, 5]
@@ -423,13 +423,13 @@ def test_resume_plan_counts_done_runs(tmp_path, calls):
 
 
 def test_huge_study_refused_at_once_with_the_estimate(run_cli, tmp_path, calls, monkeypatch):
-    fake = mc.StudySpec.run
+    fake = mc.MonteCarloStudy.run
 
     def five_ms(self, i):
         time.sleep(5e-3)
         return fake(self, i)
 
-    monkeypatch.setattr(mc.StudySpec, "run", five_ms)
+    monkeypatch.setattr(mc.MonteCarloStudy, "run", five_ms)
     out = tmp_path / "huge"
     t0 = time.perf_counter()
     code, stdout, err = run_cli("montecarlo", "--controller", "C4", "--n", 100_000_000,

@@ -4,7 +4,7 @@ headless with reduced parameters and exports to offline HTML (as ``report --note
 The headless run (once per session, :func:`executed`) also checks what a reader sees: no
 ``<function ...>`` or other object reprs, tables without an index and with distinct
 column names, the notebooks' own figures in the package's style. The sliders are checked
-without a kernel: what ``eha.sliders`` displays, the widgets the notebooks' slider specs
+without a kernel: what ``eha.nb.sliders`` displays, the widgets the notebooks' slider specs
 make (the depth slider reaches 11,000 m), and that slider functions run the fast engine.
 """
 
@@ -27,19 +27,19 @@ PATHS = notebooks.notebook_paths()
 RICH = ("text/html", "image/png", "image/svg+xml", "text/latex", "text/markdown")
 #: What an object's repr looks like in a cell's output.
 REPR = re.compile(r"<function |<bound method |<[\w.]+ object at 0x|<[\w.]+ at 0x[0-9a-f]+>")
-#: A cell added to the test copies only: the notebooks' own figures (made with eha.figure)
-#: are checked against the package's figure style when eha.show displays them.
+#: A cell added to the test copies only: the notebooks' own figures (made with eha.nb.figure)
+#: are checked against the package's figure style when eha.nb.show displays them.
 STYLE_CHECK = """\
 import json
 import eha_analysis as _eha
-_show_unchecked = _eha.show
+_show_unchecked = _eha.nb.show
 def _show_checked(*figs):
     import matplotlib.pyplot as _plt
     for _f in figs or [_plt.figure(n) for n in _plt.get_fignums()]:
         if getattr(_f, "_eha_notebook_figure", False):
-            print("STYLE-CHECK", json.dumps(_eha.figure_problems(_f)))
+            print("STYLE-CHECK", json.dumps(_eha.nb.figure_problems(_f)))
     _show_unchecked(*figs)
-_eha.show = _show_checked
+_eha.nb.show = _show_checked
 """
 
 
@@ -200,7 +200,7 @@ def test_the_notebooks_own_figures_follow_the_package_style(executed):
 
 # ----------------------------------------------------------------------------- sliders
 def _slider_calls(path):
-    """(function name, {name: spec expression}) of every eha.sliders(...) call."""
+    """(function name, {name: spec expression}) of every eha.nb.sliders(...) call."""
     nb = nbformat.read(path, as_version=4)
     for c in _code(nb):
         for node in ast.walk(ast.parse("\n".join(ln for ln in c.source.splitlines()
@@ -212,7 +212,7 @@ def _slider_calls(path):
 
 def _spec(expr):
     """A slider spec of a notebook, evaluated with the names the notebooks use in them."""
-    names = {"cfg": eha.load(), "eha": eha, "PAPER": eha.gains("C1-high")}
+    names = {"cfg": eha.load(), "eha": eha, "PAPER": eha.controller_gains("C1-high")}
     return eval(compile(ast.Expression(expr), "<spec>", "eval"), names)  # noqa: S307
 
 
@@ -276,10 +276,10 @@ def test_sliders_display_controls_and_output_and_return_none():
 
     def fn(k1=1.0, model="a"):
         calls.append((k1, model))
-        return eha.table([{"k_1 [1/s]": k1}])
+        return eha.nb.table([{"k_1 [1/s]": k1}])
 
     with mock.patch("IPython.display.display", side_effect=lambda *o, **k: shown.extend(o)):
-        result = eha.sliders(fn, True, k1=(0.0, 10.0, 0.5, 3.0, "k_1 [1/s]"), model=["a", "b"])
+        result = eha.nb.sliders(fn, True, k1=(0.0, 10.0, 0.5, 3.0, "k_1 [1/s]"), model=["a", "b"])
         assert result is None  # a cell ending with it shows no <function ...> repr
         assert calls == [(3.0, "a")]
         box = next(o for o in shown if type(o).__name__ == "VBox")
@@ -294,7 +294,7 @@ def test_sliders_display_controls_and_output_and_return_none():
 
 def test_sliders_headless_call_the_function_once_and_return_its_result():
     calls = []
-    out = eha.sliders(lambda k1, m: calls.append((k1, m)) or k1, False,
+    out = eha.nb.sliders(lambda k1, m: calls.append((k1, m)) or k1, False,
                       k1=(0.0, 10.0, 1.0, 3.0), m=["x", "y"])
     assert out == 3.0 and calls == [(3.0, "x")]
 
@@ -309,7 +309,7 @@ def test_a_slider_range_is_widened_to_its_initial_value():
 
 # ----------------------------------------------------------------------------- tables, plots
 def test_table_hides_the_index_refuses_repeated_names_and_keeps_significant_digits():
-    t = eha.table([{"e_max [m]": 0.5, "ratio e_max": 0.5, "verdict": "agrees"},
+    t = eha.nb.table([{"e_max [m]": 0.5, "ratio e_max": 0.5, "verdict": "agrees"},
                    {"e_max [m]": 1.5e-6, "ratio e_max": 12.0, "verdict": None}], digits=4)
     html = t._repr_html_()
     assert "<th" in html.split("<tbody>")[0] and "<th" not in html.split("<tbody>")[1]
@@ -319,21 +319,21 @@ def test_table_hides_the_index_refuses_repeated_names_and_keeps_significant_digi
     assert list(t.formatted()["verdict"]) == ["agrees", "–"]
     assert repr(t).splitlines()[0].split() == ["e_max", "[m]", "ratio", "e_max", "verdict"]
     with pytest.raises(ValueError, match="distinct"):
-        eha.table([[1.0, 2.0]], columns=["paper", "paper"])
+        eha.nb.table([[1.0, 2.0]], columns=["paper", "paper"])
 
 
 def test_trace_states_a_quantity_that_does_not_vary_instead_of_drawing_round_off():
     import matplotlib.pyplot as plt
 
-    fig, ax = eha.figure(1, 2)
+    fig, ax = eha.nb.figure(1, 2)
     y = [0.0221088, 0.0221088 * (1 + 2e-13), 0.0221088 * (1 - 1e-13)]
-    assert eha.trace(ax[0], [0.0, 5500.0, 11000.0], y, "$e_1$ [mm s]") is None
+    assert eha.nb.trace(ax[0], [0.0, 5500.0, 11000.0], y, "$e_1$ [mm s]") is None
     assert not ax[0].lines and "0.02211 mm s throughout" in ax[0].texts[0].get_text()
     assert ax[0].get_xlim() == (0.0, 11000.0)
-    assert eha.trace(ax[1], [0.0, 1.0, 2.0], [1.0, 2.0, 4.0], "$x_1$ [mm]") is not None
+    assert eha.nb.trace(ax[1], [0.0, 1.0, 2.0], [1.0, 2.0, 4.0], "$x_1$ [mm]") is not None
     for a in ax:
         a.set_xlabel("depth [m]")
-    assert eha.figure_problems(fig) == []
+    assert eha.nb.figure_problems(fig) == []
     plt.close(fig)
 
 

@@ -39,7 +39,7 @@ def test_gamma_quantities_against_hand_formulas(cfg):
 
 
 def test_sweep_without_runs_over_a_decade_of_K_x(cfg):
-    res = sv.sweep(cfg, "K_x", [1550.0, 3100.0, 31000.0], run=False, progress=False)
+    res = sv.sensitivity_sweep(cfg, "K_x", [1550.0, 3100.0, 31000.0], run=False, progress=False)
     coef = res.series("gamma_coef_extend_N_m")
     assert np.all(np.diff(coef) < 0)  # the spring term reduces gamma's coefficient
     pp = cfg.plant
@@ -54,7 +54,7 @@ def test_sweep_without_runs_over_a_decade_of_K_x(cfg):
 
 def test_depth_does_not_change_the_dynamics(cfg):
     # every pressure enters as a difference to P_s0: 0 m and 6000 m give the same run
-    res = sv.sweep(cfg, "depth", [0.0, 6000.0], ("C1-high",), duration=1.5, progress=False)
+    res = sv.sensitivity_sweep(cfg, "depth", [0.0, 6000.0], ("C1-high",), duration=1.5, progress=False)
     a, b = (r["runs"]["C1-high"] for r in res.rows)
     for key in ("e_max_m", "e_1_m_s", "e_s_m", "gamma_max_N_s"):
         assert a[key] == pytest.approx(b[key], rel=1e-5), key
@@ -89,7 +89,7 @@ def test_gamma_series_matches_the_model_gamma_along_a_run(cfg):
 ])
 def test_sweep_rejects_bad_input(cfg, param, values, match):
     with pytest.raises(ParameterError, match=match):
-        sv.sweep(cfg, param, values, run=False, progress=False)
+        sv.sensitivity_sweep(cfg, param, values, run=False, progress=False)
 
 
 def test_parse_values():
@@ -118,14 +118,14 @@ def test_sweep_and_tornado_on_processes_and_dask_equal_serial(cfg):
 
     args = (cfg, "K_x", (1550.0, 31000.0), ("C1-high", "C4"), 1.5)  # the move starts at 1 s
     kw = dict(progress=False, simulate=engine.simulate)
-    serial = sv.sweep(*args, **kw).rows
+    serial = sv.sensitivity_sweep(*args, **kw).rows
     with LocalExecutor(2) as ex:
-        local = sv.sweep(*args, executor=ex, **kw).rows
+        local = sv.sensitivity_sweep(*args, executor=ex, **kw).rows
         tor_local = sv.tornado(cfg, {"K_x": (0.5, 2.0)}, duration=1.5, executor=ex, **kw)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                                   dashboard_address=":0") as cluster:
         with DaskExecutor(cluster.scheduler_address) as ex:
-            dask = sv.sweep(*args, executor=ex, **kw).rows
+            dask = sv.sensitivity_sweep(*args, executor=ex, **kw).rows
     assert local == serial and dask == serial
     assert serial[0]["runs"]["C4"]["e_max_m"] > 0
     tor = sv.tornado(cfg, {"K_x": (0.5, 2.0)}, duration=1.5, **kw)

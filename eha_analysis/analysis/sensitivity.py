@@ -80,7 +80,7 @@ def pressure_to_depth(P):
 
 
 def sweepable() -> tuple:
-    """Names accepted by :func:`sweep`: the numeric PlantParams fields and 'depth'."""
+    """Names accepted by :func:`sensitivity_sweep`: the numeric PlantParams fields and 'depth'."""
     names = [f.name for f in dataclasses.fields(PlantParams)
              if isinstance(f.default, float)]
     return tuple(names) + ("depth",)
@@ -264,7 +264,7 @@ def run_closed_loop(jobs, executor=None, bar=None) -> list:
     return out
 
 
-def at(cfg: Config, values: dict, controllers=("C1-high",), duration=None) -> dict:
+def sensitivity_at(cfg: Config, values: dict, controllers=("C1-high",), duration=None) -> dict:
     """The sweep quantities with several parameters set (``{"K_x": 6200, "depth": 1000}``).
 
     Examples
@@ -311,8 +311,9 @@ def evaluate(cfg: Config, controllers=("C1-high",), duration=None, position=0.15
     return row
 
 
-def sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None, position=0.15,
-          progress=None, run=True, simulate=None, executor=None, plan=None) -> SweepResult:
+def sensitivity_sweep(cfg: Config, param, values, controllers=("C1-high",), duration=None,
+                      position=0.15, progress=None, run=True, simulate=None, executor=None,
+                      plan=None) -> SweepResult:
     """Sweep one plant parameter (or 'depth' [m]) over ``values``; tqdm bar on stderr.
 
     Parameters
@@ -427,7 +428,7 @@ def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", du
 
     ``params``: {name: (low, high)}, default :data:`TORNADO_RANGES` (factors of
     the nominal value for plant fields, metres for depth). ``executor``: run
-    the closed-loop runs in parallel (as :func:`sweep`).
+    the closed-loop runs in parallel (as :func:`sensitivity_sweep`).
 
     Examples
     --------
@@ -480,3 +481,6 @@ def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", du
 # ----------------------------------------------------------------------------- figures
 
 
+#: The former names of :func:`sensitivity_sweep` and :func:`sensitivity_at` (the command
+#: line and the report use them).
+sweep, at = sensitivity_sweep, sensitivity_at

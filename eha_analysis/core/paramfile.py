@@ -25,7 +25,7 @@ def preset_names() -> list[str]:
     Examples
     --------
     >>> import eha_analysis as eha
-    >>> eha.presets()[:2]
+    >>> eha.preset_names()[:2]
     ['paper', 'paper-calibrated']
     """
     files = sorted(p.stem for p in PRESET_DIR.glob("*.toml")) if PRESET_DIR.is_dir() else []

@@ -374,7 +374,7 @@ def controller_gains(name, overrides=None):
     Examples
     --------
     >>> import eha_analysis as eha
-    >>> eha.gains("C1-high", {"k1": 20.0}).k1
+    >>> eha.controller_gains("C1-high", {"k1": 20.0}).k1
     20.0
     """
 
@@ -393,7 +393,7 @@ def controller_name(text) -> str:
 
 def check_gains(controller, gains):
     """``gains`` if they are of ``controller``'s type (or None: its defaults); else a
-    one-line ParameterError: ``simulate(cfg, "C1-high", gains=eha.gains("C4"))`` would run
+    one-line ParameterError: ``simulate(cfg, "C1-high", gains=eha.controller_gains("C4"))`` would run
     C4's PID labelled C1-high."""
     if gains is None:
         return None
@@ -408,7 +408,7 @@ def check_gains(controller, gains):
         owner = owner or "no controller"
     raise ParameterError(f"gains = {type(gains).__name__}(...): the gains of {owner}, not of "
                          f"{controller} (which takes {want.__name__}); pass "
-                         f"gains=eha.gains({controller!r}, {{...}}) or leave gains out")
+                         f"gains=eha.controller_gains({controller!r}, {{...}}) or leave gains out")
 
 
 def paper_gains(name):

@@ -231,7 +231,7 @@ def fit(cfg: Config, parameters: dict, executor=None, progress=False, **options)
     Examples
     --------
     >>> import eha_analysis as eha
-    >>> cal = eha.calibrate(eha.load(), {"plant.D_p": (1e-8, 1e-5)}, cells=["C4.e_max"])
+    >>> cal = eha.fit(eha.load(), {"plant.D_p": (1e-8, 1e-5)}, cells=["C4.e_max"])
     >>> f"{cal.fitted[0]:.3g}"
     '1.24e-06'
     """

@@ -34,7 +34,7 @@ the model copy follows the sampled plant through ``[mismatch]``, as in
 
 Results are written incrementally into the output directory:
 
-* ``study.json``, the study's identity (:meth:`StudySpec.identity`): controller,
+* ``study.json``, the study's identity (:meth:`MonteCarloStudy.identity`): controller,
   seed, distributions, sensor settings, gains, duration, the digest of the
   base parameters and the code version (:func:`code_version`: the package
   version, a SHA-256 over the source files of :data:`CODE_SOURCES` -- the ones
@@ -55,7 +55,7 @@ line -- is reported by line number and moved to ``runs.rejected``; the good
 rows (also those after it) are kept and only the missing runs are run. Rows
 prove themselves: each carries a digest of its content (:func:`row_digest`), and
 on resume its parameters and sensor seed must be the draw its index gives
-(:meth:`StudySpec.sample`); an edited value (valid JSON or not) or a changed draw
+(:meth:`MonteCarloStudy.sample`); an edited value (valid JSON or not) or a changed draw
 is reported by line and rerun like any damage. The summary is computed from the
 rows sorted by run index, so a resumed study equals an uninterrupted one; a run
 whose metrics exceed what the plant allows (:func:`physical_bounds`: an error
@@ -85,6 +85,7 @@ from eha_analysis.analysis.montecarlo.distributions import (  # noqa: F401
     parse_distributions,
 )
 from eha_analysis.analysis.montecarlo.spec import (  # noqa: F401
+    MonteCarloStudy,
     StudySpec,
 )
 from eha_analysis.analysis.montecarlo.identity import (  # noqa: F401
@@ -118,6 +119,7 @@ from eha_analysis.analysis.montecarlo.run import (  # noqa: F401
     MAX_TASKS,
     StudyLock,
     VALIDATE_UPFRONT_MAX,
+    montecarlo,
     run_study,
 )
 from eha_analysis.analysis.montecarlo.statistics import (  # noqa: F401
@@ -131,4 +133,5 @@ from eha_analysis.analysis.montecarlo.statistics import (  # noqa: F401
     quantile_ci,
     summarize,
 )
-from eha_analysis.infra.locks import STALE_EMPTY_LOCK_S  # noqa: F401 (the age a lock file may reach empty)
+# the age an empty lock file may reach before it counts as stale
+from eha_analysis.infra.locks import STALE_EMPTY_LOCK_S  # noqa: F401

@@ -1,4 +1,4 @@
-"""Monte Carlo: the run loop (:func:`run_study`): the study lock, resume, chunks on an
+"""Monte Carlo: the run loop (:func:`montecarlo`): the study lock, resume, chunks on an
 executor, rows appended as they come.
 """
 
@@ -32,7 +32,7 @@ from eha_analysis.analysis.montecarlo.runs import (
     read_rows,
     scan_runs,
 )
-from eha_analysis.analysis.montecarlo.spec import StudySpec, _run_chunk
+from eha_analysis.analysis.montecarlo.spec import MonteCarloStudy, _run_chunk
 from eha_analysis.analysis.montecarlo.statistics import summarize
 from eha_analysis.infra.budget import fmt_bytes, fmt_seconds
 from eha_analysis.infra.errors import ParameterError
@@ -102,13 +102,14 @@ def _write_checked(path, doc):
         raise ParameterError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
-def run_study(spec: StudySpec, out, executor=None, workers=None, resume=False, progress=True,
-              chunk=None, on_chunk=None, allow_large=False, lock=None, log=None) -> dict:
+def montecarlo(spec: MonteCarloStudy, out, executor=None, workers=None, resume=False,
+               progress=True, chunk=None, on_chunk=None, allow_large=False, lock=None,
+               log=None) -> dict:
     """Run (or continue) a study into directory ``out``; return the summary dict.
 
     Parameters
     ----------
-    spec : StudySpec
+    spec : MonteCarloStudy
     out : path
         Output directory (created). Holds study.json (the study's identity: its
         definition, the seed and :func:`code_version`; n), runs.jsonl (one row per run,
@@ -155,7 +156,7 @@ def run_study(spec: StudySpec, out, executor=None, workers=None, resume=False, p
             return _run_locked(spec, out, executor, workers, resume, progress, chunk, on_chunk,
                                allow_large, own, log)
     if not lock.held or lock.dir.resolve() != out.resolve():
-        raise ParameterError(f"run_study: the lock given is not a held lock of {out}")
+        raise ParameterError(f"montecarlo: the lock given is not a held lock of {out}")
     return _run_locked(spec, out, executor, workers, resume, progress, chunk, on_chunk,
                        allow_large, lock, log)
 
@@ -281,3 +282,7 @@ def _run_locked(spec, out, executor, workers, resume, progress, chunk, on_chunk,
                          "runs_per_s": n_todo / runs_wall if n_todo and runs_wall > 0 else None}
     _write_checked(out / SUMMARY_FILE, summary)
     return summary
+
+
+#: The former name of :func:`montecarlo` (the command line and the report use it).
+run_study = montecarlo

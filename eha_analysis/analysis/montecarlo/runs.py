@@ -133,7 +133,7 @@ class RunsScan:
 def scan_runs(path: Path, n: int, sid: str, paths, draw=None) -> RunsScan:
     """Check every line of ``runs.jsonl``: damaged lines (invalid JSON, non-finite values,
     missing or out-of-range index, another study's row, parameters that are not the run's
-    draw (``draw``, :meth:`StudySpec.sample`), a digest that does not match, a duplicate
+    draw (``draw``, :meth:`MonteCarloStudy.sample`), a digest that does not match, a duplicate
     index, a torn last line) are listed by line number; the good rows after them are kept."""
     rows, lines, damaged, torn = {}, {}, [], False
     dups = {}
@@ -235,7 +235,7 @@ def _repair_runs(path: Path, scan: RunsScan):
 def read_rows(path: Path) -> dict:
     """Rows of ``runs.jsonl`` by run index, leniently (for reading a finished study):
     lines that are not complete JSON objects with a whole-number ``i`` are skipped, the
-    first row of an index wins. :func:`run_study` checks the file strictly
+    first row of an index wins. :func:`montecarlo` checks the file strictly
     (:func:`scan_runs`) and repairs it before it continues a study."""
     rows = {}
     if not Path(path).exists():

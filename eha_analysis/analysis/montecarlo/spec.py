@@ -1,4 +1,4 @@
-"""Monte Carlo: the study spec (:class:`StudySpec`: base configuration, distributions,
+"""Monte Carlo: the study spec (:class:`MonteCarloStudy`: base configuration, distributions,
 seed, n) and one run of it.
 """
 
@@ -23,7 +23,7 @@ from eha_analysis.simulation.sensors import SensorParams
 
 
 @dataclass(frozen=True)
-class StudySpec:
+class MonteCarloStudy:
     """What a study runs: controller, N, seed, base parameters, gains, distributions.
 
     ``dists`` is empty by default (every run the nominal plant);
@@ -144,6 +144,10 @@ def _hold_model(cfg: Config, base: Config) -> Config:
     return cfg.with_overrides({"mismatch": {"beta_e_factor": f_beta, "B_m_factor": f_B}})
 
 
-def _run_chunk(spec: StudySpec, indices) -> list:
+def _run_chunk(spec: MonteCarloStudy, indices) -> list:
     """Worker task: rows of the given run indices."""
     return [spec.run(i) for i in indices]
+
+
+#: The former name of :class:`MonteCarloStudy` (the command line and the report use it).
+StudySpec = MonteCarloStudy

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from eha_analysis.analysis.montecarlo.spec import StudySpec
+    from eha_analysis.analysis.montecarlo.spec import MonteCarloStudy
 
 
 #: Table 2 metrics summarised by the study (tracking_metrics keys).
@@ -70,7 +70,7 @@ def _spearman(a, b):
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
-def physical_bounds(row: dict, spec: StudySpec) -> dict:
+def physical_bounds(row: dict, spec: MonteCarloStudy) -> dict:
     """Largest values the metrics of a run can take: a position error cannot exceed the
     stroke (x1 and x1d both lie in it) [m], its integral the stroke times the run [m s]."""
     stroke = float(row["params"].get("plant.stroke", spec.base.plant.stroke))
@@ -92,7 +92,7 @@ def _outside_bounds(rows, spec) -> list:
     return out
 
 
-def summarize(rows, spec: StudySpec) -> dict:
+def summarize(rows, spec: MonteCarloStudy) -> dict:
     """Distribution of the Table 2 metrics, CIs, worst cases and rank correlations.
 
     A run whose metrics lie outside :func:`physical_bounds` (an error larger than the

@@ -88,5 +88,6 @@ from eha_analysis.analysis.table2.text import (  # noqa: F401
     format_table,
     format_variants,
 )
-from eha_analysis.analysis.printed import paper_row  # noqa: F401 (analysis.robustness imports it from here)
-from eha_analysis.simulation.controllers import CONTROLLERS  # noqa: F401 (cli.closedloop imports it from here)
+# imported from here by analysis.robustness and cli.closedloop
+from eha_analysis.analysis.printed import paper_row  # noqa: F401
+from eha_analysis.simulation.controllers import CONTROLLERS  # noqa: F401

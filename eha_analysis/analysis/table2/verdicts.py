@@ -63,7 +63,7 @@ def run_table2(cfg: Config | None = None, engine="fast", duration=None,
     Examples
     --------
     >>> import eha_analysis as eha
-    >>> t2 = eha.table2()
+    >>> t2 = eha.run_table2()
     >>> t2.rows[2]["controller"], t2.rows[2]["verdict"]["e_max_m"]
     ('C2', 'matches')
     """
@@ -123,7 +123,7 @@ class Assessment:
     Examples
     --------
     >>> import eha_analysis as eha
-    >>> t2 = eha.table2(duration=2.0)
+    >>> t2 = eha.run_table2(duration=2.0)
     >>> sum(t2.counts().values())
     15
     """

@@ -90,4 +90,5 @@ from eha_analysis.analysis.theorem1.gains import (  # noqa: F401
     GainStudy,
     default_runner,
     gain_study,
+    theorem1_gain_study,
 )

@@ -279,7 +279,7 @@ def theorem1_check(run, settle=events.SETTLE_S, window_tol=0.01, split_held_inpu
     --------
     >>> import eha_analysis as eha
     >>> run = eha.simulate(eha.load(), "C1-high", duration=3.0)
-    >>> [o.name for o in eha.theorem1(run).observers]
+    >>> [o.name for o in eha.theorem1_check(run).observers]
     ['load', 'comp']
     """
     if not (settle >= 0 and math.isfinite(settle)):

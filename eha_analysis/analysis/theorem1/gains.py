@@ -1,4 +1,4 @@
-"""Theorem 1: the bound across observer gains (:func:`gain_study`)."""
+"""Theorem 1: the bound across observer gains (:func:`theorem1_gain_study`)."""
 
 from __future__ import annotations
 
@@ -44,9 +44,10 @@ class GainStudy:
                                   "null = not finite (unstable Euler observer)"})
 
 
-def gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0), alpha2s=(10.0, 20.8, 50.0),
-               eps1s=(0.005, 0.01, 0.02), duration=3.0, runner=None, progress=None,
-               settle=events.SETTLE_S, z1_limit=1e-3) -> GainStudy:
+def theorem1_gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0),
+                        alpha2s=(10.0, 20.8, 50.0), eps1s=(0.005, 0.01, 0.02), duration=3.0,
+                        runner=None, progress=None, settle=events.SETTLE_S,
+                        z1_limit=1e-3) -> GainStudy:
     """Run the grid (skipping unstable Euler observers) and compare measured errors to the bounds.
 
     ``runner(cfg, controller, gains=..., duration=...)`` returns a RunResult
@@ -104,3 +105,7 @@ def gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0), alpha2s=(10
                                   "holds": o.holds}
         pts.append(pt)
     return GainStudy(controller, duration, dt, tuple(alpha1s), tuple(alpha2s), tuple(eps1s), pts)
+
+
+#: The former name of :func:`theorem1_gain_study` (the command line and the report use it).
+gain_study = theorem1_gain_study

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from eha_analysis.analysis.montecarlo import METRICS, StudySpec
+from eha_analysis.analysis.montecarlo import METRICS, MonteCarloStudy
 from eha_analysis.figures.studies.axes import (
     QUANTITIES,
     _legend,
@@ -169,7 +169,7 @@ def plot_mc_sensitivity(rows: dict, dists, key="e_max_m", ncols=3):
     return fig
 
 
-def write_montecarlo_figures(rows, spec: StudySpec, out) -> list:
+def write_montecarlo_figures(rows, spec: MonteCarloStudy, out) -> list:
     """Histograms of the three metrics and $\\|e\\|_{\\max}$ against each uncertain parameter
     (SVG+PNG)."""
     from matplotlib.ticker import MaxNLocator

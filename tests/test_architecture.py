@@ -85,3 +85,17 @@ def test_every_data_file_of_the_package_is_package_data():
     assert "export/fmu/fmi2_model.c" in data and "presets/paper-calibrated.toml" in data
     missing = [d for d in data if not any(fnmatch.fnmatch(d, g) for g in globs)]
     assert missing == []
+
+
+#: Modules still over the size limit, each to be split by job (none may be added, and none
+#: may grow): their owners restructure them separately.
+OVER_600 = {"analysis/linear.py": 866, "simulation/engine.py": 743, "simulation/user.py": 709,
+            "core/oil.py": 708, "report/builder.py": 658}
+
+
+def test_no_module_grows_over_600_lines():
+    sizes = {p.relative_to(ROOT / "eha_analysis").as_posix(): len(p.read_text().splitlines())
+             for p in (ROOT / "eha_analysis").rglob("*.py") if p.name != "generated.py"}
+    over = {m: n for m, n in sizes.items() if n > 600}
+    assert set(over) <= set(OVER_600), sorted(set(over) - set(OVER_600))
+    assert all(n <= OVER_600[m] for m, n in over.items()), over

@@ -80,3 +80,76 @@ def test_invalid_files_name_the_field(toml_file, text, words):
 def test_rod_volume_must_stay_positive():
     with pytest.raises(ParameterError, match="plant.V_02"):
         PlantParams(V_02=4e-4)
+
+
+# ----------------------------------------------------------------------------- one field factory
+def _factory_classes():
+    from eha_analysis.simulation.controllers import (ADRCGains, BacksteppingGains, PIDGains,
+                                                     TorqueLimit)
+    from eha_analysis.simulation.energy import MotorParams, PumpParams
+    from eha_analysis.simulation.observers import ESOGains
+    from eha_analysis.simulation.sensors import SensorParams
+
+    from eha_analysis.core import params
+
+    scenario = (params.MismatchParams, params.TrajectoryParams, params.LoadParams,
+                params.D1Params, params.D2Params, params.ShockParams, params.OnsetParams,
+                params.SimulationParams)
+    return (PlantParams, *scenario, BacksteppingGains, PIDGains, ADRCGains, ESOGains,
+            SensorParams, TorqueLimit, MotorParams, PumpParams)
+
+
+@pytest.mark.parametrize("cls", _factory_classes(), ids=lambda c: c.__name__)
+def test_every_numeric_field_comes_from_the_field_factory(cls):
+    """Plant parameters, the paper's and the observer's gains, the sensors, the torque limit,
+    the motor and the pump: every number has its unit, source, meaning and allowed range
+    in the field (core.fields.p), nowhere else."""
+    for f in dataclasses.fields(cls):
+        if f.type in ("float", "int"):
+            assert {"unit", "source", "doc", "allowed"} <= set(f.metadata), (cls, f.name)
+
+
+def test_the_gain_units_are_the_fields_and_infra_units_owns_the_table():
+    from eha_analysis.analysis import calibration
+    from eha_analysis.infra import units
+    from eha_analysis.simulation.controllers import paper_gains
+
+    assert not hasattr(calibration, "GAIN_UNITS")
+    fit = calibration.fittable(Config(), paper_gains("C5"))
+    assert fit["controller.omega_o"] == (50.0, "rad/s") == (50.0, units.GAIN_UNITS["omega_o"])
+    fit = calibration.fittable(Config(), paper_gains("C1-high"))
+    assert fit["controller.observer.eps1"] == (0.005, "s")
+    assert fit["controller.eps3"] == (0.001, "N^2/s")
+
+
+@pytest.mark.parametrize("make, message", [
+    ("BacksteppingGains(k1=-1.0)",
+     "controller.k1 = -1.0: must be a number > 0 (a non-positive gain makes the loop unstable)"),
+    ("PIDGains(ki=-2.0)", "controller.ki = -2.0: must be a number >= 0 (rad/(s^2 m))"),
+    ("ESOGains(eps1=0.0)",
+     "observer.eps1 = 0.0: must be a number > 0 (a non-positive gain makes the loop unstable)"),
+    ("ADRCGains(r=float('nan'))", "controller.r = nan: must be a finite number (a number > 0)"),
+    ("SensorParams(noise_x1=1e300)", "sensor.noise_x1 = 1e+300: must be a number >= 0 and <= 10 "
+     "(m; a sensor whose noise or step exceeds the whole range measures nothing)"),
+    ("SensorParams(seed=1.5)", "sensor.seed = 1.5: must be an integer >= 0"),
+    ("TorqueLimit(T_peak=9.55, J=2e-4, eta_mech=1.5)",
+     "torque_limit.eta_mech = 1.5: must be a number in (0, 1] (-)"),
+])
+def test_a_bad_field_gets_one_line_naming_field_value_and_range(make, message):
+    from eha_analysis.infra.errors import ParameterError
+    from eha_analysis.simulation import controllers, observers, sensors
+
+    names = {**vars(controllers), **vars(observers), **vars(sensors)}
+    with pytest.raises(ParameterError) as err:
+        eval(make, names)  # noqa: S307
+    assert str(err.value) == message
+
+
+def test_a_users_gain_is_a_field_of_the_same_factory():
+    from eha_analysis.core import fields
+    from eha_analysis.simulation import user
+
+    f = user.gain(2.0, "1/s", "A rate.")
+    g = fields.p(2.0, "1/s", user.USER_SOURCE, "A rate.")
+    assert dict(f.metadata, allowed=None) == dict(g.metadata, allowed=None)
+    assert f.metadata["allowed"].text == "a number > 0"

@@ -24,7 +24,7 @@ STUDY_FORMAT = 3
 
 #: Source files (relative to the package) whose bytes make up a study's code version:
 #: the ones that decide a run's numbers. With the package version and numpy/numba versions.
-CODE_SOURCES = ("core/*.py", "simulation/*.py", "infra/jit.py", "infra/codegen.py",
+CODE_SOURCES = ("core/*.py", "simulation/**/*.py", "infra/jit.py", "infra/codegen.py",
                 "infra/gencache.py", "infra/units.py", "analysis/montecarlo/*.py")
 
 

@@ -61,6 +61,12 @@ Outputs: :class:`Calibration` (``to_dict`` is what ``--json`` prints and
 :func:`preset_toml` / :func:`write_preset` (a parameter file that ``--params``
 accepts, with a ``[calibration]`` metadata table). Every file is written
 atomically (:func:`eha_analysis.infra.files.write_atomic`).
+
+The package's modules, one job each: ``paths`` (the parameters a fit may change),
+``targets`` (Table 2's cells), ``series`` (a measured CSV series), ``problem`` (the
+residual, its Jacobian, the intervals), ``solve`` (the least-squares loop,
+:class:`Calibration`), ``settings`` (the ``[calibrate]`` table, the options,
+:func:`fit`), ``text`` (the text output) and ``preset`` (the parameter file written).
 """
 
 from eha_analysis.analysis.calibration.paths import (  # noqa: F401

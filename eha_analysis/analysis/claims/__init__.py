@@ -45,6 +45,9 @@ Verdicts
 (:mod:`eha_analysis.analysis.robustness`): ``robust`` or ``depends on X`` (the
 assumptions whose documented range changes the conclusion), empty where the
 study does not cover the claim.
+
+The package's modules, one job each: ``claim`` (:class:`Claim`, verdicts and counts),
+``build`` (the claims, :func:`claims`) and ``text`` (the findings and the summary).
 """
 
 from eha_analysis.analysis.claims.claim import (  # noqa: F401

@@ -67,6 +67,11 @@ Every run is classified (:mod:`eha_analysis.simulation.classify`): motor demand
 a ``limit cycle`` is reported as a finding with its evidence. Each run's lowest
 chamber pressures are checked against the sea and the oil's air-release
 pressure (:mod:`eha_analysis.analysis.ingress`).
+
+The package's modules, one job each: ``inputs`` (defaults and the checks of the
+options), ``design`` (the design point, the plant at a depth), ``result``
+(:class:`DepthStudy`), ``rows`` (the pieces: rows, runs, variants, the fixed-ratio
+depths) and ``study`` (:func:`depth_study`, the summary).
 """
 
 from eha_analysis.analysis.depth.inputs import (  # noqa: F401

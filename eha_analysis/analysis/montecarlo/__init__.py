@@ -75,6 +75,12 @@ study seed, hence reproducible).
 Executors: :class:`LocalExecutor` (local processes, the default) and
 :class:`DaskExecutor` (a ``dask.distributed`` scheduler address); both map a
 function over tasks and yield ``(key, result)`` as tasks finish.
+
+The package's modules, one job each: ``distributions`` (the ``[montecarlo]`` table),
+``spec`` (:class:`MonteCarloStudy`, one run), ``identity`` (code version,
+``study.json``), ``runs`` (``runs.jsonl``: checks and repair), ``plan`` (the size
+estimate), ``run`` (the study lock and :func:`montecarlo`, the run loop) and
+``statistics`` (quantiles, bootstrap, the summary).
 """
 
 from eha_analysis.analysis.montecarlo.distributions import (  # noqa: F401

@@ -40,6 +40,10 @@ C2 without its robust terms (``C2-plain``), and whether any controller's pump
 speed oscillates in the retraction (a limit cycle, :func:`oscillation`).
 Diagnostic runs use the fast engine (:mod:`eha_analysis.simulation.engine`), which is
 bitwise equal to the python-control path.
+
+The package's modules, one job each: ``metrics`` (the runs, the rows beside the paper's,
+rankings and perturbations), ``signals`` (what the verdicts read in a run), ``verdicts``
+(:func:`assess`, :func:`run_table2`) and ``text`` (the tables as text).
 """
 
 from eha_analysis.analysis.table2.metrics import (  # noqa: F401

@@ -58,6 +58,10 @@ Engines: every study takes a run (:class:`~eha_analysis.simulation.results.RunRe
 or a ``runner(cfg, controller, gains=..., duration=...) -> RunResult`` callable
 (default :func:`eha_analysis.simulation.closedloop.simulate`), so a faster engine can
 be swapped in.
+
+The package's modules, one job each: ``series`` (the observers' error series on a run),
+``continuous`` (the continuous-time observer on a fine grid), ``check`` (segments,
+bounds, :func:`theorem1_check`) and ``gains`` (:func:`theorem1_gain_study`).
 """
 
 from eha_analysis.analysis.theorem1.series import (  # noqa: F401

@@ -8,6 +8,9 @@ varies by less than :data:`FLAT_REL` is drawn at its value and marked "(constant
 panel whose every curve is constant states the values (:func:`state_constant`), and a
 tornado bar whose effect is below :data:`NO_EFFECT_REL` is written "no effect" instead
 of drawn.
+
+The package's modules, one job each: ``axes`` (units, ticks and legends they share),
+``observer``, ``sensitivity``, ``adrc``, ``montecarlo`` and ``calibration``.
 """
 
 from eha_analysis.figures.studies.axes import (  # noqa: F401

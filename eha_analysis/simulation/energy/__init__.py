@@ -90,6 +90,9 @@ C1-high paper run -1.7e-5 J (hydraulic +6.5e-5 J, mechanical -8.2e-5 J)
 against 28.9 J of net and 78.8 J of gross pump work and 160 J of electrical
 energy (``tests/test_energy.py`` requires 1 %, and 1e-5 of the gross pump
 work).
+
+The package's modules, one job each: ``machines`` (the pump and the motor), ``results``
+(:class:`EnergyBalance`, :class:`RunEnergy`) and ``balance`` (:func:`run_energy`).
 """
 
 from eha_analysis.simulation.energy.machines import (  # noqa: F401

@@ -1,7 +1,7 @@
 """Monte Carlo study integrity: study identity, damaged rows, the
 lock, the plan line and the size guard. Each test replays one measured defect.
 
-Runs here are a fake ``StudySpec.run`` that records the indices it runs (no simulation):
+Runs here are a fake ``MonteCarloStudy.run`` that records the indices it runs (no simulation):
 the file handling is what is tested, and rerun counts are exact.
 """
 
@@ -16,6 +16,9 @@ import time
 import pytest
 
 from eha_analysis.analysis import montecarlo as mc
+from eha_analysis.analysis.montecarlo import plan as mc_plan
+from eha_analysis.analysis.montecarlo import spec as mc_spec
+from eha_analysis.simulation import engine
 from eha_analysis.infra.errors import ParameterError
 
 N = 40
@@ -23,7 +26,7 @@ N = 40
 
 @pytest.fixture
 def calls(monkeypatch):
-    """Indices run, in order; StudySpec.run replaced by a deterministic fake."""
+    """Indices run, in order; MonteCarloStudy.run replaced by a deterministic fake."""
     record = []
 
     def fake_run(self, i):
@@ -33,13 +36,13 @@ def calls(monkeypatch):
                 "e_max_m": 0.01 + 1e-4 * params["plant.C_i"] / 2.4e-11,
                 "e_1_m_s": 0.1 + i * 1e-3, "e_s_m": 1e-3}
 
-    monkeypatch.setattr(mc.StudySpec, "run", fake_run)
-    monkeypatch.setattr(mc.engine, "warmup", lambda: 0.0)
+    monkeypatch.setattr(mc.MonteCarloStudy, "run", fake_run)
+    monkeypatch.setattr(engine, "warmup", lambda: 0.0)
     return record
 
 
 def spec(n=N, seed=3):
-    return mc.StudySpec.with_distributions("C4", n=n, seed=seed, duration=1.5)
+    return mc.MonteCarloStudy.with_distributions("C4", n=n, seed=seed, duration=1.5)
 
 
 def study(out, calls, n=N, seed=3, **kw):
@@ -47,7 +50,7 @@ def study(out, calls, n=N, seed=3, **kw):
     log = []
     kw.setdefault("workers", 1)
     start = len(calls)
-    s = mc.run_study(spec(n, seed), out, progress=False, log=log.append, **kw)
+    s = mc.montecarlo(spec(n, seed), out, progress=False, log=log.append, **kw)
     return s, sorted(calls[start:]), log
 
 
@@ -221,13 +224,13 @@ def test_resume_with_other_distributions_or_code_names_the_field(tmp_path, calls
                                                                  monkeypatch):
     _, ref_dir = full
     out = copy_study(ref_dir, tmp_path / "part")
-    other = mc.StudySpec.with_distributions("C4", n=N, seed=3, duration=1.5, table={
+    other = mc.MonteCarloStudy.with_distributions("C4", n=N, seed=3, duration=1.5, table={
         "beta_e": {"dist": "uniform", "low": 6e8, "high": 8e8}})
     with pytest.raises(ParameterError, match=r"distributions.plant.beta_e.low \(study.json: "
                                              r"560000000.0, this run: 600000000.0\)"):
-        mc.run_study(other, out, workers=1, progress=False, resume=True)
+        mc.montecarlo(other, out, workers=1, progress=False, resume=True)
     code = dict(mc.code_version(), source_sha256="feedfacefeedface")
-    monkeypatch.setattr(mc, "code_version", lambda: code)
+    monkeypatch.setattr(mc_spec, "code_version", lambda: code)
     with pytest.raises(ParameterError, match=r"code.source_sha256 \(study.json: \"[0-9a-f]{16}"
                                              r"\", this run: \"feedfacefeedface\"\)"):
         study(out, calls, resume=True)
@@ -322,7 +325,7 @@ def test_two_concurrent_runs_of_one_study(tmp_path, calls, monkeypatch):
     """A real second resume while the first one runs: refused, the first one finishes."""
     out = tmp_path / "s"
     started, go = threading.Event(), threading.Event()
-    fake = mc.StudySpec.run
+    fake = mc.MonteCarloStudy.run
 
     def slow_run(self, i):
         if i == 3:
@@ -330,16 +333,16 @@ def test_two_concurrent_runs_of_one_study(tmp_path, calls, monkeypatch):
             go.wait(10)
         return fake(self, i)
 
-    monkeypatch.setattr(mc.StudySpec, "run", slow_run)
+    monkeypatch.setattr(mc.MonteCarloStudy, "run", slow_run)
     result = {}
     first = threading.Thread(target=lambda: result.update(
-        s=mc.run_study(spec(8), out, workers=1, chunk=1, progress=False, log=lambda _: None)))
+        s=mc.montecarlo(spec(8), out, workers=1, chunk=1, progress=False, log=lambda _: None)))
     first.start()
     try:
         assert started.wait(10)
         with pytest.raises(ParameterError, match=f"study.lock: the study is in use by PID "
                                                  f"{os.getpid()}"):
-            mc.run_study(spec(8), out, workers=1, progress=False, resume=True)
+            mc.montecarlo(spec(8), out, workers=1, progress=False, resume=True)
     finally:
         go.set()
         first.join(10)
@@ -402,9 +405,9 @@ def test_plan_line_comes_first(run_cli, tmp_path, calls):
 
 def test_plan_before_the_runs(tmp_path, calls, monkeypatch):
     events = []
-    fake = mc.StudySpec.run
-    monkeypatch.setattr(mc.StudySpec, "run", lambda self, i: events.append(i) or fake(self, i))
-    mc.run_study(spec(6), tmp_path / "s", workers=1, progress=False, log=events.append)
+    fake = mc.MonteCarloStudy.run
+    monkeypatch.setattr(mc.MonteCarloStudy, "run", lambda self, i: events.append(i) or fake(self, i))
+    mc.montecarlo(spec(6), tmp_path / "s", workers=1, progress=False, log=events.append)
     # the one run that measures the time per run, then the plan, then the other runs
     assert events[0] == 0 and events[1].startswith("montecarlo C4: plan: 6 runs")
     assert events[2:] == [1, 2, 3, 4, 5]
@@ -420,13 +423,13 @@ def test_resume_plan_counts_done_runs(tmp_path, calls):
 
 
 def test_huge_study_refused_at_once_with_the_estimate(run_cli, tmp_path, calls, monkeypatch):
-    fake = mc.StudySpec.run
+    fake = mc.MonteCarloStudy.run
 
     def five_ms(self, i):
         time.sleep(5e-3)
         return fake(self, i)
 
-    monkeypatch.setattr(mc.StudySpec, "run", five_ms)
+    monkeypatch.setattr(mc.MonteCarloStudy, "run", five_ms)
     out = tmp_path / "huge"
     t0 = time.perf_counter()
     code, stdout, err = run_cli("montecarlo", "--controller", "C4", "--n", 100_000_000,
@@ -440,7 +443,7 @@ def test_huge_study_refused_at_once_with_the_estimate(run_cli, tmp_path, calls, 
 
 
 def test_too_large_needs_yes_large(run_cli, tmp_path, calls, monkeypatch):
-    monkeypatch.setattr(mc, "MAX_STUDY_HOURS", 1e-12)
+    monkeypatch.setattr(mc_plan, "MAX_STUDY_HOURS", 1e-12)
     argv = ["montecarlo", "--controller", "C4", "--n", 4, "--out", tmp_path / "s", "--workers",
             1, "--duration", 1.5, "--no-figures"]
     code, _, err = run_cli(*argv)
@@ -543,18 +546,18 @@ def test_full_disk_while_taking_the_lock_leaves_an_empty_lock(tmp_path, calls, m
     import errno
 
     out = tmp_path / "mc"
-    real = mc.os.write
+    real = os.write
 
     def full_disk(fd, data):
         if os.readlink(f"/proc/self/fd/{fd}").endswith(mc.LOCK_FILE):
             raise OSError(errno.ENOSPC, "No space left on device")
         return real(fd, data)
 
-    monkeypatch.setattr(mc.os, "write", full_disk)
+    monkeypatch.setattr(os, "write", full_disk)
     with pytest.raises(ParameterError, match=rf"{out / mc.LOCK_FILE}: cannot write the lock "
                                              r"file \(No space left on device\); nothing"):
         study(out, calls)
     assert not (out / mc.LOCK_FILE).exists()
-    monkeypatch.setattr(mc.os, "write", real)
+    monkeypatch.setattr(os, "write", real)
     s, rerun, _ = study(out, calls)  # at once, not after 60 s
     assert len(rerun) == N

@@ -90,8 +90,7 @@ def test_every_data_file_of_the_package_is_package_data():
 
 #: Modules still over the size limit, each to be split by job (none may be added, and none
 #: may grow): their owners restructure them separately.
-OVER_600 = {"analysis/linear.py": 866, "simulation/engine.py": 743, "simulation/user.py": 709,
-            "core/oil.py": 708, "report/builder.py": 658}
+OVER_600 = {"simulation/user.py": 709, "core/oil.py": 708}
 
 
 def test_no_module_grows_over_600_lines():

@@ -3,12 +3,8 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 from eha_analysis.analysis.calibration.series import SERIES_SIGNALS
-
-if TYPE_CHECKING:
-    from eha_analysis.analysis.calibration.solve import Calibration
 
 
 def _g(v, digits=4) -> str:
@@ -31,9 +27,11 @@ def format_value(value, ci=None, least=3) -> tuple:
     return f"{value:.{d}g}", (f"[{ci[0]:.{d}g}, {ci[1]:.{d}g}]" if ci else None)
 
 
-def format_text(cal: Calibration) -> str:
-    """The CLI's text: verdict, target, parameters with intervals, residuals, correlation,
-    cost, evaluations, wall time."""
+def format_text(cal) -> str:
+    """The CLI's text of ``cal`` (a :class:`~eha_analysis.analysis.calibration.solve.
+    Calibration`: not imported here, since solve imports this module's
+    :func:`format_value`): verdict, target, parameters with intervals, residuals,
+    correlation, cost, evaluations, wall time."""
     d = cal.to_dict()
     lines = [d["verdict"], f"target: {d['target']['description']}"]
     if cal.problem.target.kind == "data":

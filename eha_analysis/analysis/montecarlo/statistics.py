@@ -4,13 +4,7 @@ means, Spearman correlations) and its summary.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
-
-if TYPE_CHECKING:
-    from eha_analysis.analysis.montecarlo.spec import MonteCarloStudy
-
 
 #: Table 2 metrics summarised by the study (tracking_metrics keys).
 METRICS = ("e_max_m", "e_1_m_s", "e_s_m")
@@ -70,8 +64,9 @@ def _spearman(a, b):
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
-def physical_bounds(row: dict, spec: MonteCarloStudy) -> dict:
-    """Largest values the metrics of a run can take: a position error cannot exceed the
+def physical_bounds(row: dict, spec) -> dict:
+    """(``spec``: the study's :class:`~eha_analysis.analysis.montecarlo.spec.MonteCarloStudy`,
+    not imported here, since spec imports this module's :data:`METRICS`.) Largest values the metrics of a run can take: a position error cannot exceed the
     stroke (x1 and x1d both lie in it) [m], its integral the stroke times the run [m s]."""
     stroke = float(row["params"].get("plant.stroke", spec.base.plant.stroke))
     length = spec.base.run_duration(spec.duration)
@@ -92,7 +87,7 @@ def _outside_bounds(rows, spec) -> list:
     return out
 
 
-def summarize(rows, spec: MonteCarloStudy) -> dict:
+def summarize(rows, spec) -> dict:
     """Distribution of the Table 2 metrics, CIs, worst cases and rank correlations.
 
     A run whose metrics lie outside :func:`physical_bounds` (an error larger than the

@@ -88,9 +88,8 @@ def test_every_data_file_of_the_package_is_package_data():
     assert missing == []
 
 
-#: Modules still over the size limit, each to be split by job (none may be added, and none
-#: may grow): their owners restructure them separately.
-OVER_600 = {"simulation/user.py": 709, "core/oil.py": 708}
+#: Modules over the size limit (templates and the generated module aside): none.
+OVER_600: dict = {}
 
 
 def test_no_module_grows_over_600_lines():

@@ -16,6 +16,7 @@ from eha_analysis.simulation.energy import run_energy
 from eha_analysis.core import environment as envmod
 from eha_analysis.core import generated, model, variables
 from eha_analysis.core import oil as oilmod
+from eha_analysis.core import oil_anchor
 from eha_analysis.core.environment import EnvironmentParams
 from eha_analysis.core.oil import OilParams
 from eha_analysis.core.params import Config
@@ -43,7 +44,7 @@ def test_plant_bulk_modulus_is_the_oil_model(T_C, P):
     assert model.P_OIL_FLOOR == oilmod.P_OIL_FLOOR
     # with the circuit's walls in series: the same three routes
     walls = dataclasses.replace(pp, c_mech=1.0 / 1.11e9)
-    ref = oilmod.circuit_bulk_modulus(oil, T, P, None, walls.c_mech)
+    ref = oil_anchor.circuit_bulk_modulus(oil, T, P, None, walls.c_mech)
     assert ref == pytest.approx(1.0 / (1.0 / oilmod.effective_bulk_modulus(oil, T, P)
                                        + walls.c_mech), rel=1e-14)
     assert float(model.bulk_modulus(P, dataclasses.asdict(walls))) == pytest.approx(ref, rel=1e-12)
@@ -119,7 +120,7 @@ def test_the_oil_is_anchored_to_table_1_at_the_design_point():
         assert float(oilmod.plant_bulk_modulus(pp, P)) == pytest.approx(7e8, rel=0.01)
     assert pp.mu_ratio == pytest.approx(1.0, rel=1e-12)     # Table 1's viscous terms hold
     # the alternative anchor, free air, needs 15 % of it
-    air = oilmod.anchor_oil(OilParams(anchor="air"), 7e8, 4.5e6, d.temperature_K)
+    air = oil_anchor.anchor_oil(OilParams(anchor="air"), 7e8, 4.5e6, d.temperature_K)
     assert air.beta_Pa == pytest.approx(7e8, rel=1e-9) and 0.15 < air.air_fraction < 0.16
     # an oil already softer than the target cannot be anchored by walls: a one-line error
     soft = OilParams(air_fraction=0.2)

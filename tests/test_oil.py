@@ -11,7 +11,6 @@ from eha_analysis.core.oil import (
     P_ATM,
     OilParams,
     air_volume_fraction,
-    calibrate_air_fraction,
     density,
     dynamic_viscosity,
     effective_bulk_modulus,
@@ -22,6 +21,7 @@ from eha_analysis.core.oil import (
     secant_bulk_modulus,
     tangent_bulk_modulus,
 )
+from eha_analysis.core.oil_anchor import calibrate_air_fraction
 from eha_analysis.core.params import PlantParams
 from eha_analysis.infra.errors import ParameterError
 

@@ -25,7 +25,7 @@ oil is at the water's temperature (9.3 °C). Table 1's values are taken to hold 
   viscosity there: at another depth the viscous part of :math:`B_m` and the laminar
   coefficients scale with the oil's viscosity over the design point's.
 
-Code: :func:`design_point`, :func:`~eha_analysis.core.oil.anchor_oil` (``oil.anchor =
+Code: :func:`design_point`, :func:`~eha_analysis.core.oil_anchor.anchor_oil` (``oil.anchor =
 "compliance"``, the default, or ``"air"``), ``plant.c_mech``, ``plant.mu_ratio``.
 
 So the depth row at z* is the paper preset, up to the oil's small pressure

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from eha_analysis.analysis import compensator as compmod
 from eha_analysis.analysis.depth.inputs import check_depths, check_policies
-from eha_analysis.core import environment as envmod, model, oil as oilmod
+from eha_analysis.core import environment as envmod, model, oil as oilmod, oil_anchor
 from eha_analysis.core.environment import EnvironmentParams
 from eha_analysis.core.oil import OilParams
 from eha_analysis.core.params import Config
@@ -38,7 +38,7 @@ class DesignPoint:
     depth_m: float
     pressure_abs_Pa: float
     temperature_K: float
-    anchor: oilmod.OilAnchor
+    anchor: oil_anchor.OilAnchor
     viscosity_Pa_s: float
 
     def to_dict(self) -> dict:
@@ -72,7 +72,7 @@ def design_point(cfg: Config | None = None, env: EnvironmentParams | None = None
     P = float(cfg.plant.P_s0)
     z = float(envmod.depth_of_pressure(env, P))
     T = float(envmod.water_temperature_K(env, z))
-    anchor = oilmod.anchor_oil(oil, cfg.plant.beta_e, P, T)
+    anchor = oil_anchor.anchor_oil(oil, cfg.plant.beta_e, P, T)
     if not anchor.feasible:
         raise ParameterError(f"oil.anchor = {anchor.method!r}: cannot reproduce plant.beta_e = "
                              f"{cfg.plant.beta_e:g} Pa at the design point ({anchor.note})")

@@ -21,7 +21,7 @@ from eha_analysis.analysis.depth.design import (
 from eha_analysis.analysis.depth.inputs import LINEAR_POSITION, RATIO_DEPTH_STEP
 from eha_analysis.analysis.ingress import chamber_pressures
 from eha_analysis.analysis.linear import linearize
-from eha_analysis.core import environment as envmod, oil as oilmod
+from eha_analysis.core import environment as envmod, oil as oilmod, oil_anchor
 from eha_analysis.core.environment import EnvironmentParams
 from eha_analysis.core.oil import OilParams
 from eha_analysis.core.params import Config
@@ -271,9 +271,9 @@ def fixed_ratio_depths(cfg: Config, env, oil, design, params, boundary: dict) ->
     dp = np.array([b.overpressure_dive_Pa for b in budget.rows])
     sea = envmod.sea_state(env, z)
     # rest_modulus of plant_at_depth on the whole grid at once (the same oil model:
-    # core.oil.circuit_bulk_modulus is plant_bulk_modulus's formula, tests/test_depth.py)
+    # core.oil_anchor.circuit_bulk_modulus is plant_bulk_modulus's formula, tests/test_depth.py)
     a = design.anchor
-    beta = oilmod.circuit_bulk_modulus(oil, sea.temperature_C + envmod.ZERO_CELSIUS_K,
+    beta = oil_anchor.circuit_bulk_modulus(oil, sea.temperature_C + envmod.ZERO_CELSIUS_K,
                                        sea.pressure_abs_Pa + dp, a.air_fraction, a.c_mech_per_Pa)
     ratio = np.asarray(beta, float) / cfg.controller_model.beta_e
     out = {"depths_m_range": [float(z[0]), float(z[-1])],

@@ -229,6 +229,37 @@ class RunResult:
         ds.attrs = {k: json.dumps(v) for k, v in self.attrs().items()}
         return ds
 
+    def to_timeresponse(self):
+        """The run as a :class:`control.TimeResponseData` (``.plot()``, ``to_pandas()``, ...).
+
+        ``states``: the plant's (x1, x2, P1, P2, xc), then the ESO estimates and the
+        controller's own states the run has (``ie``, ``adrc_*``, ``u_*``); ``inputs``: the
+        plant's inputs, the pump speed ``w`` and the scenario's ``F`` [N], ``d1`` [N],
+        ``d2`` [N/s] at the samples (:func:`eha_analysis.core.scenario.disturbance_arrays`);
+        ``outputs``: every recorded signal (units in :data:`SIGNALS`) and ``z1`` [m].
+        The arrays are the run's own values; ``sysname`` is the controller, ``params``
+        the run's metadata (:meth:`attrs`, without the versions).
+        """
+        import control as ct
+
+        from eha_analysis.core.scenario import disturbance_arrays, scenario_vector
+
+        s = self.signals
+        extra = [k for k in ("x2h", "x4h", "x3h", "x5h") if k in s]
+        extra += [k for k in s if k == "ie" or k.startswith(("adrc_", "u_"))]
+        state_labels = list(STATE_NAMES) + extra
+        dist = disturbance_arrays(self.time, scenario_vector(self.config.scenario))
+        output_labels = list(s) + ["z1"]
+        outputs = np.array([np.asarray(s[k], float) for k in s] + [self.z1])
+        meta = {k: v for k, v in self.attrs().items() if k != "versions"}
+        return ct.TimeResponseData(
+            np.asarray(self.time, float), outputs,
+            np.array([np.asarray(s[k], float) for k in state_labels]),
+            np.vstack([np.asarray(s["w"], float)[None, :], dist]),
+            output_labels=output_labels, state_labels=state_labels,
+            input_labels=["w", "F", "d1", "d2"], title=f"{self.controller} ({self.engine})",
+            sysname=self.controller, params=meta, issiso=False)
+
     def to_pandas(self):
         """:class:`pandas.DataFrame` indexed by time [s], one column per signal (plus z1)."""
         return self.to_xarray().to_dataframe()

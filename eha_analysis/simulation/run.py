@@ -39,8 +39,11 @@ def simulate(cfg, controller="C1-high", engine="fast", **kw):
     ----------
     cfg : Config
         Plant, controller model copy, scenario and sample time / sub-steps.
-    controller : str
-        A name of :data:`eha_analysis.core.catalog.ALL_CONTROLLERS` (paper gains).
+    controller : str, UserController, control.StateSpace or control.TransferFunction
+        A name of :data:`eha_analysis.core.catalog.ALL_CONTROLLERS` (paper gains), a
+        user controller, or an LTI controller (continuous ones discretised at
+        ``cfg.simulation.dt`` by zero-order hold; inputs by label, one output w:
+        :mod:`eha_analysis.simulation.lti`).
     engine : str
         ``"fast"`` (default, the compiled loop) or ``"python-control"`` (the
         reference); bitwise the same result.
@@ -59,4 +62,8 @@ def simulate(cfg, controller="C1-high", engine="fast", **kw):
     >>> f"{run.metrics()['e_max_m']:.3e}"
     '6.721e-04'
     """
+    if not isinstance(controller, str):  # an LTI system or a UserController object
+        from eha_analysis.simulation.lti import controller_name
+
+        controller = controller_name(controller, cfg.simulation.dt)
     return simulator(engine)(cfg, controller, **kw)

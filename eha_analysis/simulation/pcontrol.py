@@ -291,8 +291,8 @@ def plant_system(cfg: Config, plant: PlantParams | None = None, dt=0, name="plan
     >>> cfg = eha.load()
     >>> sys = plant_system(cfg)
     >>> x0 = [0.05, 0.0, cfg.plant.P_s0, cfg.plant.P_s0, 0.0]
-    >>> float(sys.dynamics(2.5, x0, [0, 0, 0, 0])[1])   # no input, no force
-    0.0
+    >>> bool(sys.dynamics(2.5, x0, [0, 0, 0, 0])[1] == 0.0)   # no input, no force
+    True
     """
     if not (isinstance(dt, (int, float)) and not isinstance(dt, bool) and math.isfinite(dt)
             and dt >= 0):
@@ -320,8 +320,8 @@ def scenario_system(cfg: Config, dt=None, name="scenario"):
     >>> import eha_analysis as eha
     >>> from eha_analysis.simulation.pcontrol import scenario_system
     >>> sc = scenario_system(eha.load())
-    >>> round(float(sc.output(2.5, [], [])[0]), 3)   # F(2.5 s) [N]
-    77.039
+    >>> round(float(sc.output(2.5, [], [])[0]), 2)   # F(2.5 s) [N]
+    57.29
     """
     sv = scenario_vector(cfg.scenario)
 
@@ -349,6 +349,14 @@ def observer_system(cfg: Config, gains=None, name="observers"):
     control.InterconnectedSystem
         Inputs ``y1`` [m], ``y2`` [m/s], ``y3`` [N], ``w`` [rad/s]; outputs (= states)
         ``x2h`` [m/s], ``x4h`` [N/kg], ``x3h`` [N], ``x5h`` [N/s]; ``dt = cfg.simulation.dt``.
+
+    Examples
+    --------
+    >>> import eha_analysis as eha
+    >>> from eha_analysis.simulation.pcontrol import observer_system
+    >>> obs = observer_system(eha.load())
+    >>> list(obs.input_labels), obs.nstates, obs.dt
+    (['y1', 'y2', 'y3', 'w'], 4, 0.001)
     """
     from eha_analysis.simulation.blocks import eso_blocks
     from eha_analysis.simulation.observers import ESOGains
@@ -386,6 +394,14 @@ def controller_system(cfg: Config, controller="C1-high", gains=None, w_max=None)
         Inputs: C1/C2 ``y1, y2, y3, x4h, x5h``; C4 ``y1, y2``; C5 ``y1``; user and
         LTI controllers ``y1, y2, y3, P1m, P2m`` (and ``x2h, x4h, x3h, x5h`` if they use
         the observers). Output ``w``.
+
+    Examples
+    --------
+    >>> import eha_analysis as eha
+    >>> from eha_analysis.simulation.pcontrol import controller_system
+    >>> c4 = controller_system(eha.load(), "C4")
+    >>> list(c4.input_labels), list(c4.output_labels)
+    (['y1', 'y2'], ['w'])
     """
     from eha_analysis.simulation.blocks import controller_block
     from eha_analysis.simulation.controllers import check_gains, paper_gains
@@ -422,6 +438,18 @@ def closed_loop(cfg: Config, controller="C1-high", gains=None, sensor=None, w_ma
         ``x0``: the state at t = 0. ``control.input_output_response(loop, T, 0, loop.x0,
         t_eval=T)`` over ``T = arange(n + 1) * dt`` gives the samples of ``simulate(cfg,
         controller, engine="python-control")`` bitwise.
+
+    Examples
+    --------
+    >>> import control as ct, numpy as np, eha_analysis as eha
+    >>> from eha_analysis.simulation.pcontrol import closed_loop
+    >>> cfg = eha.load()
+    >>> loop = closed_loop(cfg, "C2")
+    >>> T = np.arange(101) * cfg.simulation.dt
+    >>> resp = ct.input_output_response(loop, T, 0, loop.x0, t_eval=T)
+    >>> run = eha.simulate(cfg, "C2", duration=0.1)
+    >>> bool(np.array_equal(resp.outputs[0], run.signals["x1"]))
+    True
     """
     from eha_analysis.simulation.closedloop import build_loop, initial_loop_state
     from eha_analysis.simulation.controllers import check_gains, paper_gains

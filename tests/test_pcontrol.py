@@ -234,3 +234,47 @@ def test_the_examples_run(name):
     for t in tests:
         runner.run(t)
     assert runner.failures == 0, name
+
+
+# ----------------------------------------------------------------------------- nlsys controllers
+def _pi_nlsys(dt=0.001, name="PInl", inputs=("e",), outputs=("w",)):
+    kp, ki = 2000.0, 2.0e4
+    return ct.nlsys(lambda t, x, u, p: x + dt * u[:1], lambda t, x, u, p: kp * u[:1] + ki * x,
+                    inputs=list(inputs), outputs=list(outputs), states=["ie"], dt=dt, name=name)
+
+
+def test_a_nonlinear_system_controller_on_the_python_control_path(cfg):
+    """A PI written as ct.nlsys gives the run of the same PI as a StateSpace (fast engine)."""
+    a = simulate(cfg, _pi_nlsys(), engine="python-control", duration=2.0)
+    dt = cfg.simulation.dt
+    b = simulate(cfg, ct.ss([[1.0]], [[dt]], [[2.0e4]], [[2000.0]], dt, name="PIss"),
+                 duration=2.0)
+    assert a.controller == "PInl" and a.engine == "python-control"
+    assert np.array_equal(a.signals["u_ie"], b.signals["u_lti0"])
+    for k in ("x1", "x2", "P1", "P2", "w", "y3"):
+        assert np.array_equal(a.signals[k], b.signals[k]), k
+    assert np.max(np.abs(a.signals["w"])) > 1.0  # rad/s (1.30)
+    limited = simulate(cfg, _pi_nlsys(), engine="python-control", duration=2.0, w_max=1.0)
+    assert np.max(np.abs(limited.signals["w"])) == 1.0
+
+
+def test_a_nonlinear_controller_reading_an_estimate_runs_the_observers(cfg):
+    ctrl = ct.nlsys(None, lambda t, x, u, p: np.array([3000.0 * u[0] - 1e-3 * u[1]]),
+                    inputs=["e", "x5h"], outputs=["w"], dt=None, name="PD5")
+    run = simulate(cfg, ctrl, engine="python-control", duration=0.3)
+    ref = simulate(cfg, "C1-high", engine="python-control", duration=0.3)
+    assert {"x2h", "x4h", "x3h", "x5h"} <= set(run.signals)
+    assert run.signals["x5h"][0] == ref.signals["x5h"][0]
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"dt": 0.002}, r"dt = 0\.002: must be the loop's sample time 0\.001 s"),
+    ({"inputs": ("pos",)}, "input 'pos': unknown signal"),
+    ({"outputs": ("speed",)}, "needs an output named 'w'"),
+])
+def test_bad_nonlinear_controllers_are_one_line(cfg, kw, match):
+    with pytest.raises(ParameterError, match=match) as exc:
+        simulate(cfg, _pi_nlsys(**kw), engine="python-control", duration=0.01)
+    assert "\n" not in str(exc.value)
+    with pytest.raises(ParameterError, match="engine='python-control' only"):
+        simulate(cfg, _pi_nlsys(), duration=0.01)

@@ -43,7 +43,9 @@ def simulate(cfg, controller="C1-high", engine="fast", **kw):
         A name of :data:`eha_analysis.core.catalog.ALL_CONTROLLERS` (paper gains), a
         user controller, or an LTI controller (continuous ones discretised at
         ``cfg.simulation.dt`` by zero-order hold; inputs by label, one output w:
-        :mod:`eha_analysis.simulation.lti`).
+        :mod:`eha_analysis.simulation.lti`); on ``engine="python-control"`` also a
+        ``control.NonlinearIOSystem`` with inputs by label and an output ``w``
+        (:func:`eha_analysis.simulation.pcontrol.nonlinear_loop`).
     engine : str
         ``"fast"`` (default, the compiled loop) or ``"python-control"`` (the
         reference); bitwise the same result.
@@ -62,8 +64,12 @@ def simulate(cfg, controller="C1-high", engine="fast", **kw):
     >>> f"{run.metrics()['e_max_m']:.3e}"
     '6.721e-04'
     """
-    if not isinstance(controller, str):  # an LTI system or a UserController object
-        from eha_analysis.simulation.lti import controller_name
+    if not isinstance(controller, str):  # a python-control system or a UserController object
+        from eha_analysis.simulation.lti import controller_name, is_lti
 
+        if not is_lti(controller) and hasattr(controller, "input_labels"):  # NonlinearIOSystem
+            from eha_analysis.simulation.pcontrol import simulate_nonlinear
+
+            return simulate_nonlinear(cfg, controller, engine, **kw)
         controller = controller_name(controller, cfg.simulation.dt)
     return simulator(engine)(cfg, controller, **kw)

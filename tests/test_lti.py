@@ -109,3 +109,21 @@ def test_run_to_timeresponse(cfg):
     df = data.to_pandas()
     assert len(df) == run.time.size and "x1" in df.columns
     assert data.sysname == "C1-high"
+
+
+def test_a_monte_carlo_study_runs_an_lti_controller_by_its_name(cfg, tmp_path):
+    from eha_analysis.analysis.montecarlo import StudySpec, run_study
+
+    name = lti.user_controller(_pi(), cfg.simulation.dt).name
+    spec = StudySpec.with_distributions(name, n=2, seed=1, duration=1.5)
+    summary = run_study(spec, tmp_path / "mc", workers=1, progress=False)
+    assert summary["controller"] == "PI" and summary["n_ok"] == 2
+
+
+def test_a_saved_lti_run_reads_back(cfg, tmp_path):
+    from eha_analysis.simulation.results import RunResult
+
+    run = simulate(cfg, _pi(), duration=0.2)
+    back = RunResult.load(run.save(tmp_path / "pi.nc"))
+    assert back.controller == "PI" and type(back.gains) is type(run.gains)
+    assert np.array_equal(back.signals["w"], run.signals["w"])

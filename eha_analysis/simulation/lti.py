@@ -245,3 +245,13 @@ def controller_name(controller, dt: float) -> str:
     raise ParameterError(f"controller = {type(controller).__name__}: expected a controller "
                          "name, a UserController, or a control.StateSpace / "
                          "control.TransferFunction")
+
+
+def __getattr__(name):
+    """A registered LTI controller's gains class by its name (``LTIGains_<digest>``), so that
+    its gains pickle (a Monte Carlo study's tasks) and a saved run's gains read back once
+    the controller is registered in the process."""
+    for cls in user._BY_GAINS:
+        if cls.__name__ == name and cls.__module__ == __name__:
+            return cls
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -127,3 +127,13 @@ def test_a_saved_lti_run_reads_back(cfg, tmp_path):
     back = RunResult.load(run.save(tmp_path / "pi.nc"))
     assert back.controller == "PI" and type(back.gains) is type(run.gains)
     assert np.array_equal(back.signals["w"], run.signals["w"])
+
+
+def test_table2_rows_for_an_lti_controller(cfg):
+    from eha_analysis.analysis.table2 import extra_rows, run_extra
+
+    name = lti.user_controller(_pi(), cfg.simulation.dt).name
+    runs = run_extra(cfg, [name], duration=3.0, run=simulate)
+    rows = extra_rows(cfg, runs)
+    assert rows[0]["controller"] == "PI" and rows[0]["paper"] is None
+    assert rows[0]["e_max_m"] == runs["PI"].metrics()["e_max_m"] > 1e-5

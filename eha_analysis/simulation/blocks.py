@@ -42,7 +42,14 @@ def _signal_docs():
 
 
 def continuous_block(cfg: Config, plant: PlantParams | None = None, name="plant"):
-    """Continuous-time python-control block of the plant (``dt = 0``).
+    """Continuous-time python-control block of the plant (``dt = 0``), the scenario inside.
+
+    Its inputs ``F``, ``d1``, ``d2`` are *added* to the scenario's load and mismatch
+    terms, which it generates from ``t`` (with every input zero the piston holds the
+    scenario's load); the linear checks use it that way. For a block whose inputs are the
+    plant's whole inputs, and python-control ``params`` by field name, see
+    :func:`eha_analysis.simulation.pcontrol.plant_system` and
+    :func:`~eha_analysis.simulation.pcontrol.scenario_system`.
 
     Parameters
     ----------

@@ -137,3 +137,13 @@ def test_table2_rows_for_an_lti_controller(cfg):
     rows = extra_rows(cfg, runs)
     assert rows[0]["controller"] == "PI" and rows[0]["paper"] is None
     assert rows[0]["e_max_m"] == runs["PI"].metrics()["e_max_m"] > 1e-5
+
+
+def test_the_example_runs():
+    import doctest
+
+    tests = doctest.DocTestFinder(recurse=False).find(lti.user_controller, "uc", globs={})
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    for t in tests:
+        runner.run(t)
+    assert tests[0].examples and runner.failures == 0

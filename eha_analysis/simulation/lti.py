@@ -175,7 +175,7 @@ def user_controller(sys_, dt: float, method: str = "zoh", name=None) -> user.Use
     --------
     >>> import control as ct
     >>> from eha_analysis.simulation.lti import user_controller
-    >>> pi = ct.sample_system(ct.tf([2000.0, 2.0e4], [1.0, 0.0], name="PI"), 0.001)
+    >>> pi = ct.sample_system(ct.tf([2000.0, 2.0e4], [1.0, 0.0]), 0.001, name="PI")
     >>> uc = user_controller(pi, 0.001)
     >>> uc.name, uc.n_states
     ('PI', 1)

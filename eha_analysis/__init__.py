@@ -19,6 +19,11 @@ configuration             :func:`load`, :func:`preset_names`, :class:`Config`,
                           :func:`controller_gains`, the gains classes,
                           :class:`SensorParams`, :data:`CONTROLLERS`
 simulation                :func:`simulate`, :func:`open_loop`, :class:`RunResult`
+python-control blocks     :func:`plant_system`, :func:`scenario_system`,
+                          :func:`observer_system`, :func:`controller_system`,
+                          :func:`closed_loop`, :func:`operating_point`,
+                          :func:`lti_controller` (a ``ct.StateSpace`` or ``ct.tf`` as a
+                          controller of the fast engine)
 Table 2                   :func:`run_table2` (an :class:`Assessment`)
 linear analysis           :func:`linearize`, :func:`closed_form`, :func:`stroke_study`,
                           :func:`bode_curve`, :func:`loop_analysis`
@@ -66,6 +71,14 @@ _API = {
     "simulate": "eha_analysis.simulation.run",
     "open_loop": "eha_analysis.simulation.openloop",
     "RunResult": "eha_analysis.simulation.results",
+    # python-control blocks
+    "plant_system": "eha_analysis.simulation.pcontrol",
+    "scenario_system": "eha_analysis.simulation.pcontrol",
+    "observer_system": "eha_analysis.simulation.pcontrol",
+    "controller_system": "eha_analysis.simulation.pcontrol",
+    "closed_loop": "eha_analysis.simulation.pcontrol",
+    "operating_point": "eha_analysis.simulation.pcontrol",
+    "lti_controller": "eha_analysis.simulation.lti",
     # Table 2
     "run_table2": "eha_analysis.analysis.table2",
     "Assessment": "eha_analysis.analysis.table2",

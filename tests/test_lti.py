@@ -38,7 +38,7 @@ def test_the_compiled_step_is_python_controls_update(cfg):
     """lti_step on a 2-state MIMO system against the StateSpace's own update and output."""
     sys_ = ct.ss([[0.9, 0.05], [-0.02, 0.97]], [[1.0, 0.5], [0.2, -1.0]], [[30.0, -4.0]],
                  [[100.0, 2.0]], DT, inputs=["e", "y2"], outputs=["w"])
-    uc = lti.user_controller(sys_, DT, name="MIMO2")
+    uc = lti.lti_controller(sys_, DT, name="MIMO2")
     p = uc.parameter_vector(cfg, uc.default_gains())
     x = np.array([1e-3, -2e-3])
     meas = np.array([0.06, 0.01, 50.0, 4.6e6, 4.5e6])
@@ -55,7 +55,7 @@ def test_a_continuous_controller_is_discretised_by_zoh(cfg):
     b = simulate(cfg, ct.sample_system(ct.ss(cont), DT, method="zoh", name="PIz"),
                  duration=1.5)
     assert np.array_equal(a.signals["w"], b.signals["w"])
-    t = simulate(cfg, lti.user_controller(cont, DT, method="tustin", name="PIt").name,
+    t = simulate(cfg, lti.lti_controller(cont, DT, method="tustin", name="PIt").name,
                  duration=1.5)
     assert 0 < np.max(np.abs(t.signals["w"] - a.signals["w"])) < 1.0  # rad/s
 
@@ -87,7 +87,7 @@ def test_another_object_is_refused(cfg):
 
 def test_a_controller_reading_the_observers_runs_them(cfg):
     sys_ = ct.ss([], [], [], [[3000.0, -0.5]], DT, inputs=["e", "x5h"])
-    uc = lti.user_controller(sys_, DT, name="PwithESO")
+    uc = lti.lti_controller(sys_, DT, name="PwithESO")
     assert uc.uses_observers
     run = simulate(cfg, sys_, duration=0.3)
     assert "x5h" in run.signals
@@ -114,7 +114,7 @@ def test_run_to_timeresponse(cfg):
 def test_a_monte_carlo_study_runs_an_lti_controller_by_its_name(cfg, tmp_path):
     from eha_analysis.analysis.montecarlo import StudySpec, run_study
 
-    name = lti.user_controller(_pi(), cfg.simulation.dt).name
+    name = lti.lti_controller(_pi(), cfg.simulation.dt).name
     spec = StudySpec.with_distributions(name, n=2, seed=1, duration=1.5)
     summary = run_study(spec, tmp_path / "mc", workers=1, progress=False)
     assert summary["controller"] == "PI" and summary["n_ok"] == 2
@@ -132,7 +132,7 @@ def test_a_saved_lti_run_reads_back(cfg, tmp_path):
 def test_table2_rows_for_an_lti_controller(cfg):
     from eha_analysis.analysis.table2 import extra_rows, run_extra
 
-    name = lti.user_controller(_pi(), cfg.simulation.dt).name
+    name = lti.lti_controller(_pi(), cfg.simulation.dt).name
     runs = run_extra(cfg, [name], duration=3.0, run=simulate)
     rows = extra_rows(cfg, runs)
     assert rows[0]["controller"] == "PI" and rows[0]["paper"] is None
@@ -142,7 +142,7 @@ def test_table2_rows_for_an_lti_controller(cfg):
 def test_the_example_runs():
     import doctest
 
-    tests = doctest.DocTestFinder(recurse=False).find(lti.user_controller, "uc", globs={})
+    tests = doctest.DocTestFinder(recurse=False).find(lti.lti_controller, "uc", globs={})
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     for t in tests:
         runner.run(t)

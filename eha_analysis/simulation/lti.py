@@ -1,6 +1,6 @@
 r"""A python-control LTI system (``ct.StateSpace`` / ``ct.TransferFunction``) as a controller.
 
-:func:`user_controller` compiles an LTI controller into a
+:func:`lti_controller` compiles an LTI controller into a
 :class:`~eha_analysis.simulation.user.UserController` whose step is one matrix
 update per sample::
 
@@ -150,7 +150,7 @@ def input_codes(sys_) -> list:
     return [INPUT_SIGNALS.index(lab) for lab in labels]
 
 
-def user_controller(sys_, dt: float, method: str = "zoh", name=None) -> user.UserController:
+def lti_controller(sys_, dt: float, method: str = "zoh", name=None) -> user.UserController:
     """The LTI system ``sys_`` as a registered user controller at sample time ``dt`` [s].
 
     Parameters
@@ -174,9 +174,9 @@ def user_controller(sys_, dt: float, method: str = "zoh", name=None) -> user.Use
     Examples
     --------
     >>> import control as ct
-    >>> from eha_analysis.simulation.lti import user_controller
+    >>> from eha_analysis.simulation.lti import lti_controller
     >>> pi = ct.sample_system(ct.tf([2000.0, 2.0e4], [1.0, 0.0]), 0.001, name="PI")
-    >>> uc = user_controller(pi, 0.001)
+    >>> uc = lti_controller(pi, 0.001)
     >>> uc.name, uc.n_states
     ('PI', 1)
     """
@@ -235,13 +235,13 @@ def _name_of(sys_) -> str:
 
 def controller_name(controller, dt: float) -> str:
     """A controller argument as the name ``simulate`` resolves: LTI systems are compiled and
-    registered (:func:`user_controller`), a UserController registered; names pass."""
+    registered (:func:`lti_controller`), a UserController registered; names pass."""
     if isinstance(controller, str):
         return controller
     if isinstance(controller, user.UserController):
         return user.register(controller).name
     if is_lti(controller):
-        return user_controller(controller, dt).name
+        return lti_controller(controller, dt).name
     raise ParameterError(f"controller = {type(controller).__name__}: expected a controller "
                          "name, a UserController, or a control.StateSpace / "
                          "control.TransferFunction")

@@ -45,7 +45,7 @@ def simulate(cfg, controller="C1-high", engine="fast", **kw):
         ``cfg.simulation.dt`` by zero-order hold; inputs by label, one output w:
         :mod:`eha_analysis.simulation.lti`); on ``engine="python-control"`` also a
         ``control.NonlinearIOSystem`` with inputs by label and an output ``w``
-        (:func:`eha_analysis.simulation.pcontrol.nonlinear_loop`).
+        (:func:`eha_analysis.simulation.nlcontrol.nonlinear_loop`).
     engine : str
         ``"fast"`` (default, the compiled loop) or ``"python-control"`` (the
         reference); bitwise the same result.
@@ -68,7 +68,7 @@ def simulate(cfg, controller="C1-high", engine="fast", **kw):
         from eha_analysis.simulation.lti import controller_name, is_lti
 
         if not is_lti(controller) and hasattr(controller, "input_labels"):  # NonlinearIOSystem
-            from eha_analysis.simulation.pcontrol import simulate_nonlinear
+            from eha_analysis.simulation.nlcontrol import simulate_nonlinear
 
             return simulate_nonlinear(cfg, controller, engine, **kw)
         controller = controller_name(controller, cfg.simulation.dt)

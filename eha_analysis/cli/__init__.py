@@ -7,6 +7,13 @@ printed as one line on stderr (``error: ...``) with exit code 2, never as a
 traceback. Ctrl-C (SIGINT) and SIGTERM, also inside a compiled run, end a command
 with ``error: interrupted`` and exit code 130 or 143 after its cleanup
 (:mod:`eha_analysis.infra.stops`).
+
+Every command has ``--json`` (one JSON object on stdout; progress and warnings on
+stderr), ``--quiet`` (no progress bars or progress lines) and ``--progress`` (bars
+even when stderr is not a terminal; by default they show on a terminal only), and an
+Examples block in its ``--help`` (:mod:`eha_analysis.cli.examples`). A command that
+needs an optional extra (``pip install 'eha-analysis[report]'``, ...) says which in one
+line and exits with code 2 (:mod:`eha_analysis.cli.extras`).
 """
 
 from __future__ import annotations
@@ -16,9 +23,12 @@ import importlib
 import os
 import sys
 
+from eha_analysis import __version__
+from eha_analysis.cli import extras
 from eha_analysis.infra import stops
 from eha_analysis.infra.errors import EHAError
 from eha_analysis.infra.files import json_dumps
+from eha_analysis.infra.parallel import PROGRESS_ENV
 
 #: Modules that contribute subcommands (each has ``add_commands(subparsers)``).
 COMMAND_MODULES = [
@@ -31,6 +41,7 @@ COMMAND_MODULES = [
     "eha_analysis.cli.calibrate",
     "eha_analysis.cli.export",
     "eha_analysis.cli.depth",
+    "eha_analysis.cli.paths",
 ]
 
 
@@ -76,6 +87,8 @@ def executor_from(args):
     from eha_analysis.infra.parallel import make_executor
     from eha_analysis.simulation import engine  # deferred: numba, only for the command that runs
 
+    if args.dask_scheduler is not None:
+        extras.require("dask", "--dask-scheduler")
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers {args.workers}: must be a whole number >= 1")
     return make_executor(args.workers, args.dask_scheduler, warmup=engine.warmup,
@@ -139,15 +152,74 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"error: {self.prog}: {message} (see '{self.prog} --help')\n")
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's formatter, but an epilog that starts with 'examples:' keeps its lines."""
+
+    def _fill_text(self, text, width, indent):
+        if text.startswith("examples:"):
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+
+def version_text() -> str:
+    """``eha-analysis --version``: ours and the versions of the libraries results depend on
+    (read from the installed metadata, importing none of them)."""
+    from eha_analysis.infra.provenance import library_versions
+
+    libs = {k: v for k, v in library_versions().items() if k not in ("python", "eha_analysis")}
+    return (f"eha-analysis {__version__} (Python {sys.version.split()[0]}; "
+            + ", ".join(f"{k} {v}" for k, v in libs.items()) + ")")
+
+
+class VersionAction(argparse.Action):
+    """``--version``: :func:`version_text` as one line on stdout, exit 0."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())
+        parser.exit(0)
+
+
+def add_output_options(parser):
+    """``--json`` (where the command has none yet), ``--quiet`` and ``--progress``."""
+    have = {s for a in parser._actions for s in a.option_strings}
+    if "--json" not in have:
+        parser.add_argument("--json", action="store_true",
+                            help="print the result as one JSON object on stdout (progress "
+                                 "and warnings go to stderr)")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--quiet", "-q", action="store_true",
+                       help="no progress bars or progress lines on stderr (errors and "
+                            "warnings still show)")
+    group.add_argument("--progress", action="store_true",
+                       help="progress bars even when stderr is not a terminal (by default "
+                            "they show on a terminal only)")
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from eha_analysis.cli.examples import EXAMPLES, epilog
+
     parser = OneLineParser(
         prog="eha-analysis",
         description="Workbench for the underwater electro-hydrostatic actuator of Nie et al., "
                     "Electronics 2022, 11, 1286: plant model, observers, controllers, linear "
-                    "analysis, theorem checks and reports. All quantities in SI units.")
+                    "analysis, theorem checks and reports. All quantities in SI units. "
+                    "'eha-analysis COMMAND --help' explains a command, with examples.",
+        epilog=epilog(["eha-analysis table2", "eha-analysis simulate --controller C2 --json",
+                       "python -m eha_analysis linearize --position 0.15 --model full",
+                       "eha-analysis report --out reports"]),
+        formatter_class=HelpFormatter)
+    parser.add_argument("--version", action=VersionAction, nargs=0,
+                        help="print the version (and those of python-control, numpy, scipy, "
+                             "sympy, numba) and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).add_commands(sub)
+    for name, p in sub.choices.items():
+        add_output_options(p)
+        if p.epilog is None:
+            p.epilog = epilog(EXAMPLES[name])
+        if p.formatter_class is argparse.HelpFormatter:
+            p.formatter_class = HelpFormatter
     return parser
 
 
@@ -167,6 +239,9 @@ def _main(argv) -> int:
         parser.print_help()
         return 2
     limit = getattr(args, "step_timeout", None)
+    progress_before = os.environ.get(PROGRESS_ENV)
+    if args.quiet or args.progress:  # the environment reaches the worker processes too
+        os.environ[PROGRESS_ENV] = "never" if args.quiet else "always"
     try:
         if limit is not None:
             from eha_analysis.simulation import user  # deferred: numpy
@@ -175,6 +250,12 @@ def _main(argv) -> int:
         return int(args.func(args) or 0)
     except EHAError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:  # an optional package the command's checks missed
+        line = extras.missing_line(exc, args.command)
+        if line is None:
+            raise
+        print(f"error: {line}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:  # Ctrl-C (130) or SIGTERM (143); cleanup has run
         print("error: interrupted", file=sys.stderr)
@@ -190,6 +271,10 @@ def _main(argv) -> int:
         print(f"error: cannot access{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     finally:
+        if progress_before is None:
+            os.environ.pop(PROGRESS_ENV, None)
+        else:
+            os.environ[PROGRESS_ENV] = progress_before
         if limit is not None and "eha_analysis.simulation.user" in sys.modules:
             sys.modules["eha_analysis.simulation.user"].set_step_timeout(None)
 

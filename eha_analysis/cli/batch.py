@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from eha_analysis.cli import (
@@ -89,6 +90,10 @@ def _check_run_size(args, spec):
                runs=min(workers, spec.n), engine="fast-batch", workers=workers)
 
 
+def _stderr(line):
+    print(line, file=sys.stderr, flush=True)
+
+
 def cmd_montecarlo(args):
     from eha_analysis.analysis.montecarlo import (
         RUNS_FILE,
@@ -107,8 +112,11 @@ def cmd_montecarlo(args):
     out = Path(args.out)
     try:  # SIGTERM raises like Ctrl-C (cli.main): rows on disk stay, the workers stop
         with StudyLock(out) as lock:  # held over the figures too; removed on any exit
+            # the plan line unless --quiet; the bar on a terminal (or with --progress)
             summary = run_study(spec, out, executor=executor, resume=args.resume,
-                                progress=True, allow_large=args.yes_large, lock=lock)
+                                progress=False if args.quiet else None,
+                                log=None if args.quiet else _stderr,
+                                allow_large=args.yes_large, lock=lock)
             if not args.no_figures:
                 # deferred: matplotlib and python-control take seconds to import, and the
                 # plan line comes before them

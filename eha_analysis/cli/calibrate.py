@@ -93,7 +93,7 @@ def add_commands(sub):
                    help="weight of one cell's residual, e.g. C4.e_s=0.5 (default 1; repeatable)")
     p.add_argument("--data", metavar="FILE", default=None,
                    help="measured series, CSV or netCDF (.nc): time [s] and any of x1 [m], "
-                        "x2 [m/s], P1 [Pa], P2 [Pa], w [rad/s]")
+                        "x2 [m/s], P1 [Pa], P2 [Pa], w [rad/s] (needs the 'netcdf' extra)")
     p.add_argument("--controller", default=None, metavar="C",
                    help="the controller that ran the measured series (C1-high, C1-low, C2, "
                         "C2-plain, C4, C5; paper gains)")
@@ -189,6 +189,10 @@ def cmd_calibrate(args):
     cfg, extra = load_config(args.params, extra_tables=("calibrate",))
     base_dir = Path(args.params).parent if args.params and Path(args.params).exists() else None
     settings = cal.resolve_settings(extra.get("calibrate"), _options(args), base_dir)
+    if settings.data is not None:  # a measured series is read with pandas or xarray
+        from eha_analysis.cli import extras
+
+        extras.require("netcdf", "calibrate --data")
     problem = cal.build_problem(settings, cfg)
     _check_size(args, problem, settings)
     command = cal.command_line(settings, args.params)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from eha_analysis.cli import (
     add_duration_option,
+    extras,
     add_engine_option,
     add_params_option,
     add_step_timeout_option,
@@ -98,7 +99,8 @@ def add_commands(sub):
                         "2e-4, a 1 kW servo motor)")
     add_duration_option(p, "each run")
     p.add_argument("--out", metavar="FILE.nc", default=None,
-                   help="save the run (all signals, truth, estimates, metadata) as netCDF-4")
+                   help="save the run (all signals, truth, estimates, metadata) as netCDF-4 "
+                        "(needs the 'netcdf' extra)")
     add_engine_option(p)
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     add_step_timeout_option(p)
@@ -135,7 +137,8 @@ def add_commands(sub):
                         "print its row below the paper's, without paper value or verdict "
                         "(repeatable)")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="also write table2.json and each run as DIR/run_<controller>.nc")
+                   help="also write table2.json and each run as DIR/run_<controller>.nc "
+                        "(needs the 'netcdf' extra)")
     add_engine_option(p)
     p.add_argument("--json", action="store_true",
                    help="print {'rows': [...], 'cells': [...], ...} as JSON")
@@ -166,6 +169,7 @@ def cmd_simulate(args):
     from eha_analysis.simulation.run import simulator
 
     if args.out is not None:  # before the run: it must not end in an error
+        extras.require("netcdf", "simulate --out")
         check_output(args.out, "file")
 
     simulate = simulator(args.engine)
@@ -226,6 +230,7 @@ def cmd_table2(args):
     from eha_analysis.simulation.run import simulator
 
     if args.out is not None:  # before the runs: they must not end in an error
+        extras.require("netcdf", "table2 --out")
         check_output(args.out, "dir", names=["table2.json"] + [f"run_{n}.nc" for n in
                                                                comparison.CONTROLLERS])
     cfg, _ = load_config(args.params)
@@ -269,6 +274,10 @@ def cmd_figures(args):
     check_work(args, cfg, "figures", args.duration, runs=5, engine=args.engine, kept=5)
     runs = comparison.run_all(cfg, duration=args.duration, run=simulator(args.engine))
     paths = write_figures(runs, args.out)
+    if args.json:
+        print_json({"figures": {stem: [str(p) for p in ps] for stem, ps in paths.items()},
+                    "engine": args.engine, "parameter_digest": cfg.digest()})
+        return 0
     for stem, ps in paths.items():
         print(f"{stem}: {', '.join(str(p) for p in ps)}")
     return 0

@@ -16,7 +16,8 @@ from eha_analysis.infra.errors import ParameterError
 def add_commands(sub):
     p = sub.add_parser(
         "export-fmu", help="write the plant as an FMI 2.0 Model Exchange FMU (linux64)",
-        description="Write the simulation plant (states x1, x2, P1, P2, xc; inputs w [rad/s], "
+        description="Needs the 'fmu' extra (pip install 'eha-analysis[fmu]'). Write the "
+                    "simulation plant (states x1, x2, P1, P2, xc; inputs w [rad/s], "
                     "F [N], d1 [N], d2 [N/s]; outputs x1, x2, x3, P1, P2, xc, xc_dot) as an FMI "
                     "2.0 Model Exchange FMU for linux64: C code printed from the sympy "
                     "equations and compiled with the system C compiler ($CC, gcc or cc), the "
@@ -53,9 +54,11 @@ def _number(text, option):
 
 
 def cmd_export_fmu(args):
+    from eha_analysis.cli import extras
     from eha_analysis.core.params import load_config
     from eha_analysis.infra.files import check_writable
 
+    extras.require("fmu", "export-fmu")  # FMPy: the FMI headers and the validation
     out = Path(args.out)
     if out.suffix.lower() != ".fmu":
         raise ParameterError(f"--out {out}: must end in .fmu (an FMU is a zip archive named "

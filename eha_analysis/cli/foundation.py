@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import sys
 from pathlib import Path
 
 from eha_analysis.cli import add_params_option, add_step_timeout_option, print_json
 from eha_analysis.core.catalog import controller_option
 from eha_analysis.core.params import load_config
+from eha_analysis.infra.errors import ParameterError
 
 
 def add_commands(sub):
@@ -37,7 +40,9 @@ def add_commands(sub):
     p.set_defaults(func=cmd_open_loop)
 
     p = sub.add_parser("report", help="run the analysis and write the HTML and PDF reports",
-                       description="Run every study on the parameter set and write "
+                       description="Needs the 'report' extra (pip install "
+                                   "'eha-analysis[report]'; --notebooks also the 'notebooks' "
+                                   "one). Run every study on the parameter set and write "
                                    "eha_report.html (self-contained), eha_report.pdf and "
                                    "results/ (numbers as CSV/JSON, figures as SVG/PNG) under "
                                    "--out. The previous report is replaced only when the new "
@@ -53,7 +58,12 @@ def add_commands(sub):
                    help="closed-loop runs of 3 s instead of the whole scenario (for tests)")
     p.add_argument("--notebooks", action="store_true",
                    help="also execute the notebooks headless and export them to "
-                        "OUT/notebooks/*.html")
+                        "OUT/notebooks/*.html (needs the 'notebooks' extra)")
+    p.add_argument("--notebooks-dir", metavar="DIR", default=None,
+                   help="the notebooks to execute with --notebooks (default: the checkout's "
+                        "notebooks/, or those a plain install puts under "
+                        "<prefix>/share/eha-analysis/notebooks; 'eha-analysis paths' shows "
+                        "them)")
     p.add_argument("--controller", action="append", default=[], metavar="SPEC",
                    type=controller_option,
                    help="a user controller (package.module:NAME, file.py:NAME or an entry "
@@ -178,9 +188,40 @@ def cmd_open_loop(args):
 REPORT_RUNS, REPORT_KEPT = 3, 30
 
 
+@contextlib.contextmanager
+def _notebooks_from(folder):
+    """The report's notebooks section executes the notebooks in ``folder`` (None: its own
+    default, the checkout's notebooks/). The section runs in this process (it is not one of
+    the report's parallel sections), so binding the folder to
+    :func:`eha_analysis.report.notebooks.run_all` for the build reaches it."""
+    if folder is None:
+        yield
+        return
+    from eha_analysis.report import notebooks
+
+    run_all = notebooks.run_all
+    notebooks.run_all = functools.partial(run_all, directory=Path(folder))
+    try:
+        yield
+    finally:
+        notebooks.run_all = run_all
+
+
 def cmd_report(args):
     """Build the report (:func:`eha_analysis.report.build_report`); 1 if a section failed."""
+    from eha_analysis.cli import extras
     from eha_analysis.infra.files import check_output
+
+    extras.require("report", "report")  # before any work
+    notebooks_dir = None
+    if args.notebooks:
+        from eha_analysis.cli.paths import notebooks_dir as find_notebooks
+
+        extras.require("notebooks", "report --notebooks")
+        notebooks_dir = find_notebooks(args.notebooks_dir)
+    elif args.notebooks_dir is not None:
+        raise ParameterError("--notebooks-dir: only with --notebooks (it names the notebooks "
+                             "that --notebooks executes)")
     from eha_analysis.report import build_report
     from eha_analysis.report.blocks import STATUS_LABELS
     from eha_analysis.simulation import user
@@ -191,15 +232,28 @@ def cmd_report(args):
                runs=REPORT_RUNS, engine="python-control", kept=REPORT_KEPT)
     for spec in args.controller:  # a broken one: one line before any work
         user.resolve(spec)
-    res = build_report(cfg, Path(args.out), params_path=args.params, quick=args.quick,
-                       notebooks=args.notebooks, controllers=args.controller)
-    for s in res.sections:
-        extra = f": {s.error.splitlines()[0]}" if s.status == "failed" and s.error else ""
-        verdict = f"  verdict: {s.verdict}" if s.verdict and s.status == "ok" else ""
-        print(f"  {STATUS_LABELS[s.status]:<13} {s.id:<15} ({s.elapsed_s:.1f} s){verdict}{extra}")
-    for key in ("html", "pdf"):
-        print(f"wrote {res.files[key]}")
-    print(f"wrote {res.files['results']}/ ; total {res.elapsed_s:.1f} s")
+    with _notebooks_from(notebooks_dir):
+        res = build_report(cfg, Path(args.out), params_path=args.params, quick=args.quick,
+                           notebooks=args.notebooks, progress=not args.quiet,
+                           controllers=args.controller)
+    if args.json:
+        print_json({"ok": res.ok, "out": str(res.out),
+                    "elapsed_s": res.elapsed_s, "parameter_digest": cfg.digest(),
+                    "files": {k: str(v) for k, v in res.files.items()},
+                    "sections": [{"id": s.id, "status": s.status, "elapsed_s": s.elapsed_s,
+                                  "verdict": s.verdict or None,
+                                  "error": (s.error.splitlines()[0]
+                                            if s.status == "failed" and s.error else None)}
+                                 for s in res.sections]})
+    else:
+        for s in res.sections:
+            extra = f": {s.error.splitlines()[0]}" if s.status == "failed" and s.error else ""
+            verdict = f"  verdict: {s.verdict}" if s.verdict and s.status == "ok" else ""
+            print(f"  {STATUS_LABELS[s.status]:<13} {s.id:<15} ({s.elapsed_s:.1f} s)"
+                  f"{verdict}{extra}")
+        for key in ("html", "pdf"):
+            print(f"wrote {res.files[key]}")
+        print(f"wrote {res.files['results']}/ ; total {res.elapsed_s:.1f} s")
     if not res.ok:
         print(f"error: {len(res.failed)} section(s) failed: "
               f"{', '.join(s.id for s in res.failed)}; the build is in {res.out}/, the "

@@ -45,9 +45,12 @@ def _sweep_plan(args, what, unit):
     from a measured item, refused beyond the time cap without --yes-large, printed when long."""
     from eha_analysis.infra import budget
 
+    def say(line):
+        if not args.quiet:  # the plan is progress: --quiet leaves it out
+            print(line, file=sys.stderr, flush=True)
+
     def plan(each_s, n):
-        budget.plan_sweep(what, n, each_s, unit, getattr(args, "yes_large", False),
-                          log=lambda line: print(line, file=sys.stderr, flush=True))
+        budget.plan_sweep(what, n, each_s, unit, getattr(args, "yes_large", False), log=say)
 
     return plan
 

@@ -368,9 +368,28 @@ def run_tasks(fn, tasks: dict, executor=None, workers=1, warmup=None):
             ex.close()
 
 
+#: Environment variable over every bar of the process and its workers (the command line's
+#: ``--quiet`` sets "never", ``--progress`` "always"): "never" turns every bar off, "always"
+#: shows a bar asked for with ``progress=None`` also when stderr is not a terminal.
+PROGRESS_ENV = "EHA_PROGRESS"
+
+
+def progress_mode(progress=None):
+    """``progress`` as :envvar:`EHA_PROGRESS` (:data:`PROGRESS_ENV`) leaves it: None (a bar
+    on a terminal only), True (always) or False (never)."""
+    mode = os.environ.get(PROGRESS_ENV, "")
+    if mode == "never":
+        return False
+    if mode == "always" and progress is None:
+        return True
+    return progress
+
+
 def progress_bar(iterable=None, *, desc=None, unit="it", total=None, progress=None, **kw):
-    """tqdm bar on stderr. ``progress``: None = on a terminal only, True = always, False = never."""
+    """tqdm bar on stderr. ``progress``: None = on a terminal only, True = always, False =
+    never; :data:`PROGRESS_ENV` may turn it off or on (:func:`progress_mode`)."""
     from tqdm import tqdm
 
+    progress = progress_mode(progress)
     return tqdm(iterable, total=total, desc=desc, unit=unit, file=sys.stderr,
                 disable=None if progress is None else not progress, **kw)

@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 # the exact versions the tests ran on: every extra ([all]); `make lock` resolves it again
 LOCK    := requirements/all.lock
 
-.PHONY: setup test report lab lock clean
+.PHONY: setup test test-lowest report lab lock clean
 
 setup: $(STAMP)
 
@@ -31,6 +31,30 @@ test: setup
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
 
+# The core at the lowest versions pyproject.toml declares (requirements/lowest.lock: the core
+# and [test], resolved lowest-direct) in a venv of its own, eha-analysis installed as a user
+# would (not editable: the data files too), and the tests of the core's commands and API.
+LOWEST     := .venv-lowest
+CORE_TESTS := tests/test_cli.py tests/test_cli_habits.py tests/test_model.py \
+	tests/test_plant.py tests/test_params.py tests/test_scenario.py tests/test_engine.py \
+	tests/test_closedloop.py tests/test_linear.py tests/test_theorems.py \
+	tests/test_observers.py tests/test_integrator.py tests/test_events.py \
+	tests/test_classify.py tests/test_energy.py tests/test_comparison.py \
+	tests/test_environment.py tests/test_oil.py tests/test_presets.py \
+	tests/test_x5_fraction.py tests/test_ingress.py tests/test_beta_ratio.py
+test-lowest:
+	@echo "test-lowest: the core at its lowest declared versions ($(LOWEST))"
+	rm -rf $(LOWEST)
+	$(PY) -m venv $(LOWEST)
+	$(LOWEST)/bin/python -m pip install --quiet --upgrade pip
+	$(LOWEST)/bin/python -m pip install --progress-bar off -r requirements/lowest.lock
+	$(LOWEST)/bin/python -m pip install --progress-bar off --no-deps .
+	$(LOWEST)/bin/python -m pip check
+	$(LOWEST)/bin/eha-analysis --version
+	# the tests import the installed package (pytest's own script: the checkout is not on
+	# sys.path); EHA_CORE_TESTS: the extras are absent here
+	EHA_CORE_TESTS=1 $(LOWEST)/bin/pytest -q -p no:cacheprovider $(CORE_TESTS)
+
 # REPORT_FLAGS=--notebooks also executes the notebooks (reports/notebooks/*.html)
 REPORT_FLAGS ?=
 report: setup
@@ -53,4 +77,4 @@ lock: setup
 	$(UV_COMPILE) --extra test --resolution lowest-direct -o requirements/lowest.lock
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache
+	rm -rf $(VENV) $(LOWEST) build *.egg-info .pytest_cache

@@ -212,11 +212,16 @@ def without(monkeypatch):
 def test_missing_extra_is_one_line_exit_2(run_cli, without, tmp_path, argv, missing, extra,
                                          what):
     (tmp_path / "series.csv").write_text("time,x1\n0,0.05\n0.1,0.05\n")
+    # the error lists every module of the extra that is absent: the hidden one, and in a
+    # core-only installation (CI's lowest-versions job) the others too
+    before = extras.missing(extra)
+    absent = [m for m in extras.MODULES[extra] if m == missing or m in before]
     without(missing)
     code, out, err = run_cli(*[a.replace("{tmp}", str(tmp_path)) for a in argv])
     assert code == 2 and out == ""
     assert err == (f"error: {what} needs the '{extra}' extra: pip install "
-                   f"'eha-analysis[{extra}]' (missing: {missing})\n")
+                   f"'eha-analysis[{extra}]' (missing: {', '.join(absent)})\n")
+    assert missing in absent
     assert not any(p.name in ("r", "t", "mc", "run.nc", "p.fmu") for p in tmp_path.iterdir())
 
 

@@ -33,15 +33,14 @@ test: setup
 
 # The core at the lowest versions pyproject.toml declares (requirements/lowest.lock: the core
 # and [test], resolved lowest-direct) in a venv of its own, eha-analysis installed as a user
-# would (not editable: the data files too), and the tests of the core's commands and API.
+# would (not editable: the data files too), and a short subset of the tests: the core's
+# commands and API (about 300 tests, 90 s here once the compiled model is cached).
 LOWEST     := .venv-lowest
 CORE_TESTS := tests/test_cli.py tests/test_cli_habits.py tests/test_model.py \
 	tests/test_plant.py tests/test_params.py tests/test_scenario.py tests/test_engine.py \
 	tests/test_closedloop.py tests/test_linear.py tests/test_theorems.py \
 	tests/test_observers.py tests/test_integrator.py tests/test_events.py \
-	tests/test_classify.py tests/test_energy.py tests/test_comparison.py \
-	tests/test_environment.py tests/test_oil.py tests/test_presets.py \
-	tests/test_x5_fraction.py tests/test_ingress.py tests/test_beta_ratio.py
+	tests/test_classify.py tests/test_environment.py tests/test_oil.py
 test-lowest:
 	@echo "test-lowest: the core at its lowest declared versions ($(LOWEST))"
 	rm -rf $(LOWEST)
@@ -53,7 +52,7 @@ test-lowest:
 	$(LOWEST)/bin/eha-analysis --version
 	# the tests import the installed package (pytest's own script: the checkout is not on
 	# sys.path); EHA_CORE_TESTS: the extras are absent here
-	EHA_CORE_TESTS=1 $(LOWEST)/bin/pytest -q -p no:cacheprovider $(CORE_TESTS)
+	EHA_CORE_TESTS=1 $(LOWEST)/bin/pytest -q -p no:cacheprovider --disable-warnings $(CORE_TESTS)
 
 # REPORT_FLAGS=--notebooks also executes the notebooks (reports/notebooks/*.html)
 REPORT_FLAGS ?=

@@ -196,10 +196,16 @@ def without(monkeypatch):
     return hide
 
 
+#: The report's own extra is checked first: without it (a core-only installation) the tests
+#: of the report's options cannot reach them.
+needs_report = pytest.mark.skipif(bool(extras.missing("report")),
+                                  reason="the 'report' extra is not installed")
+
+
 @pytest.mark.parametrize("argv, missing, extra, what", [
     (("report", "--out", "{tmp}/r"), "typst", "report", "report"),
-    (("report", "--out", "{tmp}/r", "--notebooks"), "nbclient", "notebooks",
-     "report --notebooks"),
+    pytest.param(("report", "--out", "{tmp}/r", "--notebooks"), "nbclient", "notebooks",
+                 "report --notebooks", marks=needs_report),
     (("simulate", "--out", "{tmp}/run.nc", "--engine", "fast"), "h5netcdf", "netcdf",
      "simulate --out"),
     (("table2", "--out", "{tmp}/t"), "xarray", "netcdf", "table2 --out"),
@@ -268,6 +274,7 @@ def test_module_not_found_inside_a_command_is_one_line(run_cli, monkeypatch):
 # --------------------------------------------------------------------------- report, paths
 
 
+@needs_report
 def test_report_json_and_notebooks_dir(run_cli, monkeypatch, tmp_path):
     """report --json prints the build's sections and files; --notebooks-dir is the folder the
     notebooks section executes (bound for the build, restored after)."""
@@ -303,6 +310,7 @@ def test_report_json_and_notebooks_dir(run_cli, monkeypatch, tmp_path):
     assert notebooks.run_all is original
 
 
+@needs_report
 def test_report_notebooks_dir_errors(run_cli, tmp_path):
     code, out, err = run_cli("report", "--out", tmp_path / "r", "--notebooks-dir", tmp_path)
     assert code == 2 and err.count("\n") == 1 and "only with --notebooks" in err

@@ -29,8 +29,8 @@ COMMANDS = sorted(_commands()[1])
 
 def test_every_command_is_listed():
     assert {"simulate", "table2", "linearize", "theorem1", "theorem2", "report", "figures",
-            "montecarlo", "export-fmu", "paths", "depth"} <= set(COMMANDS)
-    assert len(COMMANDS) == 18
+            "montecarlo", "export-fmu", "paths", "depth", "params", "open-loop", "margins",
+            "observer-poles", "sensitivity", "unknowns", "calibrate"} <= set(COMMANDS)
 
 
 def test_version_names_ours_and_the_libraries(capsys):

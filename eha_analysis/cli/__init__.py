@@ -216,7 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
         importlib.import_module(name).add_commands(sub)
     for name, p in sub.choices.items():
         add_output_options(p)
-        if p.epilog is None:
+        if p.epilog is None and name in EXAMPLES:  # a command without any: the tests fail
             p.epilog = epilog(EXAMPLES[name])
         if p.formatter_class is argparse.HelpFormatter:
             p.formatter_class = HelpFormatter

@@ -236,12 +236,12 @@ DURATION = mostly(st.one_of(uniform(0.001, 0.2), uniform(0.9, 1.3)),
 #: Every command of the command line (tests/test_fuzz.py draws each; a test checks the list).
 COMMANDS = ("params", "simulate", "open-loop", "linearize", "observer-poles", "margins",
             "theorem2", "theorem1", "sensitivity", "table2", "figures", "montecarlo",
-            "calibrate", "export-fmu", "depth", "unknowns", "report")
+            "calibrate", "export-fmu", "depth", "unknowns", "paths", "report")
 #: How often each is drawn (the cheap ones often; a --quick report takes about 40 s).
 WEIGHTS = {"simulate": 6, "params": 2, "open-loop": 2, "linearize": 2, "observer-poles": 2,
            "margins": 2, "theorem2": 2, "theorem1": 2, "sensitivity": 2, "table2": 2,
            "figures": 1, "montecarlo": 2, "calibrate": 2, "export-fmu": 1, "depth": 1,
-           "unknowns": 1, "report": 0.4}
+           "unknowns": 1, "paths": 1, "report": 0.4}
 #: A fresh output folder per case (hypothesis gives one tmp_path to all of a test's cases).
 _FOLDER = itertools.count()
 #: The temporary folder of the running test (set by the tests below).
@@ -282,6 +282,9 @@ def command(draw):
     dur = repr(draw(DURATION))
     if which == "params":
         return ["params", "--json"]
+    if which == "paths":
+        return ["paths", draw(st.sampled_from(["--json", "--notebooks", "--examples",
+                                               "--presets", "--quiet"]))]
     if which == "simulate":
         argv = ["simulate", "--engine", "fast", "--json", "--duration", dur,
                 "--controller", draw(st.sampled_from(["C1-high", "C1-low", "C2", "C2-plain",

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import functools
 import sys
 from pathlib import Path
 
@@ -188,25 +186,6 @@ def cmd_open_loop(args):
 REPORT_RUNS, REPORT_KEPT = 3, 30
 
 
-@contextlib.contextmanager
-def _notebooks_from(folder):
-    """The report's notebooks section executes the notebooks in ``folder`` (None: its own
-    default, the checkout's notebooks/). The section runs in this process (it is not one of
-    the report's parallel sections), so binding the folder to
-    :func:`eha_analysis.report.notebooks.run_all` for the build reaches it."""
-    if folder is None:
-        yield
-        return
-    from eha_analysis.report import notebooks
-
-    run_all = notebooks.run_all
-    notebooks.run_all = functools.partial(run_all, directory=Path(folder))
-    try:
-        yield
-    finally:
-        notebooks.run_all = run_all
-
-
 def cmd_report(args):
     """Build the report (:func:`eha_analysis.report.build_report`); 1 if a section failed."""
     from eha_analysis.cli import extras
@@ -232,10 +211,9 @@ def cmd_report(args):
                runs=REPORT_RUNS, engine="python-control", kept=REPORT_KEPT)
     for spec in args.controller:  # a broken one: one line before any work
         user.resolve(spec)
-    with _notebooks_from(notebooks_dir):
-        res = build_report(cfg, Path(args.out), params_path=args.params, quick=args.quick,
-                           notebooks=args.notebooks, progress=not args.quiet,
-                           controllers=args.controller)
+    res = build_report(cfg, Path(args.out), params_path=args.params, quick=args.quick,
+                       notebooks=args.notebooks, progress=not args.quiet,
+                       controllers=args.controller, notebooks_dir=notebooks_dir)
     if args.json:
         print_json({"ok": res.ok, "out": str(res.out),
                     "elapsed_s": res.elapsed_s, "parameter_digest": cfg.digest(),

@@ -16,7 +16,7 @@ import re
 from dataclasses import dataclass
 
 from eha_analysis.analysis import compensator, depth, ingress
-from eha_analysis.core import environment, model, oil, params
+from eha_analysis.core import environment, model, oil_anchor, params
 from eha_analysis.figures import paper as figures
 from eha_analysis.infra.units import fmt, fmt_quantity
 from eha_analysis.simulation import classify, closedloop, controllers, energy, observers, results
@@ -279,8 +279,8 @@ def deviations(cfg) -> list[Deviation]:
                   ("depth",)),
         Deviation("depth", "oil and walls", "ISO VG 32 oil and walls of 1.11 GPa",
                   "one bulk modulus", " ".join(
-                      [paragraph(oil, "The depth study takes Table 1", start=True)]
-                      + bullets(oil, "The depth study takes Table 1")), ("depth",)),
+                      [paragraph(oil_anchor, "The depth study takes Table 1", start=True)]
+                      + bullets(oil_anchor, "The depth study takes Table 1")), ("depth",)),
         Deviation("depth", "free air", _q(pl.X_air * 100, "-") + " %",
                   "not given", source(params.PlantParams, "X_air"), ("depth",)),
         Deviation("depth", "friction that scales with the viscosity",

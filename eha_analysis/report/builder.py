@@ -228,11 +228,12 @@ def render(ctx: Context, sections) -> tuple[dict, list]:
 
 
 def build_report(cfg, out, *, params_path=None, quick=False, notebooks=False, progress=True,
-                 specs=None, controllers=()) -> BuildResult:
+                 specs=None, controllers=(), notebooks_dir=None) -> BuildResult:
     """Build the report into ``out`` (see the module docstring); return a :class:`BuildResult`.
 
     A complete build replaces the report in ``out``; one with failed sections goes to
-    ``out/failed-build/`` and leaves the report in ``out`` as it was.
+    ``out/failed-build/`` and leaves the report in ``out`` as it was. ``notebooks_dir``:
+    the folder of the notebooks that ``notebooks=True`` executes (default: the package's).
     """
     t0 = time.perf_counter()
     out = check_output(out, "dir", option="--out", names=(HTML_NAME, PDF_NAME, TYP_NAME))
@@ -256,7 +257,8 @@ def build_report(cfg, out, *, params_path=None, quick=False, notebooks=False, pr
               file=sys.stderr, flush=True)
     try:
         ctx = Context(cfg, build_dir, quick=quick, params_path=params_path,
-                      notebooks=notebooks, progress=progress, controllers=controllers)
+                      notebooks=notebooks, progress=progress, controllers=controllers,
+                      notebooks_dir=notebooks_dir)
         ctx.target = out
         sections = build_sections(ctx, SECTIONS if specs is None else specs)
         write_tables(ctx, sections)

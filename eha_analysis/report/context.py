@@ -92,8 +92,10 @@ class Context:
     """
 
     def __init__(self, cfg, out, *, quick=False, params_path=None, notebooks=False,
-                 progress=True, controllers=()):
+                 progress=True, controllers=(), notebooks_dir=None):
         self.cfg = cfg
+        #: The folder of the notebooks the notebooks section executes (None: the package's).
+        self.notebooks_dir = None if notebooks_dir is None else Path(notebooks_dir)
         #: User controllers (specs, :mod:`eha_analysis.simulation.user`) shown beside Table 2.
         self.controllers = tuple(controllers)
         self.out = Path(out)

@@ -106,11 +106,16 @@ def _second_init(counter, parent) -> None:
     worker_init(None, parent)
 
 
-def _build_elsewhere(cfg, out, quick, params_path, notebooks, ids) -> list:
+def _settings(ctx: Context) -> dict:
+    """What a second process needs to make the same :class:`Context` (besides cfg, out)."""
+    return {"quick": ctx.quick, "params_path": ctx.params_path, "notebooks": ctx.notebooks,
+            "notebooks_dir": ctx.notebooks_dir, "controllers": ctx.controllers}
+
+
+def _build_elsewhere(cfg, out, settings, ids) -> list:
     """Build, in a fresh process into the same build directory, the sections of ``ids``
     (the shared list) that this process takes from the shared counter before the other."""
-    ctx = Context(cfg, out, quick=quick, params_path=params_path, notebooks=notebooks,
-                  progress=False)
+    ctx = Context(cfg, out, progress=False, **settings)
     by_id = {s.id: s for s in SECTIONS}
     built = []
     while (i := _claim(_COUNTER, len(ids))) is not None:
@@ -153,8 +158,8 @@ def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
         pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=spawn,
                                       initializer=_second_init,
                                       initargs=(counter, os.getpid()))
-        future = pool.submit(_build_elsewhere, ctx.cfg, ctx.out, ctx.quick, ctx.params_path,
-                             ctx.notebooks, tuple(s.id for s in shared))
+        future = pool.submit(_build_elsewhere, ctx.cfg, ctx.out, _settings(ctx),
+                             tuple(s.id for s in shared))
         if ctx.progress:
             print("building sections in two processes", file=sys.stderr, flush=True)
     done, i = False, 0

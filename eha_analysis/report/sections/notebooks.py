@@ -21,7 +21,8 @@ def build_notebooks(ctx):
         raise Unavailable("Not executed in this build (`eha-analysis report --notebooks` "
                           "executes them and exports each to HTML under `notebooks/`).")
     runs = notebooks.run_all(ctx.out / "notebooks", quick=ctx.quick,
-                             params_path=ctx.params_path, progress=ctx.progress)
+                             params_path=ctx.params_path, progress=ctx.progress,
+                             directory=ctx.notebooks_dir or notebooks.NOTEBOOK_DIR)
     ctx.save_json("notebooks", [dataclasses.asdict(r) for r in runs])
     table = Table("notebooks", "The notebooks executed in this build, each exported to an "
                   "offline HTML page (equations as MathML) in the notebooks folder beside the "

@@ -7,6 +7,7 @@ import os
 import shlex
 import subprocess
 import sys
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -277,18 +278,15 @@ def test_module_not_found_inside_a_command_is_one_line(run_cli, monkeypatch):
 @needs_report
 def test_report_json_and_notebooks_dir(run_cli, monkeypatch, tmp_path):
     """report --json prints the build's sections and files; --notebooks-dir is the folder the
-    notebooks section executes (bound for the build, restored after)."""
+    notebooks section executes (a setting of the build, so both build processes see it)."""
     import eha_analysis.report as report
-    from eha_analysis.report import notebooks
 
     nb = tmp_path / "nbs"
     nb.mkdir()
     (nb / "01_first.ipynb").write_text("{}")
-    original = notebooks.run_all
     seen = {}
 
     def fake_build(cfg, out, **kw):
-        seen["directory"] = notebooks.run_all.keywords["directory"]
         seen["kw"] = kw
         sec = SimpleNamespace(id="model", status="ok", elapsed_s=1.5, verdict="holds",
                               error="")
@@ -305,9 +303,8 @@ def test_report_json_and_notebooks_dir(run_cli, monkeypatch, tmp_path):
     assert doc["ok"] is True and doc["sections"] == [
         {"id": "model", "status": "ok", "elapsed_s": 1.5, "verdict": "holds", "error": None}]
     assert doc["files"]["pdf"].endswith("eha_report.pdf")
-    assert seen["directory"] == nb and seen["kw"]["progress"] is False
+    assert Path(seen["kw"]["notebooks_dir"]) == nb and seen["kw"]["progress"] is False
     assert seen["kw"]["notebooks"] is True and seen["kw"]["quick"] is True
-    assert notebooks.run_all is original
 
 
 @needs_report

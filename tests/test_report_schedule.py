@@ -8,7 +8,7 @@ import concurrent.futures as cf
 import multiprocessing as mp
 
 from eha_analysis.core.params import Config
-from eha_analysis.report import builder
+from eha_analysis.report import builder, schedule
 from eha_analysis.report.context import SECTIONS, Context
 
 
@@ -50,3 +50,14 @@ def test_a_dead_second_process_fails_the_sections_it_took_not_the_others(tmp_pat
     for sid in ("assumptions", "observer_poles"):
         assert built[sid].status == "failed"
         assert "the second build process failed" in built[sid].error
+
+
+def test_the_second_process_gets_every_setting_of_the_build(tmp_path):
+    """A section built in the second process sees the same settings (the notebooks' folder,
+    the user controllers, quick, the parameter file) as one built here."""
+    ctx = Context(Config(), tmp_path, quick=True, progress=False, notebooks=True,
+                  notebooks_dir=tmp_path / "nbs", controllers=("examples/x.py:X",),
+                  params_path="p.toml")
+    again = Context(Config(), tmp_path, progress=False, **schedule._settings(ctx))
+    for name in ("quick", "notebooks", "notebooks_dir", "controllers", "params_path"):
+        assert getattr(again, name) == getattr(ctx, name), name

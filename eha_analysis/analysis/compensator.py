@@ -383,16 +383,18 @@ def verdict(params: CompensatorParams, s, dp) -> str:
 
 
 # --------------------------------------------------------------------------- budget
-def compensator_budget(plant: PlantParams | None = None, oil: OilParams | None = None,
+def compensator_budget(cfg=None, oil: OilParams | None = None,
                        env: EnvironmentParams | None = None, depths=REPORT_DEPTHS,
-                       params: CompensatorParams | None = None) -> CompensatorBudget:
+                       params: CompensatorParams | None = None, *,
+                       plant: PlantParams | None = None) -> CompensatorBudget:
     """The oil budget and the compensator's verdict at each of ``depths`` [m].
 
     Parameters
     ----------
-    plant : PlantParams, optional
-        The actuator (paper preset): V_01, V_02, A_1, A_2, stroke, C_e and the
-        compensator's A_e and K_x.
+    cfg : Config or PlantParams, optional
+        The configuration, whose plant is the actuator (or that plant itself; default the
+        paper preset's): V_01, V_02, A_1, A_2, stroke, C_e and the compensator's A_e and
+        K_x.
     oil : OilParams, optional
         The oil (default ISO VG 32 with 0.1 % free air).
     env : EnvironmentParams, optional
@@ -402,6 +404,8 @@ def compensator_budget(plant: PlantParams | None = None, oil: OilParams | None =
     params : CompensatorParams, optional
         Travel, fill, spring preload, minimum overpressure, fill temperature,
         mission time and chamber overpressure.
+    plant : PlantParams, optional
+        The actuator by keyword (as ``cfg``'s plant; it wins over ``cfg``).
 
     Returns
     -------
@@ -410,12 +414,14 @@ def compensator_budget(plant: PlantParams | None = None, oil: OilParams | None =
     Examples
     --------
     >>> from eha_analysis.analysis.compensator import compensator_budget
-    >>> b = compensator_budget(depths=[11000.0])
+    >>> import eha_analysis as eha
+    >>> b = compensator_budget(eha.load(), depths=[11000.0])
     >>> r = b.rows[0]
     >>> f"{r.dV_mission_m3 * 1e3:.2f} L, x_c {r.xc_mission_m * 1e3:.1f} mm, {r.verdict}"
     '0.37 L, x_c 25.5 mm, holds'
     """
-    plant = PlantParams() if plant is None else plant
+    if plant is None:
+        plant = getattr(cfg, "plant", cfg) if cfg is not None else PlantParams()
     oil = OilParams() if oil is None else oil
     env = EnvironmentParams() if env is None else env
     params = CompensatorParams() if params is None else params

@@ -15,6 +15,8 @@ first three; inline code is prose, so an identifier in backticks is still an ide
   worker(s), wall-clock, run time;
 - **ASCII maths**: ``||``, ``^``, ``->``, ``+-``, ``>=``, ``<=``, ``_max`` and ``x_1``-like
   subscripts outside math;
+- **markup left in the text**: ``*words*`` (the reports convert ``**bold**`` only) and
+  `` -- `` for a dash;
 - **repeated paragraph**: a paragraph, list item or caption of 12 words or more, or a table
   cell of 25 words or more, that appears twice (HTML; formulas count by their symbols); a
   sentence of 12 words or more that appears twice (PDF);
@@ -102,6 +104,12 @@ _MATHS = [
                                             r"(?![\w])")),
     ("'*' as a product", re.compile(r"(?<=\w)\*(?=\w)")),
 ]
+#: Markup the renderers do not convert, left in the text as it was typed.
+_MARKUP = [
+    ("'*' around words", re.compile(r"(?<![\w*])\*(?=[A-Za-z])[^*\n]{1,80}?(?<=[A-Za-z.])\*"
+                                    r"(?![\w*])")),
+    ("'--' as a dash", re.compile(r"(?<=\s)--(?=\s)")),
+]
 
 
 def _prose_findings(text: str) -> list[tuple[str, str]]:
@@ -124,6 +132,9 @@ def _prose_findings(text: str) -> list[tuple[str, str]]:
     for name, rx in _MATHS:
         for m in rx.finditer(text):
             out.append((f"ASCII maths ({name})", m.group(0)))
+    for name, rx in _MARKUP:
+        for m in rx.finditer(text):
+            out.append((f"markup left in the text ({name})", m.group(0)))
     return out
 
 

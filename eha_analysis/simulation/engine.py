@@ -103,6 +103,7 @@ from eha_analysis.simulation.initial import (
     initial_states,
     state_vector,
 )
+from eha_analysis.simulation.loop_args import LoopArgs
 from eha_analysis.simulation.plant import PlantModel
 from eha_analysis.simulation.results import REFERENCE_NAMES, RunResult, assemble, tracking_metrics
 from eha_analysis.simulation.sensors import SensorParams, noise_table
@@ -410,14 +411,15 @@ def input_table(case: Case) -> np.ndarray:
 _NO_ESO, _NO_ESO_GAINS = np.zeros(4), np.zeros(5)
 
 
-def _loop_args(case: Case, noise, rec, urec, z1, tab, n=None):
+def _loop_args(case: Case, noise, rec, urec, z1, tab, n=None) -> LoopArgs:
     """The compiled loop's arguments for ``case`` (n: its samples, default all)."""
     user_ = case.kind == KIND_USER
-    return (case.x0, case.c0, case.e0 if user_ else _NO_ESO, case.pvec, case.svec, case.cmvec,
-            noise, case.sens, case.dt, case.substeps, case.substeps_stiff,
-            case.n if n is None else n, case.kind, case.gvec,
-            case.eso_g if user_ else _NO_ESO_GAINS, bool(case.uses_eso), case.w_max,
-            _TORQUE_OFF if case.tvec is None else case.tvec, rec, urec, z1, tab)
+    return LoopArgs(
+        x0=case.x0, c0=case.c0, e0=case.e0 if user_ else _NO_ESO, p=case.pvec, sv=case.svec,
+        cmp=case.cmvec, noise=noise, sens=case.sens, dt=case.dt, nsub=case.substeps,
+        nstiff=case.substeps_stiff, n=case.n if n is None else n, kind=case.kind, g=case.gvec,
+        eg=case.eso_g if user_ else _NO_ESO_GAINS, eso=bool(case.uses_eso), wm=case.w_max,
+        tl=_TORQUE_OFF if case.tvec is None else case.tvec, rec=rec, urec=urec, z1=z1, tab=tab)
 
 
 def _run(case: Case, record: bool):

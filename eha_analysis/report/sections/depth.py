@@ -224,8 +224,8 @@ def build_depth(ctx):
                               and st.run(c, r["depth_m"], pol)["status"] == "stable"})
             plural = "s" if len(var_bad) > 1 else ""
             text += (f" (with our assumptions; the variant{plural} "
-                     + ", ".join(f"'{x}'" for x in var_bad) + " below make stable depths "
-                     "limit cycles)." if var_bad else ".")
+                     + ", ".join(f"'{x}'" for x in var_bad) + (" below makes" if len(var_bad) == 1 else " below make")
+                     + " stable depths limit cycles)." if var_bad else ".")
             if pol == "fixed" and c in st.boundaries:
                 b = st.boundaries[c]
                 bd = b["depths"]

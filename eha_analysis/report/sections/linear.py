@@ -95,10 +95,10 @@ def build_linear(ctx):
              f"the closed forms give $K_{{h}}$ = {fmt_number(cfv['stiffness'], 5)} N/m, "
              f"$\\omega_{{h}}$ = {fmt_number(cfv['natural_frequency'], 5)} rad/s and "
              f"$\\zeta_{{h}}$ = {fmt_number(cfv['damping'], 4)} (relative difference of "
-             f"$\\omega_{{h}}$ to the numeric eigenvalues: {fmt_number(rel, 2)}). The full "
-             f"plant at this point: {VALVE_RULE[f['valve_rule']]} (at zero load both chamber "
-             f"pressures are equal, so the point lies on the valve's switching surface and the "
-             f"extend branch is a one-sided linearization)."),
+             f"$\\omega_{{h}}$ to the numeric eigenvalues: {fmt_number(rel, 2)}). At zero "
+             f"load both chamber pressures are equal, so this point lies on the valve's "
+             f"switching surface; the full plant's extend branch is there a one-sided "
+             f"linearization."),
         Table("linear_tf_mid", f"The $w \\to x_{{1}}$ transfer function at "
               f"$x_{{1}}$ = {fmt_quantity(mid, 'm')} (extend, no load): control model (eq. 6) "
               f"and full plant. $G(s) = k \\prod (s - z_{{i}}) / \\prod (s - p_{{i}})$, "

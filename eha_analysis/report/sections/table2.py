@@ -127,17 +127,19 @@ def _verdict_table(a, tag: str, title: str) -> Table:
 
 
 def _diagnostics_table(a) -> Table:
-    """Each row diagnostic once: the change it makes and the ratios of its whole row."""
-    data, described = [], set()
+    """Each row diagnostic once: the change it makes and the ratios of its whole row. The
+    rows of one change follow each other (the change said in the first, "the same change"
+    in the next), in the order the changes first appear."""
+    groups: dict = {}  # change -> its rows, in the controllers' order
     for n in [r["controller"] for r in a.rows]:
         cell = next((c for c in a.cells if c.controller == n), None)
         for name, q in (cell.row_ratios if cell else {}).items():
             fixed = [comparison.LABEL[k] for k in comparison.KEYS if comparison.within(q[k])]
             change = a.diagnostics[name].change if name in a.diagnostics else name
-            data.append([n, change if change not in described else "the same change",
-                         q["e_max_m"], q["e_1_m_s"], q["e_s_m"],
-                         ", ".join(fixed) if fixed else "none"])
-            described.add(change)
+            groups.setdefault(change, []).append(
+                [n, q["e_max_m"], q["e_1_m_s"], q["e_s_m"], ", ".join(fixed) if fixed else "none"])
+    data = [[row[0], change if i == 0 else "the same change", *row[1:]]
+            for change, rows in groups.items() for i, row in enumerate(rows)]
     return Table("table2_diagnostics", "The row diagnostics: runs of a whole Table 2 row with "
                  "one change of one assumption, the ratios ours / paper of the row's three "
                  f"cells, and the cells the change brings within {comparison.FACTOR:g}×.",

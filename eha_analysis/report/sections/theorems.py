@@ -144,7 +144,7 @@ def build_theorems(ctx):
                  r"(t \geq T), \qquad M = \sup |\dot{x}_{4}| \text{ or } "
                  r"\sup |\dot{x}_{5}|",
                  "theorem1", "paper Theorem 1"),
-        Text(f"**Two readings, two verdicts.** *The theorem as stated* is about the observers "
+        Text(f"**Two readings, two verdicts.** The theorem **as stated** is about the observers "
              f"of eqs. (8)-(9) in continuous time: we run them as such on the run's plant, "
              f"each {fmt_quantity(dt, 's')} sample re-integrated at {theorem1.FINE_STEPS} "
              f"points with the pump "
@@ -153,7 +153,7 @@ def build_theorems(ctx):
              f"$\\sup|e|$ by at most "
              f"{number_text(100 * max(o.verdicts['theorem']['halving_change'] for o in res1.observers), 2)} %; "
              f"we require under {100 * theorem1.HALVING_TOL:g} %); $M$ is "
-             f"$\\sup|\\dot{{x}}|$ inside the samples. *The {1 / dt:g} Hz implementation* is the "
+             f"$\\sup|\\dot{{x}}|$ inside the samples. The **{1 / dt:g} Hz implementation** is the "
              f"forward-Euler observer the paper simulated and the loop runs; its $M$ is the "
              f"largest sample-rate derivative $g_{{d}}$ of the true $x_{{4}}$, $x_{{5}}$ (the "
              f"forward difference over one sample, the held input's jumps included), and "
@@ -310,7 +310,7 @@ def build_theorems(ctx):
              f"$z$ (equality at $z = 2\\varepsilon\\Delta$): the term $-z_{{3}}/(4\\varepsilon_{{3}}"
              f")$ of eq. (17) bounds its channel's share of $\\dot V_{{3}}$ by "
              f"$\\varepsilon_{{3}}\\Delta_{{3}}^{{2}}$, and $-z_{{2}}/(4\\varepsilon_{{2}})$ of eq. "
-             f"(14) by $\\varepsilon_{{2}} m_{{L}} \\Delta_{{2}}^{{2}}$ -- not by "
+             f"(14) by $\\varepsilon_{{2}} m_{{L}} \\Delta_{{2}}^{{2}}$, not by "
              f"$\\varepsilon_{{3}}$ and $\\varepsilon_{{2}}$ as eq. (18) states, which holds only "
              f"where $|\\Delta| \\leq 1$ in the channel's unit. Dimensionally the robust terms "
              f"make $\\varepsilon_{{2}}$ s/kg and $\\varepsilon_{{3}}$ s, eq. (18) makes them "

@@ -63,7 +63,8 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
     :data:`RUN_STOPPED` (``stop[0]`` was set, read before each sample:
     infra.stops.run_stoppable).
 
-    x0 (5,) plant state; c0 the controller state (C1/C2: the ESO states x2h, x4h, x3h,
+    The arguments are the fields of :class:`eha_analysis.simulation.loop_args.LoopArgs`, in
+    its order (documented there, one by one), then ``stop``. In short: x0 (5,) plant state; c0 the controller state (C1/C2: the ESO states x2h, x4h, x3h,
     x5h; C4: ie; C5: v1, v2, z1, z2; a user controller: its own, (n_u,)); e0 (4,) a user
     controller's ESO states (x2h, x4h, x3h, x5h), advanced if ``eso``, eg = (l1, l2, m_L,
     B_m, D_p) their gains and controller model; p, cmp plant and controller-model

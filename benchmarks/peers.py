@@ -94,20 +94,14 @@ def fmu_runs(cfg, w, x0, dt, rtol, euler_step):
     import fmpy
 
     from eha_analysis.export.fmu import export_fmu
+    from eha_analysis.export.fmu.validate import held_input
 
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "plant.fmu"
         export_fmu(cfg, path)
         n = len(w)
-        rows = [(0.0, w[0])]
-        for k in range(1, n):
-            if w[k] != w[k - 1]:  # a jump: two rows at the same time (an input event)
-                rows += [(k * dt, w[k - 1]), (k * dt, w[k])]
-        rows.append((n * dt, w[-1]))
-        sig = np.array([(t, v, 0.0, 0.0, 0.0) for t, v in rows],
-                       dtype=[("time", float), ("w", float), ("F", float), ("d1", float),
-                              ("d2", float)])
+        sig = held_input(w, dt)
         start = dict(zip(STATE_NAMES, map(float, x0)))
         unzipped = fmpy.extract(str(path))
         md = fmpy.read_model_description(unzipped)

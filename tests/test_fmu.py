@@ -76,15 +76,10 @@ def _reference(x0, w, nsub=NSUB, cfg=None):
 
 def _fmu_run(path, x0, w, rtol=None):
     """FMPy's CVode run of the FMU with the pump speed as a staircase (held per sample)."""
+    from eha_analysis.export.fmu.validate import held_input
+
     n = len(w)
-    rows = [(0.0, w[0])]
-    for k in range(1, n):
-        if w[k] != w[k - 1]:  # a jump: two rows at the same time (an input event)
-            rows += [(k * DT, w[k - 1]), (k * DT, w[k])]
-    rows.append((n * DT, w[-1]))
-    sig = np.array([(t, v, 0.0, 0.0, 0.0) for t, v in rows],
-                   dtype=[("time", float), ("w", float), ("F", float), ("d1", float),
-                          ("d2", float)])
+    sig = held_input(w, DT)
     start = dict(zip(variables.STATE_NAMES, map(float, x0)))
     res = fmpy.simulate_fmu(str(path), stop_time=n * DT, input=sig, output_interval=DT,
                             relative_tolerance=rtol or RTOL, record_events=False,

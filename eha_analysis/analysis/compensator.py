@@ -102,16 +102,16 @@ from eha_analysis.core import environment as envmod
 from eha_analysis.core import model
 from eha_analysis.core import oil as oilmod
 from eha_analysis.core.environment import EnvironmentParams
-from eha_analysis.core.oil import OilParams
-from eha_analysis.core.params import (
-    PlantParams,
-    _check_fields,
-    _document,
+from eha_analysis.core.fields import (
     between,
+    check_fields,
+    document,
     merge_overrides,
     nonnegative,
     p,
 )
+from eha_analysis.core.oil import OilParams
+from eha_analysis.core.params import PlantParams
 from eha_analysis.infra.errors import ParameterError
 
 CH = "chosen (not in the paper)"
@@ -121,7 +121,7 @@ REPORT_DEPTHS = (0.0, 1000.0, 3000.0, 6000.0, 11000.0)
 VERDICTS = ("holds", "loses overpressure", "runs out of travel", "overfills")
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class CompensatorParams:
     """What the paper does not give about the compensator, its seals and the mission.
@@ -166,7 +166,7 @@ class CompensatorParams:
                           "the mission (drives the external leakage C_e).", nonnegative())
 
     def __post_init__(self):
-        _check_fields(self, "compensator")
+        check_fields(self, "compensator")
 
     @property
     def s_fill(self) -> float:

@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from eha_analysis.core.params import _check_fields, _document, between, merge_overrides, p
+from eha_analysis.core.fields import between, check_fields, document, merge_overrides, p
 from eha_analysis.infra.errors import ParameterError
 
 #: Standard atmosphere [Pa] (ISO 2533; TEOS-10's 10.1325 dbar offset of sea pressure).
@@ -165,7 +165,7 @@ class TemperatureProfile:
         return float(out) if out.ndim == 0 else out
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class EnvironmentParams:
     """Where the actuator works: depth, latitude, salinity and the water's temperature profile.
@@ -193,7 +193,7 @@ class EnvironmentParams:
     profile: TemperatureProfile = field(default_factory=TemperatureProfile)
 
     def __post_init__(self):
-        _check_fields(self, "environment")
+        check_fields(self, "environment")
         if not isinstance(self.profile, TemperatureProfile):
             raise ParameterError(f"environment.profile = {self.profile!r}: expected a "
                                  f"TemperatureProfile (depths, temperatures)")

@@ -71,16 +71,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from eha_analysis.core.params import (
-    PlantParams,
+from eha_analysis.core.fields import (
     _Allowed,
-    _check_fields,
-    _document,
     between,
+    check_fields,
+    document,
     merge_overrides,
     one_of,
     p,
 )
+from eha_analysis.core.params import PlantParams
 from eha_analysis.infra.errors import ParameterError
 
 #: Standard atmosphere [Pa] (ISO 2533).
@@ -101,7 +101,7 @@ DS = ("typical datasheet value of ISO VG 32 HM/HLP mineral hydraulic oils (such 
       "15 C); typical, not one product's certificate")
 
 
-@_document
+@document
 @dataclass(frozen=True)
 class OilParams:
     """A mineral hydraulic oil: datasheet viscosities, density, compressibility, free air.
@@ -166,7 +166,7 @@ class OilParams:
                              between(1.0e2, 1.0e6))
 
     def __post_init__(self):
-        _check_fields(self, "oil")
+        check_fields(self, "oil")
         if not self.nu_100 < self.nu_40:
             raise ParameterError(f"oil.nu_100 = {self.nu_100!r}: must be smaller than oil.nu_40 "
                                  f"= {self.nu_40!r} (m^2/s; viscosity falls with temperature)")

@@ -30,3 +30,21 @@ def validate_archive(path: Path) -> None:
     if problems:
         raise EHAError(f"export-fmu: FMPy finds the FMU invalid: {problems[0]}"
                        + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""))
+
+
+def held_input(w, dt: float):
+    """FMPy's input signal for the FMU of a pump speed held over each sample: ``w[k]`` [rad/s]
+    from ``k dt`` to ``(k + 1) dt`` [s] (a jump written as two rows at the same time, FMPy's
+    input event), the load and mismatch inputs F, d1, d2 zero; a structured array with the
+    FMU's input names."""
+    import numpy as np
+
+    n = len(w)
+    rows = [(0.0, w[0])]
+    for k in range(1, n):
+        if w[k] != w[k - 1]:
+            rows += [(k * dt, w[k - 1]), (k * dt, w[k])]
+    rows.append((n * dt, w[-1]))
+    return np.array([(t, v, 0.0, 0.0, 0.0) for t, v in rows],
+                    dtype=[("time", float), ("w", float), ("F", float), ("d1", float),
+                           ("d2", float)])

@@ -65,3 +65,26 @@ def check_number(value, option, *, positive=False, limit=None, unit=""):
     if limit is not None and abs(value) > limit:
         raise ParameterError(f"{what}: must be within +-{limit:g}{unit}")
     return float(value)
+
+
+#: The valve branches a linearization or an operating point takes (motion direction).
+DIRECTIONS = ("extend", "retract")
+
+
+def check_position(position, plant, option="--position"):
+    """Raise :class:`ParameterError` unless 0 <= position <= stroke [m]."""
+    try:
+        x = float(position)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{option} {position!r}: not a number (a position in m)") from None
+    if not (math.isfinite(x) and 0.0 <= x <= plant.stroke):
+        raise ParameterError(f"{option} {position!r}: must be inside the stroke "
+                             f"[0, {plant.stroke:g}] m")
+    return x
+
+
+def check_direction(direction, option="--direction"):
+    """Raise :class:`ParameterError` unless direction is 'extend' or 'retract'."""
+    if direction not in DIRECTIONS:
+        raise ParameterError(f"{option} {direction!r}: unknown (allowed: {', '.join(DIRECTIONS)})")
+    return direction

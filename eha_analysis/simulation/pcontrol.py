@@ -71,9 +71,16 @@ from eha_analysis.core.scenario import (
     reference,
     scenario_vector,
 )
+from eha_analysis.core.validate import DIRECTIONS, check_direction, check_position  # noqa: F401
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation import stiffness
-from eha_analysis.simulation.plant import OUTPUT_NAMES, PlantModel, equilibrium_state, kernels, sane
+from eha_analysis.simulation.plant import (
+    OUTPUT_NAMES,
+    PlantModel,
+    equilibrium_state,
+    kernels,
+    sane,
+)
 
 __all__ = ["PlantSystem", "SwitchingSurfaceWarning", "closed_loop", "controller_system",
            "observer_system", "operating_point", "plant_system", "scenario_system"]
@@ -85,7 +92,6 @@ SCENARIO_OUTPUTS = ("F", "d1", "d2", "x1d", "v1d", "a1d", "j1d")
 SCENARIO_UNITS = ("N", "N", "N/s", "m", "m/s", "m/s^2", "m/s^3")
 #: Pressure difference [Pa] by which :func:`operating_point` keeps off the switching surface.
 SURFACE_MARGIN_PA = 1000.0
-DIRECTIONS = ("extend", "retract")
 
 
 class SwitchingSurfaceWarning(UserWarning):
@@ -526,15 +532,8 @@ def operating_point(cfg: Config, x1: float, direction: str = "extend", force=Non
     plant = cfg.plant if isinstance(cfg, Config) else cfg
     if not isinstance(plant, PlantParams):
         raise ParameterError(f"cfg = {type(cfg).__name__}: expected a Config or PlantParams")
-    try:
-        pos = float(x1)
-    except (TypeError, ValueError):
-        raise ParameterError(f"x1 = {x1!r}: not a number (a position in m)") from None
-    if not (math.isfinite(pos) and 0.0 <= pos <= plant.stroke):
-        raise ParameterError(f"x1 = {x1!r}: must be inside the stroke [0, {plant.stroke:g}] m")
-    if direction not in DIRECTIONS:
-        raise ParameterError(f"direction = {direction!r}: unknown (allowed: "
-                             f"{', '.join(DIRECTIONS)})")
+    pos = check_position(x1, plant, "x1 =")
+    check_direction(direction, "direction =")
     if not (isinstance(margin_Pa, (int, float)) and math.isfinite(margin_Pa) and margin_Pa > 0):
         raise ParameterError(f"margin_Pa = {margin_Pa!r}: must be a finite number > 0 [Pa]")
     ext = direction == "extend"

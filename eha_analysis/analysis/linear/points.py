@@ -7,19 +7,22 @@ explains the models.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from eha_analysis.core import generated, variables
 from eha_analysis.core.params import PlantParams
-from eha_analysis.core.validate import check_number, rebuilt, shown
+from eha_analysis.core.validate import (  # noqa: F401  (DIRECTIONS, check_*: here as before)
+    DIRECTIONS,
+    check_direction,
+    check_number,
+    check_position,
+    rebuilt,
+    shown,
+)
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation.plant import equilibrium_state
-
-DIRECTIONS = ("extend", "retract")
-
 
 MODELS = ("control", "full")
 
@@ -50,25 +53,6 @@ SLOW_MODE_RAD_S = 1.0e-4
 
 #: State scaling used for numerics (x_SI = S x_scaled): pressures in MPa.
 FULL_SCALE = np.array([1.0, 1.0, 1.0e6, 1.0e6, 1.0])
-
-
-def check_position(position, plant: PlantParams, option="--position"):
-    """Raise :class:`ParameterError` unless 0 <= position <= stroke [m]."""
-    try:
-        x = float(position)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{option} {position!r}: not a number (a position in m)") from None
-    if not (math.isfinite(x) and 0.0 <= x <= plant.stroke):
-        raise ParameterError(f"{option} {position!r}: must be inside the stroke "
-                             f"[0, {plant.stroke:g}] m")
-    return x
-
-
-def check_direction(direction, option="--direction"):
-    """Raise :class:`ParameterError` unless direction is 'extend' or 'retract'."""
-    if direction not in DIRECTIONS:
-        raise ParameterError(f"{option} {direction!r}: unknown (allowed: {', '.join(DIRECTIONS)})")
-    return direction
 
 
 def check_force(force, plant: PlantParams, option="force") -> float:

@@ -44,17 +44,25 @@ def test_verdicts_on_the_paper_preset(paper_assessment):
     assert v["C2"] == {k: "matches" for k in comparison.KEYS}
     for key in ("e_max_m", "e_1_m_s"):
         assert abs(by["C2"]["ratio"][key] - 1) < 0.10
-    # C4: the run at the D_p implied by the paper's e_max brings that cell within 1.25x but
-    # leaves e_1 and e_s outside: one change does not fix the row (partly explained)
-    assert v["C4"]["e_max_m"] == "partly explained"
+    # C4: the run at the D_p implied by the paper's e_max brings that cell within 1.25x, but
+    # that D_p was fitted to the cell: a lead, never its explanation (the cell stays open)
+    cells = {(c.controller, c.metric): c for c in a.cells}
+    assert v["C4"]["e_max_m"] == "open"
+    assert "A lead, not an explanation" in cells[("C4", "e_max_m")].text
     dp = a.diagnostics[comparison.DP_DIAGNOSTIC]
+    assert dp.fitted_to == ("C4.e_max_m",)
     assert dp.values["D_p_m3_rad"] == pytest.approx(
         cfg.plant.D_p * by["C4"]["ratio"]["e_max_m"])
     assert comparison.within(dp.metrics["e_max_m"] / by["C4"]["paper"]["e_max_m"])
     assert not comparison.within(dp.metrics["e_1_m_s"] / by["C4"]["paper"]["e_1_m_s"])
-    # C5: each fitted h0 fixes its own cell and not the other (the TD lag predicts our value,
-    # which is evidence, not an explanation of the paper's)
-    assert v["C5"]["e_max_m"] == v["C5"]["e_1_m_s"] == "partly explained"
+    # C5: each fitted h0 fixes its own cell and not the other: leads, not explanations
+    assert v["C5"]["e_max_m"] == v["C5"]["e_1_m_s"] == "open"
+    for key in ("e_max_m", "e_1_m_s"):
+        assert "A lead, not an explanation" in cells[("C5", key)].text
+    # no cell is upgraded by a change fitted to it
+    for c in a.cells:
+        if c.diagnostic is not None:
+            assert f"{c.controller}.{c.metric}" not in a.diagnostics[c.diagnostic].fitted_to
     # no single change brings a whole row within 1.25x
     assert a.counts()["explained"] == 0
     # the x5 fraction is a row diagnostic of both C1 rows

@@ -57,7 +57,7 @@ def plot_depth(study: DepthStudy):
     []
     """
     z = np.array(study.depths_m, float)
-    fig, axes = figure(4, 2, height=8.4)  # with its legend and caption within a page
+    fig, axes = figure(4, 2, height=8.8)  # with its legend and caption within a page
     colors = {c: f"C{i % 10}" for i, c in enumerate(study.controllers)}
     cross = {"fixed": "x", "scheduled": "+"}
 
@@ -113,12 +113,12 @@ def plot_depth(study: DepthStudy):
     for pol in study.policies:
         axes[1, 0].plot([], [], ls="none", marker=cross[pol], color="0.3", ms=8,
                         label=f"not stable, {pol} model (marked at the top; no value)")
-    per_run(axes[1, 1], "torque_rms_Nm", 1.0, "RMS motor torque [N m]", log=True,
+    per_run(axes[1, 1], "torque_rms_Nm", 1.0, "RMS torque [N m]", log=True,
             stable_only=True)
     axes[1, 1].axhline(study.motor.T_cont, color="0.4", ls="-.", lw=1.0,
                        label=f"motor's continuous rating {study.motor.T_cont:g} N m")
     per_run(axes[2, 0], "energy_drawn_J", 1.0, "energy drawn per cycle [J]", stable_only=True)
-    per_run(axes[2, 1], None, 1e-3, "lowest chamber below the sea [kPa]", stable_only=True,
+    per_run(axes[2, 1], None, 1e-3, "chamber below sea [kPa]", stable_only=True,
             depth_key=lambda r: (r.get("pressures") or {}).get("worst_below_sea_Pa"))
     axes[2, 1].axhline(study.params.seal_margin / 1e3, color="0.2", lw=0.8,
                        label="ingress above this line")
@@ -137,12 +137,13 @@ def plot_depth(study: DepthStudy):
     ax.axhline(study.params.dp_min / 1e3, color="C3", ls="-.", lw=1.0,
                label=f"seal's minimum overpressure {study.params.dp_min / 1e3:g} kPa")
     ax.set_ylim(0.0, 1.1e-3 * max(study.params.dp_fill, study.params.dp_min))
-    ax.set_ylabel(r"compensator $P_c - P_{sea}$ [kPa]")
+    ax.set_ylabel(r"$P_c - P_{sea}$ [kPa]")
     for a in axes.ravel():
         _design(a, study)
         a.set_xlabel("depth [m]")
     axes[0, 0].plot([], [], color="0.5", ls=":", label="the paper's depth (design point)")
-    legend_above(fig, ncol=3)
+    # two columns: the long entries stay within the figure's width
+    legend_above(fig, ncol=2)
     _plain(fig)
     return fig
 

@@ -228,5 +228,7 @@ def plot_nyquist(r):
     a1.set_ylim(-lim, lim)
     fig.suptitle(f"{r.controller}, $x_1$ = {1e3 * r.position:g} mm: {margin_text(r)}",
                  x=0.01, ha="left")
-    legend_above(fig, *a1.get_legend_handles_labels())
+    # the legend below the panels: the title (the margins) has the top to itself
+    h, lab = a1.get_legend_handles_labels()
+    fig.legend(h, lab, loc="outside lower center", ncol=len(h))
     return fig

@@ -22,6 +22,7 @@ import numpy as np
 from eha_analysis.analysis import events
 from eha_analysis.analysis.claims import SHOCK_WINDOW_S, away_from_events
 from eha_analysis.core import model, scenario
+from eha_analysis.core.oil import OilParams
 from eha_analysis.figures.style import (
     TIME_LABEL,
     figure,
@@ -63,9 +64,10 @@ CAPTIONS = {
     "pressures": (None, r"Pressures against their limits (C1-high, absolute pressures). Top: "
                         r"chamber pressures $P_1$, $P_2$ and compensator pressure "
                         r"$P_c = P_{s0} + K_x x_c / A_e$; the title states the smallest "
-                        r"pressure and its margin above the cavitation limit, 0 MPa absolute. "
-                        r"The model has no cavitation model: a pressure below it would not "
-                        r"be caught by the simulation. Bottom: $P_1 - P_2$ on its own scale; "
+                        r"pressure and its margin above the oil's air-release pressure "
+                        r"(stated there; the limit the depth study uses too). The "
+                        r"model has no air release or cavitation: a pressure below it would "
+                        r"not be caught by the simulation. Bottom: $P_1 - P_2$ on its own scale; "
                         r"the title states its largest value against the cross-port relief "
                         r"setting $\Delta P_{\mathrm{relief}}$ (drawn dashed when it is within "
                         r"three times the signal)."),
@@ -432,8 +434,11 @@ def fig8_volumes(run):
 
 def pressure_limits(run) -> dict:
     """The pressures of a run against their limits [Pa]: the smallest absolute pressure of
-    P1, P2, P_c (which, when) and its margin above 0 (cavitation; the model has none), the
-    largest |P1 - P2| and the relief setting dP_relief."""
+    P1, P2, P_c (which, when) and its margin above the oil's air-release pressure
+    (:attr:`~eha_analysis.core.oil.OilParams.P_air_release`, the limit the depth study uses;
+    the model has no air release), the largest |P1 - P2| and the relief setting
+    dP_relief."""
+    air = OilParams().P_air_release
     pp = dataclasses.asdict(run.config.plant)
     s = run.signals
     Pc = model.compensator_pressure(np.asarray(s["xc"], float), pp)
@@ -442,7 +447,8 @@ def pressure_limits(run) -> dict:
     k = int(np.argmin(series[which]))
     dP = series["P1"] - series["P2"]
     return {"Pc": Pc, "min_Pa": float(series[which][k]), "min_of": which,
-            "min_at_s": float(run.time[k]), "cavitation_margin_Pa": float(series[which][k]),
+            "min_at_s": float(run.time[k]), "air_release_Pa": air,
+            "air_release_margin_Pa": float(series[which][k]) - air,
             "dP_max_Pa": float(np.max(np.abs(dP))), "dP_relief_Pa": float(pp["dP_relief"])}
 
 
@@ -463,8 +469,9 @@ def fig_pressures(run):
     ax[0].set_ylabel(label("P1").replace("$P_1$", "$P_1$, $P_2$, $P_c$"))
     sym = label(lim["min_of"]).split(" [")[0]
     ax[0].set_title(f"smallest pressure {number(lim['min_Pa'] * 1e-6, 4)} MPa ({sym} at "
-                    f"{lim['min_at_s']:.1f} s): {number(lim['cavitation_margin_Pa'] * 1e-6, 4)}"
-                    f" MPa above the cavitation limit (0 MPa absolute)")
+                    f"{lim['min_at_s']:.1f} s): "
+                    f"{number(lim['air_release_margin_Pa'] * 1e-6, 4)} MPa above the oil's "
+                    f"air release ({number(lim['air_release_Pa'] * 1e-3, 4)} kPa absolute)")
     # the signal's own unit (kPa below 1 MPa, by the report's rule) and scale
     unit, k = units.quantity_unit(lim["dP_max_Pa"], "Pa")
     relief = lim["dP_relief_Pa"] * k

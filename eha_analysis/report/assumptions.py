@@ -29,6 +29,11 @@ def rst_to_markup(text: str) -> str:
     text = re.sub(r":\w+:`~?([^`]+)`", lambda m: "`" + m.group(1).split(".")[-1] + "`", text)
     text = re.sub(r"``([^`]+)``", r"`\1`", text)
     text = re.sub(r"(?<![*\w])\*(?!\*)([^*]+?)\*(?![*\w])", r"\1", text)
+    # the repository's note labels ('the notes on the paper, "Observers" O1') mean nothing
+    # to a reader of the report: the reason itself is in the text
+    note = r'the notes on the paper, "[^"]+" [A-Z]\d+(?:, [A-Z]\d+)*'
+    text = re.sub(r"\s*\(" + note + r"\)", "", text)
+    text = re.sub(r";\s*" + note + r"(?=\))", "", text)
     return re.sub(r"\s+", " ", text).strip()
 
 

@@ -24,6 +24,7 @@ SYMBOL_NAMES = {
     "V_c": r"V_{c}", "P_c": r"P_{c}", "Q_c": r"Q_{c}", "L_1": r"L_{1}", "L_2": r"L_{2}",
     "L_p": r"L_{p}", "alpha": r"\alpha", "beta": r"\beta", "gamma": r"\gamma",
     "varphi": r"\varphi", "V_1": r"V_{1}", "V_2": r"V_{2}", "s": "s",
+    "spring_sign": r"\sigma_{K}", "dp_c0": r"\Delta p_{c0}",
 }
 
 

@@ -165,11 +165,13 @@ TERMS = [
     ("fails", "verdict: the claim is false of our model"),
     ("explained", "verdict on a Table 2 cell: one change of one assumption brings its whole "
                   "row within 1.25× of the paper's"),
-    ("partly explained", "verdict on a Table 2 cell: such a change brings the cell within "
-                         "1.25× but leaves another cell of its row outside"),
+    ("partly explained", "verdict on a Table 2 cell: such a change, not fitted to the cell, "
+                         "brings it within 1.25× but leaves another cell of its row outside"),
+    ("lead", "a change whose parameter was fitted to a Table 2 cell: it reproduces that cell "
+             "by construction, so it is named but never counts as its explanation"),
     ("inconclusive", "verdict: one perturbation flips the claim, or an $\\|e\\|_{s}$ whose "
                      "spread straddles 1.25×"),
-    ("open", "verdict: off the paper's value with no cause shown"),
+    ("open", "verdict: off the paper's value with no cause shown (a lead may be named)"),
     ("robust", "a conclusion that no level of any scenario assumption of ours changes"),
     ("perturbation", "a one-sample time shift of the run either way, or sensor noise with a "
                      "seed: what a ranking must survive"),
@@ -193,9 +195,11 @@ TERMS = [
     ("fast engine", "the compiled closed-loop simulator, which gives the same numbers bit for "
                     "bit as the python-control reference engine"),
     ("reference engine", "the closed loop made of python-control blocks"),
-    ("limit cycle", "a run whose pump speed keeps oscillating (reversals, a speed or torque "
-                    "limit, or ripple above the loop's bandwidth): its energy and torque are "
-                    "not a demand"),
+    ("limit cycle", "a run whose pump speed keeps oscillating (speed reversals or ripple "
+                    "above the loop's bandwidth): its energy and torque are not a demand"),
+    ("saturated", "a run that sits at the motor's torque or speed limit for more than 1 % "
+                  "of its samples without oscillating (e.g. after a disturbance larger than "
+                  "the motor can answer): its energy and torque are not a demand met"),
     ("chatter", "fast switching of the valve or of the pump speed at a limit"),
     ("scheduled model", "depth study: the controllers' bulk modulus and friction from the oil "
                         "at the depth"),

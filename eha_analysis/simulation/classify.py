@@ -1,4 +1,4 @@
-r"""What kind of run a run is: ``stable``, ``limit cycle`` or ``diverged``.
+r"""What kind of run a run is: ``stable``, ``limit cycle``, ``saturated`` or ``diverged``.
 
 A loop that chatters still finishes its 30 s and gives tracking errors, torques and
 energies; those numbers describe the chattering, not what the task asks of the
@@ -19,6 +19,12 @@ before its motor figures are read (:func:`classify`). A run is a
   content lies below 1 Hz), above :data:`MAX_HF_RMS_RAD_S`; the frequency of its
   strongest spectral line is reported with it. The edges of the run are left out,
   so a short run is measured like a long one.
+
+A run whose only symptom is its time at the motor's limits (no speed reversals, no
+ripple above the threshold) is ``saturated``, not a limit cycle: the motor sat at its
+peak torque or speed (e.g. recovering from a disturbance larger than it can answer)
+without a self-sustained oscillation. Its motor figures describe the saturation, not the
+task, so it is not ``stable`` either.
 
 ``diverged`` is a run the plant stopped (:class:`~eha_analysis.infra.errors.SimulationDiverged`;
 :func:`diverged`).
@@ -66,7 +72,7 @@ HF_WINDOW_S = 0.05
 #: RMS of the ripple above which a run is a limit cycle [rad/s].
 MAX_HF_RMS_RAD_S = 8.0
 #: The run classes.
-KINDS = ("stable", "limit cycle", "diverged")
+KINDS = ("stable", "limit cycle", "saturated", "diverged")
 
 
 @dataclass(frozen=True)
@@ -76,7 +82,8 @@ class RunClass:
     Attributes
     ----------
     kind : str
-        ``stable``, ``limit cycle`` or ``diverged``.
+        ``stable``, ``limit cycle``, ``saturated`` (only the time at the motor's limits
+        exceeds its threshold) or ``diverged``.
     reversals : int
         Sign changes of w across the +-:data:`REVERSAL_BAND_RAD_S` band.
     reversal_rate_hz : float
@@ -213,8 +220,9 @@ def classify(run) -> RunClass:
     tl = TorqueLimit(**tl) if isinstance(tl, dict) else tl
     feats = speed_features(run.time, s["w"], np.asarray(s["P1"]) - np.asarray(s["P2"]),
                            w_max, tl, run.config.plant.D_p)
-    reasons = []
+    reasons, oscillating = [], False
     if feats["reversal_rate_hz"] > MAX_REVERSAL_RATE_HZ:
+        oscillating = True
         reasons.append(f"{feats['reversal_rate_hz']:.3g} speed reversals per second > "
                        f"{MAX_REVERSAL_RATE_HZ:g}")
     limit = max(feats["torque_limit_share"], feats["speed_limit_share"])
@@ -224,10 +232,12 @@ def classify(run) -> RunClass:
         reasons.append(f"{100 * limit:.3g} % of the samples at the motor's {which} limit "
                        f"(between {t0:.4g} and {t1:.4g} s) > {100 * MAX_LIMIT_SHARE:g} %")
     if feats["hf_rms_rad_s"] > MAX_HF_RMS_RAD_S:
+        oscillating = True
         reasons.append(f"{feats['hf_rms_rad_s']:.3g} rad/s RMS of speed ripple above the "
                        f"loop's bandwidth (peak at {feats['peak_hz']:.4g} Hz) > "
                        f"{MAX_HF_RMS_RAD_S:g} rad/s")
-    return RunClass(kind="limit cycle" if reasons else "stable", reasons=tuple(reasons),
+    kind = "limit cycle" if oscillating else "saturated" if reasons else "stable"
+    return RunClass(kind=kind, reasons=tuple(reasons),
                     **feats)
 
 

@@ -137,8 +137,9 @@ class ADRCGains:
     stroke (191.5 rad/s, the full plant retracting at the head end), and
     :math:`\omega_c = \omega_o/4` (Gao: :math:`\omega_o` 3 to 5 times :math:`\omega_c`).
     The linearized loop there has a gain margin of 3.1 and a sensitivity peak of 1.58.
-    The gain study shows where the limit cycle of the retraction starts: at
-    :math:`\omega_o` of about 110 to 150 rad/s, where that gain margin falls to 1.
+    The gain study shows where the limit cycle of the retraction starts: its grid first
+    shows it at :math:`\omega_o` = 125 to 150 rad/s (by :math:`\omega_c`; the grid point
+    below is stable), where that gain margin falls to 1.
 
     (Found by the report's gain study, :mod:`eha_analysis.analysis.adrc_study`; an
     earlier guess, observer poles at -100 +- 82j, sat on that edge and oscillated.)

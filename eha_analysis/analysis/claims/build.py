@@ -9,6 +9,7 @@ import numpy as np
 from eha_analysis.analysis import events
 from eha_analysis.analysis.claims.claim import (
     ABOUT,
+    ATTAINED,
     Claim,
     EULER_MARGIN,
     SHOCK_WINDOW_S,
@@ -108,7 +109,12 @@ def x5_claim(a):
 
 
 def _margin_text(ratio, what="the bound") -> str:
-    """measured/bound as 'within the bound by X %' or 'exceeds the bound by X %'."""
+    """measured/bound as 'within the bound by X %', 'attains the bound' (at least
+    :data:`ATTAINED` of it: no margin) or 'exceeds the bound by X %'."""
+    if ATTAINED <= ratio <= 1:
+        return (f"attains {what} ({fmt(ratio, 5)} of it: not exceeded, but with no margin; "
+                f"the formula is the steady error under a constant rate, so a nearly "
+                f"constant rate meets it)")
     if ratio <= 1:
         return f"within {what} by {fmt(100 * (1 - ratio), 2)} %"
     return f"exceeds {what} by {fmt(100 * (ratio - 1), 3)} %"
@@ -176,15 +182,20 @@ def theorem_claims(t1, t2) -> list:
              d[pct] == 0.0),
             ("theorem2.z3_over_mL", "$z_{3}/m_{L}$ (the unit in which $z_{3}$ enters "
                                     "$\\dot z_{2}$)", alt[pct], alt[pct] == 0.0)):
+        every = d["violated_fraction"] if cid == "theorem2" else alt["violated_fraction"]
         out.append(Claim(
             cid, "Theorem 2", "paper", "Theorem 2, eq. (19) (section 2.3)",
             f"$V_{{3}}$ stays within the envelope (19), with {what}",
-            f"{fmt(100 * frac, 3)} % above", None, "", "holds" if ok else "fails",
+            f"{fmt(100 * frac, 3)} % of the samples above outside the event windows; "
+            f"{fmt(100 * every, 3)} % of all samples", None, "", "holds" if ok else "fails",
             "sec-theorems",
             f"$V_{{3}}$ with {what.split(' (')[0]} at or below the envelope at every sample "
-            f"outside the event windows (ours)",
-            f"above it {fmt(100 * (d['violated_fraction'] if cid == 'theorem2' else alt['violated_fraction']), 3)} % "
-            f"of all samples", short=f"Theorem 2's envelope with {what.split(' (')[0]}"))
+            f"outside the event windows (ours: the theorem assumes disturbances of bounded "
+            f"rate, and the load step and the shock are jumps)",
+            f"above it {fmt(100 * every, 3)} % of all samples"
+            + (", all of them at the events" if frac == 0.0 < every else ""),
+            short=f"Theorem 2's envelope with {what.split(' (')[0]}"
+                  + (" (outside the events)" if frac == 0.0 < every else "")))
     w, wm = wp["as_printed"], wp["z3_over_mL"]
     out.append(Claim(
         "theorem2.well_posed", "Theorem 2", "ours", "",

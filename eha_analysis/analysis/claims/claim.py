@@ -12,6 +12,9 @@ VERDICTS = ("holds", "fails", "explained", "partly explained", "inconclusive", "
 #: A magnitude the paper states as "about X" holds within this factor of X (ours: "about"
 #: read as the same order, a factor 2 either way).
 ABOUT = 2.0
+#: measured/bound at or above which a bound that holds is called attained, not passed with
+#: margin (ours: within 0.1 %).
+ATTAINED = 0.999
 #: Window after the shock's start in which Figure 5's pump speeds are compared [s].
 SHOCK_WINDOW_S = 1.0
 #: "Fluctuates wildly" versus "converges quickly": C2's pump-speed excursion after the shock

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from eha_analysis.analysis import events
-from eha_analysis.analysis.claims.claim import VERDICTS, _METRIC, _VERB, counts
-from eha_analysis.analysis.table2 import FACTOR, KEYS
+from eha_analysis.analysis.claims.claim import ATTAINED, VERDICTS, _METRIC, _VERB, counts
+from eha_analysis.analysis.table2 import FACTOR, KEYS, NOISE_CHECK
 from eha_analysis.infra.units import fmt, fmt_quantity
 
 
@@ -26,9 +26,10 @@ def findings(cfg, assessment, runs, cl, theorem1=None, theorem2=None, loops=None
     dev = max(abs(c2["ratio"][k] - 1) for k in KEYS)
     out.append(f"**Table 2:** {n['holds']} of {sum(n.values())} cells match the paper within "
                f"{FACTOR:g}× (our factor), {n['explained']} are explained by one change of one "
-               f"assumption, {n['partly explained']} partly explained (a change that fixes the "
-               f"cell leaves another of its row outside), {n['inconclusive']} inconclusive and "
-               f"{n['open']} open. C2 (backstepping with its robust terms, no observer "
+               f"assumption, {n['partly explained']} partly explained (a change not fitted to "
+               f"the cell fixes it but leaves another of its row outside), "
+               f"{n['inconclusive']} inconclusive and {n['open']} open (fits to a cell are "
+               f"leads for it, not evidence). C2 (backstepping with its robust terms, no observer "
                f"compensation) comes closest: within {fmt(100 * dev, 2)} % on every cell.")
     c1 = rows["C1-high"]
     run = runs["C1-high"]
@@ -58,7 +59,9 @@ def findings(cfg, assessment, runs, cl, theorem1=None, theorem2=None, loops=None
                     + "; ".join(f"{names[o.name]}'s error "
                                 f"{q(th[o.name]['measured'], o.unit_error)} against its "
                                 f"segment's bound {q(th[o.name]['bound'], o.unit_error)} "
-                                f"({fmt(th[o.name]['ratio'], 5)} of it)" for o in obs) + ". ")
+                                f"({fmt(th[o.name]['ratio'], 5)} of it"
+                                + ("; attained, with no margin" if ATTAINED <= th[o.name]['ratio']
+                                   <= 1 else "") + ")" for o in obs) + ". ")
         over = [o for o in obs if not im[o.name]["holds"]]
         hz = fmt(1 / theorem1.dt, 3)
         txt += (f"The {hz} Hz observers the paper simulated "
@@ -155,7 +158,11 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
         txt += (f"**Use C1-high** (backstepping with both ESOs): it has the smallest "
                 f"{_join(labels)} under every perturbation we tried"
                 + (f", and {_join(robust)} at every level of every scenario assumption"
-                   if robust else "") + ". ")
+                   if robust else "") + ". "
+                + f"That rests on ideal sensors (Table 2) or nearly ideal ones (the "
+                  f"perturbations: at most {fmt_quantity(NOISE_CHECK['noise_P'], 'Pa')} of "
+                  f"pressure noise); a pressure transducer accurate to 0.1 % of a 40 MPa "
+                  f"range has about 40 kPa, which we have not checked. ")
         run = runs["C1-high"]
         at = float(run.time[int(np.argmax(np.abs(run.z1)))])
         near = [w for a, b, w in events.windows(cfg, events.TRACKING_SETTLE_S) if a <= at < b]

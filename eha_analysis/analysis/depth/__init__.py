@@ -64,9 +64,9 @@ Code: :data:`POLICIES`, :attr:`~eha_analysis.core.params.Config.controller_model
 
 Every run is classified (:mod:`eha_analysis.simulation.classify`): motor demand
 (energy, power, torques against the ratings) is read only from ``stable`` runs;
-a ``limit cycle`` is reported as a finding with its evidence. Each run's lowest
-chamber pressures are checked against the sea and the oil's air-release
-pressure (:mod:`eha_analysis.analysis.ingress`).
+a ``limit cycle`` or ``saturated`` run is reported as a finding with its evidence.
+Each run's lowest chamber pressures are checked against the sea and the oil's
+air-release pressure (:mod:`eha_analysis.analysis.ingress`).
 
 The package's modules, one job each: ``inputs`` (defaults and the checks of the
 options), ``design`` (the design point, the plant at a depth), ``result``

@@ -115,7 +115,8 @@ def energy_columns(run, motor: MotorParams | None = None) -> dict:
 
     Returns ``energy_J`` (electrical energy of the whole run, the move out and back),
     ``peak_mechanical_W``, ``peak_electrical_W``, ``torque_rms_Nm``, ``torque_peak_Nm``,
-    the ratings ``T_cont_Nm``, ``T_peak_Nm``, ``motor_verdict`` and the balance's
+    the ratings ``T_cont_Nm``, ``T_peak_Nm``, ``rated_power_W`` (``T_cont w_rated``),
+    ``peak_power_limit_W`` (``T_peak w_rated``), ``motor_verdict`` and the balance's
     ``relative_residual``.
     """
     en = run_energy(run, motor)
@@ -123,6 +124,8 @@ def energy_columns(run, motor: MotorParams | None = None) -> dict:
             "peak_electrical_W": en.peak_electrical_power_W, "torque_rms_Nm": en.torque_rms_Nm,
             "torque_peak_Nm": en.torque_peak_Nm, "T_cont_Nm": en.motor.T_cont,
             "T_peak_Nm": en.motor.T_peak, "motor_verdict": en.verdict,
+            "rated_power_W": en.motor.T_cont * en.motor.w_rated,
+            "peak_power_limit_W": en.motor.T_peak * en.motor.w_rated,
             "relative_residual": en.balance.relative_residual}
 
 

@@ -80,6 +80,10 @@ class Diagnostic:
     change: str
     metrics: dict = field(default_factory=dict)
     values: dict = field(default_factory=dict)
+    #: The cells ("controller.metric", e.g. "C4.e_max_m") whose value chose the change (a
+    #: parameter fitted to them): a fit reproduces the number it was fitted to, so it is a
+    #: lead for those cells, not evidence (:func:`_cell`).
+    fitted_to: tuple = ()
 
 
 @dataclass
@@ -158,9 +162,13 @@ class Assessment:
                 "rules": {"matches": f"ours within a factor {FACTOR:g} of the paper's (e_s: "
                                      f"its whole spread over the perturbations)",
                           "explained": f"one named change of one assumption brings every cell "
-                                       f"of the row within {FACTOR:g}x together",
-                          "partly explained": f"a row diagnostic brings this cell within "
-                                              f"{FACTOR:g}x but leaves another outside",
+                                       f"of the row within {FACTOR:g}x together, at least "
+                                       f"one of them a cell it was not fitted to",
+                          "partly explained": f"a row diagnostic not fitted to this cell "
+                                              f"brings it within {FACTOR:g}x but leaves "
+                                              f"another cell of the row outside",
+                          "leads": "a change fitted to a cell never counts for that cell: "
+                                   "it is named as a lead and the cell stays open",
                           "inconclusive": f"e_s only: its spread straddles {FACTOR:g}x",
                           "open": "none of these",
                           "perturbations": list(PERTURBATIONS)}}
@@ -286,9 +294,10 @@ def _row_diagnostics(cfg, by, runs, done, h0_fit, T) -> dict:
         out["C4"] = [Diagnostic(DP_DIAGNOSTIC,
                                 f"$D_{{p}}$ = {fmt_quantity(dp, 'm^3/rad')} (ours "
                                 f"{fmt_quantity(cfg.plant.D_p, 'm^3/rad')}): the value at which "
-                                f"C4's {LABEL['e_max_m']}, which scales as $1/D_{{p}}$, equals "
-                                f"the paper's", res.metrics(),
-                                {"D_p_m3_rad": dp, "tail_max_m": tail})]
+                                f"C4's {LABEL['e_max_m']} would equal the paper's if it scaled "
+                                f"exactly as $1/D_{{p}}$ (fitted to that cell)", res.metrics(),
+                                {"D_p_m3_rad": dp, "tail_max_m": tail},
+                                fitted_to=("C4.e_max_m",))]
     g5 = paper_gains("C5")
     for key, h0 in h0_fit.items():
         out.setdefault("C5", []).append(Diagnostic(
@@ -297,7 +306,8 @@ def _row_diagnostics(cfg, by, runs, done, h0_fit, T) -> dict:
             f"$h$): the filter factor at which the tracking differentiator's lag equals the "
             f"paper's {LABEL[key]}",
             done[("C5-h0", key)].metrics(),
-            {"h0_s": h0, "fitted_to": key, "predicted_lag": _td_lag(cfg, runs["C5"], g5.h0)}))
+            {"h0_s": h0, "fitted_to": key, "predicted_lag": _td_lag(cfg, runs["C5"], g5.h0)},
+            fitted_to=(f"C5.{key}",)))
     c1 = [n for n in x5_fraction.ROWS if n in by]
     if len(c1) == len(x5_fraction.ROWS) and all(by[n]["e_max_m"] > 0 for n in c1):
         xd = x5_fraction.diagnostic(cfg, duration=T)
@@ -307,7 +317,10 @@ def _row_diagnostics(cfg, by, runs, done, h0_fit, T) -> dict:
                 f"the law of eq. (17) compensates a fraction {fmt(xd['fraction'], 4)} of "
                 f"$\\hat{{x}}_{{5}}$ (C1: 1), fitted to the {LABEL['e_max_m']} and "
                 f"{LABEL['e_1_m_s']} cells of both C1 rows", xd["metrics"][n],
-                {k: v for k, v in xd.items() if k not in ("metrics", "calibration")}))
+                {k: v for k, v in xd.items() if k not in ("metrics", "calibration")},
+                fitted_to=tuple(f"{c}.{m}_m" if m == "e_max" else f"{c}.{m}_m_s"
+                                for c, m in (cell.split(".") for cell in
+                                             x5_fraction.FIT_CELLS))))
     for n in c1:
         if ("noise", n, NOISE_SEEDS[0]) in done:
             out.setdefault(n, []).append(Diagnostic(
@@ -408,11 +421,19 @@ def _cell(cfg, n, key, r, by, runs, knobs, spr, T) -> CellVerdict:
                                                     f"paper's value.")
     if within(ratio) and (key != "e_s_m" or _side(rlo, rhi) == "within"):
         return cell("matches", None, text, f"Within {FACTOR:g}× of the paper's.")
-    full = [nm for nm, q in ratios.items() if all(within(q[k]) for k in KEYS)]
+    diags = {d.name: d for d in knobs.get(n, [])}
+
+    def fitted(nm, k):
+        return f"{n}.{k}" in diags[nm].fitted_to
+
+    # a change fitted to a cell reproduces it by construction: it counts for the cells it
+    # was not fitted to (explained: the whole row within, one of them a prediction)
+    full = [nm for nm, q in ratios.items() if all(within(q[k]) for k in KEYS)
+            and any(not fitted(nm, k) for k in KEYS)]
     if full:
         return cell("explained", full[0], text, f"{full[0]} brings every cell of the row "
                                                 f"within {FACTOR:g}×.")
-    part = [nm for nm, q in ratios.items() if within(q[key])]
+    part = [nm for nm, q in ratios.items() if within(q[key]) and not fitted(nm, key)]
     if part:
         q = ratios[part[0]]
         off = [k for k in KEYS if not within(q[k])]
@@ -420,6 +441,13 @@ def _cell(cfg, n, key, r, by, runs, knobs, spr, T) -> CellVerdict:
             f"{part[0]} brings this cell to {fmt(q[key], 3)}× but leaves "
             + " and ".join(f"{LABEL[k]} at {fmt(q[k], 3)}×" for k in off)
             + ": one change does not fix the row."))
+    leads = [nm for nm, q in ratios.items() if within(q[key]) and fitted(nm, key)]
+    if leads:
+        q = ratios[leads[0]]
+        return cell("open", None, text, (
+            f"A lead, not an explanation: {leads[0]} was fitted to this cell and brings it "
+            f"to {fmt(q[key], 3)}× (a fitted parameter reproduces the number it is fitted "
+            f"to); no change we did not fit brings it within {FACTOR:g}×."))
     return cell("open", None, text, f"No row diagnostic brings it within {FACTOR:g}×.")
 
 

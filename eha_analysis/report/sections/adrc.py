@@ -35,7 +35,8 @@ def build_adrc(ctx):
     rows = [[p["omega_o_rad_s"], p["omega_c_rad_s"], p["oscillation_rad_s"],
              "yes" if p["limit_cycle"] else "no",
              p["gain_margin"] if p["gain_margin"] is not None else "unstable",
-             p["Ms"] if p["Ms"] is not None else "–", p.get("e_max_m", float("nan"))]
+             p["Ms"] if p["Ms"] is not None else "–",
+             "–" if p["limit_cycle"] else p.get("e_max_m", float("nan"))]
             for p in st.points]
     return [
         Text(f"**Verdict: the chosen point ($\\omega_{{o}}$ = {g.omega_o:g} rad/s, "
@@ -44,10 +45,11 @@ def build_adrc(ctx):
              f"{fmt(ch['oscillation_rad_s'], 3)} rad/s against the threshold "
              f"{fmt(ch['threshold_rad_s'], 3)} rad/s); its linearized loop at the lowest "
              f"hydraulic mode has a gain margin of {fmt(ch['gain_margin'], 3)} and a sensitivity "
-             f"peak $M_{{s}}$ of {fmt(ch['Ms'], 3)}. On the grid the cycle starts at "
+             f"peak $M_{{s}}$ of {fmt(ch['Ms'], 3)}. The grid first shows the cycle at "
              f"$\\omega_{{o}}$ = "
              f"{min(first) if first else float('nan'):g} to "
-             f"{max(first) if first else float('nan'):g} rad/s (depending on $\\omega_c$), "
+             f"{max(first) if first else float('nan'):g} rad/s (depending on $\\omega_c$; "
+             f"the grid point below each is stable), "
              f"where the linear gain margin falls to 1: "
              f"{fmt(min(first) / g.omega_o if first else float('nan'), 2)}× the chosen "
              f"observer bandwidth."),
@@ -71,7 +73,9 @@ def build_adrc(ctx):
                "controller bandwidth; the star is the chosen point."),
         Table("adrc_study", "C5 gain study: per grid point, the retraction's oscillation index, "
               "the linear loop's gain margin and sensitivity peak at the critical point, and "
-              "the run's maximum tracking error.",
+              "the run's maximum tracking error (– for a limit cycle: its error describes "
+              "the chattering, not the task). The gain study's runs have no motor speed or "
+              "torque limit, so an oscillation index can exceed what the motor could do.",
               [Column(r"$\omega_{o}$", "rad/s", 4), Column(r"$\omega_{c}$", "rad/s", 3),
                Column("oscillation", "rad/s", 3), Column("limit cycle"),
                Column("gain margin", "", 3), Column("$M_{s}$", "", 3),

@@ -10,6 +10,7 @@ import math
 
 from eha_analysis.analysis import depth as dmod
 from eha_analysis.analysis.beta_ratio import POSITIONS, RATIO_RTOL
+from eha_analysis.analysis.depth import config_at_depth
 from eha_analysis.figures.depth import plot_beta_boundary, plot_depth
 from eha_analysis.infra import units
 from eha_analysis.report.blocks import Column, Figure, Items, Table, Text, fmt_number
@@ -73,6 +74,31 @@ def _air_release_text(st) -> str:
         text += (f" The {len(skipped)} runs that are not stable are not assessed (their "
                  "pressures describe the chattering).")
     return text
+
+
+def energy_continuity(st, cfg, duration, controller="C1-high") -> dict | None:
+    """Why the design-depth run's motor figures differ from Table 2's (same controller):
+    the energy drawn (this section's column) and the net energy with regeneration (Table
+    2's), and the peak electrical power of Table 2's run alone, with the motor's limits,
+    and with the compensator's overpressure after the dive (``dp_c0``, which Table 2's runs
+    do not have). None where the design-depth run is not stable."""
+    if controller not in st.controllers:
+        return None
+    r = st.run(controller, st.design.depth_m, "scheduled" if "scheduled" in st.policies
+               else st.policies[0])
+    if r["status"] != "stable" or r.get("energy_drawn_J") is None:
+        return None
+    dp_c0 = config_at_depth(cfg, st.design.depth_m, st.env, st.oil, r["policy"], st.params,
+                            st.design).plant.dp_c0
+    ref = engine.simulate(cfg, controller, duration=duration).energy(st.motor, st.pump)
+    pre = engine.simulate(cfg.with_overrides({"plant": {"dp_c0": dp_c0}}), controller,
+                          duration=duration).energy(st.motor, st.pump)
+    return {"controller": controller, "policy": r["policy"],
+            "table2_net_J": ref.energy_in_J, "table2_drawn_J": ref.energy_drawn_J,
+            "depth_drawn_J": r["energy_drawn_J"],
+            "table2_peak_W": ref.peak_electrical_power_W,
+            "depth_peak_W": r["peak_electrical_W"], "dp_c0_Pa": dp_c0,
+            "table2_with_dp_c0_peak_W": pre.peak_electrical_power_W}
 
 
 def continuity(st, cfg, duration) -> list:
@@ -147,13 +173,14 @@ def build_depth(ctx):
         "$\\beta_{e}$ at depth were known (it rests on our split of the compliance between "
         "walls and air, below). Each run is "
         "classified by our criteria: **stable**; **limit cycle**, when its pump speed reverses "
-        f"more than {fmt_number(MAX_REVERSAL_RATE_HZ, 2)} times a second, sits at the motor's "
-        f"torque or speed limit in more than {fmt_number(100 * MAX_LIMIT_SHARE, 2)} % of the "
-        f"samples, or has more than {fmt_number(MAX_HF_RMS_RAD_S, 2)} rad/s RMS of ripple "
-        f"above {fmt_number(0.443 / HF_WINDOW_S, 2)} Hz (above every loop's bandwidth); or "
-        "**diverged**. A limit cycle's tracking error, energy and torques describe the "
-        "chattering, not the task: they are not given as demand; what is given is the single "
-        "change that makes the run stable. A class holds at the depth that was run, "
+        f"more than {fmt_number(MAX_REVERSAL_RATE_HZ, 2)} times a second or has more than "
+        f"{fmt_number(MAX_HF_RMS_RAD_S, 2)} rad/s RMS of ripple above "
+        f"{fmt_number(0.443 / HF_WINDOW_S, 2)} Hz (above every loop's bandwidth); "
+        f"**saturated**, when it does neither but sits at the motor's torque or speed limit "
+        f"in more than {fmt_number(100 * MAX_LIMIT_SHARE, 2)} % of the samples; or "
+        "**diverged**. The tracking error, energy and torques of a limit cycle or a saturated "
+        "run describe the chattering or the saturation, not the task: they are not given as "
+        "demand; what is given is the single change that makes the run stable. A class holds at the depth that was run, "
         f"nothing is claimed between the depths ({_depths(st.depths_m)}).")]
 
     items = [
@@ -174,6 +201,18 @@ def build_depth(ctx):
             f"$\\|e\\|_{{1}}$, $\\|e\\|_{{s}}$) within {fmt_number(100 * worst, 2)} % under both "
             "policies (our check, threshold 2 %). The motor's load is not the same: these runs "
             "have the motor's torque limit in the loop, Table 2's runs have none.")
+    ec = energy_continuity(st, ctx.cfg, ctx.duration)
+    if ec:
+        items.append(
+            f"**Energy and power against Table 2.** The table of runs below gives the energy "
+            f"*drawn* per cycle: {ec['controller']} {_n(ec['depth_drawn_J'])} J at the design "
+            f"depth ({ec['policy']}) against {_n(ec['table2_drawn_J'])} J drawn in Table 2's "
+            f"run, whose table gives the *net* energy with regeneration "
+            f"({_n(ec['table2_net_J'])} J). The peak electrical power rises from "
+            f"{_n(ec['table2_peak_W'])} W (Table 2) to {_n(ec['depth_peak_W'])} W, mostly "
+            f"through the compensator's overpressure after the dive "
+            f"({_kpa(ec['dp_c0_Pa'], 3)}, which Table 2's runs do not have): Table 2's run with "
+            f"it alone peaks at {_n(ec['table2_with_dp_c0_peak_W'])} W.")
     stable_rows = [r for r in st.run_rows if r["status"] == "stable" and r.get("pressures")]
     if stable_rows:
         dips = {(r["policy"], r["controller"], r["depth_m"]): r["pressures"]["worst_below_sea_Pa"]
@@ -224,8 +263,9 @@ def build_depth(ctx):
                               and st.run(c, r["depth_m"], pol)["status"] == "stable"})
             plural = "s" if len(var_bad) > 1 else ""
             text += (f" (with our assumptions; the variant{plural} "
-                     + ", ".join(f"'{x}'" for x in var_bad) + (" below makes" if len(var_bad) == 1 else " below make")
-                     + " stable depths limit cycles)." if var_bad else ".")
+                     + ", ".join(f"'{x}'" for x in var_bad)
+                     + (" below makes" if len(var_bad) == 1 else " below make")
+                     + " runs at some of these depths not stable)." if var_bad else ".")
             if pol == "fixed" and c in st.boundaries:
                 b = st.boundaries[c]
                 bd = b["depths"]
@@ -411,9 +451,12 @@ def build_depth(ctx):
     blocks.append(Table(
         "depth_runs", "Per policy, controller and depth: the run's class; for stable runs "
         "$\\|e\\|_{\\max}$, the electrical energy drawn per cycle, the peak electrical power, "
-        "the RMS and peak motor torque against the ratings of the 1000 W servo motor "
-        f"({fmt_number(st.motor.T_cont, 3)} N m continuous, {fmt_number(st.motor.T_peak, 3)} "
-        "N m peak) and how far the lowest chamber falls below the sea (negative: it stays "
+        "the RMS and peak motor torque against the ratings of the servo motor "
+        f"(rated {fmt_number(st.motor.T_cont * st.motor.w_rated, 3)} W: "
+        f"{fmt_number(st.motor.T_cont, 3)} N m continuous, {fmt_number(st.motor.T_peak, 3)} "
+        "N m peak; the motor column also checks the peak speed and the peak shaft power "
+        f"against peak torque at rated speed, "
+        f"{fmt_number(st.motor.T_peak * st.motor.w_rated, 3)} W) and how far the lowest chamber falls below the sea (negative: it stays "
         "above); for the others the single change that makes them stable (by letter: the "
         "note below the table).",
         [Column("policy"), Column("controller"), Column("depth", "m (depth)", 5, trim=True),

@@ -213,7 +213,8 @@ def build_linear(ctx):
                    r["phase_margin_deg"], r["gain_crossover_rad_s"], len(r["crossovers"]),
                    sum(1 for _, p in r["crossovers"] if p < 0),
                    1e3 * r["delay_margin_s"] if math.isfinite(r["delay_margin_s"]) else None,
-                   r["Ms"], r["L_at_nyquist_abs"], r["max_closed_loop_pole_magnitude"],
+                   r["Ms"], r["L_at_nyquist_abs"], 1.0 - r["max_closed_loop_pole_magnitude"],
+                   _slowest_s(r["max_closed_loop_pole_magnitude"], cfg.simulation.dt),
                    r["stable"]])
     force = ls.results[0].force
     worst = {}
@@ -234,12 +235,17 @@ def build_linear(ctx):
              f"zone of fal, where a rest point's errors lie; it is not part of the paper's "
              f"stability claim (the findings count the other four)."),
         Table("linear_margins", "Loop margins at the plant input (GM: smallest destabilizing "
-              "gain increase, – where none; crossovers: gain crossovers in the band).",
+              "gain increase, – where none; crossovers: gain crossovers in the band). The "
+              "closed loop's distance from the unit circle, $1 - \\max|z|$, and the time "
+              "constant of its slowest mode, $-\\Delta t/\\ln\\max|z|$, show how stable "
+              "the slowest mode is.",
               [Column("controller"), Column("$x_{1}$", "m", 3), Column("GM", "", 3),
                Column("GM", "dB", 3), Column("PM", "°", 3), Column("$\\omega_{c}$", "rad/s", 4),
                Column("crossovers"), Column("negative-PM crossovers"),
                Column("delay margin", "ms", 3), Column("$M_{s}$", "", 3),
-               Column("$|L|$ at Nyquist", "", 3), Column("max $|z|$ closed loop", "", 4),
+               Column("$|L|$ at Nyquist", "", 3),
+               Column("$1 - \\max|z|$ closed loop", "", 3),
+               Column("slowest mode's time constant", "s", 3),
                Column("stable")], mt),
         Figure(ctx.save_figure(linear_figures.plot_loop_margins(list(worst.values())),
                                "linear_loop_bode"),
@@ -327,3 +333,9 @@ def _margin_remarks(rows, eso, z_neg, nyq, dt):
             f"{verdict}, with delay margins of at least "
             f"{fmt_number(1e3 * min(r['delay_margin_s'] for r in other), 3)} ms."))
     return out
+
+
+def _slowest_s(zmax: float, dt: float):
+    """The time constant [s] of a discrete pole of magnitude ``zmax`` < 1 at sample time
+    ``dt``: ``-dt / ln zmax`` (None for a pole on or outside the unit circle)."""
+    return -dt / math.log(zmax) if 0.0 < zmax < 1.0 else None

@@ -87,17 +87,22 @@ def _energy_blocks(rows, tag: str, title: str, dp_note: str) -> list:
     def col(name, unit="", digits=3):
         return Column(name + (" †" if name in DP_DEPENDENT else ""), unit, digits)
 
-    cols = [col("controller"), col("energy per cycle", "J", 4), col("peak mech. power", "W"),
+    cols = [col("controller"), col("net energy per cycle", "J", 4),
+            col("peak mech. power", "W"),
             col("peak el. power", "W"), col("RMS torque", "N m"), col("peak torque", "N m"),
             col("motor")]
     worst = max(abs(r["energy"]["relative_residual"]) for r in got)
     return [Table(f"table2_energy{tag}", f"Beside Table 2 ({title}): electrical energy per "
                   f"cycle (the run's move out and back, regeneration on), peak mechanical "
                   f"power at the pump shaft and peak electrical power, RMS and peak motor "
-                  f"torque of a typical servo motor of 1000 W (continuous "
-                  f"{e0['T_cont_Nm']:g} N m, peak {e0['T_peak_Nm']:g} N m; pump "
-                  f"$\\eta_{{mech}}$ = 0.9). Each run's energy balance closes within "
-                  f"{fmt(100 * worst, 2)} % of its energy. †: {dp_note}", cols, data)]
+                  f"torque of a typical servo motor (rated "
+                  f"{fmt_number(e0['rated_power_W'], 3)} W: {e0['T_cont_Nm']:g} N m "
+                  f"continuous at 3000 r/min; peak {e0['T_peak_Nm']:g} N m; pump "
+                  f"$\\eta_{{mech}}$ = 0.9). The motor column checks the RMS torque, the peak "
+                  f"torque, the peak speed and the peak shaft power against the short-time "
+                  f"limit, peak torque at rated speed "
+                  f"({fmt_number(e0['peak_power_limit_W'], 3)} W, ours). Each run's energy "
+                  f"balance closes within {fmt(100 * worst, 2)} % of its energy. †: {dp_note}", cols, data)]
 
 
 def _verdict_table(a, tag: str, title: str) -> Table:
@@ -136,16 +141,22 @@ def _diagnostics_table(a) -> Table:
         for name, q in (cell.row_ratios if cell else {}).items():
             fixed = [comparison.LABEL[k] for k in comparison.KEYS if comparison.within(q[k])]
             change = a.diagnostics[name].change if name in a.diagnostics else name
+            fit = [comparison.LABEL[k] for k in comparison.KEYS
+                   if name in a.diagnostics and f"{n}.{k}" in a.diagnostics[name].fitted_to]
             groups.setdefault(change, []).append(
-                [n, q["e_max_m"], q["e_1_m_s"], q["e_s_m"], ", ".join(fixed) if fixed else "none"])
+                [n, q["e_max_m"], q["e_1_m_s"], q["e_s_m"], ", ".join(fit) if fit else "none",
+                 ", ".join(fixed) if fixed else "none"])
     data = [[row[0], change if i == 0 else "the same change", *row[1:]]
             for change, rows in groups.items() for i, row in enumerate(rows)]
     return Table("table2_diagnostics", "The row diagnostics: runs of a whole Table 2 row with "
                  "one change of one assumption, the ratios ours / paper of the row's three "
-                 f"cells, and the cells the change brings within {comparison.FACTOR:g}×.",
+                 "cells, the cells whose value chose the change (fitted to: for those the "
+                 f"change is a lead, not evidence) and the cells it brings within "
+                 f"{comparison.FACTOR:g}×.",
                  [Column("row"), Column("the one change"),
                   Column(r"$\|e\|_{\max}$ ratio", "", 3), Column(r"$\|e\|_{1}$ ratio", "", 3),
-                  Column(r"$\|e\|_{s}$ ratio", "", 3), Column("cells within")], data)
+                  Column(r"$\|e\|_{s}$ ratio", "", 3), Column("fitted to"),
+                  Column("cells within")], data)
 
 
 def _evidence_items(a) -> list:
@@ -323,10 +334,13 @@ def build_table2(ctx):
              f"{comparison.FACTOR:g}× (our factor; the one-sample $\\|e\\|_{{s}}$ over its "
              f"whole spread), {c['explained']} are explained (a row diagnostic, one change of "
              f"one assumption, brings the whole row within {comparison.FACTOR:g}×), "
-             f"{c['partly explained']} partly explained (a row diagnostic brings the cell "
-             f"within but leaves another cell of its row outside), {c['inconclusive']} "
-             f"inconclusive (the spread straddles {comparison.FACTOR:g}×), {c['open']} open. "
-             f"A cause that predicts our own value is evidence, not a verdict."),
+             f"{c['partly explained']} partly explained (a row diagnostic not fitted to the "
+             f"cell brings it within but leaves another cell of its row outside), "
+             f"{c['inconclusive']} inconclusive (the spread straddles "
+             f"{comparison.FACTOR:g}×), {c['open']} open. A change whose parameter was "
+             f"fitted to a cell reproduces that cell by construction: it is named as a lead "
+             f"and never counts for that cell. A cause that predicts our own value is "
+             f"evidence, not a verdict."),
         _verdict_table(a, "", title),
         Figure(ctx.save_figure(tracking_comparison(runs, a.rows, comparison.FACTOR),
                                "tracking_comparison"),
@@ -443,7 +457,7 @@ def _extra_blocks(ctx) -> list:
                   [Column("controller"), Column(r"$\|e\|_{\max}$", "m", 3),
                    Column(r"$\|e\|_{1}$", "mm s", 3), Column(r"$\|e\|_{s}$", "m", 3),
                    Column("max $|z_{1}|$ before the move", "m", 3),
-                   Column("energy per cycle", "J", 4)], data)]
+                   Column("net energy per cycle", "J", 4)], data)]
 
 
 #: The symbols of the parameters a preset may fit (the calibrated preset fits D_p).

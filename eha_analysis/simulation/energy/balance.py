@@ -272,10 +272,15 @@ def run_energy(run, motor: MotorParams | None = None, pump: PumpParams | None = 
     above = float(np.sum(np.abs(w_run) > motor.w_rated) * dt)
     reasons, ok = [], True
     tol = PEAK_TORQUE_TOLERANCE if run.meta.get("torque_limit") else 0.0
+    p_mech = float(max(np.max(np.abs(pa["T_shaft_power"])), np.max(np.abs(pb["T_shaft_power"]))))
+    # the short-time power: peak torque up to the rated speed; above it a servo's torque
+    # falls as its voltage limits it, so |T w| <= T_peak w_rated (ours: the constant-power
+    # line of a servo's intermittent region)
     for what, value, limit, slack, unit in (
             ("RMS torque", t_rms, motor.T_cont, 0.0, "N m"),
             ("peak torque", t_peak, motor.T_peak, tol, "N m"),
-            ("peak speed", w_peak, motor.w_max, 0.0, "rad/s")):
+            ("peak speed", w_peak, motor.w_max, 0.0, "rad/s"),
+            ("peak shaft power", p_mech, motor.T_peak * motor.w_rated, 0.0, "W")):
         good = value <= limit * (1.0 + slack)
         ok &= good
         within = f"{limit:.4g} {unit}" + (f" + {100 * slack:g} % (the torque limit is "
@@ -286,8 +291,7 @@ def run_energy(run, motor: MotorParams | None = None, pump: PumpParams | None = 
         controller=run.controller, window_s=(float(run.time[k0]), float(run.time[k1])),
         regeneration=bool(regeneration), energy_in_J=e_in, energy_drawn_J=drawn,
         energy_returned_J=returned, pump_work_J=pump_work, pump_work_gross_J=gross,
-        peak_mechanical_power_W=float(max(np.max(np.abs(pa["T_shaft_power"])),
-                                          np.max(np.abs(pb["T_shaft_power"])))),
+        peak_mechanical_power_W=p_mech,
         peak_electrical_power_W=float(max(np.max(np.abs(pa["electrical"])),
                                           np.max(np.abs(pb["electrical"])))),
         torque_rms_Nm=t_rms, torque_peak_Nm=t_peak, speed_peak_rad_s=w_peak,

@@ -149,7 +149,7 @@ def test_sensitivity_sweeps(built):
     assert "**None of the compensator's parameters moves" in _text(sec)
     assert not [b for b in sec.blocks if isinstance(b, Figure)]
     # the effect that is none is said so, not written as a percentage of round-off
-    assert all(r[6] == "none (round-off)" for r in summary), [r[6] for r in summary]
+    assert all(r[6] == "none (to machine precision)" for r in summary), [r[6] for r in summary]
 
 
 def test_fast_engine_in_the_studies_gives_the_reference_values():

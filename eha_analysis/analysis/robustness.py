@@ -99,8 +99,8 @@ ASSUMPTIONS = (
                missing="where the disturbances enter"),
     Assumption("D_p", "pump displacement", "m^3/rad", 1.6e-7,
                (1.0e-7, 4.0e-7, 8.0e-7, 1.2e-6),
-               "not given: 0.6 to 7.5 cm³/rev, a micro pump to beyond the 6.97 cm³/rev that "
-               r"C4's printed $\|e\|_{\max}$ implies", ("plant.D_p",),
+               "not given: 0.6 to 7.5 cm³/rev, a micro pump to beyond the value that C4's "
+               r"printed $\|e\|_{\max}$ implies (Table 2's row diagnostics)", ("plant.D_p",),
                missing="the pump displacement"),
 )
 

@@ -91,6 +91,8 @@ PREAMBLE = r"""
            inset: (x: 4pt, y: 3pt))
 #show table: set text(size: 7.5pt)
 #show table: set par(justify: false)
+// a row is never split across a page break (a long table breaks between rows)
+#set table.cell(breakable: false)
 """
 
 

@@ -46,6 +46,26 @@ def _robust_note(rb) -> str:
     return f"{'true' if rb['nominal'] else 'false'} under every perturbation"
 
 
+#: A tracking error below this [m] is finer than a position sensor resolves (ours: 1 um,
+#: the position noise of the report's sensor-noise perturbation).
+RESOLUTION_M = 1e-6
+
+
+def _resolution_note(a, key) -> str:
+    """'; ... below 1 um' where the ranking's leader and C1-high both lie below
+    :data:`RESOLUTION_M`: the order is the model's, not one a sensor could see."""
+    by = {r["controller"]: r for r in a.rows}
+    order = a.ranking[key]["order"]
+    if "C1-high" not in by or not order or order[0] == "C1-high":
+        return ""
+    lead, c1 = by[order[0]].get(key), by["C1-high"].get(key)
+    if lead is None or c1 is None or max(lead, c1) >= RESOLUTION_M:
+        return ""
+    return (f"; {order[0]}'s {fmt_quantity(lead, 'm')} and C1-high's "
+            f"{fmt_quantity(c1, 'm')} both lie below {fmt_quantity(RESOLUTION_M, 'm')}, "
+            f"finer than a position sensor resolves: the order is the model's")
+
+
 def ranking_claims(a) -> list:
     """The ranking claims, each through :func:`eha_analysis.analysis.table2.robust_claim`."""
     rank, out = a.ranking, []
@@ -68,7 +88,9 @@ def ranking_claims(a) -> list:
             crit if paper else f"true under every perturbation (ours); {label}, the largest "
                                f"$|z_{{1}}|$ over the last 2 s, is less sensitive to the "
                                f"instant than the one-sample $\\|e\\|_{{s}}$",
-            _robust_note(rb[rid]) if rid in rb else "", short=f"C1-high best on {label}"))
+            ((_robust_note(rb[rid]) if rid in rb else "")
+             + _resolution_note(a, key)).removeprefix("; "),
+            short=f"C1-high best on {label}"))
     out.append(Claim("ranking.C4_worst.e_max_m", "Table 2 ranking", "paper",
                      r"Table 2 (its largest printed $\|e\|_{\max}$)",
                      r"the PID (C4) has the largest $\|e\|_{\max}$",
@@ -108,6 +130,25 @@ def x5_claim(a):
         short="the x5-compensation lead")
 
 
+#: A segment's maximum this close [s] to its start or end (an event window's edge) is
+#: said to lie on an event's tail (ours: 50 ms).
+EDGE_S = 0.05
+
+
+def _edge_text(at_s, seg) -> str:
+    """' (X ms after the segment's start, ...)' where a maximum lies within :data:`EDGE_S`
+    of its segment's edge, which is an event window's edge: an event's tail, not the
+    steady behaviour between events."""
+    after, before = at_s - seg.start_s, seg.end_s - at_s
+    if 0.0 <= after < EDGE_S:
+        return (f" ({fmt(1e3 * after, 2)} ms after the segment starts, where an event window "
+                f"ends: the event's tail)")
+    if 0.0 <= before < EDGE_S:
+        return (f" ({fmt(1e3 * before, 2)} ms before the segment ends, where an event window "
+                f"starts)")
+    return ""
+
+
 def _margin_text(ratio, what="the bound") -> str:
     """measured/bound as 'within the bound by X %', 'attains the bound' (at least
     :data:`ATTAINED` of it: no margin) or 'exceeds the bound by X %'."""
@@ -140,7 +181,8 @@ def theorem_claims(t1, t2) -> list:
                 f"windows (ours)",
                 f"segment {th['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
                 f"{fmt_quantity(th['bound'], o.unit_error)}, maximum at "
-                f"{fmt(th['measured_at_s'], 5)} s, {_margin_text(th['ratio'])}; halving the fine "
+                f"{fmt(th['measured_at_s'], 5)} s{_edge_text(th['measured_at_s'], s)}, "
+                f"{_margin_text(th['ratio'])}; halving the fine "
                 f"step: {fmt(100 * th['halving_change'], 2)} %",
                 short=f"Theorem 1 for {who}"))
         im = v["implementation"]
@@ -156,7 +198,8 @@ def theorem_claims(t1, t2) -> list:
             f"{fmt(t1.validity['dt_alpha1_over_eps1'], 3)})",
             f"segment {im['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
             f"{fmt_quantity(im['bound'], o.unit_error)}, maximum at "
-            f"{fmt(im['measured_at_s'], 5)} s, {_margin_text(im['ratio'])}; its rigorous bound "
+            f"{fmt(im['measured_at_s'], 5)} s{_edge_text(im['measured_at_s'], s)}, "
+            f"{_margin_text(im['ratio'])}; its rigorous bound "
             f"{fmt_quantity(im['rigorous_bound'], o.unit_error)} "
             f"{'holds' if im['holds_rigorous'] else 'fails'}",
             short=f"Theorem 1's formula for {who} at {fmt(1 / t1.dt, 3)} Hz"))

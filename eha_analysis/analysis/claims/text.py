@@ -148,6 +148,11 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
         txt += (f"The other {len(rest)} Table 2 cells are "
                 + _join([f"{sum(c.verdict == v for c in rest)} {_VERB[v]}"
                          for v in VERDICTS if any(c.verdict == v for c in rest)]) + ". ")
+        c1 = [r for r in assessment.rows if r["controller"] in ("C1-high", "C1-low")]
+        off = [max(q, 1 / q) for r in c1 for q in (r["ratio"][k] for k in KEYS) if q and q > 0]
+        if off and max(off) > FACTOR:
+            txt += (f"The proposed controller's rows (C1-high, C1-low) differ from the "
+                    f"paper's by up to {fmt(max(off), 2)}× either way. ")
     best = [k for k in KEYS + ("e_F_m",)
             if f"ranking.C1_high_best.{k}" in by and by[f"ranking.C1_high_best.{k}"].verdict
             == "holds"]

@@ -44,10 +44,15 @@ class GainStudy:
                                   "null = not finite (unstable Euler observer)"})
 
 
+#: The largest |z1| [m] of a gain-study run whose closed loop counts as on track (ours: 1 mm,
+#: some 13 times C1-high's largest tracking error on the paper scenario).
+Z1_LIMIT_M = 1e-3
+
+
 def theorem1_gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0),
                         alpha2s=(10.0, 20.8, 50.0), eps1s=(0.005, 0.01, 0.02), duration=3.0,
                         runner=None, progress=None, settle=events.SETTLE_S,
-                        z1_limit=1e-3) -> GainStudy:
+                        z1_limit=Z1_LIMIT_M) -> GainStudy:
     """Run the grid (skipping unstable Euler observers) and compare measured errors to the bounds.
 
     ``runner(cfg, controller, gains=..., duration=...)`` returns a RunResult

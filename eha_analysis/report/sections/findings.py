@@ -38,16 +38,18 @@ def _table(tid, caption, cl, paper):
     cols = [Column("claim" + (" (where)" if paper else "")), Column("ours")]
     if paper:
         cols.append(Column("paper prints"))
+    # the criterion and its evidence in one wide column: six columns, not seven, so that a
+    # row stays a few lines tall
     cols += [Column("verdict"), Column("robustness"),
-             Column("how we decided (ours)" if paper else "criterion, threshold and why (ours)"),
-             Column("details and evidence")]
+             Column("how we decided (ours) and the evidence" if paper else
+                    "criterion, threshold and why (ours), and the evidence")]
     rows = []
     for c in cl:
         r = [c.claim + (f" ({c.where})" if paper and c.where else ""), _value(c.ours, c.unit)]
         if paper:
             r.append(_value(c.paper, c.unit))
-        r += [f"**{c.verdict}**", c.robustness or "–", c.criterion,
-              (f"{c.note}; " if c.note else "")
+        r += [f"**{c.verdict}**", c.robustness or "–",
+              f"{c.criterion}. " + (f"{c.note[:1].upper()}{c.note[1:]}; " if c.note else "")
               + f"[{_LABEL.get(c.evidence, c.evidence)}](#{c.evidence})"]
         rows.append(r)
     return Table(tid, caption, cols, rows)

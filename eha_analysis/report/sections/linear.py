@@ -295,7 +295,8 @@ def _margin_remarks(rows, eso, z_neg, nyq, dt):
         near = min(wc) >= 0.5 * nyq and lny > 1.0
         zs_s = complex_text(eso.discrete_poles_as_s[list(eso.discrete_poles).index(z_neg)], 4)
         stable = all(r["stable"] for r in c1)
-        dm = min(r["delay_margin_s"] for r in c1)
+        dm_row = min(c1, key=lambda r: r["delay_margin_s"])
+        dm = dm_row["delay_margin_s"]
         text = (f"**Negative phase margins of C1.** python-control reports PM "
                 f"{range_text(pm, 3)}° for {', '.join(sorted({r['controller'] for r in neg}))}, "
                 f"at crossovers of {range_text(wc)} rad/s")
@@ -312,8 +313,9 @@ def _margin_remarks(rows, eso, z_neg, nyq, dt):
         text += (f" The column of negative-PM crossovers shows how many of the crossings pass "
                  f"beyond $-180$°. A negative PM is not instability here: the closed-loop "
                  f"poles are {'all' if stable else 'not all'} inside the unit circle (column "
-                 f"max $|z|$). The robust number is the delay margin, the smallest over all "
-                 f"crossovers: {fmt_number(1e3 * dm, 3)} ms for C1, "
+                 f"$1 - \\max|z|$). The robust number is the delay margin, the smallest over "
+                 f"all crossovers: {fmt_number(1e3 * dm, 3)} ms for {dm_row['controller']} "
+                 f"at $x_{{1}}$ = {fmt_quantity(dm_row['position_m'], 'm')}, "
                  f"{'less' if dm < dt else 'more'} than one sample ($\\Delta t$ = "
                  f"{fmt_quantity(dt, 's')}).")
         out.append(Text(text))

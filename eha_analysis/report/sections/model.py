@@ -57,7 +57,8 @@ def build_model(ctx):
                        "controllers and observers use it with the controller's model copy."))
     for label, tex, note in equations.equations(equations.control_listing()):
         blocks.append(Equation(tex, label, note))
-    rows = [[notation.parameter(k), *_shown(v, "Pa (modulus)" if k in _MODULI else unit),
+    rows = [[notation.parameter(k), *(_SWITCHES[k](v) if k in _SWITCHES else
+                                      _shown(v, "Pa (modulus)" if k in _MODULI else unit)),
              source_text(src)] for k, v, unit, src, _ in parameter_rows(ctx.cfg)]
     blocks.append(Table("parameters", "The parameter set: each value in its display unit and "
                         "where it comes from (Table 1: the paper's Table 1; the table of "
@@ -92,6 +93,17 @@ def _scenario_figure(ctx) -> str:
 
 #: Parameters in these SI units are shown in another display unit than their kind's default.
 _MODULI = {"plant.beta_e", "plant.K_oil"}
+
+
+#: Parameters that are switches, shown as words (value, unit).
+_SWITCHES = {
+    "plant.oil_model": lambda v: ("on (the depth study)" if v else
+                                  "off (constant properties, as the paper)", "–"),
+    "plant.spring_sign": lambda v: ("+1 (the paper's law)" if v > 0 else
+                                    "−1 (a spring that relaxes as oil is expelled)", "–"),
+    "plant.c_mech": lambda v: (("none (rigid walls; the depth study fits the walls)", "–")
+                               if v == 0 else _shown(v, "1/Pa")),
+}
 
 
 def _shown(v, unit):

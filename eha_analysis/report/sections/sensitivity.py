@@ -116,7 +116,9 @@ def build_sensitivity(ctx):
         f"most {_pct(tor_max)}. What does change is the compensator's coefficient "
         f"$\\partial\\gamma/\\partial\\dot{{x}}_{{c}}$ of eq. (6), but not the disturbance "
         f"it makes: the static $\\gamma$ estimate at the trajectory's peak speed is the same "
-        f"for every swept value (relative spread {fmt(est_spread, 2)}), because the "
+        f"for every swept value ("
+        + ("identical to machine precision" if abs(est_spread) < ROUND_OFF else
+           f"relative spread {fmt(est_spread, 2)}") + "), because the "
         f"compensator supplies the flow $(A_{{1}} - A_{{2}})\\,\\dot{{x}}_{{1}}$ whatever "
         f"its stiffness, area or volume, and the coefficient and the diaphragm speed change "
         f"inversely. Depth has its own section ([the deep sea](#sec-depth)): with constant "
@@ -158,4 +160,4 @@ ROUND_OFF = 1e-12
 def _pct(v) -> str:
     if v is None:
         return "–"
-    return "none (round-off)" if abs(v) < ROUND_OFF else f"{fmt(100 * v, 2)} %"
+    return "none (to machine precision)" if abs(v) < ROUND_OFF else f"{fmt(100 * v, 2)} %"

@@ -110,7 +110,8 @@ def _verdict_table(a, tag: str, title: str) -> Table:
     T = rows[0]["duration_s"] if rows else float("nan")
     table = []
     for r in rows:
-        p, q, v = r["paper"], r["ratio"], r["verdict"]
+        p, q = r["paper"], r["ratio"]
+        v = {k: _word(x) for k, x in r["verdict"].items()}
         es = r.get("spread", {}).get("e_s_m", [r["e_s_m"], r["e_s_m"]])
         table.append([r["controller"], r["e_max_m"], p["e_max_m"], q["e_max_m"],
                       v["e_max_m"], r["e_1_mm_s"], p["e_1_as_printed"], q["e_1_m_s"],
@@ -159,19 +160,25 @@ def _diagnostics_table(a) -> Table:
                   Column("cells within")], data)
 
 
+def _word(verdict: str) -> str:
+    """A Table 2 verdict as the report words it: the assessment's "matches" is the findings'
+    "holds" (one word for one verdict everywhere in the report)."""
+    return "holds" if verdict == "matches" else verdict
+
+
 def _evidence_items(a) -> list:
     """The evidence of each cell; a row whose cells share one text (C2's) gets one item."""
     items = []
     for n in [r["controller"] for r in a.rows]:
         cells = [c for c in a.cells if c.controller == n]
         if len({c.verdict for c in cells}) == 1 and cells[0].verdict == "matches":
-            items.append(f"**{n}, all three cells: match.** "
+            items.append(f"**{n}, all three cells: hold.** "
                          + cells[0].evidence.rsplit(" Within", 1)[0]
                          + f" Every cell is within {comparison.FACTOR:g}× of the paper's (the "
                          f"one-sample $\\|e\\|_{{s}}$ over its whole spread).")
             continue
         for c in cells:
-            items.append((f"**{c.controller}, {comparison.LABEL[c.metric]}: {c.verdict}.**",
+            items.append((f"**{c.controller}, {comparison.LABEL[c.metric]}: {_word(c.verdict)}.**",
                           c.evidence))
     return _shared_once(items)
 
@@ -407,8 +414,8 @@ def _calibrated_blocks(ctx, a, cal, runs_c, ac) -> list:
         cc = byc[key]
         if cc.verdict != c.verdict or not 1 / CHANGED < cc.ours / c.ours < CHANGED:
             rows.append([f"{key[0]} {comparison.LABEL[key[1]]}",
-                         _fmt_metric(key[1], c.ours), f"{fmt(c.ratio, 3)}×, {c.verdict}",
-                         _fmt_metric(key[1], cc.ours), f"{fmt(cc.ratio, 3)}×, {cc.verdict}"])
+                         _fmt_metric(key[1], c.ours), f"{fmt(c.ratio, 3)}×, {_word(c.verdict)}",
+                         _fmt_metric(key[1], cc.ours), f"{fmt(cc.ratio, 3)}×, {_word(cc.verdict)}"])
     rk, rkc = a.ranking.get("robust", {}), ac.ranking.get("robust", {})
     for rid, x in rk.items():
         y = rkc.get(rid)
@@ -464,6 +471,11 @@ def _extra_blocks(ctx) -> list:
 FITTED_SYMBOLS = {"plant.D_p": ("the pump displacement", "D_{p}")}
 
 
+#: A fitted value whose 95 % interval spans more than this factor is not identified by the
+#: cells it was fitted to (ours).
+UNIDENTIFIED = 10.0
+
+
 def _calibrated_text(cfg, cal) -> str:
     """Which parameters the calibrated preset fits, from its file's [calibration] table."""
     import tomllib
@@ -477,12 +489,15 @@ def _calibrated_text(cfg, cal) -> str:
         name = f"{what} ${sym}$" if sym else what
         interval = (f"95 % interval {fmt_quantity(ci[0], unit)} to {fmt_quantity(ci[1], unit)}"
                     if ci else "no interval")
-        parts.append(f"{name} = {fmt_quantity(f['value'], unit, 4)} ({interval}; the paper "
-                     f"preset's {fmt_quantity(f.get('start', float('nan')), unit, 4)})")
+        if ci and ci[0] > 0 and ci[1] / ci[0] > UNIDENTIFIED:
+            interval += (f", wider than a factor {UNIDENTIFIED:g}: the cells do not identify "
+                         f"it")
+        parts.append(f"{name} = {fmt_quantity(f['value'], unit)} ({interval}; the paper "
+                     f"preset's {fmt_quantity(f.get('start', float('nan')), unit)})")
     return ("**The calibrated preset** is the paper preset with "
             + ("; ".join(parts) if parts else "no fitted values")
             + r", fitted to C4's $\|e\|_{\max}$ and $\|e\|_{1}$, the only cells that parameter "
-              "moves.")
+              "moves (so for those two cells it is a lead, not evidence).")
 
 
 def save_time_histories(ctx, runs) -> dict:

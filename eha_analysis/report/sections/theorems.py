@@ -6,6 +6,7 @@ the Table 2 run of C1-high (``ctx.runs()``, nothing simulated twice), the calls 
 from __future__ import annotations
 
 from eha_analysis.analysis import claims, events, theorem1
+from eha_analysis.analysis.theorem1 import gains as theorem1_gains
 from eha_analysis.figures import theorems as theorem_figures
 from eha_analysis.infra.plotting import pyplot
 from eha_analysis.report.blocks import (
@@ -248,7 +249,8 @@ def build_theorems(ctx):
              f"{len(ran)} simulated, {n_unstable} not (unstable {1 / dt:g} Hz Euler "
              f"observer), "
              f"{n_error} diverged; {len(good)} of the runs keep the closed loop on track "
-             f"($|z_{{1}}|$ within its limit). "
+             f"(largest $|z_{{1}}|$ at most "
+             f"{fmt_quantity(theorem1_gains.Z1_LIMIT_M, 'm')}, ours). "
              f"Continuous observer above Theorem 1's formula (either ESO): "
              f"{n_above(ran, 'ratio_continuous')} of the {len(ran)} runs "
              f"({n_above(good, 'ratio_continuous')} of the {len(good)} with the loop on track); "

@@ -57,7 +57,7 @@ def plot_depth(study: DepthStudy):
     []
     """
     z = np.array(study.depths_m, float)
-    fig, axes = figure(4, 2, height=8.8)  # with its legend and caption within a page
+    fig, axes = figure(4, 2, height=8.4)  # with its legend and caption within a page
     colors = {c: f"C{i % 10}" for i, c in enumerate(study.controllers)}
     cross = {"fixed": "x", "scheduled": "+"}
 

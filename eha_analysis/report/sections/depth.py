@@ -201,18 +201,6 @@ def build_depth(ctx):
             f"$\\|e\\|_{{1}}$, $\\|e\\|_{{s}}$) within {fmt_number(100 * worst, 2)} % under both "
             "policies (our check, threshold 2 %). The motor's load is not the same: these runs "
             "have the motor's torque limit in the loop, Table 2's runs have none.")
-    ec = energy_continuity(st, ctx.cfg, ctx.duration)
-    if ec:
-        items.append(
-            f"**Energy and power against Table 2.** The table of runs below gives the energy "
-            f"*drawn* per cycle: {ec['controller']} {_n(ec['depth_drawn_J'])} J at the design "
-            f"depth ({ec['policy']}) against {_n(ec['table2_drawn_J'])} J drawn in Table 2's "
-            f"run, whose table gives the *net* energy with regeneration "
-            f"({_n(ec['table2_net_J'])} J). The peak electrical power rises from "
-            f"{_n(ec['table2_peak_W'])} W (Table 2) to {_n(ec['depth_peak_W'])} W, mostly "
-            f"through the compensator's overpressure after the dive "
-            f"({_kpa(ec['dp_c0_Pa'], 3)}, which Table 2's runs do not have): Table 2's run with "
-            f"it alone peaks at {_n(ec['table2_with_dp_c0_peak_W'])} W.")
     stable_rows = [r for r in st.run_rows if r["status"] == "stable" and r.get("pressures")]
     if stable_rows:
         dips = {(r["policy"], r["controller"], r["depth_m"]): r["pressures"]["worst_below_sea_Pa"]
@@ -465,6 +453,19 @@ def build_depth(ctx):
          Column("peak torque", "N m", 3), Column("below the sea", "kPa", 3),
          Column("motor, or the cure")], runs,
         note="; ".join(f"({k}) {text}" for text, k in cures.items()) + "." if cures else ""))
+    # beside the runs' table: how its energy and power compare with Table 2's
+    ec = energy_continuity(st, ctx.cfg, ctx.duration)
+    if ec:
+        blocks.append(Text(
+            f"**Energy and power against Table 2.** The table of runs above gives the energy "
+            f"drawn per cycle: {ec['controller']} {_n(ec['depth_drawn_J'])} J at the design "
+            f"depth ({ec['policy']}) against {_n(ec['table2_drawn_J'])} J drawn in Table 2's "
+            f"run, whose table gives the net energy with regeneration "
+            f"({_n(ec['table2_net_J'])} J). The peak electrical power rises from "
+            f"{_n(ec['table2_peak_W'])} W (Table 2) to {_n(ec['depth_peak_W'])} W, mostly "
+            f"through the compensator's overpressure after the dive "
+            f"({_kpa(ec['dp_c0_Pa'], 3)}, which Table 2's runs do not have): Table 2's run with "
+            f"it alone peaks at {_n(ec['table2_with_dp_c0_peak_W'])} W."))
     if st.variants:
         # one row per variant, policy and controller, one column per depth: a stable run's
         # lowest chamber below the sea [kPa], else its class

@@ -361,3 +361,17 @@ def test_paths_finds_the_installed_data_files(monkeypatch, tmp_path):
     assert paths.notebooks_dir() == share.resolve()
     with pytest.raises(ParameterError, match="--notebooks-dir"):
         paths.notebooks_dir(tmp_path)
+
+
+def test_one_default_engine_for_the_cli_and_the_api():
+    import inspect
+
+    import eha_analysis as eha
+    from eha_analysis.cli import build_parser
+
+    # the API's simulate and every command with --engine default to the fast engine
+    assert inspect.signature(eha.simulate).parameters["engine"].default == "fast"
+    parser = build_parser()
+    for argv in (["simulate", "--controller", "C1-high"], ["table2"],
+                 ["figures", "--out", "x"]):
+        assert parser.parse_args(argv).engine == "fast", argv

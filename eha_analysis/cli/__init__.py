@@ -65,10 +65,11 @@ SUBSTEPS_HELP = ("RK4 sub-steps of the plant per 1 ms sample (default 2: Table 2
 
 def add_engine_option(parser):
     """The common ``--engine python-control|fast`` option (:func:`eha_analysis.simulation.run.simulator`)."""
-    parser.add_argument("--engine", choices=("python-control", "fast"), default="python-control",
-                        help="python-control (the reference, about 4 s per 30 s run) or fast "
-                             "(one compiled loop of the same functions, bitwise equal "
-                             "results, about 25 ms per run)")
+    parser.add_argument("--engine", choices=("fast", "python-control"), default="fast",
+                        help="fast (the default, as in the Python API: one compiled loop of "
+                             "the same functions, about 25 ms per 30 s run) or python-control "
+                             "(the reference made of python-control blocks, about 4 s per "
+                             "run); the results are bitwise equal")
 
 
 def add_executor_options(parser):

@@ -147,3 +147,15 @@ def test_the_example_runs():
     for t in tests:
         runner.run(t)
     assert tests[0].examples and runner.failures == 0
+
+
+def test_table2_takes_an_lti_controller_beside_the_paper_rows(cfg):
+    import eha_analysis as eha
+
+    a = eha.run_table2(cfg, duration=2.0, controllers=[_pi("PI-t2")])
+    assert [r["controller"] for r in a.extra] == ["PI-t2"]
+    row = a.extra[0]
+    # its row is the single run's metrics, with no paper value or verdict
+    assert row["paper"] is None and "verdict" not in row
+    single = simulate(cfg, _pi("PI-t2"), duration=2.0).metrics()
+    assert row["e_max_m"] == single["e_max_m"] and row["e_1_m_s"] == single["e_1_m_s"]

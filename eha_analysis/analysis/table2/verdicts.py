@@ -18,6 +18,7 @@ from eha_analysis.analysis.table2.metrics import (
     VERDICTS,
     _div,
     energy_columns,
+    extra_rows,
     fast_run,
     perturbed_metrics,
     ranking,
@@ -36,12 +37,13 @@ from eha_analysis.core.params import Config, PlantParams, allows
 from eha_analysis.infra.parallel import progress_bar
 from eha_analysis.infra.units import fmt, fmt_quantity
 from eha_analysis.simulation.controllers import paper_gains
+from eha_analysis.simulation.run import simulate as simulate_any
 from eha_analysis.simulation.run import simulator
 from eha_analysis.simulation.sensors import SensorParams
 
 
 def run_table2(cfg: Config | None = None, engine="fast", duration=None,
-               progress=False) -> "Assessment":
+               progress=False, controllers=()) -> "Assessment":
     """Table 2 on ``cfg``: the five controllers run and every cell given a verdict.
 
     Parameters
@@ -53,6 +55,14 @@ def run_table2(cfg: Config | None = None, engine="fast", duration=None,
         diagnostic runs always use the fast engine, bitwise the same).
     duration : float, optional
         Run length [s] (default: the whole scenario).
+    progress : bool or None
+        Progress bars on stderr (None: on a terminal only).
+    controllers : sequence, optional
+        Controllers beside the paper's, on the same scenario (``extra_rows``: ours only,
+        no verdict): names or specs of user controllers, ``UserController`` objects, or
+        python-control LTI systems (``ct.StateSpace`` / ``ct.TransferFunction``, continuous
+        ones discretised at the loop's sample time), as :func:`eha_analysis.simulate`
+        takes them.
 
     Returns
     -------
@@ -69,7 +79,14 @@ def run_table2(cfg: Config | None = None, engine="fast", duration=None,
     """
     cfg = Config() if cfg is None else cfg
     runs = run_all(cfg, duration=duration, progress=progress, run=simulator(engine))
-    return assess(cfg, runs, progress=progress)
+    a = assess(cfg, runs, progress=progress)
+    extra = {}
+    for c in controllers:
+        res = simulate_any(cfg, c, engine=engine, duration=duration)
+        extra[res.controller] = res
+    if extra:
+        a.extra = extra_rows(cfg, extra)
+    return a
 
 
 @dataclass

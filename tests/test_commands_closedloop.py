@@ -82,10 +82,10 @@ def test_chamber_volumes_follow_the_piston(cfg):
 
 
 def test_engine_option_gives_the_same_metrics(run_cli):
-    ref = json.loads(run_cli("simulate", "--controller", "C2", "--duration", "1.0", "--json")[1])
-    code, out, _ = run_cli("simulate", "--controller", "C2", "--duration", "1.0", "--engine",
-                           "fast", "--json")
-    fast = json.loads(out)
+    ref = json.loads(run_cli("simulate", "--controller", "C2", "--duration", "1.0", "--engine",
+                             "python-control", "--json")[1])
+    code, out, _ = run_cli("simulate", "--controller", "C2", "--duration", "1.0", "--json")
+    fast = json.loads(out)  # the default engine
     assert code == 0 and fast["engine"] == "fast" and ref["engine"] == "python-control"
     for k in ("e_max_m", "e_1_m_s", "e_s_m"):
         assert fast[k] == pytest.approx(ref[k], rel=1e-12)

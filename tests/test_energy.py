@@ -118,13 +118,15 @@ def test_ideal_drive_delivers_exactly_the_pump_work(run):
 
 def test_ratings_and_peaks(run, paper):
     assert paper.verdict == "within ratings" and len(paper.reasons) == 4
-    # the fourth rating: the peak shaft power against peak torque at rated speed (3000 W)
-    assert paper.reasons[3].startswith("peak shaft power") and "<= 3000 W" in paper.reasons[3]
-    # a motor whose short-time power (T_peak w_rated = 9.55 W) is below the run's 12 W peak
-    # fails on that rating alone
-    weak = run_energy(run, MotorParams(w_rated=1.0))
+    # the fourth rating: the motor's peak mechanical power |T_em w| (the electrical power less
+    # the copper loss) against peak torque at rated speed (3000 W)
+    assert paper.reasons[3].startswith("peak motor power") and "<= 3000 W" in paper.reasons[3]
+    p_em = float(paper.reasons[3].split()[3])
+    assert 0 < p_em < paper.peak_electrical_power_W
+    # a motor whose short-time power T_peak w_rated is below that peak fails on it alone
+    weak = run_energy(run, MotorParams(w_rated=0.5 * p_em / MotorParams().T_peak))
     assert weak.verdict == "exceeds ratings"
-    assert [r.split()[0:3] for r in weak.reasons if " > " in r] == [["peak", "shaft", "power"]]
+    assert [r.split()[0:3] for r in weak.reasons if " > " in r] == [["peak", "motor", "power"]]
     assert paper.speed_peak_rad_s == pytest.approx(np.max(np.abs(run.signals["w"][:-1])))
     assert paper.time_above_rated_speed_s > 0  # 1.6e-7 m^3/rad needs > 3000 r/min
     assert paper.peak_electrical_power_W >= paper.peak_mechanical_power_W

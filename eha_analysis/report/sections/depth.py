@@ -305,6 +305,8 @@ def build_depth(ctx):
         deepest = [r for r in peaks if r["depth_m"] == zmax]
         m = st.motor
         w_pks = sorted(r["speed_peak_rad_s"] for r in peaks if r.get("speed_peak_rad_s"))
+        over = [r for r in st.run_rows
+                if r["status"] == "stable" and r.get("motor_verdict") == "exceeds ratings"]
         items.append(
             "**Motor.** The energy drawn per cycle (the scenario's extension and retraction, "
             f"{fmt_number(st.duration_s, 2)} s) rises from "
@@ -325,13 +327,18 @@ def build_depth(ctx):
             f"{fmt_number(m.T_cont, 3)} N m, peak torque up to {fmt_number(m.T_peak, 3)} N m "
             f"(a sample {fmt_number(100 * PEAK_TORQUE_TOLERANCE, 2)} % above counts as within: "
             "the limit holds at each sample's start), speed up to "
-            f"{fmt_number(m.w_max, 3)} rad/s. The stable runs' pumps peak at "
+            f"{fmt_number(m.w_max, 3)} rad/s and the motor's mechanical power $|T_{{em}} w|$ "
+            f"up to {_n(m.T_peak * m.w_rated)} W (peak torque at the rated speed: above it a "
+            f"servo's torque falls as its voltage limits it; ours)"
+            + (": " + ", ".join(f"{r['controller']} {r['policy']} at {_m(r['depth_m'])}"
+                                for r in over) + " exceed the ratings"
+               if over else "") + ". The stable runs' pumps peak at "
             f"{fmt_number(w_pks[0], 3)} to {fmt_number(w_pks[-1], 3)} rad/s in the move, "
             f"{fmt_number(w_pks[0] / m.w_rated, 3)} to {fmt_number(w_pks[-1] / m.w_rated, 3)} "
             f"times the rated {fmt_number(m.w_rated, 3)} rad/s (the trajectory asks for it); the "
-            "motor model gives its peak torque at every speed up to that limit (an "
-            "assumption), and the drive's current, the bus voltage and the supply are not "
-            "checked.")
+            "motor model in the loop gives its peak torque at every speed up to that limit (an "
+            "assumption; the power rating flags the runs where it matters), and the drive's "
+            "current, the bus voltage and the supply are not checked.")
     c = st.compensator
     failing = [r for r in st.depth_rows if r["verdict"] != "holds"]
     sz = c["sizing"]
@@ -442,7 +449,7 @@ def build_depth(ctx):
         "the RMS and peak motor torque against the ratings of the servo motor "
         f"(rated {fmt_number(st.motor.T_cont * st.motor.w_rated, 3)} W: "
         f"{fmt_number(st.motor.T_cont, 3)} N m continuous, {fmt_number(st.motor.T_peak, 3)} "
-        "N m peak; the motor column also checks the peak speed and the peak shaft power "
+        "N m peak; the motor column also checks the peak speed and the motor's peak power "
         f"against peak torque at rated speed, "
         f"{fmt_number(st.motor.T_peak * st.motor.w_rated, 3)} W) and how far the lowest chamber falls below the sea (negative: it stays "
         "above); for the others the single change that makes them stable (by letter: the "

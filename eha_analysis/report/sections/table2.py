@@ -99,7 +99,7 @@ def _energy_blocks(rows, tag: str, title: str, dp_note: str) -> list:
                   f"{fmt_number(e0['rated_power_W'], 3)} W: {e0['T_cont_Nm']:g} N m "
                   f"continuous at 3000 r/min; peak {e0['T_peak_Nm']:g} N m; pump "
                   f"$\\eta_{{mech}}$ = 0.9). The motor column checks the RMS torque, the peak "
-                  f"torque, the peak speed and the peak shaft power against the short-time "
+                  f"torque, the peak speed and the motor's peak mechanical power against the short-time "
                   f"limit, peak torque at rated speed "
                   f"({fmt_number(e0['peak_power_limit_W'], 3)} W, ours). Each run's energy "
                   f"balance closes within {fmt(100 * worst, 2)} % of its energy. †: {dp_note}", cols, data)]

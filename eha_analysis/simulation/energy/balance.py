@@ -273,14 +273,18 @@ def run_energy(run, motor: MotorParams | None = None, pump: PumpParams | None = 
     reasons, ok = [], True
     tol = PEAK_TORQUE_TOLERANCE if run.meta.get("torque_limit") else 0.0
     p_mech = float(max(np.max(np.abs(pa["T_shaft_power"])), np.max(np.abs(pb["T_shaft_power"]))))
-    # the short-time power: peak torque up to the rated speed; above it a servo's torque
-    # falls as its voltage limits it, so |T w| <= T_peak w_rated (ours: the constant-power
-    # line of a servo's intermittent region)
+    # the motor's own mechanical power T_em w (the electrical power less the copper loss:
+    # the pump's, the rotor's acceleration and the viscous loss), against its short-time
+    # limit: peak torque up to the rated speed; above it a servo's torque falls as its
+    # voltage limits it, so |T_em w| <= T_peak w_rated (ours: the constant-power line of a
+    # servo's intermittent region)
+    p_em = float(max(np.max(np.abs(pa["electrical"] - pa["motor_copper"])),
+                     np.max(np.abs(pb["electrical"] - pb["motor_copper"]))))
     for what, value, limit, slack, unit in (
             ("RMS torque", t_rms, motor.T_cont, 0.0, "N m"),
             ("peak torque", t_peak, motor.T_peak, tol, "N m"),
             ("peak speed", w_peak, motor.w_max, 0.0, "rad/s"),
-            ("peak shaft power", p_mech, motor.T_peak * motor.w_rated, 0.0, "W")):
+            ("peak motor power", p_em, motor.T_peak * motor.w_rated, 0.0, "W")):
         good = value <= limit * (1.0 + slack)
         ok &= good
         within = f"{limit:.4g} {unit}" + (f" + {100 * slack:g} % (the torque limit is "

@@ -86,8 +86,8 @@ class RunEnergy:
     speed_peak_rad_s, time_above_rated_speed_s : float
     verdict : str
         ``within ratings`` (RMS torque at most ``T_cont``, peak torque at most ``T_peak``,
-        peak speed at most ``w_max`` and peak shaft power at most ``T_peak w_rated``, the
-        short-time power) or ``exceeds ratings``.
+        peak speed at most ``w_max`` and the motor's peak mechanical power ``|T_em w|`` at
+        most ``T_peak w_rated``, the short-time power) or ``exceeds ratings``.
     reasons : tuple of str
         Each rating checked, with its margin.
     balance : EnergyBalance

@@ -58,6 +58,9 @@ SYMBOLS = {
                                                      "difference of the relief valves",
          "cm³/(s MPa), MPa"),
         (r"K_{x}", "compensator spring stiffness", "N/m"),
+        (r"T_{em}", "the motor's electromagnetic torque (the pump's, the rotor's "
+                    "acceleration and the viscous loss): $T_{em} w$ is its mechanical power",
+         "N m"),
         (r"\sigma_{K}", "sign of the spring term of the compensator's static relation", "–"),
         (r"D_{p}", "pump displacement", "cm³/rev"),
         (r"F_{s}, k_{s}, c_{s}", "end-stop force, stiffness and damping", "N, N/m, N s/m"),

@@ -6,7 +6,7 @@ STAMP   := $(VENV)/.installed
 # the exact versions the tests ran on: every extra ([all]); `make lock` resolves it again
 LOCK    := requirements/all.lock
 
-.PHONY: setup test test-lowest report lab lock clean
+.PHONY: setup test test-lowest report lab docs lock clean
 
 setup: $(STAMP)
 
@@ -62,6 +62,14 @@ report: setup
 # the notebooks' kernel is the venv's python3 (ipykernel's spec under .venv/share/jupyter)
 lab: setup
 	$(BIN)/jupyter lab --notebook-dir=notebooks
+
+# The reference site (docs/: Sphinx, numpydoc, myst-nb, sphinx-argparse; the [docs] extra)
+# into docs/_build/html. -W: a warning fails the build; --keep-going: all of them are listed.
+# The notebooks are rendered, not executed (docs/conf.py says why).
+docs: setup
+	rm -rf docs/_build
+	$(BIN)/python -m sphinx -b html -W --keep-going -q docs docs/_build/html
+	@echo "docs: docs/_build/html/index.html"
 
 # Resolve the lock files again after a change of pyproject.toml's dependencies (with uv,
 # installed into the venv; needs the package registry). all.lock keeps the versions it has

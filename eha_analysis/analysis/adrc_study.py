@@ -126,6 +126,27 @@ def adrc_study(cfg: Config, omega_o=OMEGA_O, omega_c=OMEGA_C, duration=None, exe
     The chosen point (the defaults of :class:`~eha_analysis.simulation.controllers.ADRCGains`)
     is added to the grid if it is not on it.
 
+    Parameters
+    ----------
+    cfg : Config
+        Parameter set the paper scenario runs on.
+    omega_o : sequence of float
+        Observer bandwidths of the grid [rad/s] (default :data:`OMEGA_O`).
+    omega_c : sequence of float
+        Controller bandwidths of the grid [rad/s] (default :data:`OMEGA_C`).
+    duration : float, optional
+        Run length [s] (default: the whole scenario).
+    executor : LocalExecutor or DaskExecutor, optional
+        Runs the grid's chunks in parallel (default: in this process).
+    progress : bool, optional
+        tqdm bar on stderr: None (default) on a terminal only, True always, False never.
+
+    Returns
+    -------
+    ADRCStudy
+        The grid's points (oscillation index, limit cycle, Table 2 metrics, loop margins)
+        and the chosen point (``chosen``).
+
     Examples
     --------
     >>> import eha_analysis as eha

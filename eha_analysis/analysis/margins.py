@@ -153,6 +153,7 @@ def loop_analysis(cfg: Config, controller="C1-high", position=0.15, force=None,
     Parameters
     ----------
     cfg : Config
+        Plant, controller model copy, scenario (the load amplitude) and sample time.
     controller : str
         'C1-high', 'C1-low', 'C2' or 'C4' (C5's fal/fhan are not linearized).
     position : float
@@ -165,6 +166,8 @@ def loop_analysis(cfg: Config, controller="C1-high", position=0.15, force=None,
         take their consistent values (x4-hat = force/m_L, x5-hat = 0).
     direction : str
         Valve branch of the plant linearization.
+    gains : optional
+        The controller's gains (default: the paper's, :func:`paper_gains`).
     margins : bool
         False: the closed-loop poles and ``stable`` only (the margins nan, the
         crossover lists empty), without the frequency-response search that costs

@@ -226,6 +226,23 @@ def observer_poles(alpha1=PAPER_GAINS.alpha1, alpha2=PAPER_GAINS.alpha2,
     Raises :class:`ParameterError` (naming ``--alpha1``/``--alpha2``/``--eps``
     /``--dt``) for non-positive or non-finite values.
 
+    Parameters
+    ----------
+    alpha1 : float
+        First observer gain [-] (default: the paper's, 10.8).
+    alpha2 : float
+        Second observer gain [-] (default: the paper's, 20.8).
+    eps1 : float
+        Small constant of the high-gain observer [s] (default: the paper's, 0.005).
+    dt : float
+        Sample time of the implemented (forward Euler) observer [s] (default 1 ms).
+
+    Returns
+    -------
+    ObserverPoles
+        The continuous and discrete error poles, stability, spectral radius, bandwidths,
+        noise gains and Theorem 1's factor alpha1 eps1 / alpha2.
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -265,6 +282,23 @@ class PoleSweep:
 
 def pole_sweep(param="eps1", values=None, base: ESOGains = PAPER_GAINS, dt=1.0e-3) -> PoleSweep:
     """:func:`observer_poles` along one gain, the other two fixed at ``base``.
+
+    Parameters
+    ----------
+    param : str
+        The gain swept: 'alpha1', 'alpha2' or 'eps1' (default).
+    values : array_like, optional
+        Its values (default: 41 points from 10^-0.7 to 10^0.7 times ``base``'s value,
+        logarithmic).
+    base : ESOGains
+        The gains held fixed (default: the paper's).
+    dt : float
+        Sample time of the implemented observer [s] (default 1 ms).
+
+    Returns
+    -------
+    PoleSweep
+        One :func:`observer_poles` result per value.
 
     Examples
     --------

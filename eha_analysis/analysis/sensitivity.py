@@ -267,6 +267,22 @@ def run_closed_loop(jobs, executor=None, bar=None) -> list:
 def sensitivity_at(cfg: Config, values: dict, controllers=("C1-high",), duration=None) -> dict:
     """The sweep quantities with several parameters set (``{"K_x": 6200, "depth": 1000}``).
 
+    Parameters
+    ----------
+    cfg : Config
+        Nominal parameter set.
+    values : dict
+        ``{name: value}``: names of :func:`sweepable`, values in their units.
+    controllers : sequence of str
+        Closed-loop runs on the fast engine (Table 2 metrics; default C1-high).
+    duration : float, optional
+        Shorter runs [s] (default the full scenario).
+
+    Returns
+    -------
+    dict
+        One row of a :class:`SweepResult`: gamma, the linear quantities and ``runs``.
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -330,6 +346,8 @@ def sensitivity_sweep(cfg: Config, param, values, controllers=("C1-high",), dura
         Shorter runs [s] (default the full scenario).
     position : float
         Position [m] of the gamma coefficients and the linear model.
+    progress : bool, optional
+        tqdm bar on stderr: None (default) on a terminal only, True always, False never.
     run : bool
         False skips the closed-loop runs (gamma and linear quantities only).
     simulate : callable, optional
@@ -426,9 +444,34 @@ def tornado(cfg: Config, params=None, controller="C1-high", metric="e_max_m", du
             position=0.15, progress=None, simulate=None, executor=None) -> TornadoResult:
     """One-at-a-time low/high variation of each parameter; relative effects and elasticities.
 
-    ``params``: {name: (low, high)}, default :data:`TORNADO_RANGES` (factors of
-    the nominal value for plant fields, metres for depth). ``executor``: run
-    the closed-loop runs in parallel (as :func:`sensitivity_sweep`).
+    Parameters
+    ----------
+    cfg : Config
+        Nominal parameter set.
+    params : dict, optional
+        ``{name: (low, high)}``, default :data:`TORNADO_RANGES` (factors of the nominal
+        value for plant fields, metres for depth).
+    controller : str
+        The controller run (default C1-high).
+    metric : str
+        Key of the closed-loop metric (default ``e_max_m``) or of a row quantity whose
+        change is reported.
+    duration : float, optional
+        Shorter runs [s] (default the full scenario).
+    position : float
+        Position [m] of the gamma coefficients and the linear model (default 0.15).
+    progress : bool, optional
+        tqdm bar on stderr: None (default) on a terminal only, True always, False never.
+    simulate : callable, optional
+        The engine's simulate function (as :func:`sensitivity_sweep`).
+    executor : optional
+        Runs the closed-loop runs in parallel (as :func:`sensitivity_sweep`).
+
+    Returns
+    -------
+    TornadoResult
+        Per parameter: the metric, gamma's peak estimate and omega_h at the nominal,
+        low and high values, their relative changes and elasticities.
 
     Examples
     --------

@@ -281,6 +281,10 @@ def theorem2_check(run, restart_at_jump=True, settle=events.SETTLE_S,
                    z3_scale=1.0) -> Theorem2Result:
     """Check V3(t) <= exp(-2 lam t) V3(0) + eps/(2 lam)(1 - exp(-2 lam t)) along a run.
 
+    The envelope starts at the run's first sample (the paper's claim). ``well_posed``
+    holds the envelope with the eps the robust terms guarantee
+    (:func:`well_posed_check`), for z3 in N and for z3/m_L.
+
     Parameters
     ----------
     run : RunResult
@@ -297,15 +301,16 @@ def theorem2_check(run, restart_at_jump=True, settle=events.SETTLE_S,
         (z3 in N). ``to_dict`` also reports the variant z3/m_L (N/kg, the
         unit z3 has in z2' = z3/m_L + ..., m/s^2) under ``z3_over_mL``.
 
-    The envelope starts at the run's first sample (the paper's claim). ``well_posed``
-    holds the envelope with the eps the robust terms guarantee
-    (:func:`well_posed_check`), for z3 in N and for z3/m_L.
+    Returns
+    -------
+    Theorem2Result
+        lambda, eps, V3 and its envelope along the run, the summary and ``well_posed``.
 
     Examples
     --------
     >>> import eha_analysis as eha
     >>> run = eha.simulate(eha.load(), "C1-high", duration=3.0)
-    >>> eha.theorem2(run).lam
+    >>> eha.theorem2_check(run).lam
     30.0
     """
     terms = lyapunov_terms(run)

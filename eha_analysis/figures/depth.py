@@ -46,6 +46,15 @@ def plot_depth(study: DepthStudy):
     a run that is not stable is a cross (fixed) or a plus (scheduled) where it has a value,
     and is not joined to its neighbours.
 
+    Parameters
+    ----------
+    study : DepthStudy
+        The result of :func:`~eha_analysis.analysis.depth.depth_study`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> from eha_analysis.analysis.depth import depth_study
@@ -150,6 +159,16 @@ def plot_depth(study: DepthStudy):
 def plot_beta_boundary(study: DepthStudy):
     """Gain margin and the simulated limits against the beta ratio, per controller (module
     docstring).
+
+    Parameters
+    ----------
+    study : DepthStudy
+        The result of :func:`~eha_analysis.analysis.depth.depth_study` (with ``boundary``:
+        the beta-ratio boundary of each controller).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
 
     Examples
     --------

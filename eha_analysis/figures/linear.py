@@ -39,6 +39,17 @@ def plot_bode_family(curves, title=r"$w \to x_1$"):
     """Bode magnitude [dB] and phase [°] of several :class:`BodeCurve` (one figure): colour
     per position, line style per model.
 
+    Parameters
+    ----------
+    curves : sequence of BodeCurve
+        The curves (:func:`~eha_analysis.analysis.linear.bode_curve`).
+    title : str
+        Title of the magnitude panel (default: ``w -> x1`` in mathtext).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -74,6 +85,15 @@ def plot_stroke(study: StrokeStudy):
     """Hydraulic natural frequency $\\omega_h$ [rad/s] and damping $\\zeta_h$ [-] versus the
     position $x_1$ [mm] for both models and directions.
 
+    Parameters
+    ----------
+    study : StrokeStudy
+        The result of :func:`~eha_analysis.analysis.linear.stroke_study`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -101,6 +121,15 @@ def plot_stroke(study: StrokeStudy):
 def plot_loops(study: LoopStudy):
     """$|L|$, $|S|$, $|T|$ [dB] of each loop of a :class:`LoopStudy` up to the Nyquist
     frequency (one panel per quantity; colour per controller, line style per position).
+
+    Parameters
+    ----------
+    study : LoopStudy
+        The loops (:func:`~eha_analysis.analysis.margins.loop_analysis` results).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
 
     Examples
     --------

@@ -533,6 +533,16 @@ def paper_figures(runs: dict) -> dict:
     """The paper's Figures 3-8 replicated from the Table 2 runs, and the pressures against
     their limits: ``{stem: matplotlib Figure}`` (stems of :data:`CAPTIONS`).
 
+    Parameters
+    ----------
+    runs : dict
+        ``{controller: RunResult}``: the Table 2 runs (those available are drawn).
+
+    Returns
+    -------
+    dict
+        ``{stem: matplotlib.figure.Figure}``.
+
     Examples
     --------
     >>> import eha_analysis as eha

@@ -56,11 +56,25 @@ def plot_theorem1(res: Theorem1Result, outdir, stem="theorem1_errors") -> list:
     """$|e_4|$, $|e_5|$ over time against the three bounds per segment and the pointwise
     bound; writes ``stem``.svg/.png to ``outdir`` and returns the paths.
 
+    Parameters
+    ----------
+    res : Theorem1Result
+        The result of :func:`~eha_analysis.analysis.theorem1.theorem1_check`.
+    outdir : path
+        Directory the files are written to.
+    stem : str
+        File name without suffix (default ``theorem1_errors``).
+
+    Returns
+    -------
+    list of str
+        The paths written (SVG and PNG).
+
     Examples
     --------
     >>> import tempfile, eha_analysis as eha
     >>> run = eha.simulate(eha.load(), "C1-high", duration=3.0)
-    >>> paths = eha.plot_theorem1(eha.theorem1(run), tempfile.mkdtemp())
+    >>> paths = eha.plot_theorem1(eha.theorem1_check(run), tempfile.mkdtemp())
     >>> sorted(p.rsplit(".", 1)[1] for p in paths)
     ['png', 'svg']
     """
@@ -121,11 +135,25 @@ def plot_theorem2(res: Theorem2Result, outdir, stem="theorem2_lyapunov") -> list
     """$V_3$ and its components against the envelope of eq. (19); writes ``stem``.svg/.png
     to ``outdir`` and returns the paths.
 
+    Parameters
+    ----------
+    res : Theorem2Result
+        The result of :func:`~eha_analysis.analysis.theorem2.theorem2_check`.
+    outdir : path
+        Directory the files are written to.
+    stem : str
+        File name without suffix (default ``theorem2_lyapunov``).
+
+    Returns
+    -------
+    list of str
+        The paths written (SVG and PNG).
+
     Examples
     --------
     >>> import tempfile, eha_analysis as eha
     >>> run = eha.simulate(eha.load(), "C1-high", duration=3.0)
-    >>> paths = eha.plot_theorem2(eha.theorem2(run), tempfile.mkdtemp())
+    >>> paths = eha.plot_theorem2(eha.theorem2_check(run), tempfile.mkdtemp())
     >>> len(paths)
     2
     """

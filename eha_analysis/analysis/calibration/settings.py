@@ -224,9 +224,26 @@ def command_line(s: Settings, params_arg=None) -> str:
 def fit(cfg: Config, parameters: dict, executor=None, progress=False, **options) -> Calibration:
     """Calibrate ``cfg``: fit ``parameters`` (``{"plant.D_p": (1e-8, 1e-5)}``: bounds) to a target.
 
-    ``options`` are those of ``eha-analysis calibrate`` (``target``, ``cells``,
-    ``weights``, ``data``, ``controller``, ``input``, ``signals``, ``sigma``,
-    ``max_evals``, ``duration``); the default target is the paper's Table 2.
+    Parameters
+    ----------
+    cfg : Config
+        The parameter set to calibrate (the start point of the fit).
+    parameters : dict
+        ``{"table.field": (low, high)}``: the parameters to fit and their bounds, in the
+        parameters' units.
+    executor : LocalExecutor or DaskExecutor, optional
+        Runs the Jacobian's columns in parallel (default: this process).
+    progress : bool, optional
+        tqdm bar on stderr, one tick per run (default False; None: on a terminal only).
+    **options
+        Those of ``eha-analysis calibrate`` (``target``, ``cells``, ``weights``,
+        ``data``, ``controller``, ``input``, ``signals``, ``sigma``, ``max_evals``,
+        ``duration``); the default target is the paper's Table 2.
+
+    Returns
+    -------
+    Calibration
+        The fitted values (``fitted``), their confidence intervals and the residuals.
 
     Examples
     --------

@@ -59,6 +59,22 @@ def design_point(cfg: Config | None = None, env: EnvironmentParams | None = None
                  oil: OilParams | None = None) -> DesignPoint:
     """The paper's design point and the oil anchored to it (module docstring).
 
+    Parameters
+    ----------
+    cfg : Config, optional
+        Parameter set whose sea pressure ``plant.P_s0`` and bulk modulus ``plant.beta_e``
+        define the point (default: the paper preset).
+    env : EnvironmentParams, optional
+        Sea water and temperature profile (default: ``EnvironmentParams()``).
+    oil : OilParams, optional
+        Oil model anchored to ``plant.beta_e`` at the point (default: ``OilParams()``).
+
+    Returns
+    -------
+    DesignPoint
+        Depth [m], absolute pressure [Pa], water temperature [K], the oil's anchor and
+        viscosity [Pa s] there.
+
     Examples
     --------
     >>> from eha_analysis.analysis.depth import design_point

@@ -50,6 +50,7 @@ def depth_study(cfg: Config | None = None, depths=DEFAULT_DEPTHS,
     depths : sequence of float
         Depths [m] in [0, 11000], covered by the temperature profile.
     controllers : sequence of str
+        Controllers run at each depth (default :data:`DEFAULT_CONTROLLERS`: C1-high, C2).
     env, oil, params, motor, pump : optional
         Environment (latitude, salinity, temperature profile), oil, compensator/mission,
         motor and pump; defaults as documented in their classes.

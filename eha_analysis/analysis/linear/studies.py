@@ -37,6 +37,31 @@ def bode_curve(cfg, position, model_name="control", direction="extend", force=0.
                out="x1", omega=None) -> BodeCurve:
     """Bode data of input -> output via ``control.frequency_response`` [rad/s, -, deg].
 
+    Parameters
+    ----------
+    cfg : Config or PlantParams
+        Parameters (``cfg.plant`` of a Config).
+    position : float
+        Piston position x1 [m] of the operating point, inside [0, stroke].
+    model_name : str
+        'control' (eq. 6, default) or 'full' (:func:`linearize`).
+    direction : str
+        'extend' (default) or 'retract': the valve branch.
+    force : float
+        Load force held at the operating point [N] (default 0).
+    inp : str
+        Input of the linear model (default ``w``, the pump speed; :attr:`LinearModel.inputs`).
+    out : str
+        Output of the linear model (default ``x1``; :attr:`LinearModel.outputs`).
+    omega : array_like, optional
+        Frequencies [rad/s] (default: 400 points from 1 to 1e4 rad/s, logarithmic).
+
+    Returns
+    -------
+    BodeCurve
+        Magnitude (scaled units of the linear model), phase [deg, unwrapped], and the
+        hydraulic natural frequency and damping of input -> output.
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -81,6 +106,21 @@ def stroke_study(cfg, positions=None, force=0.0, models=MODELS) -> StrokeStudy:
     """omega_h [rad/s], zeta_h [-], K_h [N/m] of w -> x1 along the stroke [m].
 
     The ``models`` (default both) and both directions, at rest holding ``force`` [N].
+
+    Parameters
+    ----------
+    cfg : Config or PlantParams
+        Parameters (``cfg.plant`` of a Config).
+    positions : array_like, optional
+        Piston positions [m] (default: 31 points from 0 to the stroke).
+    force : float
+        Load force held at every point [N] (default 0).
+    models : sequence of str
+        'control' (eq. 6) and/or 'full' (default both).
+
+    Returns
+    -------
+    StrokeStudy
 
     Examples
     --------

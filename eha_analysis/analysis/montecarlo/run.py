@@ -110,6 +110,7 @@ def montecarlo(spec: MonteCarloStudy, out, executor=None, workers=None, resume=F
     Parameters
     ----------
     spec : MonteCarloStudy
+        The study: controller, N, seed, base parameters, gains and distributions.
     out : path
         Output directory (created). Holds study.json (the study's identity: its
         definition, the seed and :func:`code_version`; n), runs.jsonl (one row per run,
@@ -117,6 +118,9 @@ def montecarlo(spec: MonteCarloStudy, out, executor=None, workers=None, resume=F
         figures: :func:`eha_analysis.figures.studies.write_montecarlo_figures`).
     executor : LocalExecutor | DaskExecutor, optional
         Default: ``LocalExecutor(workers)``; closed at the end if created here.
+    workers : int, optional
+        Local worker processes of the default executor (default: all cores; 1: this
+        process); unused with ``executor``.
     resume : bool
         Keep the rows already in ``out`` and run the rest. The study's identity must
         equal study.json's (else a one-line error names the differing fields and both

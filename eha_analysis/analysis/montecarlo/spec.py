@@ -30,6 +30,30 @@ class MonteCarloStudy:
     :meth:`with_distributions` fills it from a ``[montecarlo]`` table or the
     defaults (:data:`DEFAULT_DISTRIBUTIONS`).
 
+    Parameters
+    ----------
+    controller : str
+        A name of :data:`~eha_analysis.core.catalog.ALL_CONTROLLERS` or a user
+        controller's spec.
+    n : int
+        Number of runs (>= 1).
+    seed : int
+        Seed of the study (>= 0, default 0): run ``i`` draws from ``(seed, i)``.
+    base : Config
+        The nominal parameter set the distributions vary (default: the paper preset).
+    gains : optional
+        The controller's gains (default: the paper's / its defaults).
+    dists : tuple of Distribution
+        The uncertain parameters (default none: every run the nominal plant).
+    controller_model : str
+        ``"nominal"`` (default: the controller's model copy keeps the base values while
+        the plant varies) or ``"scaled"`` (it follows the sampled plant through
+        ``[mismatch]``).
+    sensor : SensorParams
+        Sensor noise and quantization (default: ideal sensors).
+    duration : float, optional
+        Run length [s] (default: the whole scenario).
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -67,7 +91,28 @@ class MonteCarloStudy:
     @classmethod
     def with_distributions(cls, controller, n, seed=0, base=None, table=None, **kw):
         """A study whose uncertain parameters come from ``table`` (a ``[montecarlo]``
-        table; None: the defaults), validated against ``base`` (default: the paper preset)."""
+        table; None: the defaults), validated against ``base`` (default: the paper preset).
+
+        Parameters
+        ----------
+        controller : str
+            The controller's name or spec.
+        n : int
+            Number of runs.
+        seed : int
+            Seed of the study (default 0).
+        base : Config, optional
+            Nominal parameter set (default: the paper preset).
+        table : dict, optional
+            A ``[montecarlo]`` table (distributions and ``controller_model``); None: the
+            defaults, :data:`DEFAULT_DISTRIBUTIONS`.
+        **kw
+            Further fields of the study (``gains``, ``sensor``, ``duration``).
+
+        Returns
+        -------
+        MonteCarloStudy
+        """
         base = Config() if base is None else base
         dists, cm = parse_distributions(table, base)
         return cls(controller=controller, n=n, seed=seed, base=base, dists=dists,
@@ -91,13 +136,37 @@ class MonteCarloStudy:
 
     # -------------------------------------------------------------- one run
     def sample(self, i: int):
-        """Parameters ``{path: value}`` and the sensor seed of run ``i`` (deterministic)."""
+        """Parameters ``{path: value}`` and the sensor seed of run ``i`` (deterministic).
+
+        Parameters
+        ----------
+        i : int
+            Index of the run (0 to n - 1).
+
+        Returns
+        -------
+        params : dict
+            ``{path: value}`` of the uncertain parameters.
+        sensor_seed : int
+            Seed of the run's sensor noise.
+        """
         rng = np.random.default_rng([int(self.seed), int(i)])
         params = {d.path: d.sample(rng) for d in self.dists}
         return params, int(rng.integers(0, 2 ** 31 - 1))
 
     def build(self, i: int):
-        """(Config, SensorParams, params, sensor seed) of run ``i``; errors name run and field."""
+        """(Config, SensorParams, params, sensor seed) of run ``i``; errors name run and field.
+
+        Parameters
+        ----------
+        i : int
+            Index of the run (0 to n - 1).
+
+        Returns
+        -------
+        tuple
+            The run's Config, SensorParams, ``{path: value}`` and sensor seed.
+        """
         params, sseed = self.sample(i)
         nested, sensor = {}, dataclasses.asdict(self.sensor)
         for path, v in params.items():
@@ -120,7 +189,18 @@ class MonteCarloStudy:
         return cfg, sens, params, sseed
 
     def run(self, i: int) -> dict:
-        """Run ``i``: one row (index, parameters, sensor seed, status, metrics)."""
+        """Run ``i``: one row (index, parameters, sensor seed, status, metrics).
+
+        Parameters
+        ----------
+        i : int
+            Index of the run (0 to n - 1).
+
+        Returns
+        -------
+        dict
+            The row of runs.jsonl (the metrics None unless the status is ``ok``).
+        """
 
         cfg, sensor, params, sseed = self.build(i)
         case = engine.prepare(cfg, self.controller, self.gains, sensor, None, self.duration)

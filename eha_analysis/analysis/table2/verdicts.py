@@ -53,6 +53,8 @@ def run_table2(cfg: Config | None = None, engine="fast", duration=None,
         diagnostic runs always use the fast engine, bitwise the same).
     duration : float, optional
         Run length [s] (default: the whole scenario).
+    progress : bool, optional
+        tqdm bars on stderr (default False; None: on a terminal only).
 
     Returns
     -------
@@ -105,7 +107,7 @@ class CellVerdict:
 class Assessment:
     """Table 2 with a verdict per cell, the pre-move behaviour and the retraction's oscillation.
 
-    Attributes
+    Parameters
     ----------
     rows : list of dict
         :func:`table2` rows, each with ``verdict`` {metric: verdict},
@@ -113,12 +115,25 @@ class Assessment:
         (the same with the disturbances from t = 0) and ``retraction``
         (:func:`oscillation`).
     cells : list of CellVerdict
+        The evidence and verdict of every cell.
     ranking : dict
+        The paper's ranking claims checked on our rows (:func:`ranking`).
     diagnostics : dict of Diagnostic
         Every row diagnostic (``knobs`` names those of each row).
     variants : list of dict
         C2 and C2-plain (without robust terms) on both readings of the
         scenario: metrics, where ||e||_max is reached and the pre-move numbers.
+    onset_s : float
+        When the scenario's disturbances begin [s] (``scenario.onset.time``).
+    move_s : float
+        When the reference starts to move [s].
+    extra : list of dict
+        Rows of controllers that are not in the paper (user controllers,
+        :func:`extra_rows`): ours only, no paper value or verdict.
+    perturbations : dict
+        ``{controller: {perturbation: metrics}}`` (:func:`perturbed_metrics`).
+    knobs : dict
+        ``{controller: [names of its row diagnostics]}`` (entries of ``diagnostics``).
 
     Examples
     --------
@@ -148,6 +163,7 @@ class Assessment:
         return {v: sum(c.verdict == v for c in self.cells) for v in VERDICTS}
 
     def to_dict(self) -> dict:
+        """The assessment as plain JSON-able data (``table2 --json``)."""
         return {"rows": self.rows, "ranking": self.ranking,
                 "cells": [dataclasses.asdict(c) for c in self.cells],
                 "verdict_counts": self.counts(),

@@ -59,6 +59,36 @@ def theorem1_gain_study(cfg, controller="C1-high", alpha1s=(6.0, 10.8, 16.0),
     exceeds ``z1_limit`` [m] gets ``loop_ok = False`` (the closed loop is
     unstable or far off: its M is huge and the ratios say little).
 
+    Parameters
+    ----------
+    cfg : Config
+        Parameter set the paper scenario runs on.
+    controller : str
+        A controller with the ESOs: 'C1-high' (default), 'C1-low' or 'C2'.
+    alpha1s : sequence of float
+        First observer gains of the grid [-].
+    alpha2s : sequence of float
+        Second observer gains of the grid [-].
+    eps1s : sequence of float
+        Small constants of the grid [s].
+    duration : float
+        Length of each run [s] (default 3 s).
+    runner : callable, optional
+        ``runner(cfg, controller, gains=..., duration=...)`` -> RunResult (default: the
+        python-control reference).
+    progress : bool, optional
+        tqdm bar on stderr: None (default) on a terminal only, True always, False never.
+    settle : float
+        The event policy's settle time [s] of each check (:func:`theorem1_check`).
+    z1_limit : float
+        Tracking error [m] above which a run's loop is not ok (default 1 mm).
+
+    Returns
+    -------
+    GainStudy
+        One point per grid point: the analytic verdict, whether it ran, and the
+        measured-to-bound ratios per observer.
+
     Examples
     --------
     >>> import eha_analysis as eha

@@ -16,6 +16,15 @@ def _nan_for_none(v):
 def plot_adrc_study(study: ADRCStudy):
     """Oscillation index and linear gain margin over the grid, the chosen point marked.
 
+    Parameters
+    ----------
+    study : ADRCStudy
+        The result of :func:`~eha_analysis.analysis.adrc_study.adrc_study`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import eha_analysis as eha

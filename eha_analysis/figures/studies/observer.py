@@ -30,6 +30,17 @@ def plot_pole_sweeps(sweeps, mark: ESOGains = PAPER_GAINS):
     """Continuous poles and discrete $|z|$ versus each swept gain (one row per sweep:
     continuous left, implemented right), the paper's value marked.
 
+    Parameters
+    ----------
+    sweeps : sequence of PoleSweep
+        The sweeps (:func:`~eha_analysis.analysis.observer_study.pole_sweep`), one row each.
+    mark : ESOGains
+        The gains whose values are marked (default: the paper's).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -72,6 +83,20 @@ def plot_pole_sweeps(sweeps, mark: ESOGains = PAPER_GAINS):
 def plot_stability_region(dt=1.0e-3, mark: ESOGains = PAPER_GAINS, extra=()):
     """Stable region of the implemented ESO in $(l_1, l_2) = (\\alpha_1/\\varepsilon_1,
     \\alpha_2/\\varepsilon_1^2)$, in 1/ms and 1/ms²; the paper's gains marked.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time of the forward-Euler observer [s] (default 1 ms).
+    mark : ESOGains
+        The gains marked, and whose eps1 is varied along the dotted line (default: the
+        paper's).
+    extra : sequence of (ESOGains, str)
+        Further gains to mark, each with its legend label.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
 
     Examples
     --------

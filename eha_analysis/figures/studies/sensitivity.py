@@ -66,6 +66,15 @@ def plot_sweep(res: SweepResult):
     decade or more); curves that do not vary are marked "(constant)", panels where
     nothing varies state their values.
 
+    Parameters
+    ----------
+    res : SweepResult
+        The result of :func:`~eha_analysis.analysis.sensitivity.sensitivity_sweep`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -166,6 +175,15 @@ def plot_tornado(res: TornadoResult):
     """Horizontal bars of the relative change $(m - m_0)/m_0$ at the low and high end of each
     parameter, one panel per quantity; an effect below :data:`NO_EFFECT_REL` (round-off) is
     written "no effect", not drawn.
+
+    Parameters
+    ----------
+    res : TornadoResult
+        The result of :func:`~eha_analysis.analysis.sensitivity.tornado`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
 
     Examples
     --------

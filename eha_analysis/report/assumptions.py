@@ -329,6 +329,16 @@ def deviations(cfg) -> list[Deviation]:
 def parameter_rows(cfg):
     """``[(key, value, unit, source, doc)]`` for every field of the parameter set.
 
+    Parameters
+    ----------
+    cfg : Config
+        The parameter set (every nested dataclass field is a row).
+
+    Returns
+    -------
+    list of tuple
+        ``(key, value, unit, source, doc)``, the key dotted (``plant.m_L``).
+
     Examples
     --------
     >>> import eha_analysis as eha

@@ -93,6 +93,21 @@ def sliders(fn, interactive: bool = True, **specs):
     ``interactive=False``, ``fn`` is called once with the initial values and
     its result returned (the cell displays it).
 
+    Parameters
+    ----------
+    fn : callable
+        Called with the controls' values as keyword arguments.
+    interactive : bool
+        False: call ``fn`` once with the initial values (default True: the controls).
+    **specs
+        ``name=(min, max, step, value[, label])`` for a slider, or a list of choices for
+        a dropdown.
+
+    Returns
+    -------
+    object or None
+        None when the controls are displayed, else ``fn``'s result.
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -229,6 +244,25 @@ def table(rows, columns=None, digits: int = 4, trim_zeros: bool = False,
     (:func:`eha_analysis.infra.units.fmt`). No index column; the column names must be distinct
     (give each its unit, e.g. ``"e_max [m]"``, ``"paper e_max [m]"``, ``"ratio e_max"``).
 
+    Parameters
+    ----------
+    rows : sequence of dict or sequence of sequence
+        The rows (dicts keyed by column name, or sequences in the order of ``columns``).
+    columns : sequence of str, optional
+        The column names of sequence rows (default: the dicts' keys).
+    digits : int
+        Significant digits of floats (default 4).
+    trim_zeros : bool
+        Drop trailing zeros (default False).
+    notation : str
+        ``"column"`` (default: one notation per column) or ``"value"`` (each number on
+        its own).
+
+    Returns
+    -------
+    Table
+        Displays as HTML in a notebook, as text otherwise; ``data`` is its DataFrame.
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -250,6 +284,11 @@ def show(*figs):
     ``plotting.pyplot()`` selects the Agg backend when it does not recognise the
     notebook's, after which ``plt.show()`` displays nothing; IPython's figure
     formatter, installed by ``%matplotlib inline``, still renders each figure.
+
+    Parameters
+    ----------
+    *figs : matplotlib.figure.Figure
+        The figures to display (none: every open figure).
 
     Examples
     --------
@@ -276,6 +315,23 @@ def figure(nrows=1, ncols=1, **kw):
     Label every axis with its unit (``"$x_1$ [mm]"``), put legends above the
     data (:func:`legend_above`) and draw curves with :func:`trace`.
 
+    Parameters
+    ----------
+    nrows : int
+        Rows of panels (default 1).
+    ncols : int
+        Columns of panels (default 1).
+    **kw
+        ``height`` [in], ``sharex`` and the other arguments of
+        :func:`matplotlib.pyplot.subplots`.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+        The figure.
+    axes : matplotlib.axes.Axes or numpy.ndarray of Axes
+        Its panels, as :func:`matplotlib.pyplot.subplots` returns them.
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -296,6 +352,18 @@ def legend_above(target, **kw):
     the figure ``target`` (a Figure). ``kw``: ``handles``, ``labels``, ``ncol`` and the
     arguments of :meth:`matplotlib.axes.Axes.legend`.
 
+    Parameters
+    ----------
+    target : matplotlib.axes.Axes or matplotlib.figure.Figure
+        The panel, or the figure whose panels the legend goes above.
+    **kw
+        ``handles``, ``labels``, ``ncol`` and the arguments of
+        :meth:`matplotlib.axes.Axes.legend`.
+
+    Returns
+    -------
+    matplotlib.legend.Legend
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -315,6 +383,29 @@ def trace(ax, x, y, ylabel, constant="{name} = {value} {unit} throughout", rel=1
     if ``y`` does not vary by more than round-off (``rel`` of its magnitude), state its value
     in the panel instead (``constant``, formatted with ``name``, ``value`` and ``unit``), so
     round-off is never drawn as a trend. Returns the line, or None when stated.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The panel.
+    x : array_like
+        Abscissae.
+    y : array_like
+        Ordinates.
+    ylabel : str
+        The y axis label, ``"name [unit]"``.
+    constant : str
+        Text stated instead of a flat curve, formatted with ``name``, ``value``, ``unit``.
+    rel : float
+        Variation below which ``y`` counts as constant, relative to its magnitude
+        (default 1e-9).
+    **kw
+        Arguments of :meth:`matplotlib.axes.Axes.plot`.
+
+    Returns
+    -------
+    matplotlib.lines.Line2D or None
+        The line, or None when the value is stated instead.
 
     Examples
     --------
@@ -350,6 +441,16 @@ def figure_problems(fig) -> list:
     """What in ``fig`` breaks the package's figure style (empty: nothing): axis labels
     without units, offset or round-off axes, legends over the data, small text
     (:func:`eha_analysis.infra.plotting.check_figure`).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure checked.
+
+    Returns
+    -------
+    list of str
+        One line per problem.
 
     Examples
     --------
@@ -399,6 +500,19 @@ def sweep_table(result, extra=None, digits: int = 4) -> Table:
     (e.g. the slider values). Columns: :data:`SWEEP_QUANTITIES`, the closed-loop
     ones per controller; a run that diverged shows "–".
 
+    Parameters
+    ----------
+    result : SweepResult or dict
+        A sweep, or one row of one.
+    extra : dict, optional
+        ``{column: value}`` put first.
+    digits : int
+        Significant digits (default 4).
+
+    Returns
+    -------
+    Table
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -423,6 +537,19 @@ def sweep_summary(result, rel: float = 1e-9, digits: int = 4) -> Table:
     One row per quantity of :data:`SWEEP_QUANTITIES`: smallest and largest
     value over the sweep, the relative span (max - min)/max|value|, and whether
     it varies by more than round-off (``rel``).
+
+    Parameters
+    ----------
+    result : SweepResult
+        A :func:`~eha_analysis.sensitivity_sweep` result.
+    rel : float
+        Relative span below which a quantity counts as not varying (default 1e-9).
+    digits : int
+        Significant digits (default 4).
+
+    Returns
+    -------
+    Table
 
     Examples
     --------

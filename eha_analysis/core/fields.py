@@ -115,11 +115,12 @@ def flag(default: bool, doc: str):
 
 
 def document(cls):
-    """Add a numpydoc ``Attributes`` section generated from the field metadata (before the
-    docstring's ``Examples``, if it has them)."""
+    """Add a numpydoc ``Parameters`` section generated from the field metadata (before the
+    docstring's ``Examples``, if it has them): the fields are the dataclass's constructor
+    parameters (and its attributes of the same names)."""
     doc = inspect.cleandoc(cls.__doc__)
     head, sep, examples = doc.partition("\nExamples\n--------")
-    lines = [head.rstrip(), "", "Attributes", "----------"]
+    lines = [head.rstrip(), "", "Parameters", "----------"]
     for f in dataclasses.fields(cls):
         md = f.metadata
         if "unit" in md:

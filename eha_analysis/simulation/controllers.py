@@ -371,6 +371,18 @@ def controller_gains(name, overrides=None):
     Errors name the controller, the field, the value and what is allowed, e.g.
     ``C1-high: controller.k1 = -1.0: must be a number > 0``.
 
+    Parameters
+    ----------
+    name : str
+        A name of :data:`~eha_analysis.core.catalog.ALL_CONTROLLERS`, or a user
+        controller's spec (then the defaults of its gains class).
+    overrides : dict, optional
+        ``{field: value}`` (nested for the observer: ``{"observer": {"eps1": 0.01}}``).
+
+    Returns
+    -------
+    BacksteppingGains, PIDGains, ADRCGains or a user controller's gains
+
     Examples
     --------
     >>> import eha_analysis as eha

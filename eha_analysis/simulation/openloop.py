@@ -71,6 +71,7 @@ def open_loop(cfg: Config, speed: float, duration: float, x0=None, with_scenario
     Parameters
     ----------
     cfg : Config
+        Plant, scenario (its load and mismatch terms) and sample time / sub-steps.
     speed : float
         Pump speed w [rad/s], held constant.
     duration : float

@@ -321,6 +321,20 @@ def scenario_system(cfg: Config, dt=None, name="scenario"):
     and ends a sub-step at the onset and the load switch: the two runs differ by the
     hold (measured for a PI loop in ``examples/python_control_blocks.py``).
 
+    Parameters
+    ----------
+    cfg : Config
+        The scenario (``cfg.scenario``: load, mismatch terms, shock, trajectory).
+    dt : float, optional
+        Sample time of the block [s] (default None: a static block).
+    name : str
+        System name (default ``scenario``).
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        No inputs, no states; outputs ``F, d1, d2, x1d, v1d, a1d, j1d``.
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -349,6 +363,8 @@ def observer_system(cfg: Config, gains=None, name="observers"):
         ``cfg.controller_model`` (the controller's copy of the plant) and the sample time.
     gains : ESOGains, optional
         Observer gains (default: the paper's, :class:`~eha_analysis.simulation.observers.ESOGains`).
+    name : str
+        System name (default ``observers``).
 
     Returns
     -------
@@ -434,6 +450,23 @@ def closed_loop(cfg: Config, controller="C1-high", gains=None, sensor=None, w_ma
     Plant (RK4 sub-steps, the scenario's load and mismatch terms evaluated at the stage
     times inside it, as the fast engine does), sensor, observers (C1/C2 and user
     controllers that use them) and controller; dt = ``cfg.simulation.dt``.
+
+    Parameters
+    ----------
+    cfg : Config
+        Plant, controller model copy, scenario and sample time / sub-steps.
+    controller : str, UserController, control.StateSpace or control.TransferFunction
+        A paper name (default ``C1-high``), a user controller or an LTI controller (as
+        :func:`eha_analysis.simulation.run.simulate` takes them).
+    gains : optional
+        The controller's gains (default: the paper's / its defaults).
+    sensor : SensorParams, optional
+        Noise, quantization and seed (default: ideal sensors).
+    w_max : float, optional
+        Motor speed limit [rad/s] (default: none, as in the paper).
+    torque_limit : TorqueLimit, optional
+        The motor's peak torque and inertia between the controller and the plant
+        (default: none).
 
     Returns
     -------

@@ -120,6 +120,30 @@ def assemble(cfg: Config, controller, gains, sensor, w_max, time, signals, wall_
 class RunResult:
     """One closed-loop run. ``signals[name]`` is an (n,) array over ``time`` [s].
 
+    Made by :func:`~eha_analysis.simulation.run.simulate` (or :meth:`load`); its fields:
+
+    Parameters
+    ----------
+    controller : str
+        The controller's label (``C1-high``, a user controller's name, ...).
+    time : numpy.ndarray
+        Sample times [s], (n,).
+    signals : dict
+        ``{name: (n,) array}``: plant states and outputs, reference, pump speed,
+        measurements, estimates and the true x4/x5, in SI units.
+    config : Config
+        The parameter set of the run.
+    gains : object
+        The controller's gains.
+    seed : int
+        Seed of the sensor noise (default 0).
+    wall_time_s : float
+        Wall-clock time of the run [s] (nan if not measured).
+    engine : str
+        ``"python-control"`` (default) or ``"fast"``.
+    meta : dict
+        Further metadata: sensor, w_max, library versions, ...
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -184,13 +208,41 @@ class RunResult:
         """Energy per cycle, peak mechanical and electrical power, RMS and peak torque and the
         energy balance of the run: :func:`eha_analysis.simulation.energy.run_energy` (default
         motor: a typical 1 kW servo motor; read its figures as demand only for a ``stable``
-        run, :meth:`run_class`)."""
+        run, :meth:`run_class`).
+
+        Parameters
+        ----------
+        motor : MotorParams, optional
+            Default: a typical 1 kW servo motor.
+        pump : PumpParams, optional
+            Default: eta_mech = 0.9.
+        regeneration : bool
+            True (default): generated power returns to the supply; False: a brake
+            resistor burns it.
+
+        Returns
+        -------
+        RunEnergy
+        """
         from eha_analysis.simulation.energy import run_energy
 
         return run_energy(self, motor, pump, regeneration)
 
     def motor_summary(self, motor=None, pump=None) -> dict:
         """The run's class and, for a ``stable`` run, its motor figures (plain values).
+
+        Parameters
+        ----------
+        motor : MotorParams, optional
+            Default: a typical 1 kW servo motor (:meth:`energy`).
+        pump : PumpParams, optional
+            Default: eta_mech = 0.9.
+
+        Returns
+        -------
+        dict
+            ``class``, ``class_reasons`` and the motor figures (None for a run that is not
+            ``stable``, with a ``note``).
 
         Examples
         --------
@@ -273,6 +325,15 @@ class RunResult:
         name, fsynced, then replacing it. A failed write (a full disk, a read-only
         directory) is one :class:`~eha_analysis.infra.files.OutputError` and leaves the
         earlier file as it was, never a torn or empty one.
+
+        Parameters
+        ----------
+        path : path
+            The file to write (``.nc``).
+
+        Returns
+        -------
+        pathlib.Path
         """
         path = Path(path)
         if path.suffix != ".nc":
@@ -286,7 +347,17 @@ class RunResult:
 
     @classmethod
     def load(cls, path) -> "RunResult":
-        """Read a run written by :meth:`save`."""
+        """Read a run written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : path
+            A netCDF-4 file written by :meth:`save`.
+
+        Returns
+        -------
+        RunResult
+        """
         import xarray as xr
 
         path = Path(path)

@@ -69,8 +69,17 @@ class SensorParams:
     def from_table(cls, table, seed_allowed=True) -> "SensorParams":
         """A ``[sensor]`` table of a parameter file, validated (unknown keys with a hint).
 
-        ``seed_allowed=False`` where the seed comes from elsewhere (Monte Carlo
-        draws one per run from ``--seed``).
+        Parameters
+        ----------
+        table : dict or None
+            The ``[sensor]`` table (None: the defaults, ideal sensors).
+        seed_allowed : bool
+            False where the seed comes from elsewhere (Monte Carlo draws one per run
+            from ``--seed``): a ``seed`` key is then an error.
+
+        Returns
+        -------
+        SensorParams
         """
         table = {} if table is None else table
         if isinstance(table, dict) and not seed_allowed and "seed" in table:

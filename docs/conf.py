@@ -2,8 +2,8 @@
 
 Notebooks: rendered, not executed (``nb_execution_mode = "off"``). The repository stores
 them without outputs, so the pages show their code and text only; executing the five with
-``jupyter nbconvert --execute`` took 74 s here (the compiled models already cached), more
-than the build may cost (about 60 s), for pages that the report renders executed
+``jupyter nbconvert --execute`` took 74 s here, more than the build
+may cost (about 60 s), for pages that the report renders executed
 anyway: ``make report REPORT_FLAGS=--notebooks`` executes them
 (reports/notebooks/*.html).
 """

@@ -3,7 +3,7 @@
 sphinx-argparse reads ``eha_analysis.cli.build_parser()`` and renders every description,
 help string and epilog as reST, where the command line's plain text (``|z1|``, ``x_``,
 ``*.fmu``) would be markup. :func:`parser` returns the same parser with that text escaped,
-and the epilogs' ``examples:`` blocks as literal blocks, so the page says what ``--help``
+and the epilogs' ``examples:`` blocks as shell code blocks, so the page says what ``--help``
 says, with no change to the command line itself.
 """
 
@@ -22,12 +22,12 @@ def escape(text):
 
 
 def epilog(text):
-    """An epilog as reST: an ``examples:`` block as a literal block, other text escaped."""
+    """An epilog as reST: an ``examples:`` block as a shell code block, other text escaped."""
     if text is None or not text.startswith("examples:"):
         return escape(text)
     head, _, body = text.partition("\n")
-    return head + ":\n\n" + "\n".join("    " + line.strip() for line in body.splitlines()
-                                       if line.strip())
+    return head + "\n\n.. code-block:: shell\n\n" + "\n".join(
+        "    " + line.strip() for line in body.splitlines() if line.strip())
 
 
 def _escape_parser(p):

@@ -65,16 +65,14 @@ templates_path = ["_templates"]  # page.html: the "not executed" note on noteboo
 
 
 def data_docstring(app, what, name, obj, options, lines):
-    """A constant of ``eha_analysis.__all__`` (``CONTROLLERS``) is documented by its ``#:``
-    comment where it is defined, not by the docstring of its type (tuple)."""
+    """A constant of ``eha_analysis.__all__`` (``CONTROLLERS``, ``__version__``) is documented
+    by its ``#:`` comment where it is defined, not by the docstring of its type (tuple, str)."""
     if what != "data" or not name.startswith("eha_analysis."):
         return
     from sphinx.pycode import ModuleAnalyzer
 
     short = name.rpartition(".")[2]
-    module = eha_analysis._API.get(short)
-    if module is None:
-        return
+    module = eha_analysis._API.get(short, "eha_analysis")  # __version__: the package's own
     doc = ModuleAnalyzer.for_module(module).find_attr_docs().get(("", short))
     if doc:
         lines[:] = list(doc)

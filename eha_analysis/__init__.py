@@ -51,6 +51,7 @@ loads only what it runs. Every name has a numpydoc docstring with an example
 
 from importlib import import_module
 
+#: The package's version (``eha-analysis --version`` prints it beside those of the libraries).
 __version__ = "0.1.0"
 
 #: Public name -> its module (the name is the one it is defined with there).

@@ -201,6 +201,7 @@ def test_api_page_lists_every_public_name():
     """docs/api.rst documents every name of ``__all__`` (and of ``eha.nb``) once, with the
     directive of its kind (``autofunction``, ``autoclass``, ``autodata``)."""
     text = API_PAGE.read_text()
+    assert ".. automodule:: eha_analysis.nb" in text
     listed, module = {}, None
     for line in text.splitlines():
         m = re.match(r"\.\. currentmodule:: (\S+)", line)
@@ -211,7 +212,8 @@ def test_api_page_lists_every_public_name():
             key = f"{module}.{m.group(2)}"
             assert key not in listed, f"{key} twice in docs/api.rst"
             listed[key] = m.group(1)
-    expected = {f"eha_analysis.{n}" for n in NAMES} | {f"eha_analysis.nb.{n}" for n in NB_NAMES}
+    expected = ({f"eha_analysis.{n}" for n in NAMES} | {"eha_analysis.__version__"}
+                | {f"eha_analysis.nb.{n}" for n in NB_NAMES})
     assert set(listed) == expected, (sorted(expected - set(listed)), sorted(set(listed) - expected))
     for key, kind in listed.items():
         obj = _resolve(key)

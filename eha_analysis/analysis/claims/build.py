@@ -9,6 +9,7 @@ import numpy as np
 from eha_analysis.analysis import events
 from eha_analysis.analysis.claims.claim import (
     ABOUT,
+    ATTAINED,
     Claim,
     EULER_MARGIN,
     SHOCK_WINDOW_S,
@@ -45,6 +46,26 @@ def _robust_note(rb) -> str:
     return f"{'true' if rb['nominal'] else 'false'} under every perturbation"
 
 
+#: A tracking error below this [m] is finer than a position sensor resolves (ours: 1 um,
+#: the position noise of the report's sensor-noise perturbation).
+RESOLUTION_M = 1e-6
+
+
+def _resolution_note(a, key) -> str:
+    """'; ... below 1 um' where the ranking's leader and C1-high both lie below
+    :data:`RESOLUTION_M`: the order is the model's, not one a sensor could see."""
+    by = {r["controller"]: r for r in a.rows}
+    order = a.ranking[key]["order"]
+    if "C1-high" not in by or not order or order[0] == "C1-high":
+        return ""
+    lead, c1 = by[order[0]].get(key), by["C1-high"].get(key)
+    if lead is None or c1 is None or max(lead, c1) >= RESOLUTION_M:
+        return ""
+    return (f"; {order[0]}'s {fmt_quantity(lead, 'm')} and C1-high's "
+            f"{fmt_quantity(c1, 'm')} both lie below {fmt_quantity(RESOLUTION_M, 'm')}, "
+            f"finer than a position sensor resolves: the order is the model's")
+
+
 def ranking_claims(a) -> list:
     """The ranking claims, each through :func:`eha_analysis.analysis.table2.robust_claim`."""
     rank, out = a.ranking, []
@@ -67,7 +88,9 @@ def ranking_claims(a) -> list:
             crit if paper else f"true under every perturbation (ours); {label}, the largest "
                                f"$|z_{{1}}|$ over the last 2 s, is less sensitive to the "
                                f"instant than the one-sample $\\|e\\|_{{s}}$",
-            _robust_note(rb[rid]) if rid in rb else "", short=f"C1-high best on {label}"))
+            ((_robust_note(rb[rid]) if rid in rb else "")
+             + _resolution_note(a, key)).removeprefix("; "),
+            short=f"C1-high best on {label}"))
     out.append(Claim("ranking.C4_worst.e_max_m", "Table 2 ranking", "paper",
                      r"Table 2 (its largest printed $\|e\|_{\max}$)",
                      r"the PID (C4) has the largest $\|e\|_{\max}$",
@@ -107,8 +130,32 @@ def x5_claim(a):
         short="the x5-compensation lead")
 
 
+#: A segment's maximum this close [s] to its start or end (an event window's edge) is
+#: said to lie on an event's tail (ours: 50 ms).
+EDGE_S = 0.05
+
+
+def _edge_text(at_s, seg) -> str:
+    """' (X ms after the segment's start, ...)' where a maximum lies within :data:`EDGE_S`
+    of its segment's edge, which is an event window's edge: an event's tail, not the
+    steady behaviour between events."""
+    after, before = at_s - seg.start_s, seg.end_s - at_s
+    if 0.0 <= after < EDGE_S:
+        return (f" ({fmt(1e3 * after, 2)} ms after the segment starts, where an event window "
+                f"ends: the event's tail)")
+    if 0.0 <= before < EDGE_S:
+        return (f" ({fmt(1e3 * before, 2)} ms before the segment ends, where an event window "
+                f"starts)")
+    return ""
+
+
 def _margin_text(ratio, what="the bound") -> str:
-    """measured/bound as 'within the bound by X %' or 'exceeds the bound by X %'."""
+    """measured/bound as 'within the bound by X %', 'attains the bound' (at least
+    :data:`ATTAINED` of it: no margin) or 'exceeds the bound by X %'."""
+    if ATTAINED <= ratio <= 1:
+        return (f"attains {what} ({fmt(ratio, 5)} of it: not exceeded, but with no margin; "
+                f"the formula is the steady error under a constant rate, so a nearly "
+                f"constant rate meets it)")
     if ratio <= 1:
         return f"within {what} by {fmt(100 * (1 - ratio), 2)} %"
     return f"exceeds {what} by {fmt(100 * (ratio - 1), 3)} %"
@@ -134,7 +181,8 @@ def theorem_claims(t1, t2) -> list:
                 f"windows (ours)",
                 f"segment {th['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
                 f"{fmt_quantity(th['bound'], o.unit_error)}, maximum at "
-                f"{fmt(th['measured_at_s'], 5)} s, {_margin_text(th['ratio'])}; halving the fine "
+                f"{fmt(th['measured_at_s'], 5)} s{_edge_text(th['measured_at_s'], s)}, "
+                f"{_margin_text(th['ratio'])}; halving the fine "
                 f"step: {fmt(100 * th['halving_change'], 2)} %",
                 short=f"Theorem 1 for {who}"))
         im = v["implementation"]
@@ -150,7 +198,8 @@ def theorem_claims(t1, t2) -> list:
             f"{fmt(t1.validity['dt_alpha1_over_eps1'], 3)})",
             f"segment {im['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
             f"{fmt_quantity(im['bound'], o.unit_error)}, maximum at "
-            f"{fmt(im['measured_at_s'], 5)} s, {_margin_text(im['ratio'])}; its rigorous bound "
+            f"{fmt(im['measured_at_s'], 5)} s{_edge_text(im['measured_at_s'], s)}, "
+            f"{_margin_text(im['ratio'])}; its rigorous bound "
             f"{fmt_quantity(im['rigorous_bound'], o.unit_error)} "
             f"{'holds' if im['holds_rigorous'] else 'fails'}",
             short=f"Theorem 1's formula for {who} at {fmt(1 / t1.dt, 3)} Hz"))
@@ -176,15 +225,20 @@ def theorem_claims(t1, t2) -> list:
              d[pct] == 0.0),
             ("theorem2.z3_over_mL", "$z_{3}/m_{L}$ (the unit in which $z_{3}$ enters "
                                     "$\\dot z_{2}$)", alt[pct], alt[pct] == 0.0)):
+        every = d["violated_fraction"] if cid == "theorem2" else alt["violated_fraction"]
         out.append(Claim(
             cid, "Theorem 2", "paper", "Theorem 2, eq. (19) (section 2.3)",
             f"$V_{{3}}$ stays within the envelope (19), with {what}",
-            f"{fmt(100 * frac, 3)} % above", None, "", "holds" if ok else "fails",
+            f"{fmt(100 * frac, 3)} % of the samples above outside the event windows; "
+            f"{fmt(100 * every, 3)} % of all samples", None, "", "holds" if ok else "fails",
             "sec-theorems",
             f"$V_{{3}}$ with {what.split(' (')[0]} at or below the envelope at every sample "
-            f"outside the event windows (ours)",
-            f"above it {fmt(100 * (d['violated_fraction'] if cid == 'theorem2' else alt['violated_fraction']), 3)} % "
-            f"of all samples", short=f"Theorem 2's envelope with {what.split(' (')[0]}"))
+            f"outside the event windows (ours: the theorem assumes disturbances of bounded "
+            f"rate, and the load step and the shock are jumps)",
+            f"above it {fmt(100 * every, 3)} % of all samples"
+            + (", all of them at the events" if frac == 0.0 < every else ""),
+            short=f"Theorem 2's envelope with {what.split(' (')[0]}"
+                  + (" (outside the events)" if frac == 0.0 < every else "")))
     w, wm = wp["as_printed"], wp["z3_over_mL"]
     out.append(Claim(
         "theorem2.well_posed", "Theorem 2", "ours", "",

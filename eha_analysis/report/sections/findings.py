@@ -38,16 +38,18 @@ def _table(tid, caption, cl, paper):
     cols = [Column("claim" + (" (where)" if paper else "")), Column("ours")]
     if paper:
         cols.append(Column("paper prints"))
+    # the criterion and its evidence in one wide column: six columns, not seven, so that a
+    # row stays a few lines tall
     cols += [Column("verdict"), Column("robustness"),
-             Column("how we decided (ours)" if paper else "criterion, threshold and why (ours)"),
-             Column("details and evidence")]
+             Column("how we decided (ours) and the evidence" if paper else
+                    "criterion, threshold and why (ours), and the evidence")]
     rows = []
     for c in cl:
         r = [c.claim + (f" ({c.where})" if paper and c.where else ""), _value(c.ours, c.unit)]
         if paper:
             r.append(_value(c.paper, c.unit))
-        r += [f"**{c.verdict}**", c.robustness or "–", c.criterion,
-              (f"{c.note}; " if c.note else "")
+        r += [f"**{c.verdict}**", c.robustness or "–",
+              f"{c.criterion}. " + (f"{c.note[:1].upper()}{c.note[1:]}; " if c.note else "")
               + f"[{_LABEL.get(c.evidence, c.evidence)}](#{c.evidence})"]
         rows.append(r)
     return Table(tid, caption, cols, rows)
@@ -102,10 +104,13 @@ def build_findings(ctx):
              f"seeds {NOISE_SEEDS[0]} and {NOISE_SEEDS[1]}, each cell moved by its spread), a "
              f"bound or a "
              f"stability statement that is true, a magnitude stated as \"about X\" within "
-             f"{claims_mod.ABOUT:g}× of X) and fails when it is false; a Table 2 cell off the "
-             f"paper's is explained when one change of one assumption brings its whole row "
+             f"{claims_mod.ABOUT:g}× of X) and fails when it is false. A number the paper "
+             f"prints that we do not reproduce (a Table 2 cell, a magnitude \"about X\") is "
+             f"open, not failed: the data the paper leaves out could move it. A Table 2 cell "
+             f"off the paper's is explained when one change of one assumption brings its whole row "
              f"within {FACTOR:g}×, partly explained when such a change fixes the cell but not "
-             f"its row, open otherwise. Factors, windows and thresholds are ours and stated "
+             f"its row, open otherwise (a change fitted to a cell, a lead, never counts for "
+             f"that cell). Factors, windows and thresholds are ours and stated "
              f"with each claim; \"paper prints\" holds only numbers the paper prints (each "
              f"checked against its quoted passage); robustness says whether a conclusion "
              f"survives each assumption of ours over its documented range ([the study]"

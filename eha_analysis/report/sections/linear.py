@@ -213,7 +213,8 @@ def build_linear(ctx):
                    r["phase_margin_deg"], r["gain_crossover_rad_s"], len(r["crossovers"]),
                    sum(1 for _, p in r["crossovers"] if p < 0),
                    1e3 * r["delay_margin_s"] if math.isfinite(r["delay_margin_s"]) else None,
-                   r["Ms"], r["L_at_nyquist_abs"], r["max_closed_loop_pole_magnitude"],
+                   r["Ms"], r["L_at_nyquist_abs"], 1.0 - r["max_closed_loop_pole_magnitude"],
+                   _slowest_s(r["max_closed_loop_pole_magnitude"], cfg.simulation.dt),
                    r["stable"]])
     force = ls.results[0].force
     worst = {}
@@ -234,12 +235,17 @@ def build_linear(ctx):
              f"zone of fal, where a rest point's errors lie; it is not part of the paper's "
              f"stability claim (the findings count the other four)."),
         Table("linear_margins", "Loop margins at the plant input (GM: smallest destabilizing "
-              "gain increase, – where none; crossovers: gain crossovers in the band).",
+              "gain increase, – where none; crossovers: gain crossovers in the band). The "
+              "closed loop's distance from the unit circle, $1 - \\max|z|$, and the time "
+              "constant of its slowest mode, $-\\Delta t/\\ln\\max|z|$, show how stable "
+              "the slowest mode is.",
               [Column("controller"), Column("$x_{1}$", "m", 3), Column("GM", "", 3),
                Column("GM", "dB", 3), Column("PM", "°", 3), Column("$\\omega_{c}$", "rad/s", 4),
                Column("crossovers"), Column("negative-PM crossovers"),
                Column("delay margin", "ms", 3), Column("$M_{s}$", "", 3),
-               Column("$|L|$ at Nyquist", "", 3), Column("max $|z|$ closed loop", "", 4),
+               Column("$|L|$ at Nyquist", "", 3),
+               Column("$1 - \\max|z|$ closed loop", "", 3),
+               Column("slowest mode's time constant", "s", 3),
                Column("stable")], mt),
         Figure(ctx.save_figure(linear_figures.plot_loop_margins(list(worst.values())),
                                "linear_loop_bode"),
@@ -289,7 +295,8 @@ def _margin_remarks(rows, eso, z_neg, nyq, dt):
         near = min(wc) >= 0.5 * nyq and lny > 1.0
         zs_s = complex_text(eso.discrete_poles_as_s[list(eso.discrete_poles).index(z_neg)], 4)
         stable = all(r["stable"] for r in c1)
-        dm = min(r["delay_margin_s"] for r in c1)
+        dm_row = min(c1, key=lambda r: r["delay_margin_s"])
+        dm = dm_row["delay_margin_s"]
         text = (f"**Negative phase margins of C1.** python-control reports PM "
                 f"{range_text(pm, 3)}° for {', '.join(sorted({r['controller'] for r in neg}))}, "
                 f"at crossovers of {range_text(wc)} rad/s")
@@ -306,8 +313,9 @@ def _margin_remarks(rows, eso, z_neg, nyq, dt):
         text += (f" The column of negative-PM crossovers shows how many of the crossings pass "
                  f"beyond $-180$°. A negative PM is not instability here: the closed-loop "
                  f"poles are {'all' if stable else 'not all'} inside the unit circle (column "
-                 f"max $|z|$). The robust number is the delay margin, the smallest over all "
-                 f"crossovers: {fmt_number(1e3 * dm, 3)} ms for C1, "
+                 f"$1 - \\max|z|$). The robust number is the delay margin, the smallest over "
+                 f"all crossovers: {fmt_number(1e3 * dm, 3)} ms for {dm_row['controller']} "
+                 f"at $x_{{1}}$ = {fmt_quantity(dm_row['position_m'], 'm')}, "
                  f"{'less' if dm < dt else 'more'} than one sample ($\\Delta t$ = "
                  f"{fmt_quantity(dt, 's')}).")
         out.append(Text(text))
@@ -327,3 +335,9 @@ def _margin_remarks(rows, eso, z_neg, nyq, dt):
             f"{verdict}, with delay margins of at least "
             f"{fmt_number(1e3 * min(r['delay_margin_s'] for r in other), 3)} ms."))
     return out
+
+
+def _slowest_s(zmax: float, dt: float):
+    """The time constant [s] of a discrete pole of magnitude ``zmax`` < 1 at sample time
+    ``dt``: ``-dt / ln zmax`` (None for a pole on or outside the unit circle)."""
+    return -dt / math.log(zmax) if 0.0 < zmax < 1.0 else None

@@ -87,17 +87,22 @@ def _energy_blocks(rows, tag: str, title: str, dp_note: str) -> list:
     def col(name, unit="", digits=3):
         return Column(name + (" †" if name in DP_DEPENDENT else ""), unit, digits)
 
-    cols = [col("controller"), col("energy per cycle", "J", 4), col("peak mech. power", "W"),
+    cols = [col("controller"), col("net energy per cycle", "J", 4),
+            col("peak mech. power", "W"),
             col("peak el. power", "W"), col("RMS torque", "N m"), col("peak torque", "N m"),
             col("motor")]
     worst = max(abs(r["energy"]["relative_residual"]) for r in got)
     return [Table(f"table2_energy{tag}", f"Beside Table 2 ({title}): electrical energy per "
                   f"cycle (the run's move out and back, regeneration on), peak mechanical "
                   f"power at the pump shaft and peak electrical power, RMS and peak motor "
-                  f"torque of a typical servo motor of 1000 W (continuous "
-                  f"{e0['T_cont_Nm']:g} N m, peak {e0['T_peak_Nm']:g} N m; pump "
-                  f"$\\eta_{{mech}}$ = 0.9). Each run's energy balance closes within "
-                  f"{fmt(100 * worst, 2)} % of its energy. †: {dp_note}", cols, data)]
+                  f"torque of a typical servo motor (rated "
+                  f"{fmt_number(e0['rated_power_W'], 3)} W: {e0['T_cont_Nm']:g} N m "
+                  f"continuous at 3000 r/min; peak {e0['T_peak_Nm']:g} N m; pump "
+                  f"$\\eta_{{mech}}$ = 0.9). The motor column checks the RMS torque, the peak "
+                  f"torque, the peak speed and the peak shaft power against the short-time "
+                  f"limit, peak torque at rated speed "
+                  f"({fmt_number(e0['peak_power_limit_W'], 3)} W, ours). Each run's energy "
+                  f"balance closes within {fmt(100 * worst, 2)} % of its energy. †: {dp_note}", cols, data)]
 
 
 def _verdict_table(a, tag: str, title: str) -> Table:
@@ -105,7 +110,8 @@ def _verdict_table(a, tag: str, title: str) -> Table:
     T = rows[0]["duration_s"] if rows else float("nan")
     table = []
     for r in rows:
-        p, q, v = r["paper"], r["ratio"], r["verdict"]
+        p, q = r["paper"], r["ratio"]
+        v = {k: _word(x) for k, x in r["verdict"].items()}
         es = r.get("spread", {}).get("e_s_m", [r["e_s_m"], r["e_s_m"]])
         table.append([r["controller"], r["e_max_m"], p["e_max_m"], q["e_max_m"],
                       v["e_max_m"], r["e_1_mm_s"], p["e_1_as_printed"], q["e_1_m_s"],
@@ -136,16 +142,28 @@ def _diagnostics_table(a) -> Table:
         for name, q in (cell.row_ratios if cell else {}).items():
             fixed = [comparison.LABEL[k] for k in comparison.KEYS if comparison.within(q[k])]
             change = a.diagnostics[name].change if name in a.diagnostics else name
+            fit = [comparison.LABEL[k] for k in comparison.KEYS
+                   if name in a.diagnostics and f"{n}.{k}" in a.diagnostics[name].fitted_to]
             groups.setdefault(change, []).append(
-                [n, q["e_max_m"], q["e_1_m_s"], q["e_s_m"], ", ".join(fixed) if fixed else "none"])
+                [n, q["e_max_m"], q["e_1_m_s"], q["e_s_m"], ", ".join(fit) if fit else "none",
+                 ", ".join(fixed) if fixed else "none"])
     data = [[row[0], change if i == 0 else "the same change", *row[1:]]
             for change, rows in groups.items() for i, row in enumerate(rows)]
     return Table("table2_diagnostics", "The row diagnostics: runs of a whole Table 2 row with "
                  "one change of one assumption, the ratios ours / paper of the row's three "
-                 f"cells, and the cells the change brings within {comparison.FACTOR:g}×.",
+                 "cells, the cells whose value chose the change (fitted to: for those the "
+                 f"change is a lead, not evidence) and the cells it brings within "
+                 f"{comparison.FACTOR:g}×.",
                  [Column("row"), Column("the one change"),
                   Column(r"$\|e\|_{\max}$ ratio", "", 3), Column(r"$\|e\|_{1}$ ratio", "", 3),
-                  Column(r"$\|e\|_{s}$ ratio", "", 3), Column("cells within")], data)
+                  Column(r"$\|e\|_{s}$ ratio", "", 3), Column("fitted to"),
+                  Column("cells within")], data)
+
+
+def _word(verdict: str) -> str:
+    """A Table 2 verdict as the report words it: the assessment's "matches" is the findings'
+    "holds" (one word for one verdict everywhere in the report)."""
+    return "holds" if verdict == "matches" else verdict
 
 
 def _evidence_items(a) -> list:
@@ -154,13 +172,13 @@ def _evidence_items(a) -> list:
     for n in [r["controller"] for r in a.rows]:
         cells = [c for c in a.cells if c.controller == n]
         if len({c.verdict for c in cells}) == 1 and cells[0].verdict == "matches":
-            items.append(f"**{n}, all three cells: match.** "
+            items.append(f"**{n}, all three cells: hold.** "
                          + cells[0].evidence.rsplit(" Within", 1)[0]
                          + f" Every cell is within {comparison.FACTOR:g}× of the paper's (the "
                          f"one-sample $\\|e\\|_{{s}}$ over its whole spread).")
             continue
         for c in cells:
-            items.append((f"**{c.controller}, {comparison.LABEL[c.metric]}: {c.verdict}.**",
+            items.append((f"**{c.controller}, {comparison.LABEL[c.metric]}: {_word(c.verdict)}.**",
                           c.evidence))
     return _shared_once(items)
 
@@ -323,10 +341,13 @@ def build_table2(ctx):
              f"{comparison.FACTOR:g}× (our factor; the one-sample $\\|e\\|_{{s}}$ over its "
              f"whole spread), {c['explained']} are explained (a row diagnostic, one change of "
              f"one assumption, brings the whole row within {comparison.FACTOR:g}×), "
-             f"{c['partly explained']} partly explained (a row diagnostic brings the cell "
-             f"within but leaves another cell of its row outside), {c['inconclusive']} "
-             f"inconclusive (the spread straddles {comparison.FACTOR:g}×), {c['open']} open. "
-             f"A cause that predicts our own value is evidence, not a verdict."),
+             f"{c['partly explained']} partly explained (a row diagnostic not fitted to the "
+             f"cell brings it within but leaves another cell of its row outside), "
+             f"{c['inconclusive']} inconclusive (the spread straddles "
+             f"{comparison.FACTOR:g}×), {c['open']} open. A change whose parameter was "
+             f"fitted to a cell reproduces that cell by construction: it is named as a lead "
+             f"and never counts for that cell. A cause that predicts our own value is "
+             f"evidence, not a verdict."),
         _verdict_table(a, "", title),
         Figure(ctx.save_figure(tracking_comparison(runs, a.rows, comparison.FACTOR),
                                "tracking_comparison"),
@@ -393,8 +414,8 @@ def _calibrated_blocks(ctx, a, cal, runs_c, ac) -> list:
         cc = byc[key]
         if cc.verdict != c.verdict or not 1 / CHANGED < cc.ours / c.ours < CHANGED:
             rows.append([f"{key[0]} {comparison.LABEL[key[1]]}",
-                         _fmt_metric(key[1], c.ours), f"{fmt(c.ratio, 3)}×, {c.verdict}",
-                         _fmt_metric(key[1], cc.ours), f"{fmt(cc.ratio, 3)}×, {cc.verdict}"])
+                         _fmt_metric(key[1], c.ours), f"{fmt(c.ratio, 3)}×, {_word(c.verdict)}",
+                         _fmt_metric(key[1], cc.ours), f"{fmt(cc.ratio, 3)}×, {_word(cc.verdict)}"])
     rk, rkc = a.ranking.get("robust", {}), ac.ranking.get("robust", {})
     for rid, x in rk.items():
         y = rkc.get(rid)
@@ -443,11 +464,16 @@ def _extra_blocks(ctx) -> list:
                   [Column("controller"), Column(r"$\|e\|_{\max}$", "m", 3),
                    Column(r"$\|e\|_{1}$", "mm s", 3), Column(r"$\|e\|_{s}$", "m", 3),
                    Column("max $|z_{1}|$ before the move", "m", 3),
-                   Column("energy per cycle", "J", 4)], data)]
+                   Column("net energy per cycle", "J", 4)], data)]
 
 
 #: The symbols of the parameters a preset may fit (the calibrated preset fits D_p).
 FITTED_SYMBOLS = {"plant.D_p": ("the pump displacement", "D_{p}")}
+
+
+#: A fitted value whose 95 % interval spans more than this factor is not identified by the
+#: cells it was fitted to (ours).
+UNIDENTIFIED = 10.0
 
 
 def _calibrated_text(cfg, cal) -> str:
@@ -463,12 +489,15 @@ def _calibrated_text(cfg, cal) -> str:
         name = f"{what} ${sym}$" if sym else what
         interval = (f"95 % interval {fmt_quantity(ci[0], unit)} to {fmt_quantity(ci[1], unit)}"
                     if ci else "no interval")
-        parts.append(f"{name} = {fmt_quantity(f['value'], unit, 4)} ({interval}; the paper "
-                     f"preset's {fmt_quantity(f.get('start', float('nan')), unit, 4)})")
+        if ci and ci[0] > 0 and ci[1] / ci[0] > UNIDENTIFIED:
+            interval += (f", wider than a factor {UNIDENTIFIED:g}: the cells do not identify "
+                         f"it")
+        parts.append(f"{name} = {fmt_quantity(f['value'], unit)} ({interval}; the paper "
+                     f"preset's {fmt_quantity(f.get('start', float('nan')), unit)})")
     return ("**The calibrated preset** is the paper preset with "
             + ("; ".join(parts) if parts else "no fitted values")
             + r", fitted to C4's $\|e\|_{\max}$ and $\|e\|_{1}$, the only cells that parameter "
-              "moves.")
+              "moves (so for those two cells it is a lead, not evidence).")
 
 
 def save_time_histories(ctx, runs) -> dict:

@@ -176,7 +176,8 @@ def theorem_claims(t1, t2) -> list:
                 f"$\\alpha_{{1}}\\varepsilon_{{1}} {M}/\\alpha_{{2}}$ (the observer in "
                 f"continuous time, as the theorem states it)", th["measured"], None,
                 o.unit_error, "holds" if th["holds"] else "fails", "sec-theorems",
-                f"$\\sup|e_{{{e}}}|$ after the transient within its own segment's bound, "
+                f"$\\sup|e_{{{e}}}|$ after the transient within its own segment's bound "
+                f"(plus the largest zero-input part in the window), "
                 f"${M} = \\sup|\\dot{{x}}_{{{e}}}|$ inside the samples, outside the event "
                 f"windows (ours)",
                 f"segment {th['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
@@ -257,6 +258,19 @@ def theorem_claims(t1, t2) -> list:
     return out
 
 
+def _settle_text(r2, r1, run) -> str:
+    """When C2's and C1-high's pump speeds are back within 10 % of their excursion after the
+    shock, or that neither is inside the window (the trajectory moves w as well): then only
+    the excursion is compared."""
+    end = SHOCK_WINDOW_S - 2.0 * float(run.time[1] - run.time[0])
+    if r2["settle_s"] >= end and r1["settle_s"] >= end:
+        return (f"neither is back within 10 % of its excursion inside the "
+                f"{fmt(SHOCK_WINDOW_S, 3)} s window (the trajectory moves the pump speed "
+                f"too), so only the excursions are compared")
+    return (f"back within 10 % after {fmt(r2['settle_s'], 3)} s and "
+            f"{fmt(r1['settle_s'], 3)} s")
+
+
 def shock_response(run, shock_time) -> dict:
     """The pump speed's largest excursion [rad/s] from its value just before the shock, in the
     :data:`SHOCK_WINDOW_S` after it, and when it last exceeded 10 % of that [s after]."""
@@ -297,9 +311,8 @@ def figure_claims(cfg, runs) -> list:
                          f"{fmt(ratio, 3)}×", None, "",
                          "holds" if ratio >= WILD_FACTOR else "fails", "fig-fig5_pump_speed",
                          crit5, f"C2 {fmt(r2['excursion_rad_s'], 3)} rad/s, C1-high "
-                                f"{fmt(r1['excursion_rad_s'], 3)} rad/s; back within 10 % "
-                                f"after {fmt(r2['settle_s'], 3)} s and "
-                                f"{fmt(r1['settle_s'], 3)} s",
+                                f"{fmt(r1['excursion_rad_s'], 3)} rad/s; "
+                                + _settle_text(r2, r1, runs["C2"]),
                          short=f"Figure 5's C2 pump speed \"fluctuating wildly\" ("
                                f"{fmt(ratio, 3)}× C1-high's)"))
     run = runs.get("C1-high")

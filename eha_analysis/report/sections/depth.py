@@ -142,7 +142,7 @@ def _classes_text(st, c, pol, shock) -> str:
         return f"stable at all {len(runs)} depths"
     parts = []
     for r in bad:
-        why = r["run_class"]["reasons"][0] if r.get("run_class") and r["run_class"]["reasons"] \
+        why = "; ".join(r["run_class"]["reasons"]) if r.get("run_class") and r["run_class"]["reasons"] \
             else ""
         parts.append(f"{r['status']} at {_m(r['depth_m'])} ({why}" + _shock_set_off(r, shock)
                      + (f"; {r['cause']}" if r.get("cause") else "") + ")")
@@ -275,9 +275,9 @@ def build_depth(ctx):
                          f"{fmt_number(bd['ratio_range'][1], 3)} between the surface and "
                          f"{_m(bd['depths_m_range'][1])}")
                 if same:
-                    text += (" (where the two limits are the same number, the runs start to "
-                             "chatter where the sampled linear loop loses stability: both are "
-                             f"bisected to {fmt_number(100 * RATIO_RTOL, 2)} % on the same grid)")
+                    text += (" (the run-based and the linear limits coincide, both bisected to "
+                             f"{fmt_number(100 * RATIO_RTOL, 2)} % on the same grid: the runs "
+                             "start to chatter where the sampled linear loop loses stability)")
                 lower = bd.get("sim_lower") or []
                 text += (f", so it leaves that range in the top {_m(max(lower))} of water "
                          "(the oil too soft)." if lower else ", inside that range.")

@@ -52,7 +52,11 @@ def build_provenance(ctx):
     return [
         Text("This report was made by the command below, from the commit in the table; "
              "every run in it is deterministic but for the seeded draws listed, so the same "
-             "command at the same commit and library versions rebuilds it number for number. "
+             "command at the same commit and library versions rebuilds it number for number"
+             + (" (here only with the working tree's uncommitted changes too: the table "
+                "says so)" if prov["dirty"] else
+                "" if prov["dirty"] is False else " (whether the tree was clean is unknown)")
+             + ". "
              "Every number it shows is also in the results folder beside it (CSV and JSON, in "
              "SI units), the figures as SVG."),
         Pre(f"git checkout {prov['commit']}\nmake setup\n.venv/bin/{prov['command']}\n\n"

@@ -309,7 +309,9 @@ def _dp_note(cfg, other=None) -> str:
     not give (with the other preset's peak electrical power beside, if given)."""
     text = (f"depends on the pump displacement $D_{{p}}$, which the paper does not give (ours "
             f"{fmt_quantity(cfg.plant.D_p, 'm^3/rad')}): the pump turns at the flow over "
-            f"$D_{{p}}$ and its torque grows with $D_{{p}}$")
+            f"$D_{{p}}$, so a smaller $D_{{p}}$ turns it faster and the torque that "
+            f"accelerates the rotor, which makes the peaks here, grows, while the pump's own "
+            f"torque (the pressure difference times $D_{{p}}$) grows with $D_{{p}}$")
     if other is not None:
         cal, rows = other
         peak = max(rows, key=lambda r: r["energy"]["peak_electrical_W"])

@@ -60,7 +60,7 @@ def _observer_table(o, o_dt) -> Table:
             Column("observer"), Column("$M$", ug, 4),
             Column(r"$\alpha_{1} \varepsilon_{1} M / \alpha_{2}$", ue, 4),
             Column(r"measured $\sup|e|$", ue, 4), Column("at", "s", 6),
-            Column("measured / bound", "", 4), Column("Theorem 1"),
+            Column("measured / bound", "", 6), Column("Theorem 1"),
             Column(f"rigorous bound ({hz})", ue, 4), Column("rigorous")]
     name = {"load": "load ESO", "comp": "compensator ESO"}.get(o.name, o.name)
     cap = (f"Theorem 1, {name} ($e_{{{e}}} = x_{{{e}}} - \\hat{{x}}_{{{e}}}$): per segment "
@@ -287,7 +287,8 @@ def build_theorems(ctx):
                  r"\left(1 - e^{-2 \lambda t}\right), \quad \lambda = \min\{k_{1}, B_{m} / "
                  r"m_{L} + k_{2}, k_{3}\}, \quad \varepsilon = \varepsilon_{2} + "
                  r"\varepsilon_{3}", "theorem2", "paper eq. (19)"),
-        Text(f"For {res2.controller}: $\\lambda$ = {number_text(res2.lam)} 1/s, $\\varepsilon$ = "
+        Text(f"For {res2.controller}: $\\lambda$ = {number_text(res2.lam)} 1/s; in the mixed "
+             f"SI values of $V_{{3}}$ (no single unit, see below) $\\varepsilon$ = "
              f"{number_text(res2.eps)}, $V_{{3}}(0)$ = {number_text(res2.V3_0, 3)}, final bound "
              f"$\\varepsilon / (2 \\lambda)$ = {number_text(d2['final_bound_eps_over_2lambda'], 4)}. "
              f"The paper gives no units; $z_{{1}}$ is in m, $z_{{2}}$ in m/s and $z_{{3}}$ a "

@@ -200,8 +200,12 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
                 if d:
                     groups.setdefault(tuple(labs[x] for x in d), []).append(_METRIC[k][0])
             if groups:
-                cells.append(f"{r} " + "; ".join(f"{_join(ms)} on {_join(list(g))}"
-                                                 for g, ms in groups.items()))
+                cells.append(f"{r}: " + ", ".join(f"{_join(ms)} on {_join(list(g))}"
+                                                  for g, ms in groups.items()))
+        for cid, c in study.conclusions.items():
+            if not cid.startswith("table2.") and c.get("depends_on") and cid in by:
+                cells.append(f"the claim '{by[cid].short}' on "
+                             + _join([labs[x] for x in c["depends_on"]]))
         txt += (f"**What cannot be checked without the paper's missing data:** "
                 f"{cnt['depends']} of the {cnt['depends'] + cnt['robust']} conclusions we "
                 f"studied (the Table 2 cells, the rankings, Figure 5's claim) change within "

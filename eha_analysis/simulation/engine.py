@@ -88,21 +88,10 @@ from eha_analysis.infra import stops
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.parallel import default_workers, progress_bar, run_tasks
 from eha_analysis.simulation import stiffness, user
-from eha_analysis.simulation.controllers import (
-    TORQUE_OFF,
-    ADRCGains,
-    BacksteppingGains,
-    PIDGains,
-    adrc_b0,
-    paper_gains,
-)
-from eha_analysis.simulation.initial import (
-    PLANT_STATES,
-    check_run,
-    controller_states,
-    initial_states,
-    state_vector,
-)
+from eha_analysis.simulation.controllers import (TORQUE_OFF, ADRCGains, BacksteppingGains,
+                                                 PIDGains, adrc_b0, paper_gains)
+from eha_analysis.simulation.initial import (PLANT_STATES, check_run, controller_states,
+                                             initial_states, state_vector)
 from eha_analysis.simulation.loop_args import LoopArgs
 from eha_analysis.simulation.plant import PlantModel
 from eha_analysis.simulation.results import REFERENCE_NAMES, RunResult, assemble, tracking_metrics
@@ -181,7 +170,7 @@ def _loop_module(tag, what, user_step, sources, extra):
     mod = generated.assemble(tag, templates=(LOOP_TEMPLATE,),
                              values={"LOOP_OF": what, "USER_STEP": user_step},
                              sources=[Path(__file__), *sources], extra=(_salt(fn), *extra))
-    return mod.closed_loop
+    return mod
 
 
 def user_kernel(uc):
@@ -196,7 +185,7 @@ def user_kernel(uc):
     sources = [Path(src_file)] if src_file and Path(src_file).is_file() else []
     code = marshal.dumps(py.__code__) if inspect.isfunction(py) else repr(py).encode()
     loop = _loop_module("userloop", f"user controller {uc.label}", uc.spec or uc.name, sources,
-                        (uc.spec or uc.name, hashlib.sha256(code).hexdigest()))
+                        (uc.spec or uc.name, hashlib.sha256(code).hexdigest())).closed_loop
     _LOOPS[key] = (uc.step, loop)  # keeps step alive: its id stays unique
     return loop
 
@@ -225,14 +214,22 @@ def kernel():
     from numba's cache if present)."""
     if "paper" not in _LOOPS:
         _LOOPS["paper"] = _loop_module("loop", "the paper's controllers", "", (), ("paper",))
-    return _LOOPS["paper"]
+    return _LOOPS["paper"].closed_loop
+
+
+def lanes_kernel():
+    """The compiled lock-step loop of the paper's controllers (simulation.lockstep)."""
+    kernel()
+    return _LOOPS["paper"].closed_loop_lanes
 
 
 def warmup() -> float:
-    """Compile (or load from numba's cache) the loop for its one signature; returns seconds."""
+    """Compile (or load from numba's cache) the loop and the lock-step loop; returns seconds."""
+    from eha_analysis.simulation import lockstep
     t0 = _time.perf_counter()
     case = prepare(Config(), "C4", duration=0.002)
     _run(case, record=False)
+    lockstep.metrics([case])
     return _time.perf_counter() - t0
 
 
@@ -548,6 +545,12 @@ def run_metrics(case: Case) -> dict:
     has ``t_diverged_s`` and ``reason`` (the exception message) instead of metrics.
     """
     k_fail, state, last, _, z1, wall = _run(case, record=False)
+    return outcome(case, k_fail, state, last, z1, wall)
+
+
+def outcome(case: Case, k_fail, state, last, z1, wall) -> dict:
+    """:func:`run_metrics`'s dict from how a run of ``case`` ended (k_fail >= 0: the plant
+    diverged at sample k_fail, with ``state`` and ``last`` as :func:`_run` gives them)."""
     if k_fail >= 0:
         exc = _diverged(case, k_fail, state, last, f"controller {case.controller}")
         return {"status": "diverged", "t_diverged_s": exc.time, "reason": str(exc),
@@ -555,39 +558,39 @@ def run_metrics(case: Case) -> dict:
     return {"status": "ok", **tracking_metrics(case.time, z1), "wall_s": wall}
 
 
-def _metrics_chunk(cases):
-    return [run_metrics(c) for c in cases]
-
-
 def batch_metrics(cases, workers=None, executor=None, chunk=None, progress=False) -> list:
-    """Metrics of many cases, in parallel processes; list in the order of ``cases``.
+    """Metrics of many cases (each :func:`run_metrics`'s, bitwise) in the order of ``cases``:
+    lock-step chunks (:mod:`eha_analysis.simulation.lockstep`) in parallel processes.
 
     Parameters
     ----------
     cases : sequence of Case
-        From :func:`prepare` (e.g. one per parameter set or seed).
+        From :func:`prepare`; checked first (lockstep.check: one line naming the field).
     workers : int, optional
         Local processes (default: all cores); 1 runs in this process.
     executor : optional
         An executor of :mod:`eha_analysis.infra.parallel` (``LocalExecutor``,
         ``DaskExecutor``); overrides ``workers``.
     chunk : int, optional
-        Cases per task (default: about four tasks per worker, at most 16).
+        Cases per lock-step loop (default lockstep.chunk_size: what fits the L1 data
+        cache, and at least one chunk per worker).
     progress : bool or None
         A tqdm progress bar on stderr (None: on a terminal only).
     """
+    from eha_analysis.simulation import lockstep
     cases = list(cases)
     if not cases:
         return []
+    lockstep.check(cases)
     nw = executor.workers if executor is not None else (
         default_workers() if workers is None else workers)
-    if chunk is None:
-        chunk = max(1, min(16, len(cases) // (4 * nw) or 1))
-    tasks = {j: cases[j:j + chunk] for j in range(0, len(cases), chunk)}
+    plan = lockstep.plan(cases, nw, chunk)
+    tasks = {j: [cases[i] for i in idx] for j, idx in enumerate(plan)}
     out = [None] * len(cases)
     bar = progress_bar(total=len(cases), unit="run", desc="runs", progress=progress)
-    with bar, run_tasks(_metrics_chunk, tasks, executor, nw, warmup=warmup) as results:
+    with bar, run_tasks(lockstep.task, tasks, executor, nw, warmup=warmup) as results:
         for j, res in results:
-            out[j:j + len(res)] = res
+            for i, r in zip(plan[j], res):
+                out[i] = r
             bar.update(len(res))
     return out

@@ -63,3 +63,54 @@ class LoopArgs(NamedTuple):
     z1: np.ndarray
     #: The scenario's inputs at the plant's stage times (plant_input_table, n + 1 samples).
     tab: np.ndarray
+
+
+class LaneArgs(NamedTuple):
+    """The lock-step loop's inputs and outputs (``closed_loop_lanes`` of the template), in
+    its order: m cases of the paper's controllers on one sample clock, row i case i's
+    :class:`LoopArgs` field (SI units; simulation/lockstep.py builds it)."""
+
+    #: (m, 5) plant states at t = 0.
+    x0: np.ndarray
+    #: (m, 4) controller states at t = 0 (as LoopArgs.c0).
+    c0: np.ndarray
+    #: (m, len(PARAM_NAMES)) the plants' parameter vectors.
+    p: np.ndarray
+    #: (m, len(scenario vector)) the scenario vectors (one input table: same but amplitude).
+    sv: np.ndarray
+    #: (m, len(PARAM_NAMES)) the controller models' parameter vectors.
+    cmp: np.ndarray
+    #: (tables, n + 1, 4) sensor noise tables; table 0 all zeros.
+    noise: np.ndarray
+    #: (m,) case i's noise table: noise[nidx[i]].
+    nidx: np.ndarray
+    #: (m, 5) quantization and load-force constants (as LoopArgs.sens).
+    sens: np.ndarray
+    #: Sample time [s], shared.
+    dt: float
+    #: RK4 sub-steps per sample in free motion, shared.
+    nsub: int
+    #: RK4 sub-steps in end-stop contact or with a relief valve open, shared.
+    nstiff: int
+    #: Samples to run (0..n), shared.
+    n: int
+    #: (m,) the controllers' kinds (engine.KIND_BACKSTEPPING, KIND_PID, KIND_ADRC).
+    kind: np.ndarray
+    #: (m, 12) the gains (engine._gain_vector).
+    g: np.ndarray
+    #: (m,) the pump-speed limits [rad/s] (inf: none).
+    wm: np.ndarray
+    #: (m, 6) the torque limits (controllers.TorqueLimit.vector or TORQUE_OFF).
+    tl: np.ndarray
+    #: (m, n + 1) receives each case's tracking error x1 - x1d [m].
+    z1: np.ndarray
+    #: The scenario's inputs at the plant's stage times (plant_input_table), shared.
+    tab: np.ndarray
+    #: (m,) receives the sample where a case ended (-1: it completed).
+    k_end: np.ndarray
+    #: (m,) receives how each case ended (engine.RUN_COMPLETED, RUN_DIVERGED, RUN_STOPPED).
+    code: np.ndarray
+    #: (m, 5) receives each case's final state (diverged: what the plant returned).
+    state: np.ndarray
+    #: (m, 6) receives a diverged case's state before the failed sample and its w.
+    last: np.ndarray

@@ -48,7 +48,23 @@ def plant_inputs(t, w, extra, sv):
 
 #: Functions numba inlines into their callers (the hot path of a sub-step); the rest,
 #: the rare valve-switch handling among them, stays out of line to keep the loop small.
-INLINE = ("plant_rhs_mode", "_rk4", "_stage_inputs")
+INLINE = ("plant_rhs_mode", "_rk4", "_rk4_stage", "_rk4_sum", "_stage_inputs", "_get5",
+          "_set5")
+
+
+def _rk4_stage(y, k, a):
+    # the state where an RK4 stage evaluates the rate: y + a k
+    return (y[0] + a * k[0], y[1] + a * k[1], y[2] + a * k[2], y[3] + a * k[3],
+            y[4] + a * k[4])
+
+
+def _rk4_sum(y, k1, k2, k3, k4, b):
+    # the RK4 step's end: y + b (k1 + 2 k2 + 2 k3 + k4), b = h / 6
+    return (y[0] + b * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+            y[1] + b * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+            y[2] + b * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+            y[3] + b * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+            y[4] + b * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]))
 
 
 def _rk4(rate, y, u0, um, u1, h, p, rod):
@@ -57,18 +73,10 @@ def _rk4(rate, y, u0, um, u1, h, p, rod):
     # new state and the rate at the start
     k1 = rate(y, u0, p, rod)
     a = 0.5 * h
-    k2 = rate((y[0] + a * k1[0], y[1] + a * k1[1], y[2] + a * k1[2], y[3] + a * k1[3],
-               y[4] + a * k1[4]), um, p, rod)
-    k3 = rate((y[0] + a * k2[0], y[1] + a * k2[1], y[2] + a * k2[2], y[3] + a * k2[3],
-               y[4] + a * k2[4]), um, p, rod)
-    k4 = rate((y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2], y[3] + h * k3[3],
-               y[4] + h * k3[4]), u1, p, rod)
-    b = h / 6.0
-    return ((y[0] + b * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
-             y[1] + b * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
-             y[2] + b * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
-             y[3] + b * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
-             y[4] + b * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])), k1)
+    k2 = rate(_rk4_stage(y, k1, a), um, p, rod)
+    k3 = rate(_rk4_stage(y, k2, a), um, p, rod)
+    k4 = rate(_rk4_stage(y, k3, h), u1, p, rod)
+    return _rk4_sum(y, k1, k2, k3, k4, h / 6.0), k1
 
 
 def _both_states(y, u, p):
@@ -234,6 +242,102 @@ def plant_step_table(x, w, extra, t, dt, nsub, nstiff, p, sv, tab, k):
             return _sample(x, w, extra, t, dt, nstiff, p, sv, _np.empty((0, 1, 3)), 0)[0]
         return y
     return _sample(x, w, extra, t, dt, nsub, p, sv, tab, k)[0]
+
+
+#: Columns of plant_step_lanes' work array (one row per case): the state, the four RK4
+#: rates, the switching function, the valve state held, and whether the case advances with
+#: the others (1), ended a sub-step in the stiff regime (2) or took plant_step_table (0).
+LANE_Y, LANE_K, LANE_G, LANE_ROD, LANE_FLAG, LANE_WIDTH = 0, 5, 25, 26, 27, 28
+
+
+def _get5(a, i, j):
+    return (a[i, j], a[i, j + 1], a[i, j + 2], a[i, j + 3], a[i, j + 4])
+
+
+def _set5(a, i, j, y):
+    for r in range(5):
+        a[i, j + r] = y[r]
+
+
+def plant_step_lanes(xs, ws, live, t, dt, nsub, nstiff, ps, svs, tab, k, ys, wk, extra):
+    # plant_step_table for every live case i at once (xs[i] -> ys[i]; pump speed ws[i],
+    # parameters ps[i], svs[i]; one sample clock t, dt, nsub, nstiff and input table tab for
+    # all): the same operations on the same numbers, case by case, so the same result
+    # bitwise. The cases advance together stage by stage of each RK4 sub-step (the rate of
+    # case i, then of case i + 1, ...): their arithmetic is independent, so the processor
+    # overlaps it, where one case's stages wait on each other. A case whose sample starts in
+    # the stiff regime or contains an input jump takes plant_step_table itself, one whose
+    # sub-step ends in the stiff regime is redone with nstiff sub-steps as there, a valve
+    # switch inside a sub-step is located by valve_switch_substep as in _substep. wk: the
+    # work array (len(xs), LANE_WIDTH); extra: zeros (3,), the inputs' extra terms.
+    m = xs.shape[0]
+    h = dt / nsub
+    redo = nstiff > nsub
+    for i in range(m):
+        wk[i, LANE_FLAG] = 0.0
+        if not live[i]:
+            continue
+        x = _get5(xs, i, 0)
+        jumps = _input_jump_times(svs[i])
+        single = redo and stiff_regime(x, ps[i])[0] > 0.0
+        for j in range(nsub):
+            ta = t + j * h
+            tb = t + (j + 1) * h
+            if ta < jumps[0] <= tb or ta < jumps[1] <= tb:
+                single = True
+        if single:
+            _set5(ys, i, 0, plant_step_table(x, ws[i], extra, t, dt, nsub, nstiff, ps[i],
+                                             svs[i], tab, k))
+        else:
+            wk[i, LANE_FLAG] = 1.0
+            _set5(wk, i, LANE_Y, x)
+            wk[i, LANE_G] = valve_switch(x, ps[i])[0]
+    for j in range(nsub):
+        ta = t + j * h
+        tb = t + (j + 1) * h
+        hs = tb - ta
+        a = 0.5 * hs
+        for i in range(m):  # stage 1 of every case, then stage 2, ...
+            if wk[i, LANE_FLAG] > 0.0:
+                rod = 1.0 if wk[i, LANE_G] >= 0.0 else 0.0
+                wk[i, LANE_ROD] = rod
+                ua = _stage_inputs(2 * j, t, h, ws[i], extra, svs[i], tab, k)
+                _set5(wk, i, LANE_K, plant_rhs_mode(_get5(wk, i, LANE_Y), ua, ps[i], rod))
+        for s in range(1, 4):
+            c = 2 * j + 1 if s < 3 else 2 * j + 2  # the middle twice, then the end
+            f = a if s < 3 else hs
+            for i in range(m):
+                if wk[i, LANE_FLAG] > 0.0:
+                    y = _rk4_stage(_get5(wk, i, LANE_Y), _get5(wk, i, LANE_K + 5 * (s - 1)), f)
+                    u = _stage_inputs(c, t, h, ws[i], extra, svs[i], tab, k)
+                    _set5(wk, i, LANE_K + 5 * s, plant_rhs_mode(y, u, ps[i], wk[i, LANE_ROD]))
+        for i in range(m):
+            if wk[i, LANE_FLAG] > 0.0:
+                p = ps[i]
+                y = _get5(wk, i, LANE_Y)
+                k1 = _get5(wk, i, LANE_K)
+                yn = _rk4_sum(y, k1, _get5(wk, i, LANE_K + 5), _get5(wk, i, LANE_K + 10),
+                              _get5(wk, i, LANE_K + 15), hs / 6.0)
+                g0 = wk[i, LANE_G]
+                g1 = valve_switch(yn, p)[0]
+                if (g1 >= 0.0) != (g0 >= 0.0):  # _substep's valve switch
+                    ua = _stage_inputs(2 * j, t, h, ws[i], extra, svs[i], tab, k)
+                    ub = _stage_inputs(2 * j + 2, t, h, ws[i], extra, svs[i], tab, k)
+                    yn = valve_switch_substep(y, yn, k1, g0, g1, ta, tb, ua, ub,
+                                              wk[i, LANE_ROD], ws[i], extra, p, svs[i])
+                    g1 = valve_switch(yn, p)[0]
+                _set5(wk, i, LANE_Y, yn)
+                wk[i, LANE_G] = g1
+                if stiff_regime(yn, p)[0] > 0.0:
+                    wk[i, LANE_FLAG] = 2.0
+    notab = _np.empty((0, 1, 3))
+    for i in range(m):
+        if wk[i, LANE_FLAG] == 2.0 and redo:  # plant_step_table's redo with nstiff
+            _set5(ys, i, 0, _sample(_get5(xs, i, 0), ws[i], extra, t, dt, nstiff, ps[i],
+                                    svs[i], notab, 0)[0])
+        elif wk[i, LANE_FLAG] > 0.0:
+            for r in range(5):
+                ys[i, r] = wk[i, LANE_Y + r]
 
 
 def plant_sample(x, w, extra, t, dt, nsub, nstiff, p, sv):

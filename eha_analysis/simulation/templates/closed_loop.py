@@ -39,11 +39,13 @@ from eha_analysis.simulation.observers import eso_pair_step
 from eha_analysis.simulation.plant import sane
 from eha_analysis.simulation.sensors import measure
 
-_engine._bind()
+_MODEL = _engine._bind()
 _STEP, _PLANT_OUT = _engine._STEP, _engine._PLANT_OUT
+_LANES, _LANE_WIDTH = _MODEL.plant_step_lanes, _MODEL.LANE_WIDTH
 _CM_ALPHA, _CM_BETA = _engine._CM_ALPHA, _engine._CM_BETA
 _USER_STEP = _user.resolve(USER_STEP).step if USER_STEP else _engine.no_user_step
-NOGIL = ("closed_loop",)  # run in a helper thread (infra.stops.run_stoppable)
+NOGIL = ("closed_loop", "closed_loop_lanes")  # run in a helper thread (infra.stops)
+INLINE = ("paper_output", "paper_update")
 
 
 def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, g, eg, eso, wm,
@@ -83,8 +85,6 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
     extra = np.zeros(3)
     record = rec.shape[1] > 0
     nu = c.shape[0]
-    use = kind == KIND_BACKSTEPPING and g[6] > 0.5
-    robust = kind == KIND_BACKSTEPPING and g[5] > 0.5
     wprev = 0.0  # the speed the pump had (the motor starts at rest)
     for k in range(n + 1):
         if stop[0] != 0:  # Ctrl-C, SIGTERM or a time limit (infra.stops)
@@ -94,16 +94,8 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
         y1, y2, y3, P1m, P2m = measure(yp[0], yp[1], yp[3], yp[4], noise[k], sens[0],
                                        sens[1], sens[2], sens[3], sens[4])
         ref = reference(t, sv)
-        if kind == KIND_BACKSTEPPING:  # C1/C2: static law on measurements and ESO states
-            w = backstepping_law(y1, y2, y3, c[1] if use else 0.0, c[3] if use else 0.0,
-                                 ref, g[0], g[1], g[2], g[3], g[4], robust,
-                                 g[9], g[10], _CM_ALPHA(y1, cmp)[0], _CM_BETA(y1, cmp)[0],
-                                 g[11])[0]
-            w = saturate(w, wm)
-        elif kind == KIND_PID:  # C4
-            w = saturate(pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])[0], wm)
-        elif kind == KIND_ADRC:  # C5
-            w = saturate(adrc_output(c, g[0], g[1], g[2]), wm)
+        if kind != KIND_USER:  # C1/C2, C4, C5
+            w = paper_output(kind, c, y1, y2, y3, ref, g, cmp, wm)
         else:  # a user controller's step (its arguments copies: it may write to them)
             meas = np.empty(5)
             meas[0], meas[1], meas[2], meas[3], meas[4] = y1, y2, y3, P1m, P2m
@@ -140,15 +132,8 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
         xn = _STEP(x, wa, extra, t, dt, nsub, nstiff, p, sv, tab, k)
         if not sane(xn):
             return k, RUN_DIVERGED, np.array(xn), np.array((x[0], x[1], x[2], x[3], x[4], wa))
-        if kind == KIND_BACKSTEPPING:
-            R2 = -_CM_ALPHA(y1, cmp)[0] * y2 + _CM_BETA(y1, cmp)[0] * g[11] * w
-            eso_pair_step(c, y2, y3, R2, g[7], g[8], g[9], g[10], dt)
-        elif kind == KIND_PID:
-            wu, ep = pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])
-            c[0] = pid_integrate(c[0], ep, wu, wm, dt)
-        elif kind == KIND_ADRC:
-            c[0], c[1], c[2], c[3] = adrc_update(c, y1, ref[0], w, g[0], g[3], g[4], g[2],
-                                                 g[5], g[6], dt)
+        if kind != KIND_USER:
+            paper_update(kind, c, y1, y2, y3, ref, w, g, cmp, wm, dt)
         else:
             if eso:
                 R2 = -_CM_ALPHA(y1, cmp)[0] * y2 + _CM_BETA(y1, cmp)[0] * eg[4] * w
@@ -160,3 +145,109 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
         x = xn
         wprev = wa
     return -1, RUN_COMPLETED, np.array(x), np.zeros(6)
+
+
+def closed_loop_lanes(x0, c0, p, sv, cmp, noise, nidx, sens, dt, nsub, nstiff, n, kind, g,
+                      wm, tl, z1, tab, k_end, code, state, last, stop):
+    """:func:`closed_loop` of many cases of the paper's controllers in lock-step: one sample
+    clock (dt, n, the plant's sub-steps nsub, nstiff and input table tab shared), every
+    case's sample k, then the next; each case the same operations on the same numbers as
+    its own :func:`closed_loop` (no record: the tracking error only), so the same result
+    bitwise. The plant's samples of all cases advance together (``plant_step_lanes`` of the
+    model: the processor overlaps the cases' independent arithmetic).
+
+    Row i of each argument is case i's argument of :func:`closed_loop` (the fields of
+    :class:`eha_analysis.simulation.loop_args.LaneArgs`, documented there): x0 (m, 5), c0
+    (m, 4), p, sv, cmp, sens, g, tl (m, ...), kind, wm (m,); noise (tables, n+1, 4) with
+    case i's table noise[nidx[i]] (cases without noise share a table of zeros); z1 (m,
+    n+1) receives each case's x1 - x1d. A case that ends (the plant diverged) is masked:
+    the others go on, and its outcome is written where :func:`closed_loop` returns it,
+    k_end[i], code[i], state[i] (5,), last[i] (6,); a stop (``stop[0]``) ends all.
+    """
+    m = x0.shape[0]
+    x = x0.copy()
+    c = c0.copy()
+    xn = np.empty((m, 5))
+    w = np.empty(m)
+    wa = np.empty(m)
+    wprev = np.zeros(m)  # the speed each pump had (the motors start at rest)
+    sig = np.empty((m, 7))  # the sample's y1, y2, y3 and reference (x1d and 3 derivatives)
+    wk = np.empty((m, _LANE_WIDTH))
+    extra = np.zeros(3)
+    live = np.ones(m, np.bool_)
+    nlive = m
+    for i in range(m):
+        k_end[i], code[i] = -1, RUN_COMPLETED
+    for k in range(n + 1):
+        if stop[0] != 0:  # Ctrl-C, SIGTERM or a time limit (infra.stops)
+            for i in range(m):
+                if live[i]:
+                    k_end[i], code[i] = k, RUN_STOPPED
+                    state[i, :] = x[i]
+            return
+        t = k * dt
+        for i in range(m):
+            if live[i]:
+                si = sens[i]
+                y1, y2, y3, _P1m, _P2m = measure(x[i, 0], x[i, 1], x[i, 2], x[i, 3],
+                                                 noise[nidx[i], k], si[0], si[1], si[2],
+                                                 si[3], si[4])
+                ref = reference(t, sv[i])
+                w[i] = paper_output(kind[i], c[i], y1, y2, y3, ref, g[i], cmp[i], wm[i])
+                wa[i] = limit_torque(w[i], wprev[i], x[i, 2] - x[i, 3], tl[i], dt)
+                z1[i, k] = x[i, 0] - ref[0]
+                sig[i, 0], sig[i, 1], sig[i, 2] = y1, y2, y3
+                sig[i, 3], sig[i, 4], sig[i, 5], sig[i, 6] = ref[0], ref[1], ref[2], ref[3]
+        _LANES(x, wa, live, t, dt, nsub, nstiff, p, sv, tab, k, xn, wk, extra)
+        for i in range(m):
+            if not live[i]:
+                continue
+            if not sane(xn[i]):
+                k_end[i], code[i] = k, RUN_DIVERGED
+                state[i, :] = xn[i]
+                last[i, :5] = x[i]
+                last[i, 5] = wa[i]
+                live[i] = False
+                nlive -= 1
+                continue
+            ref = (sig[i, 3], sig[i, 4], sig[i, 5], sig[i, 6])
+            paper_update(kind[i], c[i], sig[i, 0], sig[i, 1], sig[i, 2], ref, w[i], g[i],
+                         cmp[i], wm[i], dt)
+            x[i, :] = xn[i]
+            wprev[i] = wa[i]
+        if nlive == 0:
+            break
+    for i in range(m):
+        if live[i]:
+            state[i, :] = x[i]
+
+
+def paper_output(kind, c, y1, y2, y3, ref, g, cmp, wm):
+    """The pump-speed command of a paper controller (kind KIND_BACKSTEPPING, KIND_PID or
+    KIND_ADRC, gains g, state c) at a sample, within the speed limit wm: C1/C2 the static
+    law on the measurements and the ESO states, C4 and C5 from their state."""
+    if kind == KIND_BACKSTEPPING:
+        use = g[6] > 0.5
+        w = backstepping_law(y1, y2, y3, c[1] if use else 0.0, c[3] if use else 0.0,
+                             ref, g[0], g[1], g[2], g[3], g[4], g[5] > 0.5,
+                             g[9], g[10], _CM_ALPHA(y1, cmp)[0], _CM_BETA(y1, cmp)[0],
+                             g[11])[0]
+        return saturate(w, wm)
+    if kind == KIND_PID:
+        return saturate(pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])[0], wm)
+    return saturate(adrc_output(c, g[0], g[1], g[2]), wm)
+
+
+def paper_update(kind, c, y1, y2, y3, ref, w, g, cmp, wm, dt):
+    """A paper controller's state c after the sample (in place), from the sample's signals
+    and its command w (:func:`paper_output`): C1/C2 both ESOs, C4 its integral, C5 its
+    tracking differentiator and ESO."""
+    if kind == KIND_BACKSTEPPING:
+        R2 = -_CM_ALPHA(y1, cmp)[0] * y2 + _CM_BETA(y1, cmp)[0] * g[11] * w
+        eso_pair_step(c, y2, y3, R2, g[7], g[8], g[9], g[10], dt)
+    elif kind == KIND_PID:
+        wu, ep = pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])
+        c[0] = pid_integrate(c[0], ep, wu, wm, dt)
+    else:
+        c[0], c[1], c[2], c[3] = adrc_update(c, y1, ref[0], w, g[0], g[3], g[4], g[2],
+                                             g[5], g[6], dt)

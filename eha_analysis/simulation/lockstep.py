@@ -94,11 +94,15 @@ def plan(cases, workers, chunk=None) -> list:
 
 
 def _finite(j, case, name, value):
-    a = np.asarray(value, dtype=float)
-    bad = np.flatnonzero(~np.isfinite(a.ravel()))
+    from eha_analysis.core.variables import PARAM_NAMES
+    a = np.asarray(value, dtype=float).ravel()
+    bad = np.flatnonzero(~np.isfinite(a))
     if bad.size:
-        raise ParameterError(f"case {j} ({case.controller}): {name}[{bad[0]}] = "
-                             f"{a.ravel()[bad[0]]!r}: must be finite")
+        i = int(bad[0])
+        what = (f" ({PARAM_NAMES[i]})" if name in ("pvec", "cmvec") and len(a) == len(PARAM_NAMES)
+                else "")
+        raise ParameterError(f"case {j} ({case.controller}): {name}[{i}]{what} = "
+                             f"{float(a[i])!r}: must be finite")
 
 
 def check(cases) -> None:

@@ -1,13 +1,18 @@
 """python-control path versus the fast engine: per-run times, ratio, batch throughput.
 
 One run of the paper scenario per controller on both engines, in this one
-process, after warm-up (compilation or numba-cache load); then a batch of
-runs of the fast engine on all cores (:func:`eha_analysis.simulation.engine.batch_metrics`,
-local processes). Also measures, in fresh subprocesses, the warm-up of the
-fast engine with numba's on-disk cache and without it (empty cache dir).
+process, after warm-up (compilation or numba-cache load); the fast engine's single run
+also as the best CPU time of a few repetitions (the machine is shared); then a batch of
+runs of the fast engine on all cores (:func:`eha_analysis.simulation.engine.batch_metrics`:
+lock-step chunks, :mod:`eha_analysis.simulation.lockstep`, in local processes, pool start
+included), each case checked bitwise against its single run. Also measures, in fresh
+subprocesses, the warm-up of the fast engine with numba's on-disk cache and without it
+(empty cache dir).
 
-Goals (issue 7, 2-core machine): ratio >= 100x; fast engine <= 30 ms per 30 s
-run; >= 60 runs/s on 2 cores in batch; compilation cached between processes.
+Goals (2-core machine, per 30 s run): ratio >= 100x; a single fast run <= 15 ms CPU for
+every paper controller; the lock-step batch >= 200 runs/s on 2 cores; every batch case
+equal to its single run; compilation cached between processes. Printed "ok" or "not met"
+with the measured number (never asserted: the machine is noisy).
 
     .venv/bin/python benchmarks/engines.py [--duration 30] [--batch 48] [--workers K]
 """
@@ -23,11 +28,13 @@ import numpy as np
 
 from eha_analysis.core.params import Config
 from eha_analysis.infra.parallel import default_workers
-from eha_analysis.simulation import closedloop, engine
+from eha_analysis.simulation import closedloop, engine, lockstep
 from eha_analysis.simulation.controllers import CONTROLLERS
 from eha_analysis.simulation.sensors import SensorParams
 
-GOAL_RATIO, GOAL_RUN_S, GOAL_RATE = 100.0, 0.030, 60.0
+GOAL_RATIO, GOAL_RUN_S, GOAL_RATE = 100.0, 0.015, 200.0
+#: Repetitions of each single fast run (its best CPU time is compared with the goal).
+REPEAT = 7
 
 _FRESH = ("import time; t = time.perf_counter(); from eha_analysis.simulation import engine; "
           "t1 = time.perf_counter(); w = engine.warmup(); "
@@ -51,6 +58,8 @@ def main():
                     help="runs in the throughput batch (default 24 per worker: 48 on 2 cores, "
                          "the report's Monte Carlo size per controller)")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ap.add_argument("--repeat", type=int, default=REPEAT,
+                    help="repetitions of each single fast run (best CPU time taken)")
     args = ap.parse_args()
     cfg = Config()
     workers = args.workers or default_workers()
@@ -88,18 +97,20 @@ def main():
         c1 = time.process_time()
         b = engine.simulate(cfg, name, duration=args.duration)
         case = engine.prepare(cfg, name, duration=args.duration)
-        c2 = time.process_time()
-        engine.run_metrics(case)
-        c3 = time.process_time()
+        cpu = []
+        for _ in range(max(1, args.repeat)):
+            c2 = time.process_time()
+            engine.run_metrics(case)
+            cpu.append(time.process_time() - c2)
         dx1 = float(np.max(np.abs(a.signals["x1"] - b.signals["x1"])))
         ma, mb = a.metrics(), b.metrics()
         rel = max(abs(mb[k] - ma[k]) / abs(ma[k]) if ma[k] else abs(mb[k]) for k in ma)
         ratio = a.wall_time_s / b.wall_time_s
         ratios.append(ratio)
         fast_times.append(b.wall_time_s)
-        cpu_fast.append(c3 - c2)
+        cpu_fast.append(min(cpu))
         print(f"{name:<9} {a.wall_time_s:>18.3f} {b.wall_time_s:>9.4f} {ratio:>6.1f}x   "
-              f"{c1 - c0:>11.3f} {c3 - c2:>12.4f} {(c1 - c0) / (c3 - c2):>6.1f}x   "
+              f"{c1 - c0:>11.3f} {min(cpu):>12.4f} {(c1 - c0) / min(cpu):>6.1f}x   "
               f"{dx1:>13.2e} {rel:>15.2e}")
 
     n = args.batch or 24 * workers
@@ -107,32 +118,44 @@ def main():
                             sensor=SensorParams(noise_x1=1e-6, noise_x2=1e-4, noise_P=500.0,
                                                 seed=k), duration=args.duration)
              for k in range(n)]
-    t0 = time.perf_counter()
-    serial = engine.batch_metrics(cases[:workers], workers=1)
-    t_serial = (time.perf_counter() - t0) / workers
+    chunk = lockstep.chunk_size(n, workers)
+    print(f"\nlock-step chunks: {chunk} cases (L1 data cache {lockstep.l1d_bytes() // 1024} KiB "
+          f"/ {lockstep.CASE_BYTES} B of loop state per case = at most {lockstep.max_chunk()}; "
+          f"at least one chunk per worker)")
+    c0 = time.process_time()
+    single = [engine.run_metrics(c) for c in cases]
+    cpu_single = (time.process_time() - c0) / n
+    c0 = time.process_time()
+    serial = engine.batch_metrics(cases, workers=1)
+    cpu_serial = (time.process_time() - c0) / n
     t0 = time.perf_counter()
     res = engine.batch_metrics(cases, workers=workers)
     wall = time.perf_counter() - t0
-    assert all(r["status"] == "ok" for r in res)
-    assert [r["e_max_m"] for r in res[:workers]] == [r["e_max_m"] for r in serial]
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_s"} for r in rs]  # noqa: E731
+    same = sum(a == b for a, b in zip(strip(res), strip(single)))
+    same_serial = strip(serial) == strip(single)
     rate = n / wall
-    print(f"\nbatch: {n} runs of {args.duration:g} s on {workers} processes in {wall:.2f} s = "
-          f"{rate:.2f} runs/s (serial in this process: {1 / t_serial:.2f} runs/s; pool start "
-          f"included)")
+    print(f"batch: {n} runs of {args.duration:g} s (the paper controllers in turn, noise seeds "
+          f"0..{n - 1}) on {workers} processes in {wall:.2f} s = {rate:.2f} runs/s, pool "
+          f"start included; in this process: lock-step {1e3 * cpu_serial:.1f} ms CPU per run, "
+          f"single runs {1e3 * cpu_single:.1f} ms CPU per run "
+          f"({cpu_single / cpu_serial:.2f}x)")
 
     per30 = 30.0 / args.duration  # goals are per 30 s run
-    print("\ngoals (issue 7; per 30 s run):" if per30 == 1 else
-          f"\ngoals (issue 7; scaled from {args.duration:g} s to 30 s runs):")
-    worst = max(fast_times) * per30
+    print("\ngoals (per 30 s run):" if per30 == 1 else
+          f"\ngoals (scaled from {args.duration:g} s to 30 s runs):")
     print(f"  ratio >= {GOAL_RATIO:g}x: min {min(ratios):.1f}x, median {np.median(ratios):.1f}x"
-          f"  {'ok' if min(ratios) >= GOAL_RATIO else 'NOT MET'}")
-    print(f"  fast run <= {1e3 * GOAL_RUN_S:g} ms per 30 s run: slowest {1e3 * worst:.0f} ms"
-          f" wall, {1e3 * max(cpu_fast) * per30:.0f} ms CPU  "
-          f"{'ok' if worst <= GOAL_RUN_S else 'NOT MET'}")
-    print(f"  batch >= {GOAL_RATE:g} runs/s on {workers} cores: {rate / per30:.2f} runs/s"
-          f"  {'ok' if rate / per30 >= GOAL_RATE else 'NOT MET'}")
+          f"  {'ok' if min(ratios) >= GOAL_RATIO else 'not met'}")
+    for name, c in zip(CONTROLLERS, cpu_fast):
+        print(f"  single run {name} <= {1e3 * GOAL_RUN_S:g} ms CPU (best of {args.repeat}): "
+              f"{1e3 * c * per30:.1f} ms  {'ok' if c * per30 <= GOAL_RUN_S else 'not met'}")
+    print(f"  lock-step batch >= {GOAL_RATE:g} runs/s on {workers} cores (pool start "
+          f"included): {rate / per30:.1f} runs/s  {'ok' if rate / per30 >= GOAL_RATE else 'not met'}")
+    print(f"  every batch case equals its single run bitwise (metrics): {same}/{n} "
+          f"(and {'all' if same_serial else 'NOT all'} of the serial lock-step)  "
+          f"{'ok' if same == n and same_serial else 'not met'}")
     print(f"  compilation cached between processes: fresh-process warm-up {warm:.2f} s vs "
-          f"{cold:.2f} s compiling  {'ok' if warm < 0.5 * cold else 'NOT MET'}")
+          f"{cold:.2f} s compiling  {'ok' if warm < 0.5 * cold else 'not met'}")
 
 
 if __name__ == "__main__":

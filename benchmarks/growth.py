@@ -2,7 +2,8 @@
 
 Batches of C1-high runs of the paper scenario with sensor noise, each case its own seed (so no
 two runs are the same), through :func:`eha_analysis.simulation.engine.batch_metrics` (metrics
-only, no time histories kept) on all cores, the pool's start included. Two sweeps:
+only, no time histories kept: lock-step chunks, :mod:`eha_analysis.simulation.lockstep`, whose
+size the table states) on all cores, the pool's start included. Two sweeps:
 
 - runs: 10, 100, 1000, 10 000 runs of ``--duration`` s: time per run should be flat (linear
   cost) once the pool's start is spread over enough runs;
@@ -29,7 +30,7 @@ import numpy as np
 
 from eha_analysis.core.params import Config
 from eha_analysis.infra.parallel import default_workers
-from eha_analysis.simulation import engine
+from eha_analysis.simulation import engine, lockstep
 from eha_analysis.simulation.sensors import SensorParams
 
 NOISE = {"noise_x1": 1e-6, "noise_x2": 1e-4, "noise_P": 1e4}
@@ -48,7 +49,8 @@ def batch(n: int, duration: float, workers: int) -> dict:
     tracemalloc.stop()
     bad = sum(m.get("status") != "ok" for m in out)
     worker_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024  # bytes
-    return {"n": n, "duration": duration, "wall": wall, "cpu_here": cpu,
+    chunk = lockstep.chunk_size(n, workers, cases[0].n + 1) if cases else 0
+    return {"n": n, "duration": duration, "wall": wall, "cpu_here": cpu, "chunk": chunk,
             "per_run": wall / n, "per_sim_s": wall / (n * duration),
             "bytes_per_case": peak / n, "worker_rss": worker_rss, "failed": bad}
 
@@ -72,18 +74,21 @@ def main():
     args = ap.parse_args()
     workers = args.workers or default_workers()
     engine.warmup()
+    print(f"lock-step chunks: at most {lockstep.max_chunk()} cases (L1 data cache "
+          f"{lockstep.l1d_bytes() // 1024} KiB / {lockstep.CASE_BYTES} B per case), buffers within "
+          f"{lockstep.BUFFER_BYTES >> 20} MiB, at least one chunk per worker")
     print(f"machine: {os.cpu_count()} cores, {workers} worker processes, load average "
           f"{', '.join(f'{v:.2f}' for v in os.getloadavg())} (shared: times are noisy)")
 
     head = (f"{'runs':>7s} {'duration [s]':>13s} {'wall [s]':>9s} {'runs/s':>8s} "
             f"{'ms per run':>11s} {'ms per sim. s':>14s} {'kB per case':>12s} "
-            f"{'max worker RSS [MB]':>20s} {'failed':>7s}")
+            f"{'max worker RSS [MB]':>20s} {'failed':>7s} {'lock-step chunk':>16s}")
 
     def row(r):
         print(f"{r['n']:7d} {r['duration']:13g} {r['wall']:9.2f} {r['n'] / r['wall']:8.1f} "
               f"{1e3 * r['per_run']:11.2f} {1e3 * r['per_sim_s']:14.3f} "
               f"{r['bytes_per_case'] / 1e3:12.1f} {r['worker_rss'] / 1e6:20.0f} "
-              f"{r['failed']:7d}")
+              f"{r['failed']:7d} {r['chunk']:16d}")
 
     print("\nruns sweep (pool start included)")
     print(head)

@@ -42,7 +42,7 @@ def _without_time(r):
 def test_every_case_equals_its_single_run_bitwise_and_a_diverged_one_is_masked():
     cases = _cases()[:-1]
     assert len({lockstep.shape_key(c) for c in cases}) == 1  # one lock-step loop
-    batch = lockstep.metrics(cases)
+    batch = engine.lockstep_metrics(cases)
     single = [engine.run_metrics(c) for c in cases]
     assert [_without_time(b) for b in batch] == [_without_time(s) for s in single]
     assert batch[1]["status"] == "diverged" and 0 < batch[1]["t_diverged_s"] < DURATION
@@ -71,6 +71,8 @@ def test_chunk_size_from_the_cache_and_the_workers():
     assert lockstep.chunk_size(1000, 2) == big
     assert lockstep.chunk_size(6, 2) == min(big, 3)  # at least one chunk per worker
     assert lockstep.chunk_size(1, 4) == 1
+    long = lockstep.BUFFER_BYTES // (lockstep.SAMPLE_BYTES * 300_001)  # 300 s runs at 1 kHz
+    assert lockstep.chunk_size(1000, 2, samples=300_001) == min(big, long) and long >= 1
 
 
 @pytest.mark.parametrize("field, value, words", [

@@ -37,6 +37,9 @@ def calls(monkeypatch):
                 "e_1_m_s": 0.1 + i * 1e-3, "e_s_m": 1e-3}
 
     monkeypatch.setattr(mc.MonteCarloStudy, "run", fake_run)
+    # a task's runs through run (which a test may replace in turn), not a lock-step batch
+    monkeypatch.setattr(mc.MonteCarloStudy, "runs",
+                        lambda self, indices: [self.run(i) for i in indices])
     monkeypatch.setattr(engine, "warmup", lambda: 0.0)
     return record
 

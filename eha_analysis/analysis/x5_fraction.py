@@ -124,10 +124,10 @@ class FractionTarget(calibration.Table2Target):
 
 def row_metrics(cfg, fraction, duration=None, rows=ROWS) -> dict:
     """Table 2 metrics of the C1 rows run with ``fraction`` of x5-hat (fast engine)."""
-    out = {}
-    for name in rows:
-        m = engine.run_metrics(engine.prepare(cfg, SPEC, gains=gains_for(name, fraction),
-                                              duration=duration))
+    out = {}  # the rows' runs in one lock-step batch (each its single run's metrics)
+    cases = [engine.prepare(cfg, SPEC, gains=gains_for(name, fraction), duration=duration)
+             for name in rows]
+    for name, m in zip(rows, engine.batch_metrics(cases, workers=1)):
         if m["status"] != "ok":
             raise ParameterError(f"{name} with x5_fraction = {fraction:.6g}: {m['reason']}")
         out[name] = m

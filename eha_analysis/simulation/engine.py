@@ -87,7 +87,7 @@ from eha_analysis.infra import jit as _jit
 from eha_analysis.infra import stops
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.parallel import default_workers, progress_bar, run_tasks
-from eha_analysis.simulation import stiffness, user
+from eha_analysis.simulation import lockstep, stiffness, user
 from eha_analysis.simulation.controllers import (TORQUE_OFF, ADRCGains, BacksteppingGains,
                                                  PIDGains, adrc_b0, paper_gains)
 from eha_analysis.simulation.initial import (PLANT_STATES, check_run, controller_states,
@@ -225,11 +225,10 @@ def lanes_kernel():
 
 def warmup() -> float:
     """Compile (or load from numba's cache) the loop and the lock-step loop; returns seconds."""
-    from eha_analysis.simulation import lockstep
     t0 = _time.perf_counter()
     case = prepare(Config(), "C4", duration=0.002)
     _run(case, record=False)
-    lockstep.metrics([case])
+    lockstep_metrics([case])
     return _time.perf_counter() - t0
 
 
@@ -287,12 +286,10 @@ class Case:
 
 
 def _kind(gains) -> int:
-    if isinstance(gains, BacksteppingGains):
-        return KIND_BACKSTEPPING
-    if isinstance(gains, PIDGains):
-        return KIND_PID
-    if isinstance(gains, ADRCGains):
-        return KIND_ADRC
+    for cls, kind in ((BacksteppingGains, KIND_BACKSTEPPING), (PIDGains, KIND_PID),
+                      (ADRCGains, KIND_ADRC)):
+        if isinstance(gains, cls):
+            return kind
     raise ParameterError(f"controller gains of type {type(gains).__name__}: not supported")
 
 
@@ -558,6 +555,16 @@ def outcome(case: Case, k_fail, state, last, z1, wall) -> dict:
     return {"status": "ok", **tracking_metrics(case.time, z1), "wall_s": wall}
 
 
+def lockstep_metrics(cases) -> list:
+    """:func:`run_metrics` of each case (bitwise) from one lock-step loop (cases of one shape:
+    :func:`eha_analysis.simulation.lockstep.run`), or of a user controller's one case."""
+    if len(cases) == 1 and cases[0].kind == KIND_USER:
+        return [run_metrics(cases[0])]
+    a, wall = lockstep.run(cases, lanes_kernel(), input_table(cases[0]))
+    return [outcome(c, _k_fail(a.k_end[i], a.code[i]), a.state[i].copy(), a.last[i].copy(),
+                    a.z1[i], wall) for i, c in enumerate(cases)]
+
+
 def batch_metrics(cases, workers=None, executor=None, chunk=None, progress=False) -> list:
     """Metrics of many cases (each :func:`run_metrics`'s, bitwise) in the order of ``cases``:
     lock-step chunks (:mod:`eha_analysis.simulation.lockstep`) in parallel processes.
@@ -569,26 +576,23 @@ def batch_metrics(cases, workers=None, executor=None, chunk=None, progress=False
     workers : int, optional
         Local processes (default: all cores); 1 runs in this process.
     executor : optional
-        An executor of :mod:`eha_analysis.infra.parallel` (``LocalExecutor``,
-        ``DaskExecutor``); overrides ``workers``.
+        An executor of :mod:`eha_analysis.infra.parallel`; overrides ``workers``.
     chunk : int, optional
         Cases per lock-step loop (default lockstep.chunk_size: what fits the L1 data
         cache, and at least one chunk per worker).
     progress : bool or None
         A tqdm progress bar on stderr (None: on a terminal only).
     """
-    from eha_analysis.simulation import lockstep
     cases = list(cases)
     if not cases:
         return []
     lockstep.check(cases)
-    nw = executor.workers if executor is not None else (
-        default_workers() if workers is None else workers)
+    nw = executor.workers if executor is not None else workers or default_workers()
     plan = lockstep.plan(cases, nw, chunk)
     tasks = {j: [cases[i] for i in idx] for j, idx in enumerate(plan)}
-    out = [None] * len(cases)
+    out = [None] * len(cases)  # in the order of cases
     bar = progress_bar(total=len(cases), unit="run", desc="runs", progress=progress)
-    with bar, run_tasks(lockstep.task, tasks, executor, nw, warmup=warmup) as results:
+    with bar, run_tasks(lockstep_metrics, tasks, executor, nw, warmup=warmup) as results:
         for j, res in results:
             for i, r in zip(plan[j], res):
                 out[i] = r

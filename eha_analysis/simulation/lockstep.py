@@ -12,7 +12,8 @@ its single run (:func:`eha_analysis.simulation.engine.run_metrics`), so its metr
 equal bitwise (``tests/test_lockstep.py``). A case whose plant diverges is masked: the
 others finish, and its outcome (time, state, message) is that of its single run.
 
-Only metrics come back (:func:`metrics`): the tracking error of each case is kept in a
+Only metrics come back (:func:`eha_analysis.simulation.engine.lockstep_metrics`, which
+calls :func:`run`): the tracking error of each case is kept in a
 (cases, n + 1) buffer and reduced by :func:`~eha_analysis.simulation.results.tracking_metrics`,
 the single run's function. Time histories come from the single run
 (:func:`eha_analysis.simulation.engine.simulate`). User controllers run singly.
@@ -21,7 +22,9 @@ Chunks (:func:`chunk_size`): the cases of a task run in one call; per case the l
 about :data:`CASE_BYTES` of state (plant, controller, parameters, RK4 work), so a chunk of
 at most L1d / CASE_BYTES cases (the first-level data cache of this machine, read from
 ``/sys``; :data:`L1D_DEFAULT` if unknown: 32 KiB, i.e. 24 cases) keeps all of it in the
-cache, and the cases are split into at least as many chunks as there are workers.
+cache, and the cases are split into at least as many chunks as there are workers. A chunk's
+buffers (each case's noise table and tracking error, :data:`SAMPLE_BYTES` per sample) stay
+within :data:`BUFFER_BYTES` (long runs take fewer cases per chunk).
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import numpy as np
 from eha_analysis.core.scenario import input_key
 from eha_analysis.infra import stops
 from eha_analysis.infra.errors import ParameterError
+from eha_analysis.simulation.controllers import TORQUE_OFF
 from eha_analysis.simulation.loop_args import LaneArgs
 
 #: Bytes of loop state per case (plant, controller, parameter vectors, RK4 work rows, and a
@@ -42,6 +46,11 @@ from eha_analysis.simulation.loop_args import LaneArgs
 CASE_BYTES = 1344
 #: The first-level data cache [bytes] where /sys does not give it.
 L1D_DEFAULT = 32 * 1024
+#: Bytes per case and sample of a chunk's buffers: the noise table's row (4 doubles) and the
+#: tracking error (1 double).
+SAMPLE_BYTES = 40
+#: A chunk's buffers at most [bytes].
+BUFFER_BYTES = 64 * 1024 ** 2
 
 
 def l1d_bytes() -> int:
@@ -64,15 +73,16 @@ def max_chunk() -> int:
     return max(1, l1d_bytes() // CASE_BYTES)
 
 
-def chunk_size(n_cases: int, workers: int) -> int:
-    """Cases per lock-step chunk: at most :func:`max_chunk`, and at least ``workers`` chunks."""
-    return max(1, min(max_chunk(), math.ceil(n_cases / max(1, workers))))
+def chunk_size(n_cases: int, workers: int, samples: int = 0) -> int:
+    """Cases per lock-step chunk: at most :func:`max_chunk`, at least ``workers`` chunks, and
+    buffers of ``samples`` samples per case within :data:`BUFFER_BYTES`."""
+    fit = BUFFER_BYTES // max(1, SAMPLE_BYTES * samples)
+    return max(1, min(max_chunk(), fit, math.ceil(n_cases / max(1, workers))))
 
 
 def shape_key(case):
     """Cases with equal keys run in one lock-step loop (None: a user controller, run singly)."""
-    from eha_analysis.simulation.engine import KIND_USER
-    if case.kind == KIND_USER:
+    if case.user_spec:  # a user controller
         return None
     return (case.dt, case.n, case.substeps, case.substeps_stiff, input_key(case.svec),
             case.pvec.shape, case.svec.shape, case.cmvec.shape)
@@ -88,7 +98,7 @@ def plan(cases, workers, chunk=None) -> list:
         (single.append([j]) if key is None else groups.setdefault(key, []).append(j))
     tasks = []
     for idx in groups.values():
-        size = chunk or chunk_size(len(idx), workers)
+        size = chunk or chunk_size(len(idx), workers, cases[idx[0]].n + 1)
         tasks += [idx[i:i + size] for i in range(0, len(idx), size)]
     return tasks + single
 
@@ -108,9 +118,8 @@ def _finite(j, case, name, value):
 def check(cases) -> None:
     """One-line ParameterError for a case the loop cannot take: a vector of the wrong shape or
     with a non-finite entry, a NaN speed limit, sample settings that do not agree."""
-    from eha_analysis.simulation.engine import Case
     for j, c in enumerate(cases):
-        if not isinstance(c, Case):
+        if not all(hasattr(c, a) for a in ("x0", "c0", "pvec", "svec", "cmvec", "n", "dt")):
             raise ParameterError(f"case {j}: a {type(c).__name__}, not an engine.Case "
                                  "(make cases with engine.prepare)")
         shapes = {"x0": (c.x0, (5,)), "c0": (c.c0, None), "pvec": (c.pvec, None),
@@ -135,7 +144,6 @@ def check(cases) -> None:
 
 def lane_args(cases, noise, z1, tab) -> LaneArgs:
     """The lock-step loop's arguments for ``cases`` of one shape (noise, nidx: see LaneArgs)."""
-    from eha_analysis.simulation.engine import _TORQUE_OFF
     m = len(cases)
     c0 = np.zeros((m, 4))
     for i, c in enumerate(cases):
@@ -152,7 +160,7 @@ def lane_args(cases, noise, z1, tab) -> LaneArgs:
         kind=np.array([c.kind for c in cases], dtype=np.int64),
         g=np.array([c.gvec for c in cases], dtype=float),
         wm=np.array([c.w_max for c in cases], dtype=float),
-        tl=np.array([_TORQUE_OFF if c.tvec is None else c.tvec for c in cases], dtype=float),
+        tl=np.array([TORQUE_OFF if c.tvec is None else c.tvec for c in cases], dtype=float),
         z1=z1, tab=tab, k_end=np.empty(m, np.int64), code=np.empty(m, np.int64),
         state=np.zeros((m, 5)), last=np.zeros((m, 6)))
 
@@ -170,33 +178,18 @@ def noise_tables(cases):
     return np.ascontiguousarray(np.array(tables)), nidx
 
 
-def metrics(cases) -> list:
-    """:func:`~eha_analysis.simulation.engine.run_metrics` of each case (one shape, the
-    paper's controllers), in one lock-step loop; ``wall_s`` is the loop's time shared
-    equally among the cases."""
-    from eha_analysis.simulation import engine
+def run(cases, loop, tab):
+    """Run ``cases`` (one shape, the paper's controllers; checked: :func:`check`) in the
+    lock-step loop ``loop`` (the closed-loop module's ``closed_loop_lanes``) with their input
+    table ``tab``; returns (the :class:`LaneArgs` with every case's outcome and tracking
+    error filled in, the loop's wall time shared equally among the cases [s])."""
     cases = list(cases)
-    if not cases:
-        return []
-    if len({shape_key(c) for c in cases}) != 1 or shape_key(cases[0]) is None:
+    if not cases or len({shape_key(c) for c in cases}) != 1 or shape_key(cases[0]) is None:
         raise ParameterError("a lock-step batch takes cases of one scenario shape (dt, "
                              "duration, plant sub-steps, inputs) and the paper's controllers")
     check(cases)
-    loop = engine.lanes_kernel()
-    first = cases[0]
-    z1 = np.empty((len(cases), first.n + 1))
-    args = lane_args(cases, noise_tables(cases), z1, engine.input_table(first))
+    z1 = np.empty((len(cases), cases[0].n + 1))
+    args = lane_args(cases, noise_tables(cases), z1, tab)
     t0 = _time.perf_counter()
     stops.run_stoppable(loop, args)
-    wall = (_time.perf_counter() - t0) / len(cases)
-    return [engine.outcome(c, engine._k_fail(args.k_end[i], args.code[i]), args.state[i].copy(),
-                           args.last[i].copy(), z1[i], wall) for i, c in enumerate(cases)]
-
-
-def task(cases) -> list:
-    """Metrics of one task of :func:`plan` (a worker's call): lock-step, or a user
-    controller's single run."""
-    from eha_analysis.simulation import engine
-    if len(cases) == 1 and shape_key(cases[0]) is None:
-        return [engine.run_metrics(cases[0])]
-    return metrics(cases)
+    return args, (_time.perf_counter() - t0) / len(cases)

@@ -110,9 +110,9 @@ class Table2Target:
     def evaluate(self, cfg: Config, gains, params, values):
         """(residuals, our value per cell) for one parameter set."""
 
-        got = {}
-        for name in self.controllers:
-            m = engine.run_metrics(engine.prepare(cfg, name, duration=self.duration))
+        got = {}  # the controllers' runs in one lock-step batch (each its single run's metrics)
+        cases = [engine.prepare(cfg, name, duration=self.duration) for name in self.controllers]
+        for name, m in zip(self.controllers, engine.batch_metrics(cases, workers=1)):
             if m["status"] != "ok":
                 raise _diverged_error(params, values, m["reason"])
             got[name] = m

@@ -39,7 +39,7 @@ from eha_analysis.infra.errors import ParameterError
 from eha_analysis.infra.files import write_json
 from eha_analysis.infra.locks import ProcessLock
 from eha_analysis.infra.parallel import LocalExecutor, progress_bar, run_tasks
-from eha_analysis.simulation import engine
+from eha_analysis.simulation import engine, lockstep
 
 
 #: Parameter sets checked before any run when at most this many runs are to go
@@ -205,8 +205,9 @@ def _run_locked(spec, out, executor, workers, resume, progress, chunk, on_chunk,
             if hasattr(executor, "limit"):  # no more processes than runs
                 executor.limit(max(1, len(rest)))
             if chunk is None:
-                chunk = max(1, min(len(rest) // (4 * executor.workers) or 1,
-                                   max(8, -(-len(rest) // MAX_TASKS))))
+                n1 = round(spec.base.run_duration(spec.duration) / spec.base.simulation.dt) + 1
+                chunk = max(lockstep.chunk_size(len(rest), executor.workers, n1),  # lock-step
+                            -(-len(rest) // MAX_TASKS))
             n_tasks = -(-len(rest) // chunk)
             task_bytes = len(pickle.dumps((spec, rest[:chunk]))) if n_tasks else 0
             plan = _plan(spec, len(rows), n_todo, executor.workers, t_run, first_line,

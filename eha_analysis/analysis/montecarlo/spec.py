@@ -119,17 +119,30 @@ class MonteCarloStudy:
             raise ParameterError(f"montecarlo run {i}: {exc}") from None
         return cfg, sens, params, sseed
 
+    def case(self, i: int):
+        """Run ``i``'s :class:`~eha_analysis.simulation.engine.Case`, its parameters and seed."""
+        cfg, sensor, params, sseed = self.build(i)
+        return engine.prepare(cfg, self.controller, self.gains, sensor, None,
+                              self.duration), params, sseed
+
     def run(self, i: int) -> dict:
         """Run ``i``: one row (index, parameters, sensor seed, status, metrics)."""
+        return self.runs([i])[0]
 
-        cfg, sensor, params, sseed = self.build(i)
-        case = engine.prepare(cfg, self.controller, self.gains, sensor, None, self.duration)
-        res = engine.run_metrics(case)
-        res.pop("wall_s", None)
-        row = {"i": int(i), "params": params, "sensor_seed": sseed, **res}
-        if row["status"] != "ok":
-            row.update({k: None for k in METRICS})
-        return row
+    def runs(self, indices) -> list:
+        """Rows of the runs ``indices`` (:meth:`run`'s), their metrics from one lock-step
+        batch in this process (:func:`eha_analysis.simulation.engine.batch_metrics`: each
+        equal to its single run's)."""
+        built = [self.case(i) for i in indices]
+        got = engine.batch_metrics([b[0] for b in built], workers=1)
+        out = []
+        for i, (_, params, sseed), res in zip(indices, built, got):
+            res.pop("wall_s", None)
+            row = {"i": int(i), "params": params, "sensor_seed": sseed, **res}
+            if row["status"] != "ok":
+                row.update({k: None for k in METRICS})
+            out.append(row)
+        return out
 
 
 def _hold_model(cfg: Config, base: Config) -> Config:
@@ -145,8 +158,8 @@ def _hold_model(cfg: Config, base: Config) -> Config:
 
 
 def _run_chunk(spec: MonteCarloStudy, indices) -> list:
-    """Worker task: rows of the given run indices."""
-    return [spec.run(i) for i in indices]
+    """Worker task: rows of the given run indices (one lock-step batch)."""
+    return spec.runs(indices)
 
 
 #: The former name of :class:`MonteCarloStudy` (the command line and the report use it).

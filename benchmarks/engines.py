@@ -119,9 +119,10 @@ def main():
                                                 seed=k), duration=args.duration)
              for k in range(n)]
     chunk = lockstep.chunk_size(n, workers)
-    print(f"\nlock-step chunks: {chunk} cases (L1 data cache {lockstep.l1d_bytes() // 1024} KiB "
-          f"/ {lockstep.CASE_BYTES} B of loop state per case = at most {lockstep.max_chunk()}; "
-          f"at least one chunk per worker)")
+    print(f"\nlock-step chunks: {chunk} cases (at most {lockstep.max_chunk()}: L1 data cache "
+          f"{lockstep.l1d_bytes() // 1024} KiB / {lockstep.CASE_BYTES} B of loop state per case, "
+          f"{lockstep.PREFETCH_STREAMS} prefetch streams / 2 per case; at least one chunk per "
+          f"worker)")
     c0 = time.process_time()
     single = [engine.run_metrics(c) for c in cases]
     cpu_single = (time.process_time() - c0) / n

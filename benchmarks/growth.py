@@ -75,7 +75,8 @@ def main():
     workers = args.workers or default_workers()
     engine.warmup()
     print(f"lock-step chunks: at most {lockstep.max_chunk()} cases (L1 data cache "
-          f"{lockstep.l1d_bytes() // 1024} KiB / {lockstep.CASE_BYTES} B per case), buffers within "
+          f"{lockstep.l1d_bytes() // 1024} KiB / {lockstep.CASE_BYTES} B per case, "
+          f"{lockstep.PREFETCH_STREAMS} prefetch streams / 2 per case), buffers within "
           f"{lockstep.BUFFER_BYTES >> 20} MiB, at least one chunk per worker")
     print(f"machine: {os.cpu_count()} cores, {workers} worker processes, load average "
           f"{', '.join(f'{v:.2f}' for v in os.getloadavg())} (shared: times are noisy)")

@@ -67,7 +67,8 @@ def test_batch_metrics_groups_shapes_and_keeps_the_order():
 
 def test_chunk_size_from_the_cache_and_the_workers():
     big = lockstep.max_chunk()
-    assert big == max(1, lockstep.l1d_bytes() // lockstep.CASE_BYTES) and big >= 1
+    assert big == max(1, min(lockstep.l1d_bytes() // lockstep.CASE_BYTES,
+                             lockstep.PREFETCH_STREAMS // 2))
     assert lockstep.chunk_size(1000, 2) == big
     assert lockstep.chunk_size(6, 2) == min(big, 3)  # at least one chunk per worker
     assert lockstep.chunk_size(1, 4) == 1

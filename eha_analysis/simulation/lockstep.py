@@ -18,13 +18,17 @@ calls :func:`run`): the tracking error of each case is kept in a
 the single run's function. Time histories come from the single run
 (:func:`eha_analysis.simulation.engine.simulate`). User controllers run singly.
 
-Chunks (:func:`chunk_size`): the cases of a task run in one call; per case the loop keeps
-about :data:`CASE_BYTES` of state (plant, controller, parameters, RK4 work), so a chunk of
-at most L1d / CASE_BYTES cases (the first-level data cache of this machine, read from
-``/sys``; :data:`L1D_DEFAULT` if unknown: 32 KiB, i.e. 24 cases) keeps all of it in the
-cache, and the cases are split into at least as many chunks as there are workers. A chunk's
-buffers (each case's noise table and tracking error, :data:`SAMPLE_BYTES` per sample) stay
-within :data:`BUFFER_BYTES` (long runs take fewer cases per chunk).
+Chunks (:func:`chunk_size`): the cases of a task run in one call. Per case the loop keeps
+about :data:`CASE_BYTES` of state (plant, controller, parameter vectors, RK4 work) and reads
+or writes two arrays sample by sample (its noise table and its tracking error), so a chunk
+has at most L1d / CASE_BYTES cases (the first-level data cache of this machine, read from
+``/sys``; :data:`L1D_DEFAULT` if unknown) and at most :data:`PREFETCH_STREAMS` / 2 (the
+streams a core's hardware prefetcher follows): 8 cases here (32 KiB L1d). Measured on this
+machine (2 cores, shared), 24 noisy 30 s runs of the paper controllers: 16.7 ms CPU per run
+in chunks of 8, 18.8 ms in one chunk of 24, 21.0 ms as single runs. The cases are split into
+at least as many chunks as there are workers. A chunk's buffers (each case's noise table and
+tracking error, :data:`SAMPLE_BYTES` per sample) stay within :data:`BUFFER_BYTES` (long runs
+take fewer cases per chunk).
 """
 
 from __future__ import annotations
@@ -44,6 +48,8 @@ from eha_analysis.simulation.loop_args import LaneArgs
 #: Bytes of loop state per case (plant, controller, parameter vectors, RK4 work rows, and a
 #: cache line each of its noise and tracking-error streams), rounded up.
 CASE_BYTES = 1344
+#: Memory streams a core's hardware prefetcher follows (two per case: noise, error).
+PREFETCH_STREAMS = 16
 #: The first-level data cache [bytes] where /sys does not give it.
 L1D_DEFAULT = 32 * 1024
 #: Bytes per case and sample of a chunk's buffers: the noise table's row (4 doubles) and the
@@ -69,8 +75,9 @@ def l1d_bytes() -> int:
 
 
 def max_chunk() -> int:
-    """The most cases per chunk whose loop state fits the first-level data cache."""
-    return max(1, l1d_bytes() // CASE_BYTES)
+    """The most cases per chunk: their loop state fits the first-level data cache, their
+    streams the prefetcher (:data:`PREFETCH_STREAMS`)."""
+    return max(1, min(l1d_bytes() // CASE_BYTES, PREFETCH_STREAMS // 2))
 
 
 def chunk_size(n_cases: int, workers: int, samples: int = 0) -> int:

@@ -34,7 +34,7 @@ from eha_analysis.simulation.sensors import SensorParams
 
 GOAL_RATIO, GOAL_RUN_S, GOAL_RATE = 100.0, 0.015, 200.0
 #: Repetitions of each single fast run (its best CPU time is compared with the goal).
-REPEAT = 7
+REPEAT = 15
 
 _FRESH = ("import time; t = time.perf_counter(); from eha_analysis.simulation import engine; "
           "t1 = time.perf_counter(); w = engine.warmup(); "
@@ -129,9 +129,12 @@ def main():
     c0 = time.process_time()
     serial = engine.batch_metrics(cases, workers=1)
     cpu_serial = (time.process_time() - c0) / n
-    t0 = time.perf_counter()
+    t0, r0 = time.perf_counter(), os.times()
     res = engine.batch_metrics(cases, workers=workers)
-    wall = time.perf_counter() - t0
+    wall, r1 = time.perf_counter() - t0, os.times()
+    # the workers' CPU (they have ended): the rate the cores would give if they were ours
+    cpu_workers = (r1.children_user + r1.children_system
+                   - r0.children_user - r0.children_system)
     strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_s"} for r in rs]  # noqa: E731
     same = sum(a == b for a, b in zip(strip(res), strip(single)))
     same_serial = strip(serial) == strip(single)
@@ -140,7 +143,9 @@ def main():
           f"0..{n - 1}) on {workers} processes in {wall:.2f} s = {rate:.2f} runs/s, pool "
           f"start included; in this process: lock-step {1e3 * cpu_serial:.1f} ms CPU per run, "
           f"single runs {1e3 * cpu_single:.1f} ms CPU per run "
-          f"({cpu_single / cpu_serial:.2f}x)")
+          f"({cpu_single / cpu_serial:.2f}x); the workers' CPU {cpu_workers:.2f} s = "
+          f"{n * workers / cpu_workers if cpu_workers else float('nan'):.1f} runs/s on "
+          f"{workers} cores of our own (load average now {os.getloadavg()[0]:.2f})")
 
     per30 = 30.0 / args.duration  # goals are per 30 s run
     print("\ngoals (per 30 s run):" if per30 == 1 else

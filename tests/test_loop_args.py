@@ -8,7 +8,7 @@ import numpy as np
 
 from eha_analysis.core.params import Config
 from eha_analysis.simulation import engine
-from eha_analysis.simulation.loop_args import LoopArgs
+from eha_analysis.simulation.loop_args import LaneArgs, LoopArgs
 
 TEMPLATE = Path(engine.__file__).parent / "templates" / "closed_loop.py"
 
@@ -33,3 +33,13 @@ def test_the_engine_builds_it_from_a_case():
                              np.empty((0, 0)), z1, np.empty((0, 0)))
     assert isinstance(args, LoopArgs) and args.dt == case.dt and args.n == case.n
     assert args.p is case.pvec and args.kind == case.kind
+
+
+def test_the_lock_step_structure_names_its_loop_parameters_in_order():
+    tree = ast.parse(TEMPLATE.read_text())
+    fn = next(n for n in tree.body
+              if isinstance(n, ast.FunctionDef) and n.name == "closed_loop_lanes")
+    assert list(LaneArgs._fields) + ["stop"] == [a.arg for a in fn.args.args]
+    doc = Path(engine.__file__).with_name("loop_args.py").read_text().split("class LaneArgs")[1]
+    for name in LaneArgs._fields:  # each field has its comment
+        assert "#: " in doc.split(f"    {name}:")[0].rsplit("\n", 2)[-2], name

@@ -124,14 +124,16 @@ def _finite(j, case, name, value):
 
 def check(cases) -> None:
     """One-line ParameterError for a case the loop cannot take: a vector of the wrong shape or
-    with a non-finite entry, a NaN speed limit, sample settings that do not agree."""
+    with a non-finite entry (a user controller's own parameter vector is its own to check), a
+    NaN or non-positive speed limit, a sample time, length or sub-step count out of range."""
     for j, c in enumerate(cases):
         if not all(hasattr(c, a) for a in ("x0", "c0", "pvec", "svec", "cmvec", "n", "dt")):
             raise ParameterError(f"case {j}: a {type(c).__name__}, not an engine.Case "
                                  "(make cases with engine.prepare)")
-        shapes = {"x0": (c.x0, (5,)), "c0": (c.c0, None), "pvec": (c.pvec, None),
-                  "svec": (c.svec, None), "cmvec": (c.cmvec, None), "sens": (c.sens, (5,)),
-                  "gvec": (c.gvec, None)}
+        shapes = {"x0": (c.x0, (5,)), "pvec": (c.pvec, None), "svec": (c.svec, None),
+                  "cmvec": (c.cmvec, None), "sens": (c.sens, (5,))}
+        if not c.user_spec:  # the paper's controllers: states and gains in the loop's layout
+            shapes.update(c0=(c.c0, (4,)), gvec=(c.gvec, (12,)))
         if c.tvec is not None:
             shapes["tvec"] = (c.tvec, (6,))
         for name, (v, want) in shapes.items():

@@ -56,12 +56,7 @@ NB_NAMES = list(eha_analysis.nb.__all__)
 
 #: Names whose docstrings are known to fail and why: an expected failure each, strict (the
 #: mark fails once the docstring is fixed, so that it is removed).
-KNOWN_GAPS = {
-    "eha_analysis.Config": "core/params.py is one of the files hashed into the compiled "
-                           "model's cache key (core.generated.SOURCES): its docstrings "
-                           "(Config's fields, run_duration, replace, with_overrides) are "
-                           "fixed with the next change that recompiles the model anyway",
-}
+KNOWN_GAPS = {}
 
 
 def _param(dotted):

@@ -401,6 +401,17 @@ class SimulationParams:
 class Config:
     """A complete, validated parameter set: plant, model mismatch, scenario, simulation.
 
+    Parameters
+    ----------
+    plant : PlantParams
+        The plant (Table 1 and the values the paper omits; default: the paper preset's).
+    mismatch : MismatchParams
+        The controller model copy's factors on beta_e and B_m (section 3.1).
+    scenario : ScenarioParams
+        Trajectory, load, mismatch terms, shock and onset (section 3.1).
+    simulation : SimulationParams
+        Sample time, duration and the plant's RK4 sub-steps.
+
     Examples
     --------
     >>> import eha_analysis as eha
@@ -433,6 +444,17 @@ class Config:
 
         A run covers at least one sample (simulation.dt) and at most
         simulation.duration; the error names ``option`` and the allowed range.
+
+        Parameters
+        ----------
+        duration : float, optional
+            Run length [s] (None: ``simulation.duration``).
+        option : str
+            How the error names the value (``duration``, ``--duration``).
+
+        Returns
+        -------
+        float
         """
         dt, T = self.simulation.dt, self.simulation.duration
         if duration is None:
@@ -473,11 +495,32 @@ class Config:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def replace(self, **tables) -> "Config":
-        """New config with whole tables replaced, e.g. ``cfg.replace(plant=new_plant)``."""
+        """New config with whole tables replaced, e.g. ``cfg.replace(plant=new_plant)``.
+
+        Parameters
+        ----------
+        **tables
+            ``plant``, ``mismatch``, ``scenario`` or ``simulation``: the new table.
+
+        Returns
+        -------
+        Config
+        """
         return dataclasses.replace(self, **tables)
 
     def with_overrides(self, overrides: dict) -> "Config":
-        """New config with a nested ``{table: {key: value}}`` mapping applied (validated)."""
+        """New config with a nested ``{table: {key: value}}`` mapping applied (validated).
+
+        Parameters
+        ----------
+        overrides : dict
+            ``{table: {key: value}}`` with the TOML/JSON keys (``params --json``); errors
+            name the field, the value and what is allowed.
+
+        Returns
+        -------
+        Config
+        """
         return _apply(self, overrides)
 
 

@@ -48,3 +48,31 @@ def test_png_still_goes_through_savefig_at_the_report_dpi():
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     w = int.from_bytes(png[16:20], "big")
     assert abs(w - plotting.WIDTH * plotting.PNG_DPI) <= 2
+
+
+def _svg(fig):
+    import matplotlib
+
+    with matplotlib.rc_context({"svg.hashsalt": "eha", "svg.id": "eha"}):
+        svg = plotting.figure_bytes(fig, "svg").decode()
+    return re.sub(r"<dc:date>.*?</dc:date>", "", svg)
+
+
+def test_math_text_is_laid_out_once_per_process_with_the_same_glyphs(monkeypatch):
+    from matplotlib import mathtext
+
+    plotting.pyplot()  # installs the shared layouts
+    assert getattr(mathtext.MathTextParser._parse_cached, "_eha_shared", False)
+    cache = plotting._mathtext_layout
+    cache.cache_clear()
+    svg_a = _svg(_figure())
+    first = cache.cache_info()
+    assert first.misses >= 4  # the labels and the log ticks, each laid out once
+    svg_b = _svg(_figure())
+    second = cache.cache_info()
+    # the second, identical figure (two new renderers) lays out no expression again
+    assert second.misses == first.misses and second.hits > first.hits
+    # matplotlib's own per-renderer cache draws the same SVG
+    monkeypatch.setattr(mathtext.MathTextParser, "_parse_cached", plotting._MPL_PARSE_CACHED)
+    assert _svg(_figure()) == svg_a == svg_b
+    assert cache.cache_info().misses == second.misses  # ours was not used

@@ -23,6 +23,7 @@ which both its HTML and its PDF embed.
 
 from __future__ import annotations
 
+import functools
 import io
 import re
 from contextlib import contextmanager
@@ -60,8 +61,50 @@ STYLE = {
 _CONSTANT = "_eha_constant"
 
 
+#: Math expressions (labels, log-axis tick labels) laid out once per process and shared by
+#: every renderer (:func:`share_mathtext_layouts`).
+MATHTEXT_CACHE = 2048
+_MPL_PARSE_CACHED = None  # matplotlib's own per-renderer cached layout (restored by tests)
+_mathtext_layout = None  # the per-process cache (functools.lru_cache), once installed
+
+
+def share_mathtext_layouts() -> None:
+    """Lay out each math expression once per process, not once per renderer.
+
+    matplotlib keeps the layouts of math text (``$x_1$ [mm]``, ``$\\mathdefault{10^{-3}}$``)
+    in a cache of 50 per parser, and every renderer has its own parser; drawing one SVG
+    takes two renderers (the constrained layout's and the output's), so every figure
+    parsed its labels and log ticks again, 2-3 times each (pyparsing: about a tenth of a
+    report build). A layout depends only on the parser's output type and the cache's key
+    (expression, dpi, font, antialiasing, hinting), so one cache per process serves every
+    renderer and gives the same glyphs (``tests/test_plotting.py``). Installed once by
+    :func:`pyplot`; a matplotlib without that cached method keeps its own cache.
+    """
+    global _MPL_PARSE_CACHED, _mathtext_layout
+    from matplotlib import mathtext
+
+    cls = mathtext.MathTextParser
+    inner = getattr(cls._parse_cached, "__wrapped__", None)
+    if inner is None or getattr(cls._parse_cached, "_eha_shared", False):
+        return
+    parsers = {}  # the first parser of each output type stands for all (same fonts, parser)
+
+    @functools.lru_cache(MATHTEXT_CACHE)
+    def layout(output_type, s, dpi, prop, antialiased, load_glyph_flags):
+        return inner(parsers[output_type], s, dpi, prop, antialiased, load_glyph_flags)
+
+    def _parse_cached(self, s, dpi, prop, antialiased, load_glyph_flags):
+        parsers.setdefault(self._output_type, self)
+        return layout(self._output_type, s, dpi, prop, antialiased, load_glyph_flags)
+
+    _parse_cached._eha_shared = True
+    _MPL_PARSE_CACHED, _mathtext_layout = cls._parse_cached, layout
+    cls._parse_cached = _parse_cached
+
+
 def pyplot():
-    """``matplotlib.pyplot`` with :data:`STYLE`, on Agg unless a notebook chose its backend."""
+    """``matplotlib.pyplot`` with :data:`STYLE`, on Agg unless a notebook chose its backend;
+    math text laid out once per process (:func:`share_mathtext_layouts`)."""
     import matplotlib
 
     keep = ("agg", "svg", "pdf", "inline", "module://matplotlib_inline.backend_inline",
@@ -71,6 +114,7 @@ def pyplot():
     import matplotlib.pyplot as plt
 
     plt.rcParams.update(STYLE)
+    share_mathtext_layouts()
     return plt
 
 

@@ -206,6 +206,31 @@ def test_sensitivities_add_up_and_c1_loop_is_stable(cfg):
     json.dumps(d)  # plain numbers
 
 
+def test_vectorized_frd_eval_gives_python_controls_values_to_the_bit(cfg):
+    # the loop margins evaluate python-control's smoothed FRD with one splev per call
+    # (margins._vectorized_frd_eval); its values and the margins are python-control's own
+    omega = np.logspace(-2, math.log10(3000.0), 400)
+    z = np.exp(1j * omega * 1e-3)
+    fr = ct.frd(ct.frd((0.3 * z + 0.1) / (z * z - 1.2 * z + 0.5), omega, dt=1e-3),
+                smooth=True)
+    probe = np.concatenate([omega[::7], [0.37, 12.5, 999.0], omega[::-5]])
+    per_point, original = fr.eval(probe), ct.frdata.FRD.eval
+    with margins._vectorized_frd_eval():
+        vec = fr.eval(probe)
+        scalar = fr(1j * 0.37)
+    assert np.array_equal(vec, per_point)
+    assert scalar == per_point[len(omega[::7])]
+    assert ct.frdata.FRD.eval is original  # restored after the block
+    fast = margins.loop_analysis(cfg, "C1-high", 0.15).to_dict()
+    with pytest.MonkeyPatch.context() as mp:  # python-control's per-point eval throughout
+        import contextlib
+
+        mp.setattr(margins, "_vectorized_frd_eval", contextlib.nullcontext)
+        slow = margins.loop_analysis(cfg, "C1-high", 0.15).to_dict()
+    assert json.dumps(fast, sort_keys=True, default=str) == \
+        json.dumps(slow, sort_keys=True, default=str)
+
+
 # ----------------------------------------------------------------------------- observers
 
 

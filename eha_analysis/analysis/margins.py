@@ -25,6 +25,7 @@ off its switching surface. A test checks the closed-loop poles against
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -233,7 +234,7 @@ def loop_analysis(cfg: Config, controller="C1-high", position=0.15, force=None,
                           [], [], nan, nan, nan, cl, closed_loop_stable(cl, dt))
     omega = np.logspace(math.log10(MARGIN_OMEGA_MIN), math.log10(0.999 * math.pi / dt), 3000)
     Lw = frequency_response(L, omega)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), _vectorized_frd_eval():
         warnings.simplefilter("ignore")
         fr = ct.frd(Lw, omega, dt=dt)
         gms, pms, sms, wpcs, wgcs, wmss = ct.stability_margins(fr, returnall=True)
@@ -258,6 +259,46 @@ def loop_analysis(cfg: Config, controller="C1-high", position=0.15, force=None,
                       float(min(ups)) if ups else math.inf, float(max(los)) if los else 0.0,
                       pm, wgc, delay, crossovers, phase_x, float(1.0 / Ms), Ms, Mt, cl,
                       closed_loop_stable(cl, dt))
+
+
+@contextmanager
+def _vectorized_frd_eval():
+    """Within the block, python-control's interpolating FRD evaluates its spline at all
+    frequencies of a call at once (one ``scipy.interpolate.splev`` per call, not one per
+    frequency).
+
+    ``stability_margins`` evaluates the loop's smoothed FRD on its whole 3000-point grid a
+    few times per search and at single points in its root searches; python-control's
+    ``FRD.eval`` calls ``splev`` once per frequency (145 000 calls for the report's loops,
+    a quarter of the linear section). FITPACK evaluates each point on its own (it finds
+    the knot interval of each point from the previous one, in either direction), so the
+    values, and the margins, are the same to the bit (``tests/test_margins.py``).
+    """
+    from control import frdata
+    from scipy.interpolate import splev
+
+    before = frdata.FRD.eval
+
+    def eval(self, omega, squeeze=None):  # noqa: A001 - python-control's name
+        if self._ifunc is None:
+            return before(self, omega, squeeze=squeeze)
+        w = np.array(omega, ndmin=1)
+        if w.ndim > 1:
+            raise ValueError("input list must be 1D")
+        if any(w.imag > 0):
+            raise ValueError("eval can only accept real-valued frequencies")
+        out = np.empty((self.noutputs, self.ninputs, len(w)), dtype=complex)
+        for i in range(self.noutputs):
+            for j in range(self.ninputs):
+                re, im = splev(w.real, self._ifunc[i, j], der=0)
+                out[i, j, :] = re + 1.0j * im
+        return frdata._process_frequency_response(self, omega, out, squeeze=squeeze)
+
+    frdata.FRD.eval = eval
+    try:
+        yield
+    finally:
+        frdata.FRD.eval = before
 
 
 def closed_loop_stable(cl, dt) -> bool:

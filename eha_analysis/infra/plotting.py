@@ -234,21 +234,34 @@ def check_figure(fig) -> list[str]:
 def figure_bytes(fig, fmt: str) -> bytes:
     """``fig`` rendered as ``fmt`` (``svg``, ``png``).
 
-    The SVG is drawn once. ``savefig`` draws a figure with a layout engine twice (a draw
-    without output to run the layout, then the output's draw, which runs it again), and the
-    draws are most of a report build's figure time (text layout, mathtext); the SVG
-    canvas's own print draws once, and the constrained layout, which iterates internally,
-    places the axes the same to within a hundredth of a point
-    (``tests/test_plotting.py``).
+    The SVG is drawn once, with one renderer. ``savefig`` draws a figure with a layout
+    engine twice (a draw without output to run the layout, then the output's draw, which
+    runs it again), and the draws are most of a report build's figure time (text layout,
+    mathtext); the SVG canvas's own print draws once, and the constrained layout, which
+    iterates internally, places the axes the same to within a hundredth of a point
+    (``tests/test_plotting.py``). The layout asks the figure for a renderer, and the SVG
+    canvas has none of its own: matplotlib then makes a second one by starting another
+    print, whose text measurements the output's renderer measured again; here the layout
+    gets the renderer that draws, so each text is measured once (the same SVG).
     """
     buf = io.BytesIO()
     if fmt == "svg":
         from matplotlib.backends.backend_svg import FigureCanvasSVG
+        from matplotlib.figure import Figure
 
         before = fig.canvas
+        drawing = []  # the renderer of the draw under way
+
+        def draw(renderer):
+            drawing.append(renderer)
+            return Figure.draw(fig, renderer)
+
+        fig.draw = draw  # the print calls figure.draw(renderer): keep that renderer
+        fig._get_renderer = lambda: drawing[-1] if drawing else Figure._get_renderer(fig)
         try:
             FigureCanvasSVG(fig).print_svg(buf)
         finally:
+            del fig.draw, fig._get_renderer
             fig.set_canvas(before)
         return buf.getvalue()
     fig.savefig(buf, format=fmt, dpi=PNG_DPI)

@@ -99,12 +99,18 @@ def runs(path) -> list[Run]:
     import pypdf
 
     out = []
+    # the text of a string operand in a font, for the whole file: tick labels and words
+    # repeat page by page; each font's map read once (``cmaps`` keeps them, and so their
+    # ids, alive while ``decoded`` is keyed by them)
+    decoded, cmaps = {}, {}
     for number, page in enumerate(pypdf.PdfReader(str(path)).pages, 1):
         fonts = {}
         for name, ref in (page["/Resources"].get("/Font") or {}).items():
             font = ref.get_object()
-            fonts[name.encode()] = (str(font.get("/BaseFont", "")).split("+")[-1],
-                                    _to_unicode(font))
+            key = (ref.idnum, ref.generation) if hasattr(ref, "idnum") else ("page", number, name)
+            if key not in cmaps:
+                cmaps[key] = _to_unicode(font)
+            fonts[name.encode()] = (str(font.get("/BaseFont", "")).split("+")[-1], cmaps[key])
         data = page.get_contents().get_data()
         ctm, stack, font, size = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0), [], ("?", {}), 0.0
         tm, strings, prev = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0), [], 0
@@ -129,7 +135,14 @@ def runs(path) -> list[Run]:
                 name, sz = _OPERAND.findall(data, prev, m.start())[-2:]
                 font, size = fonts.get(name, ("?", {})), float(sz)
             else:  # TJ, Tj
-                text = "".join(_decode(s, font[1]) for s in strings)
+                cmap = font[1]
+                parts = []
+                for s in strings:
+                    key = (s, id(cmap))
+                    if (t := decoded.get(key)) is None:
+                        t = decoded[key] = _decode(s, cmap)
+                    parts.append(t)
+                text = "".join(parts)
                 x = tm[4] * ctm[0] + tm[5] * ctm[2] + ctm[4]
                 y = tm[4] * ctm[1] + tm[5] * ctm[3] + ctm[5]
                 out.append(Run(number, round(x, 2), round(y, 2), font[0],

@@ -185,7 +185,7 @@ def test_render_failure_leaves_previous_report(tmp_path, monkeypatch):
 
     _previous_report(tmp_path)
 
-    def broken(path):
+    def broken(path, *rest):
         raise RuntimeError("typst failed")
 
     monkeypatch.setattr(pdf, "compile_pdf", broken)

@@ -183,7 +183,7 @@ def check_layout(ctx: Context, typ_path) -> list[str]:
     build: how the pages break depends on the text, which a parameter set changes)."""
     from eha_analysis.report import layout
 
-    lay = layout.measure(typ_path)
+    lay = layout.measure(typ_path, getattr(ctx, "typst", None))
     bad = layout.problems(lay)
     ctx.layout = {"pages": lay.pages, "problems": bad,
                   "fill": {str(p): round(f, 3) for p, f in sorted(lay.fill.items())}}
@@ -217,8 +217,9 @@ def render(ctx: Context, sections) -> tuple[dict, list]:
     typ = write_text(ctx.out / TYP_NAME,
                      pdf.source(sections, TITLE, SUBTITLE, results_dir=ctx.results))
     # Typst compiles in a thread (it releases the GIL) while the HTML is rendered and linted
+    ctx.typst = pdf.compiler(typ)  # the layout check compiles with it too (check_layout)
     with cf.ThreadPoolExecutor(max_workers=1) as pool:
-        job = pool.submit(pdf.compile_pdf, typ)
+        job = pool.submit(pdf.compile_pdf, typ, ctx.typst)
         text = html.render(sections, ctx.results, TITLE, SUBTITLE)
         page = write_text(ctx.out / HTML_NAME, text)
         html_findings = lint.lint_html(text)

@@ -52,12 +52,6 @@ class Layout:
         return len(self.fill)
 
 
-def _fonts():
-    import matplotlib
-
-    return [str(Path(matplotlib.get_data_path()) / "fonts" / "ttf")]
-
-
 def page_fill(png: bytes) -> float:
     """Filled fraction of one rendered page's text height: from the top margin down to the
     lowest ink above the bottom margin (the page number below it is not content)."""
@@ -74,15 +68,15 @@ def page_fill(png: bytes) -> float:
     return min(1.0, (rows[-1] + 1) / (bottom - top))
 
 
-def measure(typ_path) -> Layout:
+def measure(typ_path, with_compiler=None) -> Layout:
     """Render the report's Typst source at ``typ_path`` (its results folder beside it) and
-    read its pages' fill and its layout markers."""
-    import typst
+    read its pages' fill and its layout markers; ``with_compiler``: the
+    :func:`eha_analysis.report.pdf.compiler` that compiled its PDF (its layout is reused)."""
+    from eha_analysis.report.pdf import compiler
 
-    typ_path = Path(typ_path)
-    kw = {"root": str(typ_path.parent), "font_paths": _fonts()}
-    marks = [m["value"] for m in json.loads(typst.query(str(typ_path), "<layout>", **kw))]
-    pngs = typst.compile(str(typ_path), format="png", ppi=PPI, **kw)
+    c = with_compiler or compiler(Path(typ_path))
+    marks = [m["value"] for m in json.loads(c.query("<layout>"))]
+    pngs = c.compile(format="png", ppi=PPI)
     pngs = pngs if isinstance(pngs, list) else [pngs]
     return Layout({i: page_fill(b) for i, b in enumerate(pngs, 1)}, marks)
 

@@ -292,11 +292,19 @@ def _source(sections, title, subtitle, results_rel, results_dir) -> str:
                                           for s in sections)
 
 
-def compile_pdf(typ_path: Path) -> bytes:
-    """Compile a Typst file to PDF bytes (fonts: Typst's own plus matplotlib's DejaVu)."""
+def compiler(typ_path: Path):
+    """A ``typst.Compiler`` of the Typst file (fonts: Typst's own plus matplotlib's DejaVu):
+    the PDF and the layout check (:func:`eha_analysis.report.layout.measure`) compile with
+    one, so the second reuses the first's memoized layout (the pages as PNG: 0.4 s instead
+    of 1.2 s after the PDF)."""
     import matplotlib
     import typst
 
     fonts = Path(matplotlib.get_data_path()) / "fonts" / "ttf"
-    return typst.compile(str(typ_path), format="pdf", root=str(typ_path.parent),
-                         font_paths=[str(fonts)])
+    return typst.Compiler(str(typ_path), root=str(Path(typ_path).parent),
+                          font_paths=[str(fonts)])
+
+
+def compile_pdf(typ_path: Path, with_compiler=None) -> bytes:
+    """Compile a Typst file to PDF bytes (:func:`compiler`, or ``with_compiler``)."""
+    return (with_compiler or compiler(typ_path)).compile(format="pdf")

@@ -76,3 +76,28 @@ def test_math_text_is_laid_out_once_per_process_with_the_same_glyphs(monkeypatch
     monkeypatch.setattr(mathtext.MathTextParser, "_parse_cached", plotting._MPL_PARSE_CACHED)
     assert _svg(_figure()) == svg_a == svg_b
     assert cache.cache_info().misses == second.misses  # ours was not used
+
+
+def test_ticks_are_worked_out_once_per_placement_with_the_same_svg(monkeypatch):
+    import contextlib
+
+    from matplotlib.axis import Axis
+
+    calls = []
+    real = Axis._update_ticks
+    monkeypatch.setattr(Axis, "_update_ticks", lambda self: (calls.append(1), real(self))[1])
+
+    def shared():
+        fig = _figure()
+        for ax in fig.axes[1:4]:
+            ax.sharex(fig.axes[0])
+        return fig
+
+    once = _svg(shared())
+    n_once = len(calls)
+    assert Axis._update_ticks.__name__ == "<lambda>"  # the counter is back after the draw
+    calls.clear()
+    monkeypatch.setattr(plotting, "_ticks_once", contextlib.nullcontext)
+    every = _svg(shared())
+    assert once == every
+    assert n_once < len(calls) / 2  # measured 30 against 134 requests

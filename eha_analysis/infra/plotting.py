@@ -242,7 +242,8 @@ def figure_bytes(fig, fmt: str) -> bytes:
     (``tests/test_plotting.py``). The layout asks the figure for a renderer, and the SVG
     canvas has none of its own: matplotlib then makes a second one by starting another
     print, whose text measurements the output's renderer measured again; here the layout
-    gets the renderer that draws, so each text is measured once (the same SVG).
+    gets the renderer that draws, so each text is measured once (the same SVG). Within the
+    draw, an axis's ticks are worked out once per placement (:func:`_ticks_once`).
     """
     buf = io.BytesIO()
     if fmt == "svg":
@@ -259,13 +260,47 @@ def figure_bytes(fig, fmt: str) -> bytes:
         fig.draw = draw  # the print calls figure.draw(renderer): keep that renderer
         fig._get_renderer = lambda: drawing[-1] if drawing else Figure._get_renderer(fig)
         try:
-            FigureCanvasSVG(fig).print_svg(buf)
+            with _ticks_once():
+                FigureCanvasSVG(fig).print_svg(buf)
         finally:
             del fig.draw, fig._get_renderer
             fig.set_canvas(before)
         return buf.getvalue()
     fig.savefig(buf, format=fmt, dpi=PNG_DPI)
     return buf.getvalue()
+
+
+@contextmanager
+def _ticks_once():
+    """Within the block, an axis works out its ticks (locations, labels, the tick artists)
+    once per placement, not at every request.
+
+    One draw with the constrained layout asks each axis for its ticks a dozen times (two
+    layout passes measure every axes; each x label's position gathers the tick boxes of
+    every axes sharing that x axis; the draw itself), and they depend only on the axes'
+    place, the axis's view interval and its locators and formatters, which the layout
+    passes do not change except the place: 3112 requests for the report's 26 figures,
+    585 of them new. An answer is reused while that key is the same (the SVG is the same to
+    the byte, ``tests/test_plotting.py``); outside the block matplotlib works as usual.
+    """
+    from matplotlib.axis import Axis
+
+    update, seen = Axis._update_ticks, {}
+
+    def _update_ticks(axis):
+        key = (tuple(axis.axes.bbox.bounds), tuple(axis.get_view_interval()),
+               id(axis.major.locator), id(axis.major.formatter), id(axis.minor.locator),
+               id(axis.minor.formatter))
+        hit = seen.get(axis)
+        if hit is None or hit[0] != key:
+            hit = seen[axis] = (key, update(axis))
+        return list(hit[1])
+
+    Axis._update_ticks = _update_ticks
+    try:
+        yield
+    finally:
+        Axis._update_ticks = update
 
 
 @contextmanager

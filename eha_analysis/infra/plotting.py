@@ -23,6 +23,7 @@ which both its HTML and its PDF embed.
 
 from __future__ import annotations
 
+import functools
 import io
 import re
 from contextlib import contextmanager
@@ -60,8 +61,50 @@ STYLE = {
 _CONSTANT = "_eha_constant"
 
 
+#: Math expressions (labels, log-axis tick labels) laid out once per process and shared by
+#: every renderer (:func:`share_mathtext_layouts`).
+MATHTEXT_CACHE = 2048
+_MPL_PARSE_CACHED = None  # matplotlib's own per-renderer cached layout (restored by tests)
+_mathtext_layout = None  # the per-process cache (functools.lru_cache), once installed
+
+
+def share_mathtext_layouts() -> None:
+    """Lay out each math expression once per process, not once per renderer.
+
+    matplotlib keeps the layouts of math text (``$x_1$ [mm]``, ``$\\mathdefault{10^{-3}}$``)
+    in a cache of 50 per parser, and every renderer has its own parser; drawing one SVG
+    takes two renderers (the constrained layout's and the output's), so every figure
+    parsed its labels and log ticks again, 2-3 times each (pyparsing: about a tenth of a
+    report build). A layout depends only on the parser's output type and the cache's key
+    (expression, dpi, font, antialiasing, hinting), so one cache per process serves every
+    renderer and gives the same glyphs (``tests/test_plotting.py``). Installed once by
+    :func:`pyplot`; a matplotlib without that cached method keeps its own cache.
+    """
+    global _MPL_PARSE_CACHED, _mathtext_layout
+    from matplotlib import mathtext
+
+    cls = mathtext.MathTextParser
+    inner = getattr(cls._parse_cached, "__wrapped__", None)
+    if inner is None or getattr(cls._parse_cached, "_eha_shared", False):
+        return
+    parsers = {}  # the first parser of each output type stands for all (same fonts, parser)
+
+    @functools.lru_cache(MATHTEXT_CACHE)
+    def layout(output_type, s, dpi, prop, antialiased, load_glyph_flags):
+        return inner(parsers[output_type], s, dpi, prop, antialiased, load_glyph_flags)
+
+    def _parse_cached(self, s, dpi, prop, antialiased, load_glyph_flags):
+        parsers.setdefault(self._output_type, self)
+        return layout(self._output_type, s, dpi, prop, antialiased, load_glyph_flags)
+
+    _parse_cached._eha_shared = True
+    _MPL_PARSE_CACHED, _mathtext_layout = cls._parse_cached, layout
+    cls._parse_cached = _parse_cached
+
+
 def pyplot():
-    """``matplotlib.pyplot`` with :data:`STYLE`, on Agg unless a notebook chose its backend."""
+    """``matplotlib.pyplot`` with :data:`STYLE`, on Agg unless a notebook chose its backend;
+    math text laid out once per process (:func:`share_mathtext_layouts`)."""
     import matplotlib
 
     keep = ("agg", "svg", "pdf", "inline", "module://matplotlib_inline.backend_inline",
@@ -71,6 +114,7 @@ def pyplot():
     import matplotlib.pyplot as plt
 
     plt.rcParams.update(STYLE)
+    share_mathtext_layouts()
     return plt
 
 
@@ -190,25 +234,73 @@ def check_figure(fig) -> list[str]:
 def figure_bytes(fig, fmt: str) -> bytes:
     """``fig`` rendered as ``fmt`` (``svg``, ``png``).
 
-    The SVG is drawn once. ``savefig`` draws a figure with a layout engine twice (a draw
-    without output to run the layout, then the output's draw, which runs it again), and the
-    draws are most of a report build's figure time (text layout, mathtext); the SVG
-    canvas's own print draws once, and the constrained layout, which iterates internally,
-    places the axes the same to within a hundredth of a point
-    (``tests/test_plotting.py``).
+    The SVG is drawn once, with one renderer. ``savefig`` draws a figure with a layout
+    engine twice (a draw without output to run the layout, then the output's draw, which
+    runs it again), and the draws are most of a report build's figure time (text layout,
+    mathtext); the SVG canvas's own print draws once, and the constrained layout, which
+    iterates internally, places the axes the same to within a hundredth of a point
+    (``tests/test_plotting.py``). The layout asks the figure for a renderer, and the SVG
+    canvas has none of its own: matplotlib then makes a second one by starting another
+    print, whose text measurements the output's renderer measured again; here the layout
+    gets the renderer that draws, so each text is measured once (the same SVG). Within the
+    draw, an axis's ticks are worked out once per placement (:func:`_ticks_once`).
     """
     buf = io.BytesIO()
     if fmt == "svg":
         from matplotlib.backends.backend_svg import FigureCanvasSVG
+        from matplotlib.figure import Figure
 
         before = fig.canvas
+        drawing = []  # the renderer of the draw under way
+
+        def draw(renderer):
+            drawing.append(renderer)
+            return Figure.draw(fig, renderer)
+
+        fig.draw = draw  # the print calls figure.draw(renderer): keep that renderer
+        fig._get_renderer = lambda: drawing[-1] if drawing else Figure._get_renderer(fig)
         try:
-            FigureCanvasSVG(fig).print_svg(buf)
+            with _ticks_once():
+                FigureCanvasSVG(fig).print_svg(buf)
         finally:
+            del fig.draw, fig._get_renderer
             fig.set_canvas(before)
         return buf.getvalue()
     fig.savefig(buf, format=fmt, dpi=PNG_DPI)
     return buf.getvalue()
+
+
+@contextmanager
+def _ticks_once():
+    """Within the block, an axis works out its ticks (locations, labels, the tick artists)
+    once per placement, not at every request.
+
+    One draw with the constrained layout asks each axis for its ticks a dozen times (two
+    layout passes measure every axes; each x label's position gathers the tick boxes of
+    every axes sharing that x axis; the draw itself), and they depend only on the axes'
+    place, the axis's view interval and its locators and formatters, which the layout
+    passes do not change except the place: 3112 requests for the report's 26 figures,
+    585 of them new. An answer is reused while that key is the same (the SVG is the same to
+    the byte, ``tests/test_plotting.py``); outside the block matplotlib works as usual.
+    """
+    from matplotlib.axis import Axis
+
+    update, seen = Axis._update_ticks, {}
+
+    def _update_ticks(axis):
+        key = (tuple(axis.axes.bbox.bounds), tuple(axis.get_view_interval()),
+               id(axis.major.locator), id(axis.major.formatter), id(axis.minor.locator),
+               id(axis.minor.formatter))
+        hit = seen.get(axis)
+        if hit is None or hit[0] != key:
+            hit = seen[axis] = (key, update(axis))
+        return list(hit[1])
+
+    Axis._update_ticks = _update_ticks
+    try:
+        yield
+    finally:
+        Axis._update_ticks = update
 
 
 @contextmanager

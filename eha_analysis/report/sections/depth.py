@@ -279,7 +279,7 @@ def build_depth(ctx):
                              f"{fmt_number(100 * RATIO_RTOL, 2)} % on the same grid: the runs "
                              "start to chatter where the sampled linear loop loses stability)")
                 lower = bd.get("sim_lower") or []
-                text += (f", so it leaves that range in the top {_m(max(lower))} of water "
+                text += (f", so it leaves that range from the surface down to {_m(max(lower))} depth "
                          "(the oil too soft)." if lower else ", inside that range.")
                 soft = b.get("matched_softest_Pa")
                 if soft:
@@ -406,6 +406,16 @@ def build_depth(ctx):
                          "rating, the energy drawn per cycle and how far the lowest chamber "
                          "falls below the sea; the compensator's travel and overpressure after "
                          "the dive and after the mission against the seal's minimum."))
+    boundary = []  # the boundary figure, placed after the runs' table (below)
+    if st.boundaries:
+        boundary.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
+                             "With the oil models off: the linearized sampled loop's gain "
+                             "margin, at the least stable of $x_{1}$ = 50, 150 and 250 mm, "
+                             "against the ratio of the plant's bulk modulus to the controller's "
+                             "model (a gap: the linear loop is unstable there), the ratios "
+                             "beyond which the simulated runs stop being stable (dashed), and "
+                             "the range of ratios the fixed model meets between the surface "
+                             "and the deepest depth of the study (shaded)."))
     blocks.append(Table(
         "depth_plant", "Per depth: absolute sea pressure, water temperature, the circuit's "
         "effective $\\beta_{e}$ at the chambers' rest pressure and its ratio to the fixed "
@@ -422,17 +432,6 @@ def build_depth(ctx):
          Column("$\\omega_{h}$", "rad/s", 4), Column("$x_{c}$", "mm", 3),
          Column("travel left", "mm", 3), Column("$P_{c} - P_{sea}$", "kPa", 3),
          Column("compensator")], rows))
-    # the boundary figure fills the page of the plant's table (it floats to the top); the
-    # runs' table, a page long, follows whole on the next
-    if st.boundaries:
-        blocks.append(Figure(ctx.save_figure(plot_beta_boundary(st), "depth_beta_boundary"),
-                             "With the oil models off: the linearized sampled loop's gain "
-                             "margin, at the least stable of $x_{1}$ = 50, 150 and 250 mm, "
-                             "against the ratio of the plant's bulk modulus to the controller's "
-                             "model (a gap: the linear loop is unstable there), the ratios "
-                             "beyond which the simulated runs stop being stable (dashed), and "
-                             "the range of ratios the fixed model meets between the surface "
-                             "and the deepest depth of the study (shaded)."))
     runs, cures = [], {}  # a cure's text is said once, in the table's note, by letter
     for r in st.run_rows:
         pr = r.get("pressures") or {}
@@ -443,7 +442,7 @@ def build_depth(ctx):
                      r.get("torque_peak_Nm"),
                      pr["worst_below_sea_Pa"] / 1e3 if stable and pr else None,
                      r["motor_verdict"] if stable else _cure(cures, r.get("cause"))])
-    blocks.append(Table(
+    runs_table = (Table(
         "depth_runs", "Per policy, controller and depth: the run's class; for stable runs "
         "$\\|e\\|_{\\max}$, the electrical energy drawn per cycle, the peak electrical power, "
         "the RMS and peak motor torque against the ratings of the servo motor "
@@ -459,12 +458,12 @@ def build_depth(ctx):
          Column("peak el. power", "W", 3), Column("RMS torque", "N m", 3),
          Column("peak torque", "N m", 3), Column("below the sea", "kPa", 3),
          Column("motor, or the cure")], runs,
-        note="; ".join(f"({k}) {text}" for text, k in cures.items()) + "." if cures else ""))
-    # beside the runs' table: how its energy and power compare with Table 2's
+        note="; ".join(f"({k}) {text}" for text, k in cures.items()) + "." if cures else ""),)
+    # how the runs' energy and power compare with Table 2's
     ec = energy_continuity(st, ctx.cfg, ctx.duration)
     if ec:
         blocks.append(Text(
-            f"**Energy and power against Table 2.** The table of runs above gives the energy "
+            f"**Energy and power against Table 2.** The table of runs below gives the energy "
             f"drawn per cycle: {ec['controller']} {_n(ec['depth_drawn_J'])} J at the design "
             f"depth ({ec['policy']}) against {_n(ec['table2_drawn_J'])} J drawn in Table 2's "
             f"run, whose table gives the net energy with regeneration "
@@ -495,4 +494,7 @@ def build_depth(ctx):
             "circuit at the surface is then a few MPa stiff).",
             [Column("variant"), Column("policy"), Column("controller")]
             + [Column(f"depth {_m(z)}", "kPa", 3, align="right") for z in depths], vrows))
-    return blocks
+    # the order that fills the pages: the study's figure takes a page of its own while the
+    # plant's and the variants' tables and the energy text fill the page the conclusions end
+    # on; the runs' table, a page long, follows whole and the boundary figure after it
+    return blocks + list(runs_table) + boundary

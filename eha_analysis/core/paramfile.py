@@ -139,3 +139,39 @@ def _exists(path) -> bool:
         return Path(path).exists()
     except (OSError, ValueError):  # too long, a NUL byte, ...
         return False
+
+
+def resolve_file(path, preset: str = "paper", extra_tables: tuple = ()) -> tuple[dict, dict]:
+    """(parameter tables, extra tables) of :func:`eha_analysis.core.params.load_config`:
+    the preset's tables with the TOML file's overrides layered on (a file may name its own
+    ``preset``; a ``path`` that is no file but a preset's name is that preset), and the raw
+    ``extra_tables`` the file holds; errors name the file, the key and what is allowed."""
+    if preset not in preset_names():
+        raise ParameterError(f"preset = {preset!r}: unknown (allowed: "
+                             f"{', '.join(preset_names())})")
+    extra = {}
+    if path is not None and str(path).strip() == "":
+        raise ParameterError(f"--params {str(path)!r}: empty path (expected a UTF-8 TOML file "
+                             f"or a preset name: {', '.join(preset_names())})")
+    if path is not None and not _exists(path):
+        if str(path) not in preset_names():
+            raise ParameterError(f"--params {path}: no such file, and not a preset name "
+                                 f"(presets: {', '.join(preset_names())})")
+        preset, path = str(path), None
+    data = _preset_data(preset)
+    if path is not None:
+        own = _read_toml(Path(path), "--params")
+        base = own.pop("preset", None)
+        if base is not None:
+            if not isinstance(base, str) or base not in preset_names():
+                raise ParameterError(f"--params {path}: preset = {base!r}: unknown (allowed: "
+                                     f"{', '.join(preset_names())})")
+            data = _preset_data(base)
+        for name in extra_tables:
+            if name in own:
+                extra[name] = own.pop(name)
+                if not isinstance(extra[name], dict):
+                    raise ParameterError(f"--params {path}: {name} = {extra[name]!r}: expected "
+                                         f"a table [{name}] of keys")
+        data = _layer(data, _strip(own))
+    return data, extra

@@ -33,7 +33,7 @@ from eha_analysis.core.fields import check_fields as _check_fields  # noqa: F401
 from eha_analysis.core.fields import document as _document  # noqa: F401
 from eha_analysis.core.paramfile import (  # noqa: F401
     PRESET_DIR, _exists, _layer, _preset_data, _read_toml, _strip, preset_names, preset_path,
-    read_text_file)
+    read_text_file, resolve_file)
 from eha_analysis.infra.errors import ParameterError
 
 
@@ -451,10 +451,6 @@ class Config:
             Run length [s] (None: ``simulation.duration``).
         option : str
             How the error names the value (``duration``, ``--duration``).
-
-        Returns
-        -------
-        float
         """
         dt, T = self.simulation.dt, self.simulation.duration
         if duration is None:
@@ -501,10 +497,6 @@ class Config:
         ----------
         **tables
             ``plant``, ``mismatch``, ``scenario`` or ``simulation``: the new table.
-
-        Returns
-        -------
-        Config
         """
         return dataclasses.replace(self, **tables)
 
@@ -516,10 +508,6 @@ class Config:
         overrides : dict
             ``{table: {key: value}}`` with the TOML/JSON keys (``params --json``); errors
             name the field, the value and what is allowed.
-
-        Returns
-        -------
-        Config
         """
         return _apply(self, overrides)
 
@@ -566,34 +554,7 @@ def load_config(path: str | Path | None = None, preset: str = "paper",
     extra : dict
         The raw contents of ``extra_tables`` found in the file.
     """
-    if preset not in preset_names():
-        raise ParameterError(f"preset = {preset!r}: unknown (allowed: "
-                             f"{', '.join(preset_names())})")
-    extra = {}
-    if path is not None and str(path).strip() == "":
-        raise ParameterError(f"--params {str(path)!r}: empty path (expected a UTF-8 TOML file "
-                             f"or a preset name: {', '.join(preset_names())})")
-    if path is not None and not _exists(path):
-        if str(path) not in preset_names():
-            raise ParameterError(f"--params {path}: no such file, and not a preset name "
-                                 f"(presets: {', '.join(preset_names())})")
-        preset, path = str(path), None
-    data = _preset_data(preset)
-    if path is not None:
-        own = _read_toml(Path(path), "--params")
-        base = own.pop("preset", None)
-        if base is not None:
-            if not isinstance(base, str) or base not in preset_names():
-                raise ParameterError(f"--params {path}: preset = {base!r}: unknown (allowed: "
-                                     f"{', '.join(preset_names())})")
-            data = _preset_data(base)
-        for name in extra_tables:
-            if name in own:
-                extra[name] = own.pop(name)
-                if not isinstance(extra[name], dict):
-                    raise ParameterError(f"--params {path}: {name} = {extra[name]!r}: expected "
-                                         f"a table [{name}] of keys")
-        data = _layer(data, _strip(own))
+    data, extra = resolve_file(path, preset, extra_tables)
     return _apply(Config(), data), extra
 
 

@@ -281,9 +281,12 @@ def _vectorized_frd_eval():
     from scipy.interpolate import splev
 
     before = frdata.FRD.eval
+    # the spline python-control keeps (``_ifunc``, 0.10.2) and its output step; a version
+    # without them evaluates as it always does
+    process = getattr(frdata, "_process_frequency_response", None)
 
     def eval(self, omega, squeeze=None):  # noqa: A001 - python-control's name
-        if self._ifunc is None:
+        if getattr(self, "_ifunc", None) is None or process is None:
             return before(self, omega, squeeze=squeeze)
         w = np.array(omega, ndmin=1)
         if w.ndim > 1:
@@ -295,7 +298,7 @@ def _vectorized_frd_eval():
             for j in range(self.ninputs):
                 re, im = splev(w.real, self._ifunc[i, j], der=0)
                 out[i, j, :] = re + 1.0j * im
-        return frdata._process_frequency_response(self, omega, out, squeeze=squeeze)
+        return process(self, omega, out, squeeze=squeeze)
 
     frdata.FRD.eval = eval
     try:

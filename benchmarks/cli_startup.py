@@ -1,4 +1,4 @@
-"""Whole-process wall time of quick commands (issue 13's goals), median of several runs.
+"""Whole-process wall time of quick commands (the goals for quick commands), median of several runs.
 
 Each command runs as its own process, as a user types it, after one warm-up run
 that fills numba's on-disk cache (so no run compiles). Goals on the 2-core

@@ -1,6 +1,6 @@
 """Wall time of one 30 s paper-scenario run of each controller through python-control.
 
-Goal (issue 3): at most 6 s per run on the 2-core development machine. Also
+Goal: at most 6 s per run on the 2-core development machine. Also
 prints the speed-up of the one-pass ordered interconnect
 (:mod:`eha_analysis.simulation.interconnect`) over python-control's stock fixed-point
 iteration, measured in this process on the same short run (a ratio, so it is

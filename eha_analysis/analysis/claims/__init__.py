@@ -62,6 +62,7 @@ from eha_analysis.analysis.claims.claim import (  # noqa: F401
     WILD_FACTOR,
     counts,
     headline,
+    table2_word,
     verdict_of,
 )
 from eha_analysis.analysis.claims.build import (  # noqa: F401

@@ -18,7 +18,7 @@ from eha_analysis.analysis.claims.claim import (
     _METRIC,
     _OBS,
     _printed,
-    _TABLE2,
+    table2_word,
 )
 from eha_analysis.analysis.printed import PRINTED
 from eha_analysis.analysis.table2 import FACTOR, KEYS
@@ -32,7 +32,7 @@ def table2_claims(a) -> list:
         out.append(Claim(f"table2.{c.controller}.{c.metric}", "Table 2", "paper", "Table 2",
                          f"{c.controller}: {label} as printed", c.ours,
                          _printed(f"table2.{c.controller}.{_CELL[c.metric]}"), unit,
-                         _TABLE2[c.verdict], "tab-table2",
+                         table2_word(c.verdict), "tab-table2",
                          f"ours within {FACTOR:g}× (our factor)",
                          f"ratio {fmt(c.ratio, 3)}" + (f"; row diagnostic: {c.diagnostic}"
                                                        if c.diagnostic else ""),

@@ -28,6 +28,14 @@ _METRIC = {"e_max_m": (r"$\|e\|_{\max}$", "m"), "e_1_m_s": (r"$\|e\|_{1}$", "m s
            "e_s_m": (r"$\|e\|_{s}$", "m"), "e_F_m": (r"$e_{F}$", "m")}
 _TABLE2 = {"matches": "holds", "explained": "explained", "partly explained": "partly explained",
            "inconclusive": "inconclusive", "open": "open"}
+
+
+def table2_word(verdict: str) -> str:
+    """A Table 2 cell's verdict (:data:`eha_analysis.analysis.table2.VERDICTS`) in the
+    claims' words (``matches`` is ``holds``)."""
+    return _TABLE2.get(verdict, verdict)
+
+
 _CELL = {"e_max_m": "e_max", "e_1_m_s": "e_1", "e_s_m": "e_s"}
 _OBS = {"load": ("the load observer", "4", "M_{1}"),
         "comp": ("the compensator observer", "5", "M_{2}")}

@@ -161,9 +161,9 @@ def _diagnostics_table(a) -> Table:
 
 
 def _word(verdict: str) -> str:
-    """A Table 2 verdict as the report words it: the assessment's "matches" is the findings'
-    "holds" (one word for one verdict everywhere in the report)."""
-    return "holds" if verdict == "matches" else verdict
+    """A Table 2 verdict as the report words it: the findings' word for it (the assessment's
+    "matches" is "holds"), one word for one verdict everywhere in the report."""
+    return claims.table2_word(verdict)
 
 
 def _evidence_items(a) -> list:

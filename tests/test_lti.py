@@ -159,3 +159,24 @@ def test_table2_takes_an_lti_controller_beside_the_paper_rows(cfg):
     assert row["paper"] is None and "verdict" not in row
     single = simulate(cfg, _pi("PI-t2"), duration=2.0).metrics()
     assert row["e_max_m"] == single["e_max_m"] and row["e_1_m_s"] == single["e_1_m_s"]
+
+
+def test_a_monte_carlo_study_of_an_lti_controller_runs_in_a_fresh_process(cfg):
+    """The study's tasks unpickle where the controller was never registered (a Dask worker,
+    a spawned process): its gains carry the matrices and register the same controller there,
+    whose rows equal this process's bitwise; the study's identity has the matrices' digest."""
+    import multiprocessing as mp
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    from eha_analysis.analysis.montecarlo.spec import MonteCarloStudy, _run_chunk
+
+    name = lti.lti_controller(_pi("PIspawn"), cfg.simulation.dt).name
+    spec = MonteCarloStudy.with_distributions(name, n=2, seed=3, duration=0.5)
+    assert spec.definition()["controller_spec"].startswith("lti:")
+    assert pickle.loads(pickle.dumps(spec.gains)) == spec.gains
+    here = _run_chunk(spec, [0, 1])
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
+        there = pool.submit(_run_chunk, spec, [0, 1]).result(timeout=300)
+    assert [r["status"] for r in here] == ["ok", "ok"]
+    assert there == here

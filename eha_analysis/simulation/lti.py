@@ -207,9 +207,27 @@ def lti_controller(sys_, dt: float, method: str = "zoh", name=None) -> user.User
     old = user._BY_NAME.get(base)
     if old is not None and getattr(old, "spec", "") != f"lti:{digest}":
         label = f"{base}-{digest}"
-    gains_cls = dataclasses.make_dataclass(f"LTIGains_{digest}", [], frozen=True,
-                                           namespace={"__module__": __name__})
-    n = A.shape[0]
+    return _compiled(label, base, params, float(dt))
+
+
+def _compiled(label: str, base: str, params: np.ndarray, dt: float) -> user.UserController:
+    """The registered UserController of the packed LTI controller ``params`` (:func:`pack`).
+
+    Its gains class pickles as the recipe ``(label, base, params, dt)``: unpickled in another
+    process (a Dask worker, a spawned pool), a gains instance compiles and registers the same
+    controller there first (:func:`_rebuilt_gains`), so a Monte Carlo study of an LTI
+    controller runs wherever its tasks go."""
+    digest = hashlib.sha256(params.tobytes()).hexdigest()[:8]
+    old = user._BY_NAME.get(label)
+    if old is not None and old.spec == f"lti:{digest}":
+        return old
+    recipe = (label, base, params, dt)
+    gains_cls = dataclasses.make_dataclass(
+        f"LTIGains_{digest}", [], frozen=True,
+        namespace={"__module__": __name__,
+                   "__reduce__": lambda self, r=recipe: (_rebuilt_gains, r)})
+    n, m = int(params[0]), int(params[1])
+    codes = [int(c) for c in params[params.size - m:]]
     est = any(c >= 10 for c in codes)
     labels = [INPUT_SIGNALS[c] for c in codes]
     uc = user.UserController(
@@ -218,10 +236,12 @@ def lti_controller(sys_, dt: float, method: str = "zoh", name=None) -> user.User
         state_names=tuple(f"lti{i}" for i in range(n)), uses_observers=est,
         description=f"LTI controller {base}: {n} states, inputs {', '.join(labels)}, "
                     f"dt = {dt:g} s", spec=f"lti:{digest}")
-    old = user._BY_NAME.get(label)
-    if old is not None and old.spec == uc.spec:
-        return old
     return user.register(uc)
+
+
+def _rebuilt_gains(label, base, params, dt):
+    """A pickled LTI gains instance in a new process: its controller compiled, registered."""
+    return _compiled(label, base, np.asarray(params, dtype=float), float(dt)).gains()
 
 
 def _name_of(sys_) -> str:

@@ -119,9 +119,16 @@ class MonteCarloStudy:
                    controller_model=cm, **kw)
 
     def definition(self) -> dict:
-        """JSON-able definition (without n): what must match for ``--resume``."""
+        """JSON-able definition (without n): what must match for ``--resume``.
 
-        return {"controller": self.controller, "seed": int(self.seed),
+        An LTI controller adds the digest of its matrices (``controller_spec``, e.g.
+        ``lti:1a2b3c4d``): its name alone does not tell two PI laws apart."""
+        extra = {}
+        if user.is_spec(self.controller):
+            sp = user.resolve(self.controller).spec
+            if sp.startswith("lti:"):
+                extra = {"controller_spec": sp}
+        return {"controller": self.controller, **extra, "seed": int(self.seed),
                 "duration_s": self.duration, "controller_model": self.controller_model,
                 "distributions": {d.path: d.to_dict() for d in self.dists},
                 "sensor": dataclasses.asdict(self.sensor), "gains": gains_to_dict(self.gains),

@@ -178,3 +178,26 @@ def test_e_s_spread_and_rankings_under_the_perturbations(paper_assessment):
     for x in rb.values():
         assert x["verdict"] in ("holds", "fails", "inconclusive")
         assert set(x["per_perturbation"]) == set(comparison.PERTURBATIONS)
+
+
+def test_a_ranking_finer_than_a_sensor_resolves_is_inconclusive_not_failed(paper_assessment):
+    """C1-high not first on a metric where it and the leader both lie below 1 um: the order
+    is the model's, not one a position sensor could see, so the ranking claim is
+    inconclusive (the paper's ||e||_s: C1-high's and C2's both below 1 um)."""
+    from eha_analysis.analysis.claims.build import RESOLUTION_M, ranking_claims
+
+    cfg, runs, a = paper_assessment
+    by = {r["controller"]: r for r in a.rows}
+    fine = 0
+    for c in ranking_claims(a):
+        if not c.id.startswith("ranking.C1_high_best."):
+            continue
+        key = c.id.split(".")[-1]
+        lead = a.ranking[key]["order"][0]
+        if lead != "C1-high" and max(by[lead][key], by["C1-high"][key]) < RESOLUTION_M:
+            fine += 1
+            assert c.verdict == "inconclusive", c.id
+            assert "below a position sensor's resolution" in c.note
+        elif "resolution" in c.evidence:
+            raise AssertionError(f"{c.id}: a resolution note without sub-um values")
+    assert fine >= 1  # the paper scenario has one: ||e||_s

@@ -282,3 +282,21 @@ def test_style_helpers_for_parameters():
     assert u == "cm³/(s MPa)" and math.isclose(2.4e-11 * f, 24.0)
     assert style.number(44300) == "4.43·10⁴" and style.number(0.5) == "0.5"
     assert style.number(1e-9, 1) == "10⁻⁹"
+
+
+def test_a_categorical_axis_needs_no_unit_a_numeric_one_does():
+    """Ticks that are all names (the assumptions varied) need a label but no unit; numeric
+    ticks, plain or as log-axis mathtext, still need a unit in brackets."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(3.0, 2.0))
+    ax.plot([1.0, 2.0], [0, 1])
+    ax.set_yticks([0, 1], ["move duration", "load amplitude"])
+    ax.set_ylabel("assumption varied")
+    ax.set_xlabel("ratio [-]")
+    assert check_figure(fig) == []
+    ax.set_yticks([0, 1], ["0", "1"])
+    assert any("y label 'assumption varied' has no unit" in p for p in check_figure(fig))
+    ax.set_yscale("log")
+    ax.set_ylim(1e-3, 1e1)
+    ax.set_yticks([1e-3, 1e-1, 1e1])
+    assert any("has no unit" in p for p in check_figure(fig))

@@ -69,7 +69,7 @@ def tornado_figure(study: Study):
             ax.set_xlim(lo_all - pad, hi_all + pad)
             if j == 0:
                 ax.set_yticks(y, [labels[k] for k in keys])
-                ax.set_ylabel("assumption varied [-]")
+                ax.set_ylabel("assumption varied")
             else:
                 ax.yaxis.set_visible(False)
             ax.set_title(f"{name}, {_COL[key]}", fontsize=8)

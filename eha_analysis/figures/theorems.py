@@ -262,13 +262,20 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
     a2 = np.linspace(*alpha2_range, 61)
     cmap = ListedColormap(VERDICT_COLORS)
     norm = BoundaryNorm([-0.5, 0.5, 1.5, 2.5, 3.5], 4)
-    # the colour scale spans the measured ratios (log: they span decades), so that no two
-    # distinct ratios share the saturated end of the scale
-    ratios = [p[k]["ratio_theorem1"] for p in (study.points if study else []) if p["ran"]
-              for k in kinds
-              if k != "verdict" and np.isfinite(p[k]["ratio_theorem1"])
-              and p[k]["ratio_theorem1"] > 0]
+    # the colour scale spans the measured ratios of the runs that stayed on track (log: they
+    # span decades); an off-track run's ratio (ringed red, its number printed) lies beyond it
+    # and takes the scale's top colour, so it does not stretch the scale for all the others
+    def finite(p, k):
+        r = p[k]["ratio_theorem1"]
+        return np.isfinite(r) and r > 0
+
+    pts = [p for p in (study.points if study else []) if p["ran"]]
+    every = [p[k]["ratio_theorem1"] for p in pts for k in kinds
+             if k != "verdict" and finite(p, k)]
+    ratios = [p[k]["ratio_theorem1"] for p in pts if p.get("loop_ok", True) for k in kinds
+              if k != "verdict" and finite(p, k)] or every
     rnorm = LogNorm(min(ratios, default=1e-2), max(ratios, default=2.0))
+    beyond = any(r > rnorm.vmax for r in every)
     sc = None
     for j, e in enumerate(eps1s):
         vm = validity_map(a1, a2, e, dt)
@@ -301,11 +308,12 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
                     sc = ax.scatter([p["alpha1"]], [p["alpha2"]], c=[r], cmap="viridis",
                                     norm=rnorm, s=50, edgecolors="k" if ok else "red",
                                     linewidths=0.5 if ok else 1.5, zorder=6)
-                    # centred above its point: the points are 5 apart in alpha_1, more
-                    # than a label's width, and 11 or more in alpha_2, more than its height
+                    # centred above its point, clear of the marker (radius 4 pt, 5 with a
+                    # red ring): the points are 5 apart in alpha_1, more than a label's
+                    # width, and 11 or more in alpha_2, more than its height
                     ax.annotate(f"{r:.3g}" if r < 1e3 else f"{r:.0f}", (p["alpha1"], p["alpha2"]),
                                 fontsize=7, ha="center", va="bottom",
-                                xytext=(0, 4.5), textcoords="offset points")
+                                xytext=(0, 6.5), textcoords="offset points")
                 ax.set_title(_OBSERVER_NAME[kind])
     for ax in axes.flat:
         ax.set_xlabel(r"$\alpha_1$ [-]")
@@ -314,7 +322,8 @@ def gain_study_figure(study: GainStudy | None, dt, eps1s=(0.005, 0.01, 0.02),
         if not ax.get_subplotspec().is_first_col():
             ax.yaxis.set_visible(False)  # shared with the row's first panel
     if sc is not None:
-        cb = fig.colorbar(sc, ax=axes[:, -1].tolist(), shrink=min(1.0, 0.45 * nrows), aspect=25)
+        cb = fig.colorbar(sc, ax=axes[:, -1].tolist(), shrink=min(1.0, 0.45 * nrows), aspect=25,
+                          extend="max" if beyond else "neither")
         cb.set_label("measured / Theorem 1 bound [-]")
     handles = [_patch(color=c, label=lab) for c, lab in zip(VERDICT_COLORS, VERDICT_LABELS)]
     handles += [_proxy(color="k", lw=0.8, label=r"$\alpha_2 = \alpha_1^2 / 4$"),

@@ -179,7 +179,8 @@ def check_figure(fig) -> list[str]:
     """What in ``fig`` breaks the style (empty: nothing).
 
     Per axes with data: an x and a y label each with a unit in brackets
-    (``[mm]``, ``[-]`` for a pure number), no offset text, tick labels that
+    (``[mm]``, ``[-]`` for a pure number; none on a categorical axis, whose ticks are all
+    names), no offset text, tick labels that
     differ from each other (no round-off axis), a legend outside the axes;
     per figure: no text below :data:`MIN_FONT_PT`, width at most :data:`WIDTH`.
     Axes without data (spacers) and colorbars need only their own label.
@@ -206,9 +207,13 @@ def check_figure(fig) -> list[str]:
         if not constant and ax.yaxis.get_visible():
             axes_to_check.append(("y", ax.yaxis, ax.get_ylabel(), ax.get_yticklabels()))
         for which, axis, label, ticks in axes_to_check:
+            shown = [t.get_text() for t in ticks if t.get_visible() and t.get_text()]
+            # a categorical axis (every tick a name, e.g. the assumptions varied) has no unit
+            named = bool(shown) and all(not t.startswith("$") and re.search(r"[A-Za-z]{2}", t)
+                                        for t in shown)
             if not label.strip():
                 problems.append(f"{name}: no {which} label")
-            elif not _UNIT.search(label):
+            elif not named and not _UNIT.search(label):
                 problems.append(f"{name}: {which} label {label!r} has no unit in brackets")
             off = axis.get_offset_text().get_text()
             if off.strip():

@@ -313,7 +313,7 @@ def deviations(cfg) -> list[Deviation]:
                         "open-ocean profile (the World Ocean Atlas 2018's shape to 5000 m, the "
                         f"adiabat of the 5000 m water below: {fmt(env.profile.temperatures[-1], 3)} °C at "
                         f"{fmt(env.profile.depths[-1], 5)} m); a measured "
-                        "cast replaces it (the depth command reads one)."), ("depth",)),
+                        "cast replaces it (a measured temperature profile can be given)."), ("depth",)),
         Deviation("depth", "mission", f"{_field(comp, C, 'mission_time')}, filled at "
                   f"{_field(comp, C, 'T_fill')}", "not given",
                   _join(source(C, "mission_time"), source(C, "T_fill")), ("depth",)),

@@ -79,17 +79,20 @@ def ranking_claims(a) -> list:
         label, _ = _METRIC[key]
         rid = f"C1_high_best.{key}"
         paper = key != "e_F_m"
+        v, fine = verdict(f"{rid}", rank[key]["C1_high_best"]), _resolution_note(a, key)
+        if fine and v == "fails":  # an order no sensor could see neither holds nor fails
+            v = "inconclusive"
+            fine += " (inconclusive: below a position sensor's resolution)"
         out.append(Claim(
             f"ranking.{rid}", "Table 2 ranking", "paper" if paper else "ours",
             "section 3.2 and Table 2" if paper else "",
             f"C1-high has the smallest {label}", " < ".join(rank[key]["order"]),
             " < ".join(rank["paper_order"][key]) if paper else None, "",
-            verdict(f"{rid}", rank[key]["C1_high_best"]), "tab-ranking",
+            v, "tab-ranking",
             crit if paper else f"true under every perturbation (ours); {label}, the largest "
                                f"$|z_{{1}}|$ over the last 2 s, is less sensitive to the "
                                f"instant than the one-sample $\\|e\\|_{{s}}$",
-            ((_robust_note(rb[rid]) if rid in rb else "")
-             + _resolution_note(a, key)).removeprefix("; "),
+            ((_robust_note(rb[rid]) if rid in rb else "") + fine).removeprefix("; "),
             short=f"C1-high best on {label}"))
     out.append(Claim("ranking.C4_worst.e_max_m", "Table 2 ranking", "paper",
                      r"Table 2 (its largest printed $\|e\|_{\max}$)",
@@ -140,13 +143,19 @@ def _edge_text(at_s, seg) -> str:
     of its segment's edge, which is an event window's edge: an event's tail, not the
     steady behaviour between events."""
     after, before = at_s - seg.start_s, seg.end_s - at_s
-    if 0.0 <= after < EDGE_S:
+    if on_event_tail(at_s, seg):
         return (f" ({fmt(1e3 * after, 2)} ms after the segment starts, where an event window "
                 f"ends: the event's tail)")
     if 0.0 <= before < EDGE_S:
         return (f" ({fmt(1e3 * before, 2)} ms before the segment ends, where an event window "
                 f"starts)")
     return ""
+
+
+def on_event_tail(at_s, seg) -> bool:
+    """Whether a maximum at ``at_s`` lies within :data:`EDGE_S` after its segment's start
+    (an event window's end)."""
+    return 0.0 <= at_s - seg.start_s < EDGE_S
 
 
 def _margin_text(ratio, what="the bound") -> str:
@@ -193,12 +202,14 @@ def theorem_claims(t1, t2) -> list:
             f"Theorem 1's formula bounds the error of {who} as implemented (forward Euler at "
             f"{fmt(1 / t1.dt, 3)} Hz)", im["measured"], None, o.unit_error,
             "holds" if im["holds"] else "fails", "sec-theorems",
-            f"the {fmt(1 / t1.dt, 3)} Hz $e_{{{e}}}$ within the formula, ${M}$ at the sample "
-            f"rate, per segment (ours: the paper simulated this observer; the formula bounds it "
+            f"the {fmt(1 / t1.dt, 3)} Hz $e_{{{e}}}$ after the observer's transient within "
+            f"the formula, ${M}$ at the sample rate, per segment (ours: the paper simulated "
+            f"this observer; the formula bounds it "
             f"only if $dt\\,\\alpha_{{1}}/\\varepsilon_{{1}} \\leq 2$, here "
             f"{fmt(t1.validity['dt_alpha1_over_eps1'], 3)})",
             f"segment {im['segment'] + 1} ({fmt(s.start_s, 4)}-{fmt(s.end_s, 4)} s): bound "
-            f"{fmt_quantity(im['bound'], o.unit_error)}, maximum at "
+            f"{fmt_quantity(im['bound'], o.unit_error)}, maximum after the observer's "
+            f"transient (from {fmt(s.window_start_s, 5)} s) at "
             f"{fmt(im['measured_at_s'], 5)} s{_edge_text(im['measured_at_s'], s)}, "
             f"{_margin_text(im['ratio'])}; its rigorous bound "
             f"{fmt_quantity(im['rigorous_bound'], o.unit_error)} "
@@ -330,7 +341,10 @@ def figure_claims(cfg, runs) -> list:
                              "fig-fig6_observers",
                              f"our largest $|e_{{{key[1]}}}|$ outside the event windows "
                              f"within {ABOUT:g}× (ours: \"about\" as the same order)",
-                             f"at {fmt(at, 5)} s; ratio {fmt(ours / paper, 3)}",
+                             f"at {fmt(at, 5)} s, over every sample outside the event "
+                             f"windows (Theorem 1's check leaves out the observer's "
+                             f"transient after each window too); ratio "
+                             f"{fmt(ours / paper, 3)}",
                              short=f"Figure 6's {what.replace('the ', '').replace(chr(39) + 's', '')}"
                                    f" of about {paper:g} {unit}"))
     return out

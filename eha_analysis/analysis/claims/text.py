@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from eha_analysis.analysis import events
+from eha_analysis.analysis.claims.build import on_event_tail
 from eha_analysis.analysis.claims.claim import ATTAINED, VERDICTS, _METRIC, _VERB, counts
 from eha_analysis.analysis.table2 import FACTOR, KEYS, NOISE_CHECK
 from eha_analysis.infra.units import fmt, fmt_quantity
@@ -63,19 +64,34 @@ def findings(cfg, assessment, runs, cl, theorem1=None, theorem2=None, loops=None
                                 + ("; attained, with no margin" if ATTAINED <= th[o.name]['ratio']
                                    <= 1 else "") + ")" for o in obs) + ". ")
         over = [o for o in obs if not im[o.name]["holds"]]
+        # an excess whose maximum lies on an event's tail is not shown to be the sampling's
+        after = {o.name: im[o.name]["measured_at_s"] - o.segments[im[o.name]["segment"]].start_s
+                 for o in over}  # [s] from the segment's start, an event window's end
+        tail = {o.name: on_event_tail(im[o.name]["measured_at_s"],
+                                      o.segments[im[o.name]["segment"]]) for o in over}
         hz = fmt(1 / theorem1.dt, 3)
         txt += (f"The {hz} Hz observers the paper simulated "
                 + (("exceed the formula: " + "; ".join(
                     f"{names[o.name]} by {fmt(100 * (im[o.name]['ratio'] - 1), 3)} % "
                     f"({q(im[o.name]['measured'], o.unit_error)} against "
-                    f"{q(im[o.name]['bound'], o.unit_error)})" for o in over))
+                    f"{q(im[o.name]['bound'], o.unit_error)}"
+                    + (f", {fmt(1e3 * after[o.name], 2)} ms after an event window ends: "
+                       "the event's tail" if tail[o.name]
+                       else "") + ")" for o in over))
                    if over else "stay within the formula")
                 + ", and " + ("all stay" if all(im[o.name]["holds_rigorous"] for o in obs)
                               else "not all stay")
                 + " within the rigorous bound of the implemented observer")
         eu = theorem1.euler
-        txt += (": a sampled-data effect, not a refutation of the theorem. "
-                if over and all(th.values()) and all(t["holds"] for t in th.values()) else ". ")
+        proven = all(th.values()) and all(t["holds"] for t in th.values())
+        if over and proven and not any(tail.values()):
+            txt += ": a sampled-data effect, not a refutation of the theorem. "
+        elif over and proven:
+            txt += (": not a refutation of the theorem, which holds in continuous time; where "
+                    "the excess lies on an event's tail, a longer run between events would be "
+                    "needed to call it the sampling's. ")
+        else:
+            txt += ". "
         txt += (f"$\\varepsilon_{{1}}$ = {q(eu['eps1_s'], 's')} is only "
                 f"{fmt(eu['stability_margin'], 3)}× the forward-Euler observer's stability "
                 f"limit ({q(eu['eps1_stable_min_s'], 's')}), and below "
@@ -168,6 +184,18 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
                   f"perturbations: at most {fmt_quantity(NOISE_CHECK['noise_P'], 'Pa')} of "
                   f"pressure noise); a pressure transducer accurate to 0.1 % of a 40 MPa "
                   f"range has about 40 kPa, which we have not checked. ")
+        en = {n: r["energy"] for n, r in rows.items() if r.get("energy")}
+        if "C1-high" in en:
+            e1, fq = en["C1-high"], fmt_quantity
+            top = max(en, key=lambda n: en[n]["torque_peak_Nm"]) == "C1-high"
+            others = [f"{n}'s {fq(en[n]['torque_peak_Nm'], 'N m')}" for n in ("C2", "C4")
+                      if n in en]
+            txt += (f"It {'asks the most' if top else 'asks much'} of the motor: a peak "
+                    f"torque of {fq(e1['torque_peak_Nm'], 'N m')} (the motor's peak rating "
+                    f"is {fq(e1['T_peak_Nm'], 'N m')}) and "
+                    f"{fq(e1['peak_electrical_W'], 'W')} of electrical power at its peak"
+                    + (f", against {_join(others)}" if others else "")
+                    + "; both depend on the pump displacement, which the paper does not give. ")
         run = runs["C1-high"]
         at = float(run.time[int(np.argmax(np.abs(run.z1)))])
         near = [w for a, b, w in events.windows(cfg, events.TRACKING_SETTLE_S) if a <= at < b]

@@ -111,7 +111,7 @@ def run_extra(cfg: Config, controllers, duration=None, run=None, progress=None) 
 def energy_columns(run, motor: MotorParams | None = None) -> dict:
     """Energy per cycle, peak powers and motor torques of a run against the motor's ratings
     (the columns beside Table 2; :func:`eha_analysis.simulation.energy.run_energy`, its default
-    1 kW servo motor and eta_mech = 0.9, with regeneration).
+    servo motor and eta_mech = 0.9, with regeneration).
 
     Returns ``energy_J`` (electrical energy of the whole run, the move out and back),
     ``peak_mechanical_W``, ``peak_electrical_W``, ``torque_rms_Nm``, ``torque_peak_Nm``,

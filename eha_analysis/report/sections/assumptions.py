@@ -25,8 +25,8 @@ def build_assumptions(ctx):
         Text("Every place this report differs from or adds to the paper, in one table: "
              + ", ".join(f"{n} {KINDS[k]}" for k, n in counts.items() if n)
              + ". Each row gives our value or choice, what the paper prints, the reason and "
-               "the sections that use it; each is the choice the simulations make, and a "
-               f"test of the workbench pins it. \"{assumptions.EVERY_RUN.capitalize()}\" in the last column: every "
+               "the sections that use it; each is the choice the simulations make. "
+               f"\"{assumptions.EVERY_RUN.capitalize()}\" in the last column: every "
                "section that simulates the closed loop ("
              + ", ".join(f"[{assumptions.SECTION_NAMES[s]}](#sec-{s})" for s in assumptions.RUNS)
              + ")."),

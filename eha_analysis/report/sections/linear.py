@@ -106,8 +106,8 @@ def build_linear(ctx):
               [Column("quantity"), Column("unit"), Column("control model", "", 5),
                Column("full plant", "", 5)], rows,
               note=f"Poles and zeros below {fmt_number(linear.SLOW_MODE_RAD_S, 2)} rad/s are the "
-                   f"leakage's pressure-level mode and the integrator, round-off dominated; they "
-                   f"count as at the origin for the velocity gain."),
+                   f"leakage's pressure-level mode and the integrator, at the level of the "
+                   f"arithmetic's rounding; they count as at the origin for the velocity gain."),
     ]
 
     # --- natural frequency and damping along the stroke (both models, both directions)
@@ -227,7 +227,7 @@ def build_linear(ctx):
              f"discretized with a zero-order hold at $\\Delta t$ = "
              f"{fmt_quantity(cfg.simulation.dt, 's')}, the forward-Euler ESOs and the control "
              f"law linearized at rest holding {force:g} N, the loop broken at the plant input "
-             f"$w$. The margins are python-control's, on the exact frequency response between "
+             f"$w$. The margins are computed on the exact frequency response between "
              f"{fmt_number(margins.MARGIN_OMEGA_MIN, 2)} rad/s and Nyquist "
              f"($\\pi/\\Delta t$ = {fmt_number(nyq, 4)} rad/s); PM is that of the crossover "
              f"of smallest magnitude, with its sign; the delay margin is the smallest extra input "
@@ -238,7 +238,10 @@ def build_linear(ctx):
               "gain increase, – where none; crossovers: gain crossovers in the band). The "
               "closed loop's distance from the unit circle, $1 - \\max|z|$, and the time "
               "constant of its slowest mode, $-\\Delta t/\\ln\\max|z|$, show how stable "
-              "the slowest mode is.",
+              "the slowest mode is. Delay margins are in ms throughout, here and in "
+              "[the Bode diagram below](#fig-linear_loop_bode) (not in s above 10 ms): the "
+              f"unit of the values that matter, one sample of "
+              f"{fmt_quantity(cfg.simulation.dt, 's')} and less.",
               [Column("controller"), Column("$x_{1}$", "m", 3), Column("GM", "", 3),
                Column("GM", "dB", 3), Column("PM", "°", 3), Column("$\\omega_{c}$", "rad/s", 4),
                Column("crossovers"), Column("negative-PM crossovers"),
@@ -297,7 +300,7 @@ def _margin_remarks(rows, eso, z_neg, nyq, dt):
         stable = all(r["stable"] for r in c1)
         dm_row = min(c1, key=lambda r: r["delay_margin_s"])
         dm = dm_row["delay_margin_s"]
-        text = (f"**Negative phase margins of C1.** python-control reports PM "
+        text = (f"**Negative phase margins of C1.** The loop has PM "
                 f"{range_text(pm, 3)}° for {', '.join(sorted({r['controller'] for r in neg}))}, "
                 f"at crossovers of {range_text(wc)} rad/s")
         if near:

@@ -50,8 +50,9 @@ def _eso_symbolic():
     cz = M.charpoly(z).all_coeffs()
     if len(cz) != 3 or cz[0] != 1:  # pragma: no cover - guards a change of observers.py
         raise RuntimeError("ESO error update is no longer 2x2 monic; update this section")
-    pz = (tex(z ** 2) + r" + \left(" + tex(sp.expand(cz[1])) + r"\right) z + "
-          + tex(sp.expand(cz[2]), order="grlex"))
+    c0 = tex(sp.expand(cz[2]), order="grlex")  # may start with a minus: one sign, not "+ -"
+    pz = (tex(z ** 2) + r" + \left(" + tex(sp.expand(cz[1])) + r"\right) z "
+          + (c0 if c0.startswith("-") else "+ " + c0))
     return {"A": tex(A), "M": tex(M), "char_s": tex(pc, order="grlex"), "char_z": pz,
             "l1": tex(g.l1), "l2": tex(g.l2)}
 
@@ -119,8 +120,8 @@ def build_observer_poles(ctx):
         Text("Both linear ESOs (eqs. 8-9, sign corrected) share the gains "
              "$(\\alpha_{1}, \\alpha_{2}, \\varepsilon_{1})$, so one error system describes "
              "both. Its matrix $A$ and the forward-Euler update $M = I + \\Delta t A$ that "
-             "the loop runs are printed from the observers' own code applied to symbols, so "
-             "they are the implemented ones."),
+             "the loop runs are derived symbolically from the same update the simulations run, "
+             "so they are the implemented ones."),
         Equation(r"A = " + sym["A"] + r",\qquad M = I + \Delta t\, A = " + sym["M"],
                  "eso-matrices", "error dynamics"),
         Equation(r"\det(sI - A) = " + sym["char_s"], "eso-char-s", "continuous"),

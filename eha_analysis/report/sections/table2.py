@@ -375,12 +375,11 @@ def build_table2(ctx):
     if calibrated:
         blocks += _calibrated_blocks(ctx, a, *calibrated)
     blocks.append(Text(
-        f"The runs use the fast engine; the reference engine's run of {cc['controller']} in "
-        f"this build gives "
+        f"Cross-check: {cc['controller']} simulated a second way, as interconnected "
+        f"python-control blocks, gives "
         + ("the same numbers bit for bit" if cc["max_signal_difference"] == 0 else
            f"signals that differ by at most {fmt(cc['max_signal_difference'], 3)} (SI units)")
-        + ". Every run's time history is in the results folder beside the report, as netCDF "
-          "and CSV files."))
+        + ". The time histories of the runs are in the results folder beside the report."))
     blocks.append(Table("gains", "The gains of each run.",
                         [Column("controller"), Column("gains")],
                         [[n, gains_text(r.gains)] for n, r in runs.items()]))

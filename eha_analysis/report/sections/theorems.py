@@ -96,7 +96,7 @@ def _gain_study_table(study) -> Table:
             Column("loop on track")]
     return Table("theorem1_gain_study",
                  f"Theorem 1 over a grid of observer gains ({study.controller}, "
-                 f"{study.duration:g} s runs on the fast engine): analytic verdict, discrete "
+                 f"{study.duration:g} s runs): analytic verdict, discrete "
                  f"L1 norm over the DC gain (above 1: the formula is not a bound at {hz}) and "
                  f"the measured $\\sup|e|$ over the bound (above 1: exceeded) of the "
                  f"continuous observer and of the {hz} one, each at its binding segment.",
@@ -266,7 +266,9 @@ def build_theorems(ctx):
                "$\\alpha_{1}$, $\\alpha_{2}$, one row per $\\varepsilon_{1}$, with the "
                "discrete ratio $\\|h_{d}\\|_{1}$ / DC as contours) and the measured / "
                "Theorem 1 bound ratios of the gain study (load ESO, compensator ESO; the "
-               "numbers beside the points)."),
+               "numbers beside the points; the colour scale spans the runs that stayed on "
+               "track, and a run off track, ringed red, takes its top colour with its number "
+               "printed)."),
     ]
     # ------------------------------------------------------------ Theorem 2
     alt, rs, wp = d2["z3_over_mL"], d2["restart_after_jump"], d2["well_posed"]
@@ -297,7 +299,8 @@ def build_theorems(ctx):
              f"the envelope **{'holds' if res2.holds else 'does not hold'}**; outside the event "
              f"windows $V_{{3}}$ is above it at "
              f"{percent_text(nan_for_none(d2['violated_fraction_outside_events']))} of the "
-             f"samples (max excess {number_text(nan_for_none(d2['max_violation_outside_events']), 4)}; "
+             f"samples (excesses in the SI values of $V_{{3}}$, whose terms mix units: "
+             f"max excess {number_text(nan_for_none(d2['max_violation_outside_events']), 4)}; "
              f"{percent_text(d2['violated_fraction'])} of all samples, the largest excess "
              f"{number_text(res2.max_violation, 4)} at {number_text(d2['max_violation_at_s'], 5)} s, "
              f"where $z_{{3}}^{{2}}/2$ makes "

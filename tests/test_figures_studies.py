@@ -264,6 +264,16 @@ def test_linear_figures(cfg):
     assert fig.axes[1].get_xlabel() == "position $x_1$ [mm]"
     ls = margins.LoopStudy([margins.loop_analysis(cfg, c, 0.15) for c in ("C1-high", "C4")])
     assert_style(lf.plot_loops(ls))
+    fig = lf.plot_loop_margins(ls.results)
+    assert_style(fig)
+    # delay margins by the report's rule for times, as in the margins table's cells (C1-high's
+    # below 10 ms in ms, C4's above 1 s in s)
+    for r, ax in zip(ls.results, fig.axes[::2]):
+        title = ax.get_title(loc="left")
+        value, unit = title.split("delay margin ")[1].split()[:2]
+        scale = {"ms": 1e-3, "s": 1.0}[unit]
+        assert (unit == "ms") == (r.delay_margin_s < 0.01), title
+        assert float(value) * scale == pytest.approx(r.delay_margin_s, rel=5e-3), title
 
 
 # ----------------------------------------------------------------------------- style helpers

@@ -138,3 +138,14 @@ def test_the_built_report_has_no_finding(quick_report):
     status = json.loads((quick_report.result.out / "eha_report.json").read_text())
     assert status["lint"]["findings"] == [], status["lint"]
     assert status["complete"] is True
+
+
+def test_a_per_cell_column_shows_each_value_in_its_own_display_unit():
+    """A column whose values span the time rule's limit (delay margins of 0.819 ms and
+    2.31 s) prints each cell by the rule and its header without a unit; the CSV keeps SI."""
+    from eha_analysis.report.blocks import Column, cell_text, column_unit
+
+    col = Column("delay margin", "s", 3, per_cell=True)
+    assert column_unit(col) == ""
+    assert [cell_text(v, col) for v in (0.000819, 2.31, None)] == ["0.819 ms", "2.31 s", "–"]
+    assert column_unit(Column("delay margin", "s", 3)) == "s"

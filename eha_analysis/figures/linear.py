@@ -179,9 +179,7 @@ def margin_text(r) -> str:
     if math.isfinite(r.phase_margin_deg):
         parts.append(f"PM {r.phase_margin_deg:.3g}° at {r.gain_crossover_rad_s:.4g} rad/s")
     if math.isfinite(r.delay_margin_s):
-        # in ms always, as the margins table: the unit of the values that matter (one
-        # sample, 1 ms, and less), so a 2.31 s margin reads 2310 ms in both
-        parts.append(f"delay margin {units.fmt_number(1e3 * r.delay_margin_s, 3)} ms")
+        parts.append(f"delay margin {units.fmt_quantity(r.delay_margin_s, 's')}")
     return ", ".join(parts)
 
 

@@ -59,6 +59,9 @@ class Column:
     digits: int = 4
     align: str = "auto"  # "left", "right" or "auto" (right for numbers)
     trim: bool = False   # drop trailing zeros (depths: 0, 50, 436.4, 11000)
+    # each cell in its own display unit by the report's rules (0.819 ms, 2.31 s; values in
+    # the SI ``unit``), the header without one: a column whose values span the rule's limit
+    per_cell: bool = False
 
 
 @dataclass
@@ -171,7 +174,7 @@ def fmt_number(v, digits: int = 4) -> str:
 def column_unit(column: Column) -> str:
     """The unit a column is shown in: the display unit of its SI unit (mm for m, MPa for Pa;
     :data:`eha_analysis.infra.units.DISPLAY`), printed with superscripts."""
-    return units.display(column.unit)[0] if column.unit else ""
+    return units.display(column.unit)[0] if column.unit and not column.per_cell else ""
 
 
 def is_number(v) -> bool:
@@ -191,6 +194,8 @@ def cell_text(v, column: Column) -> str:
     if is_number(v):
         if isinstance(v, int) and not column.unit:
             return str(v)
+        if column.per_cell and column.unit:
+            return units.fmt_quantity(float(v), column.unit, column.digits)
         return units.fmt(float(v) * units.display(column.unit)[1] if column.unit else v,
                          column.digits, trim=column.trim)
     return str(v)

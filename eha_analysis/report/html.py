@@ -141,7 +141,7 @@ def _table(t: Table, n: str) -> str:
     head = []
     first = t.rows[0] if t.rows else [None] * len(t.columns)
     for c, v in zip(t.columns, first):
-        unit = f' <span class="unit">[{html.escape(column_unit(c))}]</span>' if c.unit else ""
+        unit = f' <span class="unit">[{html.escape(column_unit(c))}]</span>' if column_unit(c) else ""
         head.append(f'<th class="{cell_align(v, c)}">{inline(c.name)}{unit}</th>')
     body = []
     for r in t.rows:

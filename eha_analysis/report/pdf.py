@@ -152,7 +152,7 @@ def _table(t: Table) -> str:
     aligns = ", ".join(cell_align(v, c) for c, v in zip(t.columns, first))
     head = []
     for c in t.columns:
-        unit = f" #linebreak() #{string('[' + column_unit(c) + ']')}" if c.unit else ""
+        unit = f" #linebreak() #{string('[' + column_unit(c) + ']')}" if column_unit(c) else ""
         head.append(f"[#strong[{inline(c.name)}]{unit}]")
     cells = []
     for r in t.rows:

@@ -212,7 +212,7 @@ def build_linear(ctx):
         mt.append([r["controller"], r["position_m"], r["gain_margin"], r["gain_margin_dB"],
                    r["phase_margin_deg"], r["gain_crossover_rad_s"], len(r["crossovers"]),
                    sum(1 for _, p in r["crossovers"] if p < 0),
-                   1e3 * r["delay_margin_s"] if math.isfinite(r["delay_margin_s"]) else None,
+                   r["delay_margin_s"] if math.isfinite(r["delay_margin_s"]) else None,
                    r["Ms"], r["L_at_nyquist_abs"], 1.0 - r["max_closed_loop_pole_magnitude"],
                    _slowest_s(r["max_closed_loop_pole_magnitude"], cfg.simulation.dt),
                    r["stable"]])
@@ -238,14 +238,11 @@ def build_linear(ctx):
               "gain increase, – where none; crossovers: gain crossovers in the band). The "
               "closed loop's distance from the unit circle, $1 - \\max|z|$, and the time "
               "constant of its slowest mode, $-\\Delta t/\\ln\\max|z|$, show how stable "
-              "the slowest mode is. Delay margins are in ms throughout, here and in "
-              "[the Bode diagram below](#fig-linear_loop_bode) (not in s above 10 ms): the "
-              f"unit of the values that matter, one sample of "
-              f"{fmt_quantity(cfg.simulation.dt, 's')} and less.",
+              "the slowest mode is.",
               [Column("controller"), Column("$x_{1}$", "m", 3), Column("GM", "", 3),
                Column("GM", "dB", 3), Column("PM", "°", 3), Column("$\\omega_{c}$", "rad/s", 4),
                Column("crossovers"), Column("negative-PM crossovers"),
-               Column("delay margin", "ms", 3), Column("$M_{s}$", "", 3),
+               Column("delay margin", "s", 3, per_cell=True), Column("$M_{s}$", "", 3),
                Column("$|L|$ at Nyquist", "", 3),
                Column("$1 - \\max|z|$ closed loop", "", 3),
                Column("slowest mode's time constant", "s", 3),

@@ -31,8 +31,8 @@ test: setup
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q
 
-# The core at the lowest versions pyproject.toml declares (requirements/lowest.lock: the core
-# and [test], resolved lowest-direct) in a venv of its own, eha-analysis installed as a user
+# The core at the lowest versions pyproject.toml declares (requirements/lowest.lock: the core,
+# [fast] and [test], resolved lowest-direct) in a venv of its own, eha-analysis installed as a user
 # would (not editable: the data files too), and a short subset of the tests: the core's
 # commands and API (about 300 tests, 90 s here once the compiled model is cached).
 LOWEST     := .venv-lowest
@@ -73,7 +73,7 @@ docs: setup
 
 # Resolve the lock files again after a change of pyproject.toml's dependencies (with uv,
 # installed into the venv; needs the package registry). all.lock keeps the versions it has
-# where they still fit; lowest.lock is the core and [test] at their lowest declared
+# where they still fit; lowest.lock is the core, [fast] and [test] at their lowest declared
 # versions, which CI's lowest-versions job (.ci/run) installs.
 UV_COMPILE = $(BIN)/uv pip compile pyproject.toml --python-version 3.11.7 \
 	--python-platform x86_64-manylinux_2_28 --annotation-style line \
@@ -81,7 +81,7 @@ UV_COMPILE = $(BIN)/uv pip compile pyproject.toml --python-version 3.11.7 \
 lock: setup
 	$(BIN)/python -m pip install --quiet uv
 	$(UV_COMPILE) --extra all -o $(LOCK)
-	$(UV_COMPILE) --extra test --resolution lowest-direct -o requirements/lowest.lock
+	$(UV_COMPILE) --extra fast --extra test --resolution lowest-direct -o requirements/lowest.lock
 
 clean:
 	rm -rf $(VENV) $(LOWEST) build *.egg-info .pytest_cache

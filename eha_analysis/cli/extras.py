@@ -1,8 +1,11 @@
 """The optional extras of the installation and the one-line error of a command that needs one.
 
-A plain ``pip install eha-analysis`` is the core (python-control, numpy, scipy, sympy, numba,
+A plain ``pip install eha-analysis`` is the core (python-control, numpy, scipy, sympy,
 matplotlib, tqdm, gsw): ``simulate``, ``table2``, ``linearize``, ``margins``, the theorem
-checks, ``montecarlo``, ``depth`` and the Python API. The rest comes with an extra
+checks, ``montecarlo``, ``depth`` and the Python API. The ``fast`` extra adds numba, which
+compiles the fast engine (without it the engine runs uncompiled, about 400 times slower,
+and says so once: :func:`eha_analysis.infra.jit.note_uncompiled`); ``report``, ``dask`` and
+``all`` include it. The rest comes with an extra
 (pyproject.toml, ``[project.optional-dependencies]``); a command that needs one checks before
 any work and stops with, e.g.::
 
@@ -20,8 +23,11 @@ from eha_analysis.infra.errors import EHAError
 
 #: The modules each extra provides (import names), in the order they are checked.
 MODULES = {
+    "fast": ("numba",),
     "netcdf": ("xarray", "h5netcdf", "h5py", "pandas"),
-    "report": ("typst", "latex2mathml", "pypdf", "xarray", "h5netcdf", "h5py", "pandas"),
+    # the report runs some thousand simulations: uncompiled they would take hours
+    "report": ("typst", "latex2mathml", "pypdf", "xarray", "h5netcdf", "h5py", "pandas",
+               "numba"),
     "notebooks": ("nbformat", "nbclient", "nbconvert", "ipykernel", "ipywidgets"),
     "dask": ("dask", "distributed"),
     "fmu": ("fmpy",),

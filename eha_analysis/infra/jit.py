@@ -1,19 +1,30 @@
 """Compilation helpers: numba where available, plain Python otherwise.
 
-``EHA_NO_JIT=1`` in the environment turns compilation off (useful for
-debugging and coverage); everything still runs, only slower.
+numba comes with the ``fast`` extra (``pip install 'eha-analysis[fast]'``; ``[all]``,
+``[report]`` and ``[dask]`` include it). Without it every compiled function runs as plain
+Python: the same arithmetic, much slower (a 30 s run of the paper scenario about 7 s
+instead of about 15 ms), and :func:`note_uncompiled` says so once per process.
+``EHA_NO_JIT=1`` in the environment turns compilation off on purpose (debugging,
+coverage), without the note.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 
 _DISABLED = os.environ.get("EHA_NO_JIT", "") not in ("", "0")
 
-try:  # numba is a declared dependency; the fallback keeps debugging possible
+try:  # the 'fast' extra
     import numba as _numba
-except ImportError:  # pragma: no cover
+except ImportError:
     _numba = None
+
+#: The one line :func:`note_uncompiled` prints when numba is not installed.
+UNCOMPILED_NOTE = ("note: numba is not installed, so the fast engine runs uncompiled (a 30 s "
+                   "run takes about 7 s instead of about 15 ms); pip install "
+                   "'eha-analysis[fast]' compiles it")
+_NOTED = False
 
 
 def njit(fn=None, **kw):
@@ -35,3 +46,25 @@ def njit_nocache(fn):
 def enabled() -> bool:
     """Whether numba compilation is active."""
     return _numba is not None and not _DISABLED
+
+
+def installed() -> bool:
+    """Whether numba is installed (the ``fast`` extra), whether or not it is turned off."""
+    return _numba is not None
+
+
+def version() -> str:
+    """numba's version, or ``"none"`` where it is not installed (part of the compiled
+    loop's cache key)."""
+    return _numba.__version__ if _numba is not None else "none"
+
+
+def note_uncompiled(stream=None) -> bool:
+    """Print :data:`UNCOMPILED_NOTE` to stderr once per process if numba is not installed
+    (not when ``EHA_NO_JIT`` turned it off on purpose); returns whether it printed."""
+    global _NOTED
+    if _numba is not None or _DISABLED or _NOTED:
+        return False
+    _NOTED = True
+    print(UNCOMPILED_NOTE, file=stream or sys.stderr, flush=True)
+    return True

@@ -77,7 +77,6 @@ import time as _time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numba
 import numpy as np
 
 from eha_analysis.core import generated, variables
@@ -166,6 +165,7 @@ def _loop_module(tag, what, user_step, sources, extra):
     """The compiled closed loop (:data:`LOOP_TEMPLATE`) with ``_USER_STEP`` the step of the
     user's controller ``user_step`` (a spec for :func:`~eha_analysis.simulation.user.resolve`)
     or, with "", :func:`no_user_step`."""
+    _jit.note_uncompiled()  # once per process, where numba (the 'fast' extra) is missing
     fn = _bind()
     mod = generated.assemble(tag, templates=(LOOP_TEMPLATE,),
                              values={"LOOP_OF": what, "USER_STEP": user_step},
@@ -196,7 +196,7 @@ def _salt(fn) -> int:
     here = Path(__file__).parent.parent
     for name in _SOURCES:
         h.update((here / name).read_bytes())
-    h.update(numba.__version__.encode())
+    h.update(_jit.version().encode())
     return int(h.hexdigest()[:15], 16)
 
 

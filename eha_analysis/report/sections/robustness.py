@@ -73,7 +73,10 @@ def build_robustness(ctx):
     blocks.append(Table(
         "robustness_conclusions", f"Each Table 2 cell (where ours lies against the paper's "
         f"value at our assumptions) and each ranking claim (true or false at our assumptions), "
-        f"with the assumptions and levels that change it (the sides reached).",
+        f"with the assumptions and levels that change it (the sides reached). Robustness "
+        f"is of the side (below, within or above {FACTOR:g}× of the paper's value; true or "
+        f"false), not of the claim's verdict: a cell can be robust and still inconclusive "
+        f"or open.",
         [Column("conclusion"), Column("at our assumptions"), Column("verdict"),
          Column("changed by (levels; sides reached)")], rows))
     blocks.append(Figure(svg_stem(plot_tornado(st, ctx.results)),

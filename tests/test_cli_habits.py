@@ -44,7 +44,10 @@ def test_version_names_ours_and_the_libraries(capsys):
     from importlib import metadata
 
     for lib in ("control", "numpy", "scipy", "sympy", "numba"):
-        assert f"{lib} {metadata.version(lib)}" in out
+        try:
+            assert f"{lib} {metadata.version(lib)}" in out
+        except metadata.PackageNotFoundError:  # numba: the 'fast' extra, not in the core
+            assert lib == "numba" and "numba not installed" in out
 
 
 def test_python_m_runs_the_command_line():

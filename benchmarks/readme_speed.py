@@ -48,8 +48,8 @@ def section(quick: bool) -> str:
     today = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
     out = [BEGIN, "",
            f"Measured {today} at commit {_commit()} on {os.cpu_count()} cores by "
-           f"`python benchmarks/readme_speed.py`{' --quick (not numbers to keep)' if quick else ''}"
-           f", which runs each benchmark below and copies what it printed. The machine is "
+           f"`python benchmarks/readme_speed.py`"
+           f"{' --quick (not numbers to keep)' if quick else ''}, which runs each benchmark below and copies what it printed. The machine is "
            f"shared: compare the ratios within one output, not absolute times across them.", ""]
     for script, full, small in BENCHMARKS:
         args = small if quick else full

@@ -49,8 +49,9 @@ def section(quick: bool) -> str:
     out = [BEGIN, "",
            f"Measured {today} at commit {_commit()} on {os.cpu_count()} cores by "
            f"`python benchmarks/readme_speed.py`"
-           f"{' --quick (not numbers to keep)' if quick else ''}, which runs each benchmark below and copies what it printed. The machine is "
-           f"shared: compare the ratios within one output, not absolute times across them.", ""]
+           f"{' --quick (not numbers to keep)' if quick else ''}, which runs each benchmark "
+           f"below and copies what it printed. The machine is shared: compare the ratios "
+           f"within one output, not absolute times across them.", ""]
     for script, full, small in BENCHMARKS:
         args = small if quick else full
         before = os.getloadavg()[0]

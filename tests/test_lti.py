@@ -171,8 +171,9 @@ def test_a_monte_carlo_study_of_an_lti_controller_runs_in_a_fresh_process(cfg):
 
     from eha_analysis.analysis.montecarlo.spec import MonteCarloStudy, _run_chunk
 
-    name = lti.lti_controller(_pi("PIspawn"), cfg.simulation.dt).name
-    spec = MonteCarloStudy.with_distributions(name, n=2, seed=3, duration=0.5)
+    # the study takes the LTI system itself (registered under its name)
+    spec = MonteCarloStudy.with_distributions(_pi("PIspawn"), n=2, seed=3, duration=0.5)
+    assert spec.controller == "PIspawn"
     assert spec.definition()["controller_spec"].startswith("lti:")
     assert pickle.loads(pickle.dumps(spec.gains)) == spec.gains
     here = _run_chunk(spec, [0, 1])

@@ -32,9 +32,11 @@ class MonteCarloStudy:
 
     Parameters
     ----------
-    controller : str
-        A name of :data:`~eha_analysis.core.catalog.ALL_CONTROLLERS` or a user
-        controller's spec.
+    controller : str, UserController or control.StateSpace / TransferFunction
+        A name of :data:`~eha_analysis.core.catalog.ALL_CONTROLLERS`, a user
+        controller's spec, a UserController, or an LTI system (discretised at the base
+        preset's sample time, :func:`eha_analysis.simulation.lti.lti_controller`); the
+        study keeps its name.
     n : int
         Number of runs (>= 1).
     seed : int
@@ -74,6 +76,13 @@ class MonteCarloStudy:
     duration: float | None = None
 
     def __post_init__(self):
+        from eha_analysis.simulation import lti
+
+        if lti.is_lti(self.controller) or isinstance(self.controller, user.UserController):
+            # a ct.StateSpace / ct.TransferFunction (discretised at the base's sample time)
+            # or a UserController: registered, the study keeps its name
+            object.__setattr__(self, "controller",
+                               lti.controller_name(self.controller, self.base.simulation.dt))
         if self.controller not in ALL_CONTROLLERS and not user.is_spec(self.controller):
             raise ParameterError(f"--controller {self.controller!r}: unknown (allowed: "
                                  f"{', '.join(ALL_CONTROLLERS)})")
@@ -95,8 +104,8 @@ class MonteCarloStudy:
 
         Parameters
         ----------
-        controller : str
-            The controller's name or spec.
+        controller : str, UserController or control.StateSpace / TransferFunction
+            The controller's name or spec, or the controller (as for the class).
         n : int
             Number of runs.
         seed : int

@@ -161,3 +161,20 @@ def test_headline_counts_the_two_kinds_apart(all_claims):
     for kind, what in (("paper", "claims of the paper"), ("ours", "checks this workbench adds")):
         n = sum(c.kind == kind for c in all_claims)
         assert f"{n} {what}" in text
+
+
+def test_figure5_measures_the_shock_against_the_run_without_it():
+    """The shock's effect on the pump speed is w minus the same run's w without the shock:
+    measured from w just before the shock, the retraction's own ramp (some 120 rad/s in the
+    window) would dominate and make both controllers look alike."""
+    from eha_analysis.core.params import Config
+    from eha_analysis.simulation import engine
+
+    cfg = Config()
+    ratio, r = claims.figure5_ratio(cfg)
+    assert ratio == pytest.approx(11.4, rel=0.05)  # C2 4.66 rad/s after the window, C1 0.410
+    assert r["C2"]["excursion_rad_s"] == pytest.approx(r["C1-high"]["excursion_rad_s"], rel=0.1)
+    raw = claims.shock_response(engine.simulate(cfg, "C2", duration=21.0), 20.0)
+    assert raw["excursion_rad_s"] > 5 * r["C2"]["excursion_rad_s"]
+    off = claims.without_shock(cfg)
+    assert not off.scenario.shock.enabled and cfg.scenario.shock.enabled

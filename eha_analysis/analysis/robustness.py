@@ -13,10 +13,11 @@ with the others at our values (fast engine, in parallel on an executor of
   :data:`~eha_analysis.analysis.table2.FACTOR` (1.25x), below or above it;
 * a ranking claim (:func:`eha_analysis.analysis.table2.ranking`): true or false;
 * Figure 5's claim that C2's pump speed "fluctuates wildly" after the shock
-  while C1's converges (:func:`eha_analysis.analysis.claims.shock_response`, C2's
-  excursion at least :data:`~eha_analysis.analysis.claims.WILD_FACTOR` times
-  C1-high's): true or false (C1-high and C2 run again, recorded, to the end of
-  the shock's window);
+  while C1's converges (:func:`eha_analysis.analysis.claims.figure5_ratio`, C2's
+  deviation from its run without the shock, after the shock's event window, at least
+  :data:`~eha_analysis.analysis.claims.WILD_FACTOR` times C1-high's): true or false
+  (C1-high and C2 run again, with and without the shock, to the end of the shock's
+  window);
 
 ``robust`` if no level of any assumption changes it, else ``depends on X``
 naming the assumptions that do (:meth:`Study.conclusion`; the claims' ids of
@@ -30,7 +31,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
-from eha_analysis.analysis.claims import SHOCK_WINDOW_S, WILD_FACTOR, shock_response
+from eha_analysis.analysis.claims import SHOCK_WINDOW_S, WILD_FACTOR, figure5_ratio
 from eha_analysis.analysis.table2 import FACTOR, KEYS, paper_row
 from eha_analysis.core.catalog import CONTROLLERS
 from eha_analysis.infra.errors import ParameterError
@@ -304,9 +305,7 @@ def _figure5(cfg, assumptions, controllers, duration) -> dict:
         return {}
 
     def ratio(c):
-        r = {n: shock_response(engine.simulate(c, n, duration=end), c.scenario.shock.time)
-             for n in ("C1-high", "C2")}
-        return r["C2"]["excursion_rad_s"] / r["C1-high"]["excursion_rad_s"]
+        return figure5_ratio(c, simulate=engine.simulate)[0]
 
     out = {"nominal": ratio(cfg)}
     for a in assumptions:

@@ -269,31 +269,59 @@ def theorem_claims(t1, t2) -> list:
     return out
 
 
-def _settle_text(r2, r1, run) -> str:
-    """When C2's and C1-high's pump speeds are back within 10 % of their excursion after the
-    shock, or that neither is inside the window (the trajectory moves w as well): then only
-    the excursion is compared."""
-    end = SHOCK_WINDOW_S - 2.0 * float(run.time[1] - run.time[0])
-    if r2["settle_s"] >= end and r1["settle_s"] >= end:
-        return (f"neither is back within 10 % of its excursion inside the "
-                f"{fmt(SHOCK_WINDOW_S, 3)} s window (the trajectory moves the pump speed "
-                f"too), so only the excursions are compared")
-    return (f"back within 10 % after {fmt(r2['settle_s'], 3)} s and "
-            f"{fmt(r1['settle_s'], 3)} s")
+def without_shock(cfg):
+    """``cfg`` with the shock off: the run a shock's effect is measured against."""
+    return cfg.with_overrides({"scenario": {"shock": {"enabled": False}}})
 
 
-def shock_response(run, shock_time) -> dict:
-    """The pump speed's largest excursion [rad/s] from its value just before the shock, in the
-    :data:`SHOCK_WINDOW_S` after it, and when it last exceeded 10 % of that [s after]."""
+def shock_response(run, shock_time, reference=None, after_s=0.0) -> dict:
+    """The pump speed's response to the shock in the :data:`SHOCK_WINDOW_S` after it [rad/s].
+
+    With ``reference``, the same run without the shock (:func:`without_shock`), the
+    deviation is ``w - w_reference``: the shock's own effect, without the trajectory's change
+    of the speed in the window (the retraction's ramp moves w by some 120 rad/s there);
+    without it, the change from the value just before the shock. Returns the largest
+    deviation in the window (``excursion_rad_s``), the largest from ``after_s`` after the
+    shock to the window's end (``after_rad_s``: what is left once the pulse and its event
+    window have passed) and when the deviation last exceeded 10 % of its largest
+    (``settle_s``, s after the shock)."""
     t, w = np.asarray(run.time, float), np.asarray(run.signals["w"], float)
     k = int(np.searchsorted(t, shock_time))
     m = (t >= shock_time) & (t < shock_time + SHOCK_WINDOW_S)
     if k == 0 or not m.any():
-        return {"excursion_rad_s": float("nan"), "settle_s": float("nan")}
-    dev = np.abs(w[m] - w[k - 1])
+        return {"excursion_rad_s": float("nan"), "after_rad_s": float("nan"),
+                "settle_s": float("nan")}
+    if reference is not None:
+        wr = np.asarray(reference.signals["w"], float)
+        n = min(w.size, wr.size)
+        m[n:] = False
+        dev = np.abs(w[:n][m[:n]] - wr[:n][m[:n]])
+    else:
+        dev = np.abs(w[m] - w[k - 1])
     late = np.nonzero(dev > 0.1 * dev.max())[0]
+    rest = t[m] >= shock_time + after_s
     return {"excursion_rad_s": float(dev.max()),
+            "after_rad_s": float(dev[rest].max()) if rest.any() else float("nan"),
             "settle_s": float(t[m][late[-1]] - shock_time) if late.size else 0.0}
+
+
+def figure5_ratio(cfg, runs=None, simulate=None) -> tuple:
+    """(C2's over C1-high's pump-speed deviation after the shock's event window, both
+    responses): each run against the same run without the shock. ``runs``: the runs with the
+    shock where they exist; ``simulate``: the engine's simulate (default the fast one)."""
+    if simulate is None:
+        from eha_analysis.simulation.engine import simulate
+    sh = cfg.scenario.shock
+    end = sh.time + SHOCK_WINDOW_S
+    after = sh.duration + events.SETTLE_S  # the shock's event window
+    ref = without_shock(cfg)
+    out = {}
+    for n in ("C1-high", "C2"):
+        run = (runs or {}).get(n)
+        if run is None:
+            run = simulate(cfg, n, duration=end)
+        out[n] = shock_response(run, sh.time, simulate(ref, n, run.gains, duration=end), after)
+    return out["C2"]["after_rad_s"] / out["C1-high"]["after_rad_s"], out
 
 
 def away_from_events(cfg, run, signal) -> float:
@@ -307,25 +335,32 @@ def figure_claims(cfg, runs) -> list:
     sh = cfg.scenario.shock
     claim5 = ("after the shock at 20 s C1's pump speed converges quickly while C2's "
               "fluctuates wildly")
-    crit5 = (f"C2's largest pump-speed excursion in the {SHOCK_WINDOW_S:g} s after the shock at "
-             f"least {WILD_FACTOR:g}× C1-high's (ours: a difference seen at once; the shock's "
-             f"size is ours too)")
+    crit5 = (f"C2's largest deviation of the pump speed from the same run without the shock, "
+             f"after the shock's event window and up to {SHOCK_WINDOW_S:g} s after the shock, "
+             f"at least {WILD_FACTOR:g}× C1-high's (ours: a difference seen at once; against "
+             f"the run without the shock, so that the trajectory's own change of the speed is "
+             f"not counted; the shock's size is ours too)")
     if sh.enabled and "C1-high" in runs and "C2" in runs and runs["C2"].time[-1] <= sh.time:
         out.append(Claim("figure5.shock", "Figure 5", "paper", "section 3.2, Figure 5", claim5,
                          "not reached", None, "", "open", "fig-fig5_pump_speed", crit5,
                          f"the runs end at {fmt(float(runs['C2'].time[-1]), 3)} s, before the "
                          f"shock at {fmt(sh.time, 3)} s", short="Figure 5's \"wildly\""))
     elif sh.enabled and "C1-high" in runs and "C2" in runs:
-        r1, r2 = shock_response(runs["C1-high"], sh.time), shock_response(runs["C2"], sh.time)
-        ratio = r2["excursion_rad_s"] / r1["excursion_rad_s"]
+        ratio, r = figure5_ratio(cfg, runs)
+        r1, r2 = r["C1-high"], r["C2"]
+        after = sh.duration + events.SETTLE_S
         out.append(Claim("figure5.shock", "Figure 5", "paper", "section 3.2, Figure 5", claim5,
                          f"{fmt(ratio, 3)}×", None, "",
                          "holds" if ratio >= WILD_FACTOR else "fails", "fig-fig5_pump_speed",
-                         crit5, f"C2 {fmt(r2['excursion_rad_s'], 3)} rad/s, C1-high "
-                                f"{fmt(r1['excursion_rad_s'], 3)} rad/s; "
-                                + _settle_text(r2, r1, runs["C2"]),
-                         short=f"Figure 5's C2 pump speed \"fluctuating wildly\" ("
-                               f"{fmt(ratio, 3)}× C1-high's)"))
+                         crit5, f"from {fmt(sh.time + after, 4)} s to "
+                                f"{fmt(sh.time + SHOCK_WINDOW_S, 4)} s: C2 "
+                                f"{fmt_quantity(r2['after_rad_s'], 'rad/s')}, C1-high "
+                                f"{fmt_quantity(r1['after_rad_s'], 'rad/s')}; the largest "
+                                f"deviations, during the pulse, are alike (C2 "
+                                f"{fmt_quantity(r2['excursion_rad_s'], 'rad/s')}, C1-high "
+                                f"{fmt_quantity(r1['excursion_rad_s'], 'rad/s')})",
+                         short=f"Figure 5's C2 pump speed \"fluctuating wildly\" after the "
+                               f"shock ({fmt(ratio, 3)}× C1-high's)"))
     run = runs.get("C1-high")
     if run is not None and "x4h" in run.signals:
         e = run.estimation_errors()

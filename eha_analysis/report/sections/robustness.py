@@ -25,8 +25,8 @@ def _levels(a) -> str:
 
 def _label(cid) -> str:
     if cid == "figure5.shock":
-        return ("Figure 5: C2's pump speed swings more at the shock than C1-high's (our "
-                "test of it: at least 2×)")
+        return ("Figure 5: C2's pump speed is still off its unshocked run after the shock "
+                "when C1-high's has settled (our test of it: at least 2×)")
     parts = cid.split(".")
     if parts[0] == "table2":
         return f"{parts[1]} {_METRIC[parts[2]]}"

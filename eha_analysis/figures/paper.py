@@ -63,9 +63,12 @@ CAPTIONS = {
                         r"run (C1-high)."),
     "pressures": (None, r"Pressures against their limits (C1-high, absolute pressures). Top: "
                         r"chamber pressures $P_1$, $P_2$ and compensator pressure "
-                        r"$P_c = P_{s0} + K_x x_c / A_e$; the title states the smallest "
-                        r"pressure and its margin above the oil's air-release pressure "
-                        r"(stated there; the limit the depth study uses too). The "
+                        r"$P_c = P_{s0} + K_x x_c / A_e$, and the sea pressure $P_{s0}$ (dotted); the "
+                        r"title states the smallest pressure against the sea (a chamber below "
+                        r"it reverses the seals' pressure difference: sea water is drawn in, "
+                        r"the ingress criterion of the depth study) and its margin above the "
+                        r"oil's air-release pressure (stated there; the depth study's lower "
+                        r"limit too). The "
                         r"model has no air release or cavitation: a pressure below it would "
                         r"not be caught by the simulation. Bottom: $P_1 - P_2$ on its own scale; "
                         r"the title states its largest value against the cross-port relief "
@@ -449,6 +452,9 @@ def pressure_limits(run) -> dict:
     return {"Pc": Pc, "min_Pa": float(series[which][k]), "min_of": which,
             "min_at_s": float(run.time[k]), "air_release_Pa": air,
             "air_release_margin_Pa": float(series[which][k]) - air,
+            # the sea around the actuator: a chamber below it reverses the seals' pressure
+            # difference (sea water in; the depth study's ingress criterion)
+            "sea_Pa": float(pp["P_s0"]), "sea_margin_Pa": float(series[which][k]) - pp["P_s0"],
             "dP_max_Pa": float(np.max(np.abs(dP))), "dP_relief_Pa": float(pp["dP_relief"])}
 
 
@@ -466,12 +472,16 @@ def fig_pressures(run):
     fig, ax = figure(2, 1, height=4.4, sharex=True)
     for nm, y, c in (("P1", s["P1"], "C0"), ("P2", s["P2"], "C1"), ("Pc", lim["Pc"], "C2")):
         ax[0].plot(*thin(run.time, scaled("P1", y)), color=c, label=label(nm).split(" [")[0])
+    ax[0].axhline(scaled("P1", lim["sea_Pa"]), ls=":", color="0.3", lw=1.0,
+                  label=r"sea $P_{s0}$")
     ax[0].set_ylabel(label("P1").replace("$P_1$", "$P_1$, $P_2$, $P_c$"))
     sym = label(lim["min_of"]).split(" [")[0]
-    ax[0].set_title(f"smallest pressure {number(lim['min_Pa'] * 1e-6, 4)} MPa ({sym} at "
-                    f"{lim['min_at_s']:.1f} s): "
-                    f"{number(lim['air_release_margin_Pa'] * 1e-6, 4)} MPa above the oil's "
-                    f"air release ({number(lim['air_release_Pa'] * 1e-3, 4)} kPa absolute)")
+    sea = lim["sea_margin_Pa"]
+    ax[0].set_title(f"smallest {number(lim['min_Pa'] * 1e-6, 4)} MPa ({sym} at "
+                    f"{lim['min_at_s']:.1f} s): {units.fmt_quantity(abs(sea), 'Pa')} "
+                    f"{'below' if sea < 0 else 'above'} the sea, "
+                    f"{number(lim['air_release_margin_Pa'] * 1e-6, 4)} MPa above air release "
+                    f"({number(lim['air_release_Pa'] * 1e-3, 4)} kPa absolute)", fontsize=8)
     # the signal's own unit (kPa below 1 MPa, by the report's rule) and scale
     unit, k = units.quantity_unit(lim["dP_max_Pa"], "Pa")
     relief = lim["dP_relief_Pa"] * k

@@ -84,7 +84,7 @@ def plant_listing():
         ("plant-xc", r"\dot{x}_{c}", dxc, "paper eq. (5), massless diaphragm"),
         ("plant-qc", r"Q_{c}", qc, "paper eqs. (3)-(4); s = 1: rod side tied"),
         ("plant-pc", r"P_{c}", Pc, "paper, static diaphragm balance"),
-        ("plant-vc", r"V_{c}", Vc, "compensator oil volume"),
+        ("plant-vc", r"V_{c}", Vc, "compressible volume on the compensator side, eq. (5)"),
         ("plant-v1", r"V_{1}", V1, "head-side volume"),
         ("plant-v2", r"V_{2}", V2, "rod-side volume"),
         ("plant-qr", r"Q_{r}", Qr, "cross-port relief valves (ours)"),

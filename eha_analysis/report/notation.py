@@ -35,7 +35,8 @@ SYMBOLS = {
          "N/kg, N/s"),
         (r"x, \dot{x}", "either disturbance and its rate (Theorem 1)", "N/kg, N/s"),
         (r"V_{1}, V_{2}", "chamber volumes", "L"),
-        (r"V_{c}, V_{c0}", "compensator oil volume, and at $x_{c} = 0$", "L"),
+        (r"V_{c}, V_{c0}", "compressible volume on the compensator side, eq. (5) (Table "
+                           "1), and at $x_{c} = 0$; not the oil fill", "L"),
         (r"V_{01}, V_{02}", "chamber dead volumes at $x_{1} = 0$", "L"),
         (r"P_{c}", "compensator pressure", "MPa"),
         (r"P_{s0}", "sea pressure at the paper's design point (Table 1)", "MPa"),

@@ -66,6 +66,7 @@ from eha_analysis.analysis.claims.claim import (  # noqa: F401
     verdict_of,
 )
 from eha_analysis.analysis.claims.build import (  # noqa: F401
+    RESOLUTION_M,
     away_from_events,
     claims,
     figure_claims,

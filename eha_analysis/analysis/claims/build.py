@@ -239,7 +239,10 @@ def theorem_claims(t1, t2) -> list:
                                     "$\\dot z_{2}$)", alt[pct], alt[pct] == 0.0)):
         every = d["violated_fraction"] if cid == "theorem2" else alt["violated_fraction"]
         out.append(Claim(
-            cid, "Theorem 2", "paper", "Theorem 2, eq. (19) (section 2.3)",
+            # z3/mL is our reading of the printed theorem: a check of ours, not a claim of
+            # the paper's (which is counted once, as printed)
+            cid, "Theorem 2", "paper" if cid == "theorem2" else "ours",
+            "Theorem 2, eq. (19) (section 2.3)" if cid == "theorem2" else "",
             f"$V_{{3}}$ stays within the envelope (19), with {what}",
             f"{fmt(100 * frac, 3)} % of the samples above outside the event windows; "
             f"{fmt(100 * every, 3)} % of all samples", None, "", "holds" if ok else "fails",
@@ -372,7 +375,11 @@ def figure_claims(cfg, runs) -> list:
             out.append(Claim(f"figure6.{key}", "Figure 6", "paper", "section 3.2, Figure 6",
                              f"{what} is about {paper:g} {unit} (printed: "
                              f"{PRINTED[f'figure6.{key}'].unit.split(' (')[0]})",
-                             ours, paper, unit, "holds" if ok else "open",
+                             # the paper column: the number and unit as printed (our
+                             # reading of the unit is in the claim's text)
+                             ours, f"{fmt(paper, 3)} "
+                                   f"{PRINTED[f'figure6.{key}'].unit.split(' (')[0]}", unit,
+                             "holds" if ok else "open",
                              "fig-fig6_observers",
                              f"our largest $|e_{{{key[1]}}}|$ outside the event windows "
                              f"within {ABOUT:g}× (ours: \"about\" as the same order)",
@@ -393,9 +400,12 @@ def loop_claims(loops) -> list:
                   "the closed loop is stable (the backstepping design bounds the tracking "
                   "error)", f"{sum(r.stable for r in res)} of {len(res)}", None, "",
                   "holds" if stable else "fails", "tab-linear_margins",
-                  f"every linearized {fmt(1 / res[0].dt, 4)} Hz loop at the rest points "
-                  f"stable (ours)",
-                  short="the loops' stability"),
+                  f"every linearized {fmt(1 / res[0].dt, 4)} Hz loop at the rest points of "
+                  f"the nominal plant stable (ours: local stability at rest; how the "
+                  f"nonlinear loop behaves off the nominal plant, the runs show)",
+                  f"smallest gain margin {fmt(min(r.gain_margin_upper for r in res), 3)}, "
+                  f"largest sensitivity peak $M_{{s}}$ {fmt(max(r.Ms for r in res), 3)}",
+                  short="the loops' local stability at rest (nominal plant)"),
             Claim("loops.delay_margin", "Stability", "ours", "",
                   "the loops tolerate a sample of delay", worst.delay_margin_s * 1e3, None, "ms",
                   "holds" if worst.delay_margin_s >= worst.dt else "fails",

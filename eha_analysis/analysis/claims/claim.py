@@ -98,10 +98,15 @@ def headline(cl) -> str:
     for kind, what in (("paper", "claims of the paper"), ("ours", "checks this workbench adds")):
         n = counts(cl, kind)
         total = sum(n.values())
-        shown = ", ".join(f"{n[v]} {_VERB[v]}" for v in VERDICTS if n[v])
+        shown = ", ".join(f"{n[v]} {verb(v, n[v])}" for v in VERDICTS if n[v])
         parts.append(f"{total} {what}: {shown}")
     return "; ".join(parts) + "."
 
 
 _VERB = {"holds": "hold", "fails": "fail", "explained": "explained",
          "partly explained": "partly explained", "inconclusive": "inconclusive", "open": "open"}
+
+
+def verb(v: str, n: int) -> str:
+    """The verdict ``v`` as the verb of ``n`` claims: "1 fails", "3 fail"."""
+    return v if n == 1 and v in ("holds", "fails") else _VERB[v]

@@ -6,7 +6,7 @@ import numpy as np
 
 from eha_analysis.analysis import events
 from eha_analysis.analysis.claims.build import on_event_tail
-from eha_analysis.analysis.claims.claim import ATTAINED, VERDICTS, _METRIC, _VERB, counts
+from eha_analysis.analysis.claims.claim import ATTAINED, VERDICTS, _METRIC, counts, verb
 from eha_analysis.analysis.table2 import FACTOR, KEYS, NOISE_CHECK
 from eha_analysis.infra.units import fmt, fmt_quantity
 
@@ -140,6 +140,38 @@ def _join(items) -> str:
     return ", ".join(items[:-1]) + " and " + items[-1]
 
 
+#: Samples after the fastest change of C1-high's pump speed in which its reversals are
+#: counted (ours: 12 ms, about the observers' transient).
+REVERSAL_SAMPLES = 12
+
+
+def _torque_text(cfg, runs, en) -> str:
+    """Where C1-high's peak motor torque comes from: the rotor's acceleration at the
+    fastest change of the pump speed, with the speed's reversals there (the forward-Euler
+    ESO's fast mode), against C2's; a transient, not a sizing figure."""
+    fq = fmt_quantity
+    run = runs["C1-high"]
+    t, w = np.asarray(run.time, float), np.asarray(run.signals["w"], float)
+    dw = np.diff(w)
+    k = int(np.argmax(np.abs(dw) / np.diff(t)))
+    seg = dw[k:k + REVERSAL_SAMPLES]
+    flips = int(np.sum(np.sign(seg[1:]) * np.sign(seg[:-1]) < 0))
+    at = float(t[k])
+    near = [nm for a, b, nm in events.windows(cfg, events.TRACKING_SETTLE_S) if a <= at < b]
+    where = f"at the {near[0]} ({fmt(at, 5)} s)" if near else f"at {fmt(at, 5)} s"
+    e1 = en["C1-high"]
+    txt = (f"Its peak motor torque, {fq(e1['torque_peak_Nm'], 'N m')} (the motor's peak "
+           f"rating {fq(e1['T_peak_Nm'], 'N m')}), is the rotor's acceleration {where}, where "
+           f"its pump speed reverses {flips} times in "
+           f"{fq(REVERSAL_SAMPLES * cfg.simulation.dt, 's')} from sample to sample (the "
+           f"forward-Euler observers' fast mode)")
+    if "C2" in en:
+        txt += f"; C2's, without observers, peaks at {fq(en['C2']['torque_peak_Nm'], 'N m')}"
+    return (txt + ": a transient of the sampled observers at an ideal load step, not a "
+                  "sizing figure (both depend on the pump displacement and the rotor's "
+                  "inertia, which the paper does not give). ")
+
+
 def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
     """The executive summary (page 1), one paragraph from the results: what the paper's
     claims amount to, which controller to use under which conditions and why, and what
@@ -149,7 +181,7 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
     n = counts(cl, "paper")
     rows = {r["controller"]: r for r in assessment.rows}
     txt = (f"**Summary.** Of the {len(paper)} claims of the paper we check, "
-           + _join([f"{n[v]} {_VERB[v]}" for v in VERDICTS if n[v]]) + ". ")
+           + _join([f"{n[v]} {verb(v, n[v])}" for v in VERDICTS if n[v]]) + ". ")
     cells = [c for c in paper if c.topic == "Table 2"]
     full = [r for r in rows if all(by[f"table2.{r}.{k}"].verdict == "holds" for k in KEYS)]
     other = [c for c in cells if c.verdict == "holds" and c.id.split(".")[1] not in full]
@@ -162,13 +194,17 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
     rest = [c for c in cells if c.verdict != "holds"]
     if rest:
         txt += (f"The other {len(rest)} Table 2 cells are "
-                + _join([f"{sum(c.verdict == v for c in rest)} {_VERB[v]}"
+                + _join([f"{sum(c.verdict == v for c in rest)} "
+                         f"{verb(v, sum(c.verdict == v for c in rest))}"
                          for v in VERDICTS if any(c.verdict == v for c in rest)]) + ". ")
         c1 = [r for r in assessment.rows if r["controller"] in ("C1-high", "C1-low")]
-        off = [max(q, 1 / q) for r in c1 for q in (r["ratio"][k] for k in KEYS) if q and q > 0]
-        if off and max(off) > FACTOR:
+        qs = [q for r in c1 for q in (r["ratio"][k] for k in KEYS) if q and q > 0]
+        if qs and max(max(qs), 1 / min(qs)) > FACTOR:
+            hi, lo = max(qs), min(qs)
+            side = ([f"up to {fmt(hi, 3)}× above"] if hi > FACTOR else []) + (
+                [f"down to 1/{fmt(1 / lo, 2)} of it ({fmt(lo, 3)}×)"] if lo < 1 / FACTOR else [])
             txt += (f"The proposed controller's rows (C1-high, C1-low) differ from the "
-                    f"paper's by up to {fmt(max(off), 2)}× either way. ")
+                    f"paper's: {' and '.join(side)}. ")
     best = [k for k in KEYS + ("e_F_m",)
             if f"ranking.C1_high_best.{k}" in by and by[f"ranking.C1_high_best.{k}"].verdict
             == "holds"]
@@ -186,16 +222,7 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
                   f"range has about 40 kPa, which we have not checked. ")
         en = {n: r["energy"] for n, r in rows.items() if r.get("energy")}
         if "C1-high" in en:
-            e1, fq = en["C1-high"], fmt_quantity
-            top = max(en, key=lambda n: en[n]["torque_peak_Nm"]) == "C1-high"
-            others = [f"{n}'s {fq(en[n]['torque_peak_Nm'], 'N m')}" for n in ("C2", "C4")
-                      if n in en]
-            txt += (f"It {'asks the most' if top else 'asks much'} of the motor: a peak "
-                    f"torque of {fq(e1['torque_peak_Nm'], 'N m')} (the motor's peak rating "
-                    f"is {fq(e1['T_peak_Nm'], 'N m')}) and "
-                    f"{fq(e1['peak_electrical_W'], 'W')} of electrical power at its peak"
-                    + (f", against {_join(others)}" if others else "")
-                    + "; both depend on the pump displacement, which the paper does not give. ")
+            txt += _torque_text(cfg, runs, en)
         run = runs["C1-high"]
         at = float(run.time[int(np.argmax(np.abs(run.z1)))])
         near = [w for a, b, w in events.windows(cfg, events.TRACKING_SETTLE_S) if a <= at < b]
@@ -204,10 +231,12 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
                     f"{fmt(at, 4)} s). ")
         eu = by.get("theorem1.euler_margin")
         if eu is not None and eu.verdict == "fails" and theorem1 is not None:
-            txt += (f"Run its observers faster than {fmt(1 / theorem1.dt, 3)} Hz or with a "
-                    f"larger $\\varepsilon_{{1}}$: at the paper's gains $\\varepsilon_{{1}}$ is "
-                    f"only {fmt(theorem1.euler['stability_margin'], 3)}× the forward-Euler "
-                    f"observer's stability limit. ")
+            txt += (f"At the paper's gains its observers' $\\varepsilon_{{1}}$ is only "
+                    f"{fmt(theorem1.euler['stability_margin'], 3)}× the forward-Euler "
+                    f"observer's stability limit at {fmt(1 / theorem1.dt, 3)} Hz: a larger "
+                    f"$\\varepsilon_{{1}}$ buys margin at a cost in tracking error ("
+                    f"[the observer-pole study](#sec-observer_poles)); a faster observer rate "
+                    f"was not simulated. ")
         if "C2" in rows:
             txt += (f"C2, the same law without observers, is the fallback where no ESO can be "
                     f"tuned, at {fmt(rows['C2']['e_max_m'] / rows['C1-high']['e_max_m'], 2)}× "

@@ -263,8 +263,9 @@ def build_depth(ctx):
                             f"{fmt_number(b['grid'][0], 2)} to ") + (
                         f"{fmt_number(min(hi), 3)}" if hi else
                         f"beyond the grid's {fmt_number(b['grid'][-1], 2)}")
-                same = (b["linear_upper"] == b["sim_upper"] and b["sim_upper"]) or \
-                    (b["linear_lower"] == b["sim_lower"] and b["sim_lower"])
+                same_up = bool(b["linear_upper"] == b["sim_upper"] and b["sim_upper"])
+                same_lo = bool(b["linear_lower"] == b["sim_lower"] and b["sim_lower"])
+                same = same_up or same_lo
                 text += (f" With the oil models off, its runs work for "
                          f"$\\beta_{{plant}}/\\beta_{{ctrl}}$ from "
                          f"{rng(b['sim_lower'], b['sim_upper'])}, its linearized loop (stable "
@@ -275,9 +276,15 @@ def build_depth(ctx):
                          f"{fmt_number(bd['ratio_range'][1], 3)} between the surface and "
                          f"{_m(bd['depths_m_range'][1])}")
                 if same:
-                    text += (" (the run-based and the linear limits coincide, both bisected to "
-                             f"{fmt_number(100 * RATIO_RTOL, 2)} % on the same grid: the runs "
-                             "start to chatter where the sampled linear loop loses stability)")
+                    which = ("both limits" if same_up and same_lo else
+                             "the upper limit" if same_up else "the lower limit")
+                    text += (f" (the run-based and the linear limits coincide at {which}, both "
+                             f"bisected to {fmt_number(100 * RATIO_RTOL, 2)} % on the same "
+                             "grid: there the runs start to chatter where the sampled linear "
+                             "loop loses stability"
+                             + ("" if same_up and same_lo else
+                                "; at the other they differ, as the ranges show: the "
+                                "viscosity and the valve act besides the ratio") + ")")
                 lower = bd.get("sim_lower") or []
                 text += (f", so it leaves that range from the surface down to {_m(max(lower))} depth "
                          "(the oil too soft)." if lower else ", inside that range.")

@@ -284,13 +284,14 @@ def _scenario_tables(a, tag: str) -> list:
         f"$|z_{{1}}|$ and the pump speed's swing on our reading of the scenario (load and "
         f"mismatch terms from {a.onset_s:g} s) and on the literal reading (from $t$ = 0); and "
         f"the oscillation index of the pump speed in the retraction (RMS of $w$ minus its "
-        f"moving average over 0.025 s, largest 0.5 s window; a limit cycle above "
+        f"moving average over 0.025 s, largest 0.5 s window; \"oscillating\" above "
         f"{100 * comparison.LIMIT_CYCLE_FRACTION:g} % of the feedforward speed, "
-        f"{fmt(rows[0]['retraction']['threshold_rad_s'], 3)} rad/s).",
+        f"{fmt(rows[0]['retraction']['threshold_rad_s'], 3)} rad/s, our threshold; the "
+        f"deep-sea section classes whole runs by reversals and ripple instead).",
         [Column("controller"), Column("max $|z_{1}|$", "m", 3), Column("$w$ swing", "rad/s", 3),
          Column("literal: max $|z_{1}|$", "m", 3), Column("literal: min $w$", "rad/s", 3),
          Column("literal: max $w$", "rad/s", 3), Column("retraction oscillation", "rad/s", 3),
-         Column("limit cycle")], pm)]
+         Column("oscillating")], pm)]
     if a.variants:
         out.append(Table(
             f"table2_c2_variants{tag}", "C2 with its robust terms (the paper's C2, as we read "

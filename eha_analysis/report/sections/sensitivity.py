@@ -20,6 +20,9 @@ from eha_analysis.report.sections.common import fast_runner, number_or_none
 
 #: Sensitivity sweeps: parameter, values (factors of the nominal value; metres for depth,
 #: None = the nominal depth of P_s0), controllers with closed-loop runs.
+#: The swept parameters' symbols (the compensator valve's conductance G_v, its preload and
+#: the spring's sign are not swept; the text names what is).
+_TEX = {"K_x": "K_{x}", "A_e": "A_{e}", "V_c0": "V_{c0}"}
 SWEEPS = (("K_x", (0.5, 1.0, 2.0, 10.0), ("C1-high", "C2")),
           ("A_e", (0.5, 1.0, 2.0), ("C1-high",)),
           ("V_c0", (0.5, 1.0, 2.0), ("C1-high",)))
@@ -106,7 +109,8 @@ def build_sensitivity(ctx):
     est_spread = (max(est) - min(est)) / max(abs(v) for v in est)
     flat = largest < FLAT and tor_max < FLAT
     blocks = [Text(
-        f"**{'None of' if flat else 'Not all of'} the compensator's parameters moves the "
+        f"**{'None of' if flat else 'Not all of'} the compensator's parameters we varied "
+        f"(" + ", ".join(f"${{{_TEX[p]}}}$" for p, _, _ in SWEEPS) + ") moves the "
         f"tracking or the hydraulic mode by more than {fmt(100 * FLAT, 2)} %**: over the "
         f"ranges below, the Table 2 metrics of the closed-loop runs ({T:g} s on the paper "
         f"scenario{', quick build' if ctx.quick else ''}) change by at most "

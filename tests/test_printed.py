@@ -49,11 +49,17 @@ def test_no_claim_shows_a_paper_number_the_paper_does_not_print(quick_report):
 
     cl = all_claims(quick_report.result.context)
     numeric = [c for c in cl if isinstance(c.paper, (int, float))]
-    assert len(numeric) >= 17  # the 15 cells of Table 2 and Figure 6's two magnitudes
+    assert len(numeric) >= 15  # the 15 cells of Table 2
     for c in numeric:
         assert math.isfinite(c.paper) and printed.is_printed(c.paper), (c.id, c.paper)
     for c in cl:
-        if isinstance(c.paper, str):  # the paper's order of Table 2's printed rows
+        if isinstance(c.paper, str) and c.id.startswith("figure6."):
+            # Figure 6's magnitudes as printed, with the printed unit (N, (N m)/s), not ours
+            p = printed.PRINTED[c.id]
+            value, unit = c.paper.split(" ", 1)
+            assert printed.is_printed(float(value)) and float(value) == p.value, c.paper
+            assert unit == p.unit.split(" (")[0] and unit != c.unit, c.paper
+        elif isinstance(c.paper, str):  # the paper's order of Table 2's printed rows
             assert c.id.startswith("ranking."), c.id
         if c.kind == "ours":
             assert c.paper is None, c.id

@@ -106,7 +106,7 @@ def test_linear_numbers_are_the_library_values(built):
     lr = margins.loop_analysis(cfg, "C1-high", 0.15)
     row = rows[("C1-high", 0.15)]
     assert row[4] == pytest.approx(lr.phase_margin_deg, rel=1e-9)
-    assert row[8] == pytest.approx(1e3 * lr.delay_margin_s, rel=1e-9)
+    assert row[8] == pytest.approx(lr.delay_margin_s, rel=1e-9)  # SI, shown per cell
     assert row[-1] is lr.stable
     assert "Negative phase margins of C1" in _text(sec) and "−0.6583" in _text(sec)
 
@@ -146,7 +146,7 @@ def test_sensitivity_sweeps(built):
 
     largest = max(_value(r[3].split()[0]) for r in summary)  # [%]
     assert largest < 100 * sensitivity_section.FLAT
-    assert "**None of the compensator's parameters moves" in _text(sec)
+    assert "**None of the compensator's parameters we varied" in _text(sec)
     assert not [b for b in sec.blocks if isinstance(b, Figure)]
     # the effect that is none is said so, not written as a percentage of round-off
     assert all(r[6] == "none (to machine precision)" for r in summary), [r[6] for r in summary]

@@ -162,9 +162,7 @@ def _margin_text(ratio, what="the bound") -> str:
     """measured/bound as 'within the bound by X %', 'attains the bound' (at least
     :data:`ATTAINED` of it: no margin) or 'exceeds the bound by X %'."""
     if ATTAINED <= ratio <= 1:
-        return (f"attains {what} ({fmt(ratio, 5)} of it: not exceeded, but with no margin; "
-                f"the formula is the steady error under a constant rate, so a nearly "
-                f"constant rate meets it)")
+        return f"attains {what} ({fmt(ratio, 5)} of it: not exceeded, but with no margin)"
     if ratio <= 1:
         return f"within {what} by {fmt(100 * (1 - ratio), 2)} %"
     return f"exceeds {what} by {fmt(100 * (ratio - 1), 3)} %"
@@ -248,8 +246,8 @@ def theorem_claims(t1, t2) -> list:
             f"{fmt(100 * every, 3)} % of all samples", None, "", "holds" if ok else "fails",
             "sec-theorems",
             f"$V_{{3}}$ with {what.split(' (')[0]} at or below the envelope at every sample "
-            f"outside the event windows (ours: the theorem assumes disturbances of bounded "
-            f"rate, and the load step and the shock are jumps)",
+            f"outside the event windows (ours: the theorem assumes bounded-rate "
+            f"disturbances; the events are jumps)",
             f"above it {fmt(100 * every, 3)} % of all samples"
             + (", all of them at the events" if frac == 0.0 < every else ""),
             short=f"Theorem 2's envelope with {what.split(' (')[0]}"
@@ -338,11 +336,9 @@ def figure_claims(cfg, runs) -> list:
     sh = cfg.scenario.shock
     claim5 = ("after the shock at 20 s C1's pump speed converges quickly while C2's "
               "fluctuates wildly")
-    crit5 = (f"C2's largest deviation of the pump speed from the same run without the shock, "
-             f"after the shock's event window and up to {SHOCK_WINDOW_S:g} s after the shock, "
-             f"at least {WILD_FACTOR:g}× C1-high's (ours: a difference seen at once; against "
-             f"the run without the shock, so that the trajectory's own change of the speed is "
-             f"not counted; the shock's size is ours too)")
+    crit5 = (f"C2's pump speed off its run without the shock, after the shock's event window "
+             f"(to {SHOCK_WINDOW_S:g} s after the shock), by at least {WILD_FACTOR:g}× "
+             f"C1-high's (ours; the shock's size too)")
     if sh.enabled and "C1-high" in runs and "C2" in runs and runs["C2"].time[-1] <= sh.time:
         out.append(Claim("figure5.shock", "Figure 5", "paper", "section 3.2, Figure 5", claim5,
                          "not reached", None, "", "open", "fig-fig5_pump_speed", crit5,
@@ -383,9 +379,7 @@ def figure_claims(cfg, runs) -> list:
                              "fig-fig6_observers",
                              f"our largest $|e_{{{key[1]}}}|$ outside the event windows "
                              f"within {ABOUT:g}× (ours: \"about\" as the same order)",
-                             f"at {fmt(at, 5)} s, over every sample outside the event "
-                             f"windows (Theorem 1's check leaves out the observer's "
-                             f"transient after each window too); ratio "
+                             f"at {fmt(at, 5)} s (any sample outside the windows); ratio "
                              f"{fmt(ours / paper, 3)}",
                              short=f"Figure 6's {what.replace('the ', '').replace(chr(39) + 's', '')}"
                                    f" of about {paper:g} {unit}"))
@@ -401,10 +395,9 @@ def loop_claims(loops) -> list:
                   "error)", f"{sum(r.stable for r in res)} of {len(res)}", None, "",
                   "holds" if stable else "fails", "tab-linear_margins",
                   f"every linearized {fmt(1 / res[0].dt, 4)} Hz loop at the rest points of "
-                  f"the nominal plant stable (ours: local stability at rest; how the "
-                  f"nonlinear loop behaves off the nominal plant, the runs show)",
-                  f"smallest gain margin {fmt(min(r.gain_margin_upper for r in res), 3)}, "
-                  f"largest sensitivity peak $M_{{s}}$ {fmt(max(r.Ms for r in res), 3)}",
+                  f"the nominal plant stable (ours: local stability)",
+                  f"GM at least {fmt(min(r.gain_margin_upper for r in res), 3)}, $M_{{s}}$ at "
+                  f"most {fmt(max(r.Ms for r in res), 3)}",
                   short="the loops' local stability at rest (nominal plant)"),
             Claim("loops.delay_margin", "Stability", "ours", "",
                   "the loops tolerate a sample of delay", worst.delay_margin_s * 1e3, None, "ms",

@@ -180,8 +180,8 @@ def theorem_claims(t1, t2) -> list:
             out.append(Claim(
                 f"theorem1.{o.name}.theorem", "Theorem 1", "paper", "Theorem 1 (section 2.2)",
                 f"the error of {who} ($e_{{{e}}}$) converges to within "
-                f"$\\alpha_{{1}}\\varepsilon_{{1}} {M}/\\alpha_{{2}}$ (the observer in "
-                f"continuous time, as the theorem states it)", th["measured"], None,
+                f"$\\alpha_{{1}}\\varepsilon_{{1}} {M}/\\alpha_{{2}}$ (in continuous time, "
+                f"as stated)", th["measured"], None,
                 o.unit_error, "holds" if th["holds"] else "fails", "sec-theorems",
                 f"$\\sup|e_{{{e}}}|$ after the transient within its own segment's bound "
                 f"(plus the largest zero-input part in the window), "
@@ -248,8 +248,7 @@ def theorem_claims(t1, t2) -> list:
             f"$V_{{3}}$ with {what.split(' (')[0]} at or below the envelope at every sample "
             f"outside the event windows (ours: the theorem assumes bounded-rate "
             f"disturbances; the events are jumps)",
-            f"above it {fmt(100 * every, 3)} % of all samples"
-            + (", all of them at the events" if frac == 0.0 < every else ""),
+            "the samples above it all at the events" if frac == 0.0 < every else "",
             short=f"Theorem 2's envelope with {what.split(' (')[0]}"
                   + (" (outside the events)" if frac == 0.0 < every else "")))
     w, wm = wp["as_printed"], wp["z3_over_mL"]
@@ -369,8 +368,8 @@ def figure_claims(cfg, runs) -> list:
             ours, at = events.largest_outside(cfg, run.time, e[key])
             ok = 1 / ABOUT <= ours / paper <= ABOUT
             out.append(Claim(f"figure6.{key}", "Figure 6", "paper", "section 3.2, Figure 6",
-                             f"{what} is about {paper:g} {unit} (printed: "
-                             f"{PRINTED[f'figure6.{key}'].unit.split(' (')[0]})",
+                             f"{what} is about {paper:g} {unit} (our reading of the "
+                             f"printed unit)",
                              # the paper column: the number and unit as printed (our
                              # reading of the unit is in the claim's text)
                              ours, f"{fmt(paper, 3)} "

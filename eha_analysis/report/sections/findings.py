@@ -119,10 +119,14 @@ def build_findings(ctx):
              f"checked against its quoted passage); robustness says whether a conclusion "
              f"survives each assumption of ours over its documented range ([the study]"
              f"(#sec-robustness)). Symbols and terms: [the glossary](#sec-glossary)."),
+        # the claims table (nearly a page) first, on a page of its own, then the small table
+        # of Table 2's cells beside the checks of ours: no page left mostly blank before a
+        # table that moves whole to the next
+        _table("findings", "The paper's claims beyond Table 2's cells (those are in the next "
+               "table): where the paper makes them, our value, the number it prints (– where "
+               "none), the verdict, its robustness, and how we decided (our criterion) with "
+               "the evidence.", paper, True),
         _glance(cl, a),
-        _table("findings", "The paper's other claims: where the paper makes them, our value, "
-               "the number it prints (– where none), the verdict, its robustness, and how we "
-               "decided (our criterion) with the evidence.", paper, True),
         _table("findings_ours", "Checks this workbench adds: our value, the verdict, its "
                "robustness, the criterion with its threshold and why, and the evidence.",
                ours, False),

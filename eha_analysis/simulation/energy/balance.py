@@ -50,8 +50,9 @@ def _endpoint_values(run, k0, k1):
     return {"a": (X[:, k0:k1], ua, aa), "b": (X[:, k0 + 1:k1 + 1], ub, ab)}
 
 
-def _powers(pp, X, U, A, pump: PumpParams, motor: MotorParams, T_J, w_bar):
-    """Every power of the balance [W] at one end of each sample (arrays)."""
+def _powers(pp, X, U, A, pump: PumpParams, motor: MotorParams, T_J, w_bar, oil=None):
+    """Every power of the balance [W] at one end of each sample (arrays); ``oil``: that end's
+    oil stores and moduli (:func:`_oil_terms`), with the property models on."""
     x1, x2, P1, P2, xc = X
     w, F, d1, d2 = U
     x3, xcd, Qc, Pc, rod, V1, V2 = A[0], A[1], A[2], A[3], A[4], A[5], A[6]
@@ -66,7 +67,7 @@ def _powers(pp, X, U, A, pump: PumpParams, motor: MotorParams, T_J, w_bar):
     mot = motor_power(T, w, motor, T_J)
     P_e = (T + motor.B_v * w) * w + T_J * w_bar + mot["copper_W"]
     if pp.oil_model >= 0.5:  # property models on: beta_e(P) per chamber, scaled viscous terms
-        return _powers_oil(pp, X, U, A, T, w, T_J, w_bar, mot, P_e, P_tied, Qr, Fstop)
+        return _powers_oil(pp, X, U, A, T, w, T_J, w_bar, mot, P_e, P_tied, Qr, Fstop, oil)
     return {
         "electrical": P_e,
         "motor_copper": mot["copper_W"], "motor_viscous": mot["viscous_W"],
@@ -93,7 +94,34 @@ def _oil_factors(pp):
     return vf, pp.B_m * (1.0 + pp.oil_model * pp.f_visc * (pp.mu_ratio - 1.0))
 
 
-def _powers_oil(pp, X, U, A, T, w, T_J, w_bar, mot, P_e, P_tied, Qr, Fstop):
+def _shifted(f, a, b):
+    """``(f(a), f(b))`` of an elementwise ``f`` where ``b`` is most often ``a`` one sample on
+    (the ends of the samples: ``b[:-1] == a[1:]``): then ``f`` is evaluated once on their
+    union and sliced, the same numbers at half the cost; else on each."""
+    if a.shape == b.shape and a.size and np.array_equal(a[1:], b[:-1]):
+        u = np.asarray(f(np.concatenate((a, b[-1:]))))
+        return u[:-1], u[1:]
+    return np.asarray(f(a)), np.asarray(f(b))
+
+
+def _oil_terms(pp, ends) -> dict:
+    """The oil stores h(P) (:func:`eha_analysis.core.oil.compression_energy_density`) of the
+    chambers and the compensator and the chambers' beta_e(P) at both ends of the samples
+    (``{"a": {...}, "b": {...}}``), each evaluated once where the ends share the samples
+    (:func:`_shifted`): the oil model is most of an energy balance's time."""
+    (Xa, _, Aa), (Xb, _, Ab) = ends["a"], ends["b"]
+    h = lambda P: oilmod.compression_energy_density(pp, P, pp.P_s0)  # noqa: E731
+    beta = lambda P: oilmod.plant_bulk_modulus(pp, P)  # noqa: E731
+    out = {"a": {}, "b": {}}
+    for name, f, pa, pb in (("h1", h, Xa[2], Xb[2]), ("h2", h, Xa[3], Xb[3]),
+                            ("hc", h, Aa[3], Ab[3]), ("b1", beta, Xa[2], Xb[2]),
+                            ("b2", beta, Xa[3], Xb[3])):
+        out["a"][name], out["b"][name] = _shifted(f, np.asarray(pa, float),
+                                                  np.asarray(pb, float))
+    return out
+
+
+def _powers_oil(pp, X, U, A, T, w, T_J, w_bar, mot, P_e, P_tied, Qr, Fstop, oil=None):
     """:func:`_powers` with the property models on (``plant.oil_model = 1``).
 
     The chambers' and the compensator's oil store h(P) = int (p - P_s0)/beta_e(p) dp per
@@ -107,8 +135,12 @@ def _powers_oil(pp, X, U, A, T, w, T_J, w_bar, mot, P_e, P_tied, Qr, Fstop):
     Ps = pp.P_s0
     dP = P1 - P2
     vf, Bm = _oil_factors(pp)
-    h1, h2, hc = (np.asarray(oilmod.compression_energy_density(pp, P, Ps)) for P in (P1, P2, Pc))
-    b1, b2 = oilmod.plant_bulk_modulus(pp, P1), oilmod.plant_bulk_modulus(pp, P2)
+    if oil is None:
+        h1, h2, hc = (np.asarray(oilmod.compression_energy_density(pp, P, Ps))
+                      for P in (P1, P2, Pc))
+        b1, b2 = oilmod.plant_bulk_modulus(pp, P1), oilmod.plant_bulk_modulus(pp, P2)
+    else:
+        h1, h2, hc, b1, b2 = (oil[k] for k in ("h1", "h2", "hc", "b1", "b2"))
     return {
         "electrical": P_e,
         "motor_copper": mot["copper_W"], "motor_viscous": mot["viscous_W"],
@@ -205,8 +237,9 @@ def run_energy(run, motor: MotorParams | None = None, pump: PumpParams | None = 
     T_J = motor.J * (wk - wp) / dt
     w_bar = 0.5 * (wk + wp)
     ends = _endpoint_values(run, k0, k1)
-    pa = _powers(pp, *ends["a"], pump, motor, T_J, w_bar)
-    pb = _powers(pp, *ends["b"], pump, motor, T_J, w_bar)
+    oil = _oil_terms(pp, ends) if pp.oil_model >= 0.5 else {"a": None, "b": None}
+    pa = _powers(pp, *ends["a"], pump, motor, T_J, w_bar, oil["a"])
+    pb = _powers(pp, *ends["b"], pump, motor, T_J, w_bar, oil["b"])
 
     def integral(key, f=None):
         a, b = pa[key], pb[key]

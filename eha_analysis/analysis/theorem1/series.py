@@ -12,6 +12,7 @@ import numpy as np
 from eha_analysis.analysis.eso_error import discrete_spectral_radius
 from eha_analysis.core import generated, scenario, variables
 from eha_analysis.infra.errors import ParameterError
+from eha_analysis.infra.stops import deferred_signals
 from eha_analysis.simulation.observers import ESOGains
 from eha_analysis.simulation.truth import lumped_disturbances
 
@@ -59,8 +60,10 @@ def _known_parts(run) -> dict:
     s, cm = run.signals, run.config.controller_model
     fn, p = generated.compiled(), variables.param_vector(cm)
     y1, y2, y3 = s["y1"], s["y2"], s["y3"]
-    alpha = np.array([fn.cm_alpha(v, p)[0] for v in y1])
-    beta = np.array([fn.cm_beta(v, p)[0] for v in y1])
+    # cm_alpha, cm_beta at each sample in one compiled loop (the same numbers); a tuple of
+    # arrays: boxed with no handler pending (infra.stops)
+    with deferred_signals():
+        alpha, beta = fn.controller_model_series(np.ascontiguousarray(y1, float), p)
     return {"load": (y3 - cm.B_m * y2) / cm.m_L, "comp": -alpha * y2 + beta * cm.D_p * s["w"]}
 
 

@@ -316,7 +316,7 @@ class RunResult:
         """:class:`pandas.DataFrame` indexed by time [s], one column per signal (plus z1)."""
         return self.to_xarray().to_dataframe()
 
-    def save(self, path) -> Path:
+    def save(self, path, dataset=None) -> Path:
         """Write the run to a netCDF-4 file (``.nc``) atomically; returns the path.
 
         The file is made in memory (h5netcdf into bytes: h5py never touches the disk,
@@ -330,6 +330,8 @@ class RunResult:
         ----------
         path : path
             The file to write (``.nc``).
+        dataset : xarray.Dataset, optional
+            This run's :meth:`to_xarray`, where the caller has made it already.
 
         Returns
         -------
@@ -340,7 +342,8 @@ class RunResult:
             raise ParameterError(f"--out {path}: the run file must end in .nc (netCDF-4)")
         check_output(path, "file")
         try:
-            data = self.to_xarray().to_netcdf(engine="h5netcdf")
+            ds = self.to_xarray() if dataset is None else dataset
+            data = ds.to_netcdf(engine="h5netcdf")
         except OSError as exc:  # h5py reports its failures as OSError
             raise output_error(path, exc) from None
         return write_atomic(path, data)

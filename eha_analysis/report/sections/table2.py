@@ -510,9 +510,9 @@ def save_time_histories(ctx, runs) -> dict:
     folder = ctx.results / "runs"
     folder.mkdir(parents=True, exist_ok=True)
     for name, run in runs.items():
-        nc = run.save(folder / f"run_{name}.nc")
-        csv = folder / f"run_{name}.csv"
         ds = run.to_xarray()
+        nc = run.save(folder / f"run_{name}.nc", ds)
+        csv = folder / f"run_{name}.csv"
         names = list(ds.data_vars)
         header = ["time [s]"] + [f"{c} [{ds[c].attrs['units']}]" if ds[c].attrs.get("units")
                                  else c for c in names]

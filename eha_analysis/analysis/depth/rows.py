@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -105,11 +106,11 @@ def run_row(cfg: Config, controller, depth, env: EnvironmentParams, oil: OilPara
     try:
         run = engine.simulate(c, controller, duration=duration, w_max=w_max, torque_limit=tl)
     except SimulationDiverged as exc:
-        rc = diverged_class(exc)
+        rc = _remember((c, controller, duration, w_max, tl), diverged_class(exc))
         row.update(status=rc.kind, run_class=rc.to_dict(), t_diverged_s=exc.time,
                    reason=str(exc), **{k: None for k in MOTOR_KEYS})
     else:
-        rc = classify(run)
+        rc = _remember((c, controller, duration, w_max, tl), classify(run))
         m = run.metrics()
         row.update(status=rc.kind, run_class=rc.to_dict(), e_max_m=m["e_max_m"],
                    e_1_mm_s=m["e_1_mm_s"], e_s_m=m["e_s_m"])
@@ -163,13 +164,41 @@ def diagnosis_changes(cfg: Config, c: Config, policy) -> list:
     return out
 
 
+#: The classes of the runs made so far within :func:`remembered_classes` (None: outside),
+#: by the run's arguments (config, controller, duration, w_max, torque limit).
+_CLASSES = None
+
+
+@contextmanager
+def remembered_classes():
+    """Within the block, a run whose class is all that is needed (:func:`_simulate_class`:
+    a diagnosis' change) is not run again where this process has run the same arguments
+    already (a variant's run at a depth, another row's change): the run is deterministic,
+    so its class is the same."""
+    global _CLASSES
+    before, _CLASSES = _CLASSES, {}
+    try:
+        yield
+    finally:
+        _CLASSES = before
+
+
+def _remember(key, rc):
+    if _CLASSES is not None:
+        _CLASSES[key] = rc
+    return rc
+
+
 def _simulate_class(c, controller, duration, w_max, tl):
     """The class of one run (``diverged`` as a class, not an exception)."""
+    key = (c, controller, duration, w_max, tl)
+    if _CLASSES is not None and key in _CLASSES:
+        return _CLASSES[key]
     try:
         run = engine.simulate(c, controller, duration=duration, w_max=w_max, torque_limit=tl)
     except SimulationDiverged as exc:
-        return diverged_class(exc)
-    return classify(run)
+        return _remember(key, diverged_class(exc))
+    return _remember(key, classify(run))
 
 
 #: Depths at which the study's variants are rerun [m] (the design depth is added).

@@ -24,6 +24,7 @@ from eha_analysis.analysis.depth.rows import (
     _variant_rows,
     depth_row,
     fixed_ratio_depths,
+    remembered_classes,
 )
 from eha_analysis.core.environment import EnvironmentParams
 from eha_analysis.core.oil import OilParams
@@ -135,7 +136,7 @@ def depth_study(cfg: Config | None = None, depths=DEFAULT_DEPTHS,
     bounds, varied = {}, []
     bar = progress_bar(total=len(tasks), desc="depth study", unit="task", progress=progress)
     try:
-        with run_tasks(_study_task, tasks, executor) as results:
+        with remembered_classes(), run_tasks(_study_task, tasks, executor) as results:
             for key, res in results:
                 if key == "variants":
                     varied = res

@@ -2,7 +2,8 @@
 
 :func:`build_section` runs one section's builder and turns its exception into a failed
 section; :func:`build_sections` builds them all, on a multi-core machine in two processes
-(the build's own and a spawned second one) that take the sections from one shared counter.
+(the build's own and a second one forked from it, spawned where there is no fork) that take
+the sections from one shared counter.
 """
 
 from __future__ import annotations
@@ -134,7 +135,10 @@ def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
     """All sections, in report order (those marked ``last`` are built after the others).
 
     With ``workers`` = 2 (the default on a multi-core machine, :func:`_workers`) a second
-    process (spawned, so it shares no state) builds sections while this one does: this one
+    process builds sections while this one does (forked where the platform can, so it starts
+    with this one's modules and compiled model instead of importing and loading them again,
+    some 3 s of a core; it builds with a :class:`Context` of its own, so it shares no
+    results, and forked before any section ran, it inherits none): this one
     builds :data:`HERE` first, the second starts on the others at once, longest first
     (:data:`COST_S`), and from then on each process takes the next section of that list when
     it is done with one, so neither waits while the other has work left. Each writes its own
@@ -152,10 +156,15 @@ def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
         import concurrent.futures as cf
         import multiprocessing as mp
 
-        spawn = mp.get_context("spawn")
-        counter = spawn.Value("i", 0)
+        from eha_analysis.simulation import engine
+
+        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        if method == "fork":
+            engine.warmup()  # the compiled loops loaded once, for both processes
+        start = mp.get_context(method)
+        counter = start.Value("i", 0)
         # its process ignores Ctrl-C and ends with this one, kill -9 included (parallel)
-        pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=spawn,
+        pool = cf.ProcessPoolExecutor(max_workers=1, mp_context=start,
                                       initializer=_second_init,
                                       initargs=(counter, os.getpid()))
         future = pool.submit(_build_elsewhere, ctx.cfg, ctx.out, _settings(ctx),

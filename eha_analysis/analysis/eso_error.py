@@ -256,9 +256,9 @@ def discrete_spectral_radius(g: ESOGains, dt: float) -> float:
 def _power_sum_bound(Ad, tol=0.5):
     """S >= sum_{j>=0} ||Ad^j||_2 (rigorous), from the first m with ||Ad^m|| <= tol."""
     P = np.eye(2)
-    acc = 0.0
+    acc, th = 0.0, np.linalg.norm(P, 2)
     for _ in range(100000):
-        acc += np.linalg.norm(P, 2)
+        acc += th  # ||Ad^j||, worked out once (as the previous power's next)
         P = P @ Ad
         th = np.linalg.norm(P, 2)
         if th <= tol:

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -222,6 +223,24 @@ def _unit(param):
     return f.metadata.get("unit", "")
 
 
+#: The closed-loop rows made so far within :func:`remembered_rows` (None: outside), by
+#: their arguments.
+_ROWS = None
+
+
+@contextmanager
+def remembered_rows():
+    """Within the block, a closed-loop row whose run this process has made already (each
+    sweep's nominal value, the tornado's nominal, a value two sweeps share) is a copy of
+    that row instead of the same run again: the runs are deterministic."""
+    global _ROWS
+    before, _ROWS = _ROWS, {}
+    try:
+        yield
+    finally:
+        _ROWS = before
+
+
 def closed_loop_row(cfg: Config, controller, duration=None, simulate=None) -> dict:
     """The closed-loop part of a sweep row: one run's Table 2 metrics and peak |gamma(t)|.
 
@@ -231,13 +250,19 @@ def closed_loop_row(cfg: Config, controller, duration=None, simulate=None) -> di
     """
 
     simulate = simulate or reference_simulate
+    key = (cfg, controller, duration, simulate)
+    if _ROWS is not None and key in _ROWS:
+        return dict(_ROWS[key])
     try:
         res = simulate(cfg, controller, duration=duration)
     except SimulationDiverged as exc:
-        return {"error": str(exc)}
-    m = res.metrics()
-    row = {k: m[k] for k in ("e_max_m", "e_1_m_s", "e_1_mm_s", "e_s_m")}
-    row["gamma_max_N_s"] = float(np.max(np.abs(gamma_series(cfg.plant, res.states))))
+        row = {"error": str(exc)}
+    else:
+        m = res.metrics()
+        row = {k: m[k] for k in ("e_max_m", "e_1_m_s", "e_1_mm_s", "e_s_m")}
+        row["gamma_max_N_s"] = float(np.max(np.abs(gamma_series(cfg.plant, res.states))))
+    if _ROWS is not None:
+        _ROWS[key] = dict(row)
     return row
 
 

@@ -37,15 +37,16 @@ def build_sensitivity(ctx):
     T = ctx.duration if ctx.duration is not None else cfg.simulation.duration
     depth0 = sv.pressure_to_depth(p0.P_s0)
     results = {}
-    for param, vals, ctrls in SWEEPS:
-        if param == "depth":
-            values = [depth0 if v is None else v for v in vals]
-        else:
-            values = [getattr(p0, param) * v for v in vals]
-        results[param] = sv.sweep(cfg, param, values, ctrls, ctx.duration, position,
-                                  progress=ctx.bars(), simulate=fast_runner())
-    tor = sv.tornado(cfg, None, "C1-high", "e_max_m", ctx.duration, position,
-                     progress=ctx.bars(), simulate=fast_runner())
+    with sv.remembered_rows():  # each sweep's nominal value and the tornado's: one run
+        for param, vals, ctrls in SWEEPS:
+            if param == "depth":
+                values = [depth0 if v is None else v for v in vals]
+            else:
+                values = [getattr(p0, param) * v for v in vals]
+            results[param] = sv.sweep(cfg, param, values, ctrls, ctx.duration, position,
+                                      progress=ctx.bars(), simulate=fast_runner())
+        tor = sv.tornado(cfg, None, "C1-high", "e_max_m", ctx.duration, position,
+                         progress=ctx.bars(), simulate=fast_runner())
     ctx.save_json("sensitivity_sweeps", {k: r.to_dict() for k, r in results.items()})
     ctx.save_json("sensitivity_tornado", tor.to_dict())
 

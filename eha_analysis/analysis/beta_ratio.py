@@ -96,13 +96,22 @@ def gain_margin(L, dt, k_max=1.0e3) -> float:
     return hi
 
 
-def _linear_stable(cfg, controller, ratio) -> bool:
+def _loops(cfg, controller):
+    """``loop(ratio, position)``: the linearized loop (margins off) at that ratio and position,
+    each worked out once (the boundary's bisection and the margin curve share ratios)."""
     from eha_analysis.analysis.margins import loop_analysis
 
-    c = ratio_config(cfg, ratio)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return all(loop_analysis(c, controller, x, margins=False).stable for x in POSITIONS)
+    made, configs = {}, {}
+
+    def loop(ratio, x):
+        if (ratio, x) not in made:
+            if ratio not in configs:
+                configs[ratio] = ratio_config(cfg, ratio)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                made[ratio, x] = loop_analysis(configs[ratio], controller, x, margins=False)
+        return made[ratio, x]
+    return loop
 
 
 def _bisect(ok, good, bad):
@@ -236,17 +245,18 @@ def beta_boundary(cfg: Config | None = None, controller="C1-high",
     >>> b.sim_upper is not None and 1.3 < b.sim_upper[0] < 2.5
     True
     """
-    from eha_analysis.analysis.margins import loop_analysis
-
     cfg = Config() if cfg is None else cfg
     motor = MotorParams() if motor is None else motor
     eta = (PumpParams() if pump is None else pump).eta_mech
     nominal = 1.0 / cfg.mismatch.beta_e_factor
     cache = {}
+    classes = {}  # by the run's parameter set: a matched plant below may be one of these
 
     def sim(r):
         if r not in cache:
-            cache[r] = _sim_row(cfg, controller, r, motor, eta, duration)
+            c = ratio_config(cfg, r)
+            cache[r] = _sim_row(c, controller, r, motor, eta, duration, ratio_cfg=False)
+            classes[c] = cache[r]["class"]
         return cache[r]["class"] == "stable"
 
     s_lo, s_hi = _edges(sim, SIM_GRID, nominal)
@@ -257,8 +267,9 @@ def beta_boundary(cfg: Config | None = None, controller="C1-high",
     def soft_ok(beta):
         if beta not in matched:
             c = cfg.with_overrides({"plant": {"beta_e": float(beta), "oil_model": 0.0}})
-            matched[beta] = _sim_row(c, controller, 1.0, motor, eta, duration, ratio_cfg=False)
-        return matched[beta]["class"] == "stable"
+            matched[beta] = classes.get(c) or _sim_row(c, controller, 1.0, motor, eta,
+                                                        duration, ratio_cfg=False)["class"]
+        return matched[beta] == "stable"
 
     soft = None
     if soft_ok(cfg.plant.beta_e):
@@ -272,13 +283,13 @@ def beta_boundary(cfg: Config | None = None, controller="C1-high",
     curve = []
     do_linear = linear and controller in LINEARIZED
     if do_linear:
-        lin_lo, lin_hi = _edges(lambda r: _linear_stable(cfg, controller, r), SIM_GRID,
-                                nominal)
+        loop = _loops(cfg, controller)
+        lin_lo, lin_hi = _edges(lambda r: all(loop(r, x).stable for x in POSITIONS),
+                                SIM_GRID, nominal)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             for r in CURVE_GRID:
-                loops = [loop_analysis(ratio_config(cfg, r), controller, x, margins=False)
-                         for x in POSITIONS]
+                loops = [loop(r, x) for x in POSITIONS]
                 stable = all(lp.stable for lp in loops)
                 gms = [gain_margin(lp.L, lp.dt) for lp in loops] if stable else [math.nan]
                 k = int(np.argmin(gms)) if stable else 0

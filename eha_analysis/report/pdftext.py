@@ -20,9 +20,14 @@ from array import array
 from dataclasses import dataclass
 
 #: A string operand, or one of the operators the reader follows (the text matrices, the
-#: graphics state, the font, the text-showing operators).
-_TOKEN = re.compile(rb"\((?:[^()\\]|\\.)*\)|<[0-9A-Fa-f]+>|(?<![^\s\]>)])(cm|Tm|Tf|TJ|Tj|q|Q)"
-                    rb"(?![^\s\[(/<])", re.S)
+#: graphics state, the font, the text-showing operators), each operator preceded by a
+#: delimiter or the stream's start and followed by one. Every alternative starts with a
+#: character of its own (an operator's preceding one is looked behind from its second), so
+#: the regular expression skips the figures' path data by the first characters alone.
+_OP_END = rb"(?![^\s\[(/<])"
+_TOKEN = re.compile(rb"\((?:[^()\\]|\\.)*\)|<[0-9A-Fa-f]+>"
+                    rb"|c(?<![^\s\]>)]c)m" + _OP_END + rb"|T(?<![^\s\]>)]T)[mfJj]" + _OP_END
+                    + rb"|q(?<![^\s\]>)]q)" + _OP_END + rb"|Q(?<![^\s\]>)]Q)" + _OP_END, re.S)
 _OPERAND = re.compile(rb"/[^\s/\[\]()<>]+|[-+]?(?:\d+\.?\d*|\.\d+)")
 
 
@@ -115,9 +120,9 @@ def runs(path) -> list[Run]:
         ctm, stack, font, size = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0), [], ("?", {}), 0.0
         tm, strings, prev = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0), [], 0
         for m in _TOKEN.finditer(data):
-            op = m.group(1)
-            if op is None:
-                strings.append(m.group(0))
+            op = m.group(0)
+            if op[0] in b"(<":  # a string operand
+                strings.append(op)
                 continue
             if op == b"q":
                 stack.append(ctm)

@@ -210,7 +210,8 @@ def _report_with_its_second_process(tmp_path):
     _wait_for_run(r, proc, timeout=180)
     t_end = time.monotonic() + 60
     kids = set()
-    while time.monotonic() < t_end and len(kids) < 2:  # the spawned worker, its tracker
+    # the second process (forked; where it is spawned, a resource tracker too)
+    while time.monotonic() < t_end and not kids:
         kids = _children(proc.pid)
         time.sleep(0.2)
     assert kids, "the report started no second process"

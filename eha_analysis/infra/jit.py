@@ -35,3 +35,38 @@ def njit_nocache(fn):
 def enabled() -> bool:
     """Whether numba compilation is active."""
     return _numba is not None and not _DISABLED
+
+
+def as_tuple(a, n):
+    """The first ``n`` entries of the 1-D array ``a`` as a tuple of floats (a tuple: itself).
+
+    Compiled (numba), ``n`` a constant: the array's ``n`` numbers as a ``UniTuple`` -- a value
+    passed on without the two atomic reference-count updates an array costs at every inlined
+    call it is handed to -- after a check of its length (ValueError). In plain Python
+    (``EHA_NO_JIT=1``, ``jit=False`` modules) the same numbers as a Python tuple.
+    """
+    if isinstance(a, tuple):
+        return a
+    if len(a) != n:
+        raise ValueError(f"as_tuple: an array of {len(a)} numbers, expected {n}")
+    return tuple(float(v) for v in a)
+
+
+if _numba is not None:
+    from numba.core import errors as _errors
+    from numba.core import types as _types
+    from numba.np.unsafe.ndarray import to_fixed_tuple as _to_fixed_tuple
+
+    @_numba.extending.overload(as_tuple, inline="always")
+    def _as_tuple_compiled(a, n):
+        if not isinstance(n, _types.IntegerLiteral):
+            raise _errors.RequireLiteralValue("as_tuple: the length must be a constant")
+        size = n.literal_value
+        if isinstance(a, _types.BaseTuple):
+            return lambda a, n: a
+
+        def impl(a, n):
+            if a.shape[0] != size:
+                raise ValueError("as_tuple: an array of the wrong length")
+            return _to_fixed_tuple(a, size)
+        return impl

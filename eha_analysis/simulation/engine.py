@@ -99,6 +99,8 @@ from eha_analysis.simulation.sensors import SensorParams, noise_table
 
 #: Controller families of the compiled loop (KIND_USER: a user's step, simulation.user).
 KIND_BACKSTEPPING, KIND_PID, KIND_ADRC, KIND_USER = 0, 1, 2, 3
+#: Length of a paper controller's gain vector in the loop's layout (:func:`_gain_vector`).
+N_GAINS = 12
 
 #: Rows of the recorded signal table, in order (names as in closedloop.simulate).
 RECORDED = ("x1", "x2", "x3", "P1", "P2", "xc", "xc_dot", "w", "y1", "y2", "y3", "P1m", "P2m",
@@ -204,7 +206,7 @@ def _bind():
     global _STEP, _PLANT_OUT, _CM_ALPHA, _CM_BETA
     fn = generated.compiled()
     # the tuple versions of the plant block's kernels (same arithmetic, no arrays)
-    _STEP, _PLANT_OUT = fn.plant_step_table, fn.plant_output_values
+    _STEP, _PLANT_OUT = fn.plant_step_tuples, fn.plant_output_values
     _CM_ALPHA, _CM_BETA = fn.cm_alpha, fn.cm_beta
     return fn
 
@@ -296,7 +298,7 @@ def _kind(gains) -> int:
 def _gain_vector(cfg: Config, gains, kind) -> np.ndarray:
     """Gains in the loop's layout (values computed as closedloop's blocks compute them)."""
     cm = cfg.controller_model
-    g = np.zeros(12)
+    g = np.zeros(N_GAINS)
     if kind == KIND_BACKSTEPPING:
         o = gains.observer
         g[:] = (gains.k1, gains.k2, gains.k3, gains.eps2, gains.eps3, float(bool(gains.robust)),

@@ -131,14 +131,18 @@ def eso_step(xh, xe, y, R, l1, l2, dt):
 
 
 @njit
-def eso_pair_step(e, y2, y3, R2, l1, l2, m, Bm, dt):
-    """Both observers' step in place on ``e = (x2-hat, x4-hat, x3-hat, x5-hat)``: the load
-    observer (eq. 8) on y2 with R = (y3 - B_m y2)/m_L, the compensator observer (eq. 9) on
-    y3 with the known part ``R2`` of x3's derivative (-alpha(y1) y2 + beta(y1) D_p w, from
-    the controllers' model); both compiled loops of :mod:`eha_analysis.simulation.engine`."""
+def eso_pair(e, y2, y3, R2, l1, l2, m, Bm, dt):
+    """Both observers' step from ``e = (x2-hat, x4-hat, x3-hat, x5-hat)`` (a tuple or an
+    array), returned as a tuple: the load observer (eq. 8) on y2 with R = (y3 - B_m y2)/m_L,
+    the compensator observer (eq. 9) on y3 with the known part ``R2`` of x3's derivative
+    (-alpha(y1) y2 + beta(y1) D_p w, from the controllers' model); both compiled loops of
+    :mod:`eha_analysis.simulation.engine`."""
     a_load, b_load = eso_step(e[0], e[1], y2, (y3 - Bm * y2) / m, l1, l2, dt)
     a_comp, b_comp = eso_step(e[2], e[3], y3, R2, l1, l2, dt)
-    e[0] = a_load
-    e[1] = b_load
-    e[2] = a_comp
-    e[3] = b_comp
+    return a_load, b_load, a_comp, b_comp
+
+
+@njit
+def eso_pair_step(e, y2, y3, R2, l1, l2, m, Bm, dt):
+    """:func:`eso_pair` in place on the array ``e``."""
+    e[0], e[1], e[2], e[3] = eso_pair(e, y2, y3, R2, l1, l2, m, Bm, dt)

@@ -40,16 +40,32 @@ from eha_analysis.core.scenario import input_jump_times as _input_jump_times
 from eha_analysis.core.scenario import load_force as _load_force
 from eha_analysis.core.scenario import load_force_before as _load_force_before
 from eha_analysis.core.scenario import load_shape as _load_shape
+from eha_analysis.core.scenario import SCENARIO_FIELDS as _SCENARIO_FIELDS
+from eha_analysis.core.variables import PARAM_NAMES as _PARAMS
+from eha_analysis.infra.jit import as_tuple as _as_tuple
+
+#: Lengths of the parameter and scenario vectors (their tuples in the hot path).
+N_PARAMS, N_SCENARIO = len(_PARAMS), len(_SCENARIO_FIELDS)
 
 
 def plant_inputs(t, w, extra, sv):
     return (w, _load_force(t, sv) + extra[0], _d1(t, sv) + extra[1], _d2(t, sv) + extra[2])
 
 
-#: Functions numba inlines into their callers (the hot path of a sub-step); the rest,
-#: the rare valve-switch handling among them, stays out of line to keep the loop small.
+def plant_tuples(p, sv, extra):
+    # the parameter vector, the scenario vector and the inputs' extra terms as tuples (arrays
+    # or tuples in): the sample integrator's hot path takes tuples, which are values, where
+    # an array passed on to each inlined function costs two atomic reference-count updates
+    # (NRT incref, decref: 46 pairs per sample of the closed loop, a quarter of its time)
+    return (_as_tuple(p, N_PARAMS), _as_tuple(sv, N_SCENARIO),
+            (extra[0], extra[1], extra[2]))
+
+
+#: Functions numba inlines into their callers (the hot path of a sample: its sub-steps and
+#: the paper's right-hand side, one call per sample in all); the rest, the rare valve-switch
+#: handling among them, stays out of line to keep the loop small.
 INLINE = ("plant_rhs_mode", "_rk4", "_rk4_stage", "_rk4_sum", "_stage_inputs", "_get5",
-          "_set5")
+          "_set5", "_plant_rhs_mode_paper", "_substep", "_sample")
 
 
 def _rk4_stage(y, k, a):
@@ -226,22 +242,29 @@ def _sample(x, w, extra, t, dt, nsub, p, sv, tab, k):
     return y, stiff
 
 
+def plant_step_tuples(x, w, extra, t, dt, nsub, nstiff, p, sv, tab, k):
+    # one sample (x and the result are tuples; p, sv, extra too: plant_tuples): nsub RK4
+    # sub-steps (_sample) where the plant moves freely, nstiff where an end stop or a relief
+    # valve acts (chosen per run from the plant's stiffness, simulation/stiffness.py). A
+    # sample that starts in that regime takes nstiff sub-steps; one that enters it (a
+    # sub-step ends there) is redone from its start with nstiff. Those use the direct inputs
+    # (the table has nsub's stage times): the same numbers as the table, so both engines
+    # stay bitwise equal. With nstiff <= nsub: always nsub (a fixed step).
+    redo = nstiff > nsub
+    ns, tb = nsub, tab
+    if redo and stiff_regime(x, p)[0] > 0.0:
+        ns, tb, redo = nstiff, _np.empty((0, 1, 3)), False
+    while True:  # one call site of _sample (inlined): at most twice
+        y, stiff = _sample(x, w, extra, t, dt, ns, p, sv, tb, k)
+        if not (redo and stiff):
+            return y
+        ns, tb, redo = nstiff, _np.empty((0, 1, 3)), False
+
+
 def plant_step_table(x, w, extra, t, dt, nsub, nstiff, p, sv, tab, k):
-    # one sample (x and the result are tuples): nsub RK4 sub-steps (_sample) where the
-    # plant moves freely, nstiff where an end stop or a relief valve acts (chosen per run
-    # from the plant's stiffness, simulation/stiffness.py). A sample that starts in that
-    # regime takes nstiff sub-steps; one that enters it (a sub-step ends there) is redone
-    # from its start with nstiff. Those use the direct inputs (the table has nsub's stage
-    # times): the same numbers as the table, so both engines stay bitwise equal. With
-    # nstiff <= nsub: always nsub (a fixed step).
-    if nstiff > nsub:
-        if stiff_regime(x, p)[0] > 0.0:
-            return _sample(x, w, extra, t, dt, nstiff, p, sv, _np.empty((0, 1, 3)), 0)[0]
-        y, stiff = _sample(x, w, extra, t, dt, nsub, p, sv, tab, k)
-        if stiff:
-            return _sample(x, w, extra, t, dt, nstiff, p, sv, _np.empty((0, 1, 3)), 0)[0]
-        return y
-    return _sample(x, w, extra, t, dt, nsub, p, sv, tab, k)[0]
+    # plant_step_tuples with p, sv, extra as arrays (or tuples)
+    pt, st, et = plant_tuples(p, sv, extra)
+    return plant_step_tuples(x, w, et, t, dt, nsub, nstiff, pt, st, tab, k)
 
 
 #: Columns of plant_step_lanes' work array (one row per case): the state, the four RK4
@@ -259,9 +282,9 @@ def _set5(a, i, j, y):
         a[i, j + r] = y[r]
 
 
-def plant_step_lanes(xs, ws, live, t, dt, nsub, nstiff, ps, svs, tab, k, ys, wk, extra):
+def plant_step_lanes(xs, ws, live, t, dt, nsub, nstiff, pts, sts, tab, k, ys, wk, extra):
     # plant_step_table for every live case i at once (xs[i] -> ys[i]; pump speed ws[i],
-    # parameters ps[i], svs[i]; one sample clock t, dt, nsub, nstiff and input table tab for
+    # parameters pts[i], sts[i]; one sample clock t, dt, nsub, nstiff and input table tab for
     # all): the same operations on the same numbers, case by case, so the same result
     # bitwise. The cases advance together stage by stage of each RK4 sub-step (the rate of
     # case i, then of case i + 1, ...): their arithmetic is independent, so the processor
@@ -269,7 +292,8 @@ def plant_step_lanes(xs, ws, live, t, dt, nsub, nstiff, ps, svs, tab, k, ys, wk,
     # the stiff regime or contains an input jump takes plant_step_table itself, one whose
     # sub-step ends in the stiff regime is redone with nstiff sub-steps as there, a valve
     # switch inside a sub-step is located by valve_switch_substep as in _substep. wk: the
-    # work array (len(xs), LANE_WIDTH); extra: zeros (3,), the inputs' extra terms.
+    # work array (len(xs), LANE_WIDTH); pts, sts: lists of each case's parameter and scenario
+    # tuples, extra the inputs' extra terms (plant_tuples).
     m = xs.shape[0]
     h = dt / nsub
     redo = nstiff > nsub
@@ -278,20 +302,20 @@ def plant_step_lanes(xs, ws, live, t, dt, nsub, nstiff, ps, svs, tab, k, ys, wk,
         if not live[i]:
             continue
         x = _get5(xs, i, 0)
-        jumps = _input_jump_times(svs[i])
-        single = redo and stiff_regime(x, ps[i])[0] > 0.0
+        jumps = _input_jump_times(sts[i])
+        single = redo and stiff_regime(x, pts[i])[0] > 0.0
         for j in range(nsub):
             ta = t + j * h
             tb = t + (j + 1) * h
             if ta < jumps[0] <= tb or ta < jumps[1] <= tb:
                 single = True
         if single:
-            _set5(ys, i, 0, plant_step_table(x, ws[i], extra, t, dt, nsub, nstiff, ps[i],
-                                             svs[i], tab, k))
+            _set5(ys, i, 0, plant_step_tuples(x, ws[i], extra, t, dt, nsub, nstiff, pts[i],
+                                              sts[i], tab, k))
         else:
             wk[i, LANE_FLAG] = 1.0
             _set5(wk, i, LANE_Y, x)
-            wk[i, LANE_G] = valve_switch(x, ps[i])[0]
+            wk[i, LANE_G] = valve_switch(x, pts[i])[0]
     for j in range(nsub):
         ta = t + j * h
         tb = t + (j + 1) * h
@@ -301,19 +325,19 @@ def plant_step_lanes(xs, ws, live, t, dt, nsub, nstiff, ps, svs, tab, k, ys, wk,
             if wk[i, LANE_FLAG] > 0.0:
                 rod = 1.0 if wk[i, LANE_G] >= 0.0 else 0.0
                 wk[i, LANE_ROD] = rod
-                ua = _stage_inputs(2 * j, t, h, ws[i], extra, svs[i], tab, k)
-                _set5(wk, i, LANE_K, plant_rhs_mode(_get5(wk, i, LANE_Y), ua, ps[i], rod))
+                ua = _stage_inputs(2 * j, t, h, ws[i], extra, sts[i], tab, k)
+                _set5(wk, i, LANE_K, plant_rhs_mode(_get5(wk, i, LANE_Y), ua, pts[i], rod))
         for s in range(1, 4):
             c = 2 * j + 1 if s < 3 else 2 * j + 2  # the middle twice, then the end
             f = a if s < 3 else hs
             for i in range(m):
                 if wk[i, LANE_FLAG] > 0.0:
                     y = _rk4_stage(_get5(wk, i, LANE_Y), _get5(wk, i, LANE_K + 5 * (s - 1)), f)
-                    u = _stage_inputs(c, t, h, ws[i], extra, svs[i], tab, k)
-                    _set5(wk, i, LANE_K + 5 * s, plant_rhs_mode(y, u, ps[i], wk[i, LANE_ROD]))
+                    u = _stage_inputs(c, t, h, ws[i], extra, sts[i], tab, k)
+                    _set5(wk, i, LANE_K + 5 * s, plant_rhs_mode(y, u, pts[i], wk[i, LANE_ROD]))
         for i in range(m):
             if wk[i, LANE_FLAG] > 0.0:
-                p = ps[i]
+                p = pts[i]
                 y = _get5(wk, i, LANE_Y)
                 k1 = _get5(wk, i, LANE_K)
                 yn = _rk4_sum(y, k1, _get5(wk, i, LANE_K + 5), _get5(wk, i, LANE_K + 10),
@@ -321,20 +345,20 @@ def plant_step_lanes(xs, ws, live, t, dt, nsub, nstiff, ps, svs, tab, k, ys, wk,
                 g0 = wk[i, LANE_G]
                 g1 = valve_switch(yn, p)[0]
                 if (g1 >= 0.0) != (g0 >= 0.0):  # _substep's valve switch
-                    ua = _stage_inputs(2 * j, t, h, ws[i], extra, svs[i], tab, k)
-                    ub = _stage_inputs(2 * j + 2, t, h, ws[i], extra, svs[i], tab, k)
+                    ua = _stage_inputs(2 * j, t, h, ws[i], extra, sts[i], tab, k)
+                    ub = _stage_inputs(2 * j + 2, t, h, ws[i], extra, sts[i], tab, k)
                     yn = valve_switch_substep(y, yn, k1, g0, g1, ta, tb, ua, ub,
-                                              wk[i, LANE_ROD], ws[i], extra, p, svs[i])
+                                              wk[i, LANE_ROD], ws[i], extra, p, sts[i])
                     g1 = valve_switch(yn, p)[0]
                 _set5(wk, i, LANE_Y, yn)
                 wk[i, LANE_G] = g1
                 if stiff_regime(yn, p)[0] > 0.0:
                     wk[i, LANE_FLAG] = 2.0
-    notab = _np.empty((0, 1, 3))
     for i in range(m):
-        if wk[i, LANE_FLAG] == 2.0 and redo:  # plant_step_table's redo with nstiff
-            _set5(ys, i, 0, _sample(_get5(xs, i, 0), ws[i], extra, t, dt, nstiff, ps[i],
-                                    svs[i], notab, 0)[0])
+        if wk[i, LANE_FLAG] == 2.0 and redo:  # plant_step_tuples's redo with nstiff
+            _set5(ys, i, 0, plant_step_tuples(_get5(xs, i, 0), ws[i], extra, t, dt, nstiff,
+                                              nstiff, pts[i], sts[i], _np.empty((0, 1, 3)),
+                                              0))
         elif wk[i, LANE_FLAG] > 0.0:
             for r in range(5):
                 ys[i, r] = wk[i, LANE_Y + r]
@@ -454,6 +478,7 @@ def plant_truth_fine(time, states, w, nfine, nstiff, p, sv, pcm, c):
     x5 = _np.empty((n, nfine + 1))
     extra = _np.zeros(3)
     tab = _np.empty((0, 1, 3))
+    pt, st, et = plant_tuples(p, sv, extra)
     for k in range(n):
         h = (time[k + 1] - time[k]) / nfine
         y = (states[0, k], states[1, k], states[2, k], states[3, k], states[4, k])
@@ -469,5 +494,5 @@ def plant_truth_fine(time, states, w, nfine, nstiff, p, sv, pcm, c):
             x5[k, j] = (-cm_alpha(y[0], pcm)[0] * y[1] + cm_beta(y[0], pcm)[0] * c[2] * w[k]
                         - (c[3] * r[2] - c[4] * r[3]))
             if j < nfine:
-                y = plant_step_table(y, w[k], extra, t, h, 1, nstiff, p, sv, tab, 0)
+                y = plant_step_tuples(y, w[k], et, t, h, 1, nstiff, pt, st, tab, 0)
     return x4, x5

@@ -31,21 +31,40 @@ from eha_analysis.simulation import engine as _engine
 from eha_analysis.simulation import user as _user
 from eha_analysis.simulation.controllers import (adrc_output, adrc_update, backstepping_law,
                                                  limit_torque, pid_integrate, pid_law, saturate)
+from eha_analysis.infra.jit import as_tuple
 from eha_analysis.simulation.engine import (KIND_ADRC, KIND_BACKSTEPPING, KIND_PID,
-                                            KIND_USER, ROW_ADRC, ROW_ESO, ROW_IE,
+                                            KIND_USER, N_GAINS, ROW_ADRC, ROW_ESO, ROW_IE,
                                             RUN_BAD_OUTPUT, RUN_BAD_STATE, RUN_COMPLETED,
                                             RUN_DIVERGED, RUN_STOPPED, record_plant)
-from eha_analysis.simulation.observers import eso_pair_step
+from eha_analysis.simulation.observers import eso_pair, eso_pair_step
 from eha_analysis.simulation.plant import sane
 from eha_analysis.simulation.sensors import measure
 
 _MODEL = _engine._bind()
 _STEP, _PLANT_OUT = _engine._STEP, _engine._PLANT_OUT
 _LANES, _LANE_WIDTH = _MODEL.plant_step_lanes, _MODEL.LANE_WIDTH
+_TUPLES, _N_PARAMS = _MODEL.plant_tuples, _MODEL.N_PARAMS
+#: The gains' tuple of a user controller's loop (its own parameter vector stays an array).
+_NO_GAINS = (0.0,) * N_GAINS
 _CM_ALPHA, _CM_BETA = _engine._CM_ALPHA, _engine._CM_BETA
 _USER_STEP = _user.resolve(USER_STEP).step if USER_STEP else _engine.no_user_step
 NOGIL = ("closed_loop", "closed_loop_lanes")  # run in a helper thread (infra.stops)
 INLINE = ("paper_output", "paper_update")
+
+
+def _row4(noise, k):
+    # row k of a noise table, as a tuple
+    return (noise[k, 0], noise[k, 1], noise[k, 2], noise[k, 3])
+
+
+def _state4(c):
+    # a paper controller's state (C1/C2: the ESO states x2h, x4h, x3h, x5h; C4: ie, 0, 0, 0;
+    # C5: v1, v2, z1, z2) as a tuple
+    return (c[0], c[1], c[2], c[3])
+
+
+#: The paper controller's state in a user controller's loop (not used there).
+_NO_STATE = (0.0, 0.0, 0.0, 0.0)
 
 
 def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, g, eg, eso, wm,
@@ -80,9 +99,13 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
     of the generated module, n+1 samples).
     """
     x = (x0[0], x0[1], x0[2], x0[3], x0[4])
-    c = c0.copy()
+    c = c0.copy()  # a user controller's state
+    cp = _state4(c0) if kind != KIND_USER else _NO_STATE  # a paper controller's
     e = e0.copy()
-    extra = np.zeros(3)
+    # the vectors the loop reads as tuples (values: no reference counting at each call)
+    pt, st, extra = _TUPLES(p, sv, (0.0, 0.0, 0.0))
+    cmt, tlt, se = as_tuple(cmp, _N_PARAMS), as_tuple(tl, 6), as_tuple(sens, 5)
+    gt = as_tuple(g, N_GAINS) if kind != KIND_USER else _NO_GAINS
     record = rec.shape[1] > 0
     nu = c.shape[0]
     wprev = 0.0  # the speed the pump had (the motor starts at rest)
@@ -90,12 +113,12 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
         if stop[0] != 0:  # Ctrl-C, SIGTERM or a time limit (infra.stops)
             return k, RUN_STOPPED, np.array(x), np.zeros(6)
         t = k * dt
-        yp = _PLANT_OUT(x, p)  # a tuple
-        y1, y2, y3, P1m, P2m = measure(yp[0], yp[1], yp[3], yp[4], noise[k], sens[0],
-                                       sens[1], sens[2], sens[3], sens[4])
-        ref = reference(t, sv)
+        yp = _PLANT_OUT(x, pt)  # a tuple
+        y1, y2, y3, P1m, P2m = measure(yp[0], yp[1], yp[3], yp[4], _row4(noise, k), se[0],
+                                       se[1], se[2], se[3], se[4])
+        ref = reference(t, st)
         if kind != KIND_USER:  # C1/C2, C4, C5
-            w = paper_output(kind, c, y1, y2, y3, ref, g, cmp, wm)
+            w = paper_output(kind, cp, y1, y2, y3, ref, gt, cmt, wm)
         else:  # a user controller's step (its arguments copies: it may write to them)
             meas = np.empty(5)
             meas[0], meas[1], meas[2], meas[3], meas[4] = y1, y2, y3, P1m, P2m
@@ -107,7 +130,7 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
                 return k, RUN_BAD_OUTPUT, np.array(x), np.array((x[0], x[1], x[2], x[3], x[4],
                                                                  wu))
             w = saturate(wu, wm)
-        wa = limit_torque(w, wprev, yp[3] - yp[4], tl, dt)  # w itself without a limit
+        wa = limit_torque(w, wprev, yp[3] - yp[4], tlt, dt)  # w itself without a limit
         z1[k] = x[0] - ref[0]
         if record:
             record_plant(rec, k, yp, wa, y1, y2, y3, P1m, P2m, ref)
@@ -115,12 +138,12 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
             # C4's integral, C5's states; a user controller's own states to urec
             if kind == KIND_BACKSTEPPING:
                 for i in range(4):
-                    rec[ROW_ESO + i, k] = c[i]
+                    rec[ROW_ESO + i, k] = cp[i]
             elif kind == KIND_PID:
-                rec[ROW_IE, k] = c[0]
+                rec[ROW_IE, k] = cp[0]
             elif kind == KIND_ADRC:
                 for i in range(4):
-                    rec[ROW_ADRC + i, k] = c[i]
+                    rec[ROW_ADRC + i, k] = cp[i]
             else:
                 for i in range(4):
                     rec[ROW_ESO + i, k] = e[i]
@@ -129,14 +152,14 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
         if kind == KIND_USER:
             c = cn  # the user's state after the sample (checked after the plant's)
         # ---- updates, all from the signals of sample k
-        xn = _STEP(x, wa, extra, t, dt, nsub, nstiff, p, sv, tab, k)
+        xn = _STEP(x, wa, extra, t, dt, nsub, nstiff, pt, st, tab, k)
         if not sane(xn):
             return k, RUN_DIVERGED, np.array(xn), np.array((x[0], x[1], x[2], x[3], x[4], wa))
         if kind != KIND_USER:
-            paper_update(kind, c, y1, y2, y3, ref, w, g, cmp, wm, dt)
+            cp = paper_update(kind, cp, y1, y2, y3, ref, w, gt, cmt, wm, dt)
         else:
             if eso:
-                R2 = -_CM_ALPHA(y1, cmp)[0] * y2 + _CM_BETA(y1, cmp)[0] * eg[4] * w
+                R2 = -_CM_ALPHA(y1, cmt)[0] * y2 + _CM_BETA(y1, cmt)[0] * eg[4] * w
                 eso_pair_step(e, y2, y3, R2, eg[0], eg[1], eg[2], eg[3], dt)
             for i in range(nu):
                 if not math.isfinite(c[i]):
@@ -166,14 +189,21 @@ def closed_loop_lanes(x0, c0, p, sv, cmp, noise, nidx, sens, dt, nsub, nstiff, n
     """
     m = x0.shape[0]
     x = x0.copy()
-    c = c0.copy()
     xn = np.empty((m, 5))
     w = np.empty(m)
     wa = np.empty(m)
     wprev = np.zeros(m)  # the speed each pump had (the motors start at rest)
     sig = np.empty((m, 7))  # the sample's y1, y2, y3 and reference (x1d and 3 derivatives)
     wk = np.empty((m, _LANE_WIDTH))
-    extra = np.zeros(3)
+    extra = (0.0, 0.0, 0.0)
+    # each case's vectors as tuples (values: no reference counting at each call)
+    pts = [_TUPLES(p[i], sv[i], extra)[0] for i in range(m)]
+    sts = [_TUPLES(p[i], sv[i], extra)[1] for i in range(m)]
+    cmts = [as_tuple(cmp[i], _N_PARAMS) for i in range(m)]
+    gts = [as_tuple(g[i], N_GAINS) for i in range(m)]
+    tlts = [as_tuple(tl[i], 6) for i in range(m)]
+    ses = [as_tuple(sens[i], 5) for i in range(m)]
+    cs = [_state4(c0[i]) for i in range(m)]  # the controllers' states
     live = np.ones(m, np.bool_)
     nlive = m
     for i in range(m):
@@ -188,21 +218,22 @@ def closed_loop_lanes(x0, c0, p, sv, cmp, noise, nidx, sens, dt, nsub, nstiff, n
         t = k * dt
         for i in range(m):
             if live[i]:
-                si = sens[i]
+                si, j = ses[i], nidx[i]
                 y1, y2, y3, _P1m, _P2m = measure(x[i, 0], x[i, 1], x[i, 2], x[i, 3],
-                                                 noise[nidx[i], k], si[0], si[1], si[2],
-                                                 si[3], si[4])
-                ref = reference(t, sv[i])
-                w[i] = paper_output(kind[i], c[i], y1, y2, y3, ref, g[i], cmp[i], wm[i])
-                wa[i] = limit_torque(w[i], wprev[i], x[i, 2] - x[i, 3], tl[i], dt)
+                                                 (noise[j, k, 0], noise[j, k, 1],
+                                                  noise[j, k, 2], noise[j, k, 3]),
+                                                 si[0], si[1], si[2], si[3], si[4])
+                ref = reference(t, sts[i])
+                w[i] = paper_output(kind[i], cs[i], y1, y2, y3, ref, gts[i], cmts[i], wm[i])
+                wa[i] = limit_torque(w[i], wprev[i], x[i, 2] - x[i, 3], tlts[i], dt)
                 z1[i, k] = x[i, 0] - ref[0]
                 sig[i, 0], sig[i, 1], sig[i, 2] = y1, y2, y3
                 sig[i, 3], sig[i, 4], sig[i, 5], sig[i, 6] = ref[0], ref[1], ref[2], ref[3]
-        _LANES(x, wa, live, t, dt, nsub, nstiff, p, sv, tab, k, xn, wk, extra)
+        _LANES(x, wa, live, t, dt, nsub, nstiff, pts, sts, tab, k, xn, wk, extra)
         for i in range(m):
             if not live[i]:
                 continue
-            if not sane(xn[i]):
+            if not sane((xn[i, 0], xn[i, 1], xn[i, 2], xn[i, 3], xn[i, 4])):
                 k_end[i], code[i] = k, RUN_DIVERGED
                 state[i, :] = xn[i]
                 last[i, :5] = x[i]
@@ -211,9 +242,10 @@ def closed_loop_lanes(x0, c0, p, sv, cmp, noise, nidx, sens, dt, nsub, nstiff, n
                 nlive -= 1
                 continue
             ref = (sig[i, 3], sig[i, 4], sig[i, 5], sig[i, 6])
-            paper_update(kind[i], c[i], sig[i, 0], sig[i, 1], sig[i, 2], ref, w[i], g[i],
-                         cmp[i], wm[i], dt)
-            x[i, :] = xn[i]
+            cs[i] = paper_update(kind[i], cs[i], sig[i, 0], sig[i, 1], sig[i, 2], ref, w[i],
+                                 gts[i], cmts[i], wm[i], dt)
+            for r in range(5):
+                x[i, r] = xn[i, r]
             wprev[i] = wa[i]
         if nlive == 0:
             break
@@ -239,15 +271,13 @@ def paper_output(kind, c, y1, y2, y3, ref, g, cmp, wm):
 
 
 def paper_update(kind, c, y1, y2, y3, ref, w, g, cmp, wm, dt):
-    """A paper controller's state c after the sample (in place), from the sample's signals
-    and its command w (:func:`paper_output`): C1/C2 both ESOs, C4 its integral, C5 its
-    tracking differentiator and ESO."""
+    """A paper controller's state after the sample (a tuple, from the state c), from the
+    sample's signals and its command w (:func:`paper_output`): C1/C2 both ESOs, C4 its
+    integral, C5 its tracking differentiator and ESO."""
     if kind == KIND_BACKSTEPPING:
         R2 = -_CM_ALPHA(y1, cmp)[0] * y2 + _CM_BETA(y1, cmp)[0] * g[11] * w
-        eso_pair_step(c, y2, y3, R2, g[7], g[8], g[9], g[10], dt)
-    elif kind == KIND_PID:
+        return eso_pair(c, y2, y3, R2, g[7], g[8], g[9], g[10], dt)
+    if kind == KIND_PID:
         wu, ep = pid_law(y1, y2, c[0], ref, g[0], g[1], g[2])
-        c[0] = pid_integrate(c[0], ep, wu, wm, dt)
-    else:
-        c[0], c[1], c[2], c[3] = adrc_update(c, y1, ref[0], w, g[0], g[3], g[4], g[2],
-                                             g[5], g[6], dt)
+        return (pid_integrate(c[0], ep, wu, wm, dt), c[1], c[2], c[3])
+    return adrc_update(c, y1, ref[0], w, g[0], g[3], g[4], g[2], g[5], g[6], dt)

@@ -95,7 +95,7 @@ from eha_analysis.simulation.initial import (PLANT_STATES, check_run, controller
 from eha_analysis.simulation.loop_args import LoopArgs
 from eha_analysis.simulation.plant import PlantModel
 from eha_analysis.simulation.results import REFERENCE_NAMES, RunResult, assemble, tracking_metrics
-from eha_analysis.simulation.sensors import SensorParams, noise_table
+from eha_analysis.simulation.sensors import SensorParams, ideal, noise_table
 
 #: Controller families of the compiled loop (KIND_USER: a user's step, simulation.user).
 KIND_BACKSTEPPING, KIND_PID, KIND_ADRC, KIND_USER = 0, 1, 2, 3
@@ -281,10 +281,17 @@ class Case:
 
     def noise(self) -> np.ndarray:
         """The sensor noise table of the python-control path (same seed, same size)."""
-        s = self.sensor
-        if s.noise_x1 == 0 and s.noise_x2 == 0 and s.noise_P == 0:
+        if ideal(self.sensor):
             return np.zeros((self.n + 1, 4))
-        return noise_table(s, self.n_noise)
+        return noise_table(self.sensor, self.n_noise)
+
+    def loop_noise(self) -> np.ndarray:
+        """The compiled loop's noise table: rows 0..n of :meth:`noise` (the same numbers),
+        or none (0 rows) for an ideal sensor, where the loop adds zeros as from a table of
+        zeros without one (a table of 30 001 rows was written and read for nothing)."""
+        if ideal(self.sensor):
+            return _NO_NOISE
+        return noise_table(self.sensor, self.n + 1)
 
 
 def _kind(gains) -> int:
@@ -378,6 +385,9 @@ def _prepare_user(cfg, uc, controller, gains, sensor, w_max, duration, step_time
                 uses_eso=bool(uc.uses_observers), time_limit_s=limit)
 
 
+#: The compiled loop's noise table of an ideal sensor (:meth:`Case.loop_noise`).
+_NO_NOISE = np.zeros((0, 4))
+
 #: The compiled loop's torque-limit argument without a limit.
 _TORQUE_OFF = np.array(TORQUE_OFF)
 
@@ -426,7 +436,7 @@ def _run(case: Case, record: bool):
     if case.kind == KIND_USER:
         return _run_user(case, record)
     loop = kernel()
-    noise = case.noise()
+    noise = case.loop_noise()
     tab = input_table(case)
     rec = np.empty((len(RECORDED), case.n + 1 if record else 0))
     z1 = np.empty(case.n + 1)
@@ -449,7 +459,7 @@ def _run_user(case: Case, record: bool):
     """:func:`_run` of a user controller."""
     uc = user.resolve(case.user_spec)
     loop = user_kernel(uc)
-    noise = case.noise()
+    noise = case.loop_noise()
     tab = input_table(case)
     n1 = case.n + 1 if record else 0
     rec = np.empty((len(RECORDED), n1))

@@ -44,6 +44,7 @@ from eha_analysis.infra import stops
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation.controllers import TORQUE_OFF
 from eha_analysis.simulation.loop_args import LaneArgs
+from eha_analysis.simulation.sensors import ideal, noise_table
 
 #: Bytes of loop state per case (plant, controller, parameter vectors, RK4 work rows, and a
 #: cache line each of its noise and tracking-error streams), rounded up.
@@ -175,16 +176,16 @@ def lane_args(cases, noise, z1, tab) -> LaneArgs:
 
 
 def noise_tables(cases):
-    """(tables, nidx): each case's noise of its single run, rows 0..n (table 0: zeros)."""
+    """(tables, nidx): each case's noise of its single run, rows 0..n (table 0: zeros),
+    drawn into one array (no copies)."""
     n1 = cases[0].n + 1
-    tables = [np.zeros((n1, 4))]
+    noisy = [i for i, c in enumerate(cases) if not ideal(c.sensor)]
+    tables = np.zeros((1 + len(noisy), n1, 4))
     nidx = np.zeros(len(cases), np.int64)
-    for i, c in enumerate(cases):
-        s = c.sensor
-        if not (s.noise_x1 == 0 and s.noise_x2 == 0 and s.noise_P == 0):
-            nidx[i] = len(tables)
-            tables.append(c.noise()[:n1])
-    return np.ascontiguousarray(np.array(tables)), nidx
+    for j, i in enumerate(noisy, start=1):
+        nidx[i] = j
+        noise_table(cases[i].sensor, n1, out=tables[j])
+    return tables, nidx
 
 
 def run(cases, loop, tab):

@@ -31,7 +31,8 @@ class LoopArgs(NamedTuple):
     sv: np.ndarray
     #: The controller model's parameter vector (the model copy with the mismatch).
     cmp: np.ndarray
-    #: (>= n + 1, 4) sensor noise per sample (drawn from the sensor's seed).
+    #: (>= n + 1, 4) sensor noise per sample (drawn from the sensor's seed), or (0, 4): an
+    #: ideal sensor (zeros added).
     noise: np.ndarray
     #: (q_x1 [m], q_P [Pa], P_s0 [Pa], A_1, A_2 [m^2]): quantization and the load force.
     sens: np.ndarray

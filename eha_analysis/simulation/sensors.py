@@ -88,11 +88,24 @@ class SensorParams:
         return merge_overrides(cls(), table, "sensor")
 
 
-def noise_table(sensor: SensorParams, n_samples: int) -> np.ndarray:
-    """(n_samples, 4) noise for x1 [m], x2 [m/s], P1, P2 [Pa], one row per sample."""
+def noise_table(sensor: SensorParams, n_samples: int, out=None) -> np.ndarray:
+    """(n_samples, 4) noise for x1 [m], x2 [m/s], P1, P2 [Pa], one row per sample.
+
+    ``out``: an (n_samples, 4) float array to fill (and return) instead of a new one. The
+    first rows of a longer table are the rows of a shorter one (the generator draws row by
+    row), so a run of fewer samples draws only its own rows.
+    """
     rng = np.random.default_rng(sensor.seed)
     scale = np.array([sensor.noise_x1, sensor.noise_x2, sensor.noise_P, sensor.noise_P])
-    return rng.standard_normal((n_samples, 4)) * scale
+    out = np.empty((n_samples, 4)) if out is None else out
+    rng.standard_normal(out.shape, out=out)
+    out *= scale  # the numbers of standard_normal(...) * scale, without a second table
+    return out
+
+
+def ideal(sensor: SensorParams) -> bool:
+    """Whether ``sensor`` adds no noise (its table would be zeros)."""
+    return sensor.noise_x1 == 0 and sensor.noise_x2 == 0 and sensor.noise_P == 0
 
 
 _load_force_x3 = njit(load_force_x3)

@@ -53,7 +53,10 @@ INLINE = ("paper_output", "paper_update")
 
 
 def _row4(noise, k):
-    # row k of a noise table, as a tuple
+    # row k of a noise table, as a tuple; zeros from a table of no rows (an ideal sensor:
+    # the measurement adds them as it adds a table's zeros)
+    if noise.shape[0] == 0:
+        return (0.0, 0.0, 0.0, 0.0)
     return (noise[k, 0], noise[k, 1], noise[k, 2], noise[k, 3])
 
 
@@ -90,7 +93,7 @@ def closed_loop(x0, c0, e0, p, sv, cmp, noise, sens, dt, nsub, nstiff, n, kind, 
     controller's ESO states (x2h, x4h, x3h, x5h), advanced if ``eso``, eg = (l1, l2, m_L,
     B_m, D_p) their gains and controller model; p, cmp plant and controller-model
     parameter vectors; sv scenario vector; nsub, nstiff the plant's RK4 sub-steps (free
-    motion; end-stop contact or relief); noise (>= n+1, 4); sens = (q_x1, q_P, P_s0, A_1,
+    motion; end-stop contact or relief); noise (>= n+1, 4), or (0, 4) for an ideal sensor; sens = (q_x1, q_P, P_s0, A_1,
     A_2); kind KIND_*; g the gains (see _gain_vector) or the user's parameter vector; wm
     the speed limit; tl the torque limit (controllers.TorqueLimit.vector or TORQUE_OFF:
     the plant gets the commanded speed, the controllers keep it); rec (len(RECORDED),

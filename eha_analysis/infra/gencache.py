@@ -148,6 +148,15 @@ def cache_key(sources=(), extra=()) -> str:
 
 _loaded: dict[str, object] = {}
 
+
+def _inline_into(callers):
+    """numba's inlining decision for a function inlined into the functions ``callers`` only:
+    numba asks it at each call site with the function being compiled (the caller whose
+    code the call ends up in, after the inlining of the functions between them)."""
+    def decide(expr, caller_info, callee_info):
+        return caller_info.func_id.func_name in callers
+    return decide
+
 #: A generated module's imports unless the caller gives others.
 DEFAULT_HEADER = "import math\n"
 
@@ -216,9 +225,13 @@ def compile_module(tag, build, sources=(), extra=(), *, header=DEFAULT_HEADER, j
     own = [n for n, f in vars(mod).items()
            if jit and inspect.isfunction(f) and f.__module__ == modname]
     inline = set(getattr(mod, "INLINE", ()))  # names the generated source asks to inline
+    # ... to inline into the named callers only (the hot loops; elsewhere a call)
+    inline_into = dict(getattr(mod, "INLINE_INTO", {}))
     nogil = set(getattr(mod, "NOGIL", ()))  # ... to compile without the GIL (infra.stops)
     for fname in own:
         opts = {"inline": "always"} if fname in inline else {}
+        if fname in inline_into:
+            opts["inline"] = _inline_into(frozenset(inline_into[fname]))
         if fname in nogil:
             opts["nogil"] = True
         setattr(mod, fname, njit(getattr(mod, fname), **opts))

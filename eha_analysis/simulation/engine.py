@@ -25,9 +25,11 @@ difference 0 for every signal of every controller over the 30 s scenario;
 
 Speed: a run costs what the plant's sample integrator costs (the default 2
 RK4 sub-steps per sample, each a valve-switch check; see
-:mod:`eha_analysis.core.kernels`), about 22 ms per 30 s run here
-(``benchmarks/engines.py``). The scenario's inputs at the integrator's stage
-times do not depend on the run, so this engine reads them from a table
+:mod:`eha_analysis.core.kernels`), 8 to 10 ms CPU per 30 s run here
+(``benchmarks/engines.py``, best of 15, load average 4 to 6). The loop hands its
+vectors on as tuples, not arrays: an array passed to each inlined function cost
+two atomic reference-count updates, a quarter of a run. The scenario's inputs at
+the integrator's stage times do not depend on the run, so this engine reads them from a table
 (:func:`input_table`, built once per scenario and process by the same
 functions the python-control block calls, so the numbers are the same) instead
 of evaluating four transcendental functions at every stage.

@@ -24,8 +24,10 @@ or writes two arrays sample by sample (its noise table and its tracking error), 
 has at most L1d / CASE_BYTES cases (the first-level data cache of this machine, read from
 ``/sys``; :data:`L1D_DEFAULT` if unknown) and at most :data:`PREFETCH_STREAMS` / 2 (the
 streams a core's hardware prefetcher follows): 8 cases here (32 KiB L1d). Measured on this
-machine (2 cores, shared), 24 noisy 30 s runs of the paper controllers: 16.7 ms CPU per run
-in chunks of 8, 18.8 ms in one chunk of 24, 21.0 ms as single runs. The cases are split into
+machine (2 cores, shared, load average 4 to 6), 48 noisy 30 s runs of the paper controllers:
+11.6 ms CPU per run in chunks of 8 against 13.2 ms as single runs (noise drawn, metrics
+included; the rates' divisions, 8 per evaluation, bound the interleaved cases' arithmetic).
+The cases are split into
 at least as many chunks as there are workers. A chunk's buffers (each case's noise table and
 tracking error, :data:`SAMPLE_BYTES` per sample) stay within :data:`BUFFER_BYTES` (long runs
 take fewer cases per chunk).

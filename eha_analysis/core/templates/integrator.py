@@ -65,7 +65,12 @@ def plant_tuples(p, sv, extra):
 #: the paper's right-hand side, one call per sample in all); the rest, the rare valve-switch
 #: handling among them, stays out of line to keep the loop small.
 INLINE = ("plant_rhs_mode", "_rk4", "_rk4_stage", "_rk4_sum", "_stage_inputs", "_get5",
-          "_set5", "_plant_rhs_mode_paper", "_substep", "_sample")
+          "_set5", "_sample")
+#: ... and a sub-step and the paper's right-hand side into the loops of samples only (a
+#: call elsewhere: their copies in the rare valve-switch and input-jump paths doubled the
+#: compilation)
+INLINE_INTO = {"_plant_rhs_mode_paper": ("plant_step_tuples", "plant_step_lanes"),
+               "_substep": ("plant_step_tuples",)}
 
 
 def _rk4_stage(y, k, a):

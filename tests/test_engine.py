@@ -101,3 +101,51 @@ def test_compiled_loop_is_loaded_from_cache_in_a_fresh_process():
                          check=True).stdout.split()
     hits, misses = int(out[0]), int(out[1])
     assert hits >= 1 and misses == 0
+
+
+def test_an_ideal_sensor_reads_no_table_and_gives_the_zero_tables_run():
+    # the loop adds zeros for a noise table of no rows, as it added a table of zeros
+    from eha_analysis.infra import stops
+
+    case = engine.prepare(Config(), "C1-high", duration=0.5)
+    assert case.loop_noise().shape == (0, 4)
+    tab = engine.input_table(case)
+    z = {}
+    for name, noise in (("none", case.loop_noise()), ("zeros", np.zeros((case.n + 1, 4)))):
+        rec = np.zeros((len(engine.RECORDED), case.n + 1))
+        z[name] = np.empty(case.n + 1)
+        out = stops.run_stoppable(engine.kernel(), engine._loop_args(
+            case, noise, rec, np.empty((0, 0)), z[name], tab))
+        z[name + "_rec"], z[name + "_x"] = rec, out[2]
+    assert z["none"].tobytes() == z["zeros"].tobytes()
+    assert z["none_rec"].tobytes() == z["zeros_rec"].tobytes()
+    assert z["none_x"].tobytes() == z["zeros_x"].tobytes()
+
+
+def test_a_noisy_run_draws_the_first_rows_of_the_long_table():
+    from eha_analysis.simulation.sensors import noise_table
+
+    s = SensorParams(noise_x1=1e-6, noise_x2=1e-4, noise_P=500.0, seed=5)
+    case = engine.prepare(Config(), "C4", sensor=s, duration=0.3)
+    full = case.noise()  # the python-control path's table (the whole scenario's rows)
+    assert full.shape[0] > case.n + 1
+    assert case.loop_noise().tobytes() == full[:case.n + 1].tobytes()
+    out = np.full((7, 4), np.nan)
+    assert noise_table(s, 7, out=out) is out and out.tobytes() == full[:7].tobytes()
+
+
+@pytest.mark.skipif(not _jit.enabled(), reason="numba compilation is off (EHA_NO_JIT)")
+def test_as_tuple_checks_the_length_in_compiled_code():
+    import numba
+
+    @numba.njit
+    def first_and_last(a):
+        t = _jit.as_tuple(a, 3)
+        return t[0] + t[2], _jit.as_tuple(t, 3)[1]
+
+    assert first_and_last(np.array([1.0, 2.0, 4.0])) == (5.0, 2.0)
+    with pytest.raises(ValueError, match="wrong length"):
+        first_and_last(np.array([1.0, 2.0]))
+    assert _jit.as_tuple(np.array([1.0, 2.0]), 2) == (1.0, 2.0)
+    with pytest.raises(ValueError, match="an array of 2 numbers, expected 3"):
+        _jit.as_tuple(np.array([1.0, 2.0]), 3)

@@ -108,10 +108,10 @@ def test_an_ideal_sensor_reads_no_table_and_gives_the_zero_tables_run():
     from eha_analysis.infra import stops
 
     case = engine.prepare(Config(), "C1-high", duration=0.5)
-    assert case.loop_noise().shape == (0, 4)
+    assert case.noise(loop=True).shape == (0, 4)
     tab = engine.input_table(case)
     z = {}
-    for name, noise in (("none", case.loop_noise()), ("zeros", np.zeros((case.n + 1, 4)))):
+    for name, noise in (("none", case.noise(loop=True)), ("zeros", np.zeros((case.n + 1, 4)))):
         rec = np.zeros((len(engine.RECORDED), case.n + 1))
         z[name] = np.empty(case.n + 1)
         out = stops.run_stoppable(engine.kernel(), engine._loop_args(
@@ -129,7 +129,7 @@ def test_a_noisy_run_draws_the_first_rows_of_the_long_table():
     case = engine.prepare(Config(), "C4", sensor=s, duration=0.3)
     full = case.noise()  # the python-control path's table (the whole scenario's rows)
     assert full.shape[0] > case.n + 1
-    assert case.loop_noise().tobytes() == full[:case.n + 1].tobytes()
+    assert case.noise(loop=True).tobytes() == full[:case.n + 1].tobytes()
     out = np.full((7, 4), np.nan)
     assert noise_table(s, 7, out=out) is out and out.tobytes() == full[:7].tobytes()
 

@@ -23,16 +23,11 @@ same operations on the same doubles give bitwise identical signals (measured:
 difference 0 for every signal of every controller over the 30 s scenario;
 ``tests/test_engine.py`` checks the issue's tolerances, 1e-9 m and 1e-6).
 
-Speed: a run costs what the plant's sample integrator costs (the default 2
-RK4 sub-steps per sample, each a valve-switch check; see
-:mod:`eha_analysis.core.kernels`), 8 to 10 ms CPU per 30 s run here
-(``benchmarks/engines.py``, best of 15, load average 4 to 6). The loop hands its
-vectors on as tuples, not arrays: an array passed to each inlined function cost
-two atomic reference-count updates, a quarter of a run. The scenario's inputs at
-the integrator's stage times do not depend on the run, so this engine reads them from a table
-(:func:`input_table`, built once per scenario and process by the same
-functions the python-control block calls, so the numbers are the same) instead
-of evaluating four transcendental functions at every stage.
+Speed: a run costs what the plant's sample integrator costs (2 RK4 sub-steps per sample,
+:mod:`eha_analysis.core.kernels`), 8 to 10 ms CPU per 30 s run (``benchmarks/engines.py``);
+the loop hands its vectors on as tuples (an array passed to an inlined function costs two
+atomic reference-count updates) and reads the scenario's inputs at the stage times from a
+table (:func:`input_table`, made once by the python-control block's functions).
 
 Two entry points:
 
@@ -99,10 +94,9 @@ from eha_analysis.simulation.plant import PlantModel
 from eha_analysis.simulation.results import REFERENCE_NAMES, RunResult, assemble, tracking_metrics
 from eha_analysis.simulation.sensors import SensorParams, ideal, noise_table
 
-#: Controller families of the compiled loop (KIND_USER: a user's step, simulation.user).
-KIND_BACKSTEPPING, KIND_PID, KIND_ADRC, KIND_USER = 0, 1, 2, 3
-#: Length of a paper controller's gain vector in the loop's layout (:func:`_gain_vector`).
-N_GAINS = 12
+#: Controller families of the compiled loop (KIND_USER: a user's step, simulation.user), and
+#: the length of a paper controller's gain vector in the loop's layout (:func:`_gain_vector`).
+KIND_BACKSTEPPING, KIND_PID, KIND_ADRC, KIND_USER, N_GAINS = 0, 1, 2, 3, 12
 
 #: Rows of the recorded signal table, in order (names as in closedloop.simulate).
 RECORDED = ("x1", "x2", "x3", "P1", "P2", "xc", "xc_dot", "w", "y1", "y2", "y3", "P1m", "P2m",
@@ -281,19 +275,12 @@ class Case:
         """Sample times [s], exactly as closedloop.simulate builds them."""
         return np.arange(self.n + 1) * self.dt
 
-    def noise(self) -> np.ndarray:
-        """The sensor noise table of the python-control path (same seed, same size)."""
+    def noise(self, loop=False) -> np.ndarray:
+        """The python-control path's noise table (same seed, size); ``loop``: the compiled
+        loop's, rows 0..n, none for an ideal sensor (0 rows: the loop adds zeros)."""
         if ideal(self.sensor):
-            return np.zeros((self.n + 1, 4))
-        return noise_table(self.sensor, self.n_noise)
-
-    def loop_noise(self) -> np.ndarray:
-        """The compiled loop's noise table: rows 0..n of :meth:`noise` (the same numbers),
-        or none (0 rows) for an ideal sensor, where the loop adds zeros as from a table of
-        zeros without one (a table of 30 001 rows was written and read for nothing)."""
-        if ideal(self.sensor):
-            return _NO_NOISE
-        return noise_table(self.sensor, self.n + 1)
+            return _NO_NOISE if loop else np.zeros((self.n + 1, 4))
+        return noise_table(self.sensor, self.n + 1 if loop else self.n_noise)
 
 
 def _kind(gains) -> int:
@@ -387,8 +374,7 @@ def _prepare_user(cfg, uc, controller, gains, sensor, w_max, duration, step_time
                 uses_eso=bool(uc.uses_observers), time_limit_s=limit)
 
 
-#: The compiled loop's noise table of an ideal sensor (:meth:`Case.loop_noise`).
-_NO_NOISE = np.zeros((0, 4))
+_NO_NOISE = np.zeros((0, 4))  # the compiled loop's noise table of an ideal sensor
 
 #: The compiled loop's torque-limit argument without a limit.
 _TORQUE_OFF = np.array(TORQUE_OFF)
@@ -438,7 +424,7 @@ def _run(case: Case, record: bool):
     if case.kind == KIND_USER:
         return _run_user(case, record)
     loop = kernel()
-    noise = case.loop_noise()
+    noise = case.noise(loop=True)
     tab = input_table(case)
     rec = np.empty((len(RECORDED), case.n + 1 if record else 0))
     z1 = np.empty(case.n + 1)
@@ -461,7 +447,7 @@ def _run_user(case: Case, record: bool):
     """:func:`_run` of a user controller."""
     uc = user.resolve(case.user_spec)
     loop = user_kernel(uc)
-    noise = case.loop_noise()
+    noise = case.noise(loop=True)
     tab = input_table(case)
     n1 = case.n + 1 if record else 0
     rec = np.empty((len(RECORDED), n1))

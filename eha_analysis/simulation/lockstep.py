@@ -24,8 +24,10 @@ or writes two arrays sample by sample (its noise table and its tracking error), 
 has at most L1d / CASE_BYTES cases (the first-level data cache of this machine, read from
 ``/sys``; :data:`L1D_DEFAULT` if unknown) and at most :data:`PREFETCH_STREAMS` / 2 (the
 streams a core's hardware prefetcher follows): 8 cases here (32 KiB L1d). Measured on this
-machine (2 cores, shared), 24 noisy 30 s runs of the paper controllers: 16.7 ms CPU per run
-in chunks of 8, 18.8 ms in one chunk of 24, 21.0 ms as single runs. The cases are split into
+machine (2 cores, shared, load average 4 to 6), 48 noisy 30 s runs of the paper controllers:
+11.6 ms CPU per run in chunks of 8 against 13.2 ms as single runs (noise drawn, metrics
+included; the rates' divisions, 8 per evaluation, bound the interleaved cases' arithmetic).
+The cases are split into
 at least as many chunks as there are workers. A chunk's buffers (each case's noise table and
 tracking error, :data:`SAMPLE_BYTES` per sample) stay within :data:`BUFFER_BYTES` (long runs
 take fewer cases per chunk).
@@ -44,6 +46,7 @@ from eha_analysis.infra import stops
 from eha_analysis.infra.errors import ParameterError
 from eha_analysis.simulation.controllers import TORQUE_OFF
 from eha_analysis.simulation.loop_args import LaneArgs
+from eha_analysis.simulation.sensors import ideal, noise_table
 
 #: Bytes of loop state per case (plant, controller, parameter vectors, RK4 work rows, and a
 #: cache line each of its noise and tracking-error streams), rounded up.
@@ -175,16 +178,16 @@ def lane_args(cases, noise, z1, tab) -> LaneArgs:
 
 
 def noise_tables(cases):
-    """(tables, nidx): each case's noise of its single run, rows 0..n (table 0: zeros)."""
+    """(tables, nidx): each case's noise of its single run, rows 0..n (table 0: zeros),
+    drawn into one array (no copies)."""
     n1 = cases[0].n + 1
-    tables = [np.zeros((n1, 4))]
+    noisy = [i for i, c in enumerate(cases) if not ideal(c.sensor)]
+    tables = np.zeros((1 + len(noisy), n1, 4))
     nidx = np.zeros(len(cases), np.int64)
-    for i, c in enumerate(cases):
-        s = c.sensor
-        if not (s.noise_x1 == 0 and s.noise_x2 == 0 and s.noise_P == 0):
-            nidx[i] = len(tables)
-            tables.append(c.noise()[:n1])
-    return np.ascontiguousarray(np.array(tables)), nidx
+    for j, i in enumerate(noisy, start=1):
+        nidx[i] = j
+        noise_table(cases[i].sensor, n1, out=tables[j])
+    return tables, nidx
 
 
 def run(cases, loop, tab):

@@ -39,6 +39,8 @@ NOISE = {"noise_x1": 1e-6, "noise_x2": 1e-4, "noise_P": 1e4}
 def batch(n: int, duration: float, workers: int) -> dict:
     """One batch of ``n`` runs: wall, CPU of this process, memory per case, failures."""
     cfg = Config()
+    if duration > cfg.simulation.duration:  # a run past the paper's 30 s (the reference holds)
+        cfg = cfg.with_overrides({"simulation": {"duration": float(duration)}})
     tracemalloc.start()
     t0, c0 = time.perf_counter(), time.process_time()
     cases = [engine.prepare(cfg, "C1-high", sensor=SensorParams(seed=i, **NOISE),

@@ -7,7 +7,8 @@ size the table states) on all cores, the pool's start included. Two sweeps:
 
 - runs: 10, 100, 1000, 10 000 runs of ``--duration`` s: time per run should be flat (linear
   cost) once the pool's start is spread over enough runs;
-- duration: 3, 30, 300 s at ``--runs-per-duration`` runs: time per simulated second flat.
+- duration: 3, 30, 300 s, each batch ``--sim-seconds`` of simulated time in all (so the
+  pool's start weighs alike): time per simulated second flat.
 
 Memory per case: the peak of Python allocations in this process during the batch
 (``tracemalloc``: the cases and their metrics) over the number of runs, and the largest
@@ -70,8 +71,11 @@ def main():
     ap.add_argument("--duration", type=float, default=30.0,
                     help="simulated time of each run in the runs sweep [s]")
     ap.add_argument("--durations", default="3,30,300", help="simulated times [s]")
-    ap.add_argument("--runs-per-duration", type=int, default=40,
-                    help="runs per batch in the duration sweep")
+    ap.add_argument("--sim-seconds", type=float, default=12000.0,
+                    help="simulated seconds per batch in the duration sweep: each batch "
+                         "has this / duration runs (at least 4), so the pool's start "
+                         "weighs alike on every point (default 12000: 4000 runs of 3 s, "
+                         "400 of 30 s, 40 of 300 s)")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     args = ap.parse_args()
     workers = args.workers or default_workers()
@@ -100,7 +104,7 @@ def main():
         row(r)
     print("\nduration sweep")
     print(head)
-    by_dur = [batch(args.runs_per_duration, float(d), workers)
+    by_dur = [batch(max(4, round(args.sim_seconds / float(d))), float(d), workers)
               for d in args.durations.split(",")]
     for r in by_dur:
         row(r)

@@ -30,7 +30,7 @@ BEGIN, END = "<!-- speed:begin -->", "<!-- speed:end -->"
 BENCHMARKS = (
     ("engines.py", [], ["--duration", "3", "--batch", "8", "--repeat", "2"]),
     ("peers.py", [], ["--duration", "0.3", "--repeat", "2"]),
-    ("growth.py", [], ["--runs", "4,8", "--durations", "0.3,0.6", "--runs-per-duration", "4"]),
+    ("growth.py", [], ["--runs", "4,8", "--durations", "0.3,0.6", "--sim-seconds", "2"]),
     ("dask_throughput.py", [], ["--n", "24"]),
 )
 

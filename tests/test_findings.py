@@ -172,7 +172,9 @@ def test_figure5_measures_the_shock_against_the_run_without_it():
 
     cfg = Config()
     ratio, r = claims.figure5_ratio(cfg)
-    assert ratio == pytest.approx(11.4, rel=0.05)  # C2 4.66 rad/s after the window, C1 0.410
+    assert ratio == pytest.approx(3.0, rel=0.05)  # C2 settles in 0.207 s, C1-high in 0.069 s
+    assert r["C2"]["after_rad_s"] > 5 * r["C1-high"]["after_rad_s"]  # 4.66 and 0.410 rad/s
+    assert r["C2"]["sign_changes"] <= 2  # an overshoot, not a fluctuation
     assert r["C2"]["excursion_rad_s"] == pytest.approx(r["C1-high"]["excursion_rad_s"], rel=0.1)
     raw = claims.shock_response(engine.simulate(cfg, "C2", duration=21.0), 20.0)
     assert raw["excursion_rad_s"] > 5 * r["C2"]["excursion_rad_s"]

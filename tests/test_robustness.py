@@ -87,11 +87,11 @@ def test_the_pid_row_depends_on_d_p_and_c1_compensates_it(dp_study):
     for name in ("C1-high", "C2"):
         vals = [x for _, x in st.ratios(name, "e_max_m")["D_p"]]
         assert max(vals) / min(vals) < 1.25, name
-    # Figure 5's claim (C2's pump speed, against its run without the shock, still off after
-    # the shock's event window by >= 2x C1-high's) at every level: measured 11.4x
+    # Figure 5's claim (C2's pump speed, against its run without the shock, >= 2x C1-high's
+    # time to settle) at every level: measured 3.0x
     f5 = st.conclusions["figure5.shock"]
     assert f5["nominal"] is True and f5["depends_on"] == {}
-    assert st.figure5["nominal"] == pytest.approx(11.4, rel=0.05)
+    assert st.figure5["nominal"] == pytest.approx(3.0, rel=0.05)
     assert all(r >= 2.0 for _, r in st.figure5["D_p"]), st.figure5["D_p"]
     doc = st.to_dict()
     json.dumps(doc, allow_nan=False)

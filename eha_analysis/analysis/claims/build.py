@@ -295,20 +295,27 @@ def shock_response(run, shock_time, reference=None, after_s=0.0) -> dict:
         wr = np.asarray(reference.signals["w"], float)
         n = min(w.size, wr.size)
         m[n:] = False
-        dev = np.abs(w[:n][m[:n]] - wr[:n][m[:n]])
+        signed = w[:n][m[:n]] - wr[:n][m[:n]]
     else:
-        dev = np.abs(w[m] - w[k - 1])
-    late = np.nonzero(dev > 0.1 * dev.max())[0]
+        signed = w[m] - w[k - 1]
+    dev = np.abs(signed)
+    big = dev > 0.1 * dev.max()
+    late = np.nonzero(big)[0]
     rest = t[m] >= shock_time + after_s
+    # how often the deviation changes sign while above 10 % of its peak (a fluctuation
+    # changes it many times; an overshoot once)
+    sg = np.sign(signed[big])
     return {"excursion_rad_s": float(dev.max()),
             "after_rad_s": float(dev[rest].max()) if rest.any() else float("nan"),
-            "settle_s": float(t[m][late[-1]] - shock_time) if late.size else 0.0}
+            "settle_s": float(t[m][late[-1]] - shock_time) if late.size else 0.0,
+            "sign_changes": int(np.sum(sg[1:] != sg[:-1])) if sg.size else 0}
 
 
 def figure5_ratio(cfg, runs=None, simulate=None) -> tuple:
-    """(C2's over C1-high's pump-speed deviation after the shock's event window, both
-    responses): each run against the same run without the shock. ``runs``: the runs with the
-    shock where they exist; ``simulate``: the engine's simulate (default the fast one)."""
+    """(C2's over C1-high's settling time after the shock, both responses): each run against
+    the same run without the shock, settled when its deviation stays within 10 % of its
+    largest. ``runs``: the runs with the shock where they exist; ``simulate``: the engine's
+    simulate (default the fast one)."""
     if simulate is None:
         from eha_analysis.simulation.engine import simulate
     sh = cfg.scenario.shock
@@ -321,7 +328,7 @@ def figure5_ratio(cfg, runs=None, simulate=None) -> tuple:
         if run is None:
             run = simulate(cfg, n, duration=end)
         out[n] = shock_response(run, sh.time, simulate(ref, n, run.gains, duration=end), after)
-    return out["C2"]["after_rad_s"] / out["C1-high"]["after_rad_s"], out
+    return out["C2"]["settle_s"] / out["C1-high"]["settle_s"], out
 
 
 def away_from_events(cfg, run, signal) -> float:
@@ -335,9 +342,10 @@ def figure_claims(cfg, runs) -> list:
     sh = cfg.scenario.shock
     claim5 = ("after the shock at 20 s C1's pump speed converges quickly while C2's "
               "fluctuates wildly")
-    crit5 = (f"C2's pump speed off its run without the shock, after the shock's event window "
-             f"(to {SHOCK_WINDOW_S:g} s after the shock), by at least {WILD_FACTOR:g}× "
-             f"C1-high's (ours; the shock's size too)")
+    crit5 = (f"C2's pump speed, against its run without the shock, at least {WILD_FACTOR:g}× "
+             f"C1-high's time to settle within 10 % of its largest deviation (ours: "
+             f"\"converges quickly\" against not; \"wildly\" is not tested; the shock's size "
+             f"is ours)")
     if sh.enabled and "C1-high" in runs and "C2" in runs and runs["C2"].time[-1] <= sh.time:
         out.append(Claim("figure5.shock", "Figure 5", "paper", "section 3.2, Figure 5", claim5,
                          "not reached", None, "", "open", "fig-fig5_pump_speed", crit5,
@@ -346,19 +354,21 @@ def figure_claims(cfg, runs) -> list:
     elif sh.enabled and "C1-high" in runs and "C2" in runs:
         ratio, r = figure5_ratio(cfg, runs)
         r1, r2 = r["C1-high"], r["C2"]
-        after = sh.duration + events.SETTLE_S
         out.append(Claim("figure5.shock", "Figure 5", "paper", "section 3.2, Figure 5", claim5,
                          f"{fmt(ratio, 3)}×", None, "",
                          "holds" if ratio >= WILD_FACTOR else "fails", "fig-fig5_pump_speed",
-                         crit5, f"from {fmt(sh.time + after, 4)} s to "
-                                f"{fmt(sh.time + SHOCK_WINDOW_S, 4)} s: C2 "
-                                f"{fmt_quantity(r2['after_rad_s'], 'rad/s')}, C1-high "
-                                f"{fmt_quantity(r1['after_rad_s'], 'rad/s')}; the largest "
-                                f"deviations, during the pulse, are alike (C2 "
-                                f"{fmt_quantity(r2['excursion_rad_s'], 'rad/s')}, C1-high "
-                                f"{fmt_quantity(r1['excursion_rad_s'], 'rad/s')})",
-                         short=f"Figure 5's C2 pump speed \"fluctuating wildly\" after the "
-                               f"shock ({fmt(ratio, 3)}× C1-high's)"))
+                         crit5, f"settled after {fmt_quantity(r1['settle_s'], 's')} (C1-high) "
+                                f"and {fmt_quantity(r2['settle_s'], 's')} (C2); largest "
+                                f"deviations alike ({fmt_quantity(r1['excursion_rad_s'], 'rad/s')}"
+                                f", {fmt_quantity(r2['excursion_rad_s'], 'rad/s')}); C2's "
+                                f"changes sign {r2['sign_changes']} "
+                                f"time{'s' if r2['sign_changes'] != 1 else ''} above 10 % of it"
+                                + (": an overshoot, not a fluctuation"
+                                   if r2["sign_changes"] <= 2 else ""),
+                         short=f"Figure 5's C1 pump speed settling faster than C2's after the "
+                               f"shock ({fmt(ratio, 3)}×"
+                               + ("; C2 overshoots, it does not fluctuate"
+                                  if r2["sign_changes"] <= 2 else "") + ")"))
     run = runs.get("C1-high")
     if run is not None and "x4h" in run.signals:
         e = run.estimation_errors()

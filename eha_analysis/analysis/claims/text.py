@@ -160,16 +160,14 @@ def _torque_text(cfg, runs, en) -> str:
     near = [nm for a, b, nm in events.windows(cfg, events.TRACKING_SETTLE_S) if a <= at < b]
     where = f"at the {near[0]} ({fmt(at, 5)} s)" if near else f"at {fmt(at, 5)} s"
     e1 = en["C1-high"]
-    txt = (f"Its peak motor torque, {fq(e1['torque_peak_Nm'], 'N m')} (the motor's peak "
-           f"rating {fq(e1['T_peak_Nm'], 'N m')}), is the rotor's acceleration {where}, where "
-           f"its pump speed reverses {flips} times in "
-           f"{fq(REVERSAL_SAMPLES * cfg.simulation.dt, 's')} from sample to sample (the "
-           f"forward-Euler observers' fast mode)")
+    txt = (f"Its peak motor torque, {fq(e1['torque_peak_Nm'], 'N m')} (rating "
+           f"{fq(e1['T_peak_Nm'], 'N m')}), accelerates the rotor {where}, where its speed "
+           f"steps change sign {flips} times in {fq(REVERSAL_SAMPLES * cfg.simulation.dt, 's')}"
+           f" (the Euler observers' fast mode)")
     if "C2" in en:
-        txt += f"; C2's, without observers, peaks at {fq(en['C2']['torque_peak_Nm'], 'N m')}"
-    return (txt + ": a transient of the sampled observers at an ideal load step, not a "
-                  "sizing figure (both depend on the pump displacement and the rotor's "
-                  "inertia, which the paper does not give). ")
+        txt += f"; C2 peaks at {fq(en['C2']['torque_peak_Nm'], 'N m')} there without observers"
+    return (txt + ": a transient of an ideal load step, not a sizing figure (it scales with "
+                  "the pump displacement, not given, and the rotor's inertia, ours). ")
 
 
 def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
@@ -261,7 +259,8 @@ def summary(cfg, assessment, runs, cl, theorem1=None, study=None) -> str:
                                                   for g, ms in groups.items()))
         for cid, c in study.conclusions.items():
             if not cid.startswith("table2.") and c.get("depends_on") and cid in by:
-                cells.append(f"the claim '{by[cid].short}' on "
+                what = "the claim" if by[cid].kind == "paper" else "our check"
+                cells.append(f"{what} '{by[cid].short}' on "
                              + _join([labs[x] for x in c["depends_on"]]))
         txt += (f"**What cannot be checked without the paper's missing data:** "
                 f"{cnt['depends']} of the {cnt['depends'] + cnt['robust']} conclusions we "

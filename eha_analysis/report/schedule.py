@@ -99,6 +99,10 @@ def _claim(counter, n: int):
 
 
 _COUNTER = None  # the shared counter in the second process (set by its initializer)
+#: The sections of the build being made, by id, for a forked second process (it inherits
+#: them, so that it builds the very specs it was given; a spawned one finds them by id in
+#: :data:`SECTIONS`).
+_FORKED_SPECS: dict = {}
 
 
 def _second_init(counter, parent) -> None:
@@ -118,6 +122,7 @@ def _build_elsewhere(cfg, out, settings, ids) -> list:
     (the shared list) that this process takes from the shared counter before the other."""
     ctx = Context(cfg, out, progress=False, **settings)
     by_id = {s.id: s for s in SECTIONS}
+    by_id.update(_FORKED_SPECS)
     built = []
     while (i := _claim(_COUNTER, len(ids))) is not None:
         built.append(build_section(by_id[ids[i]], ctx))
@@ -159,8 +164,10 @@ def build_sections(ctx: Context, specs=None, workers=None) -> list[Section]:
         from eha_analysis.simulation import engine
 
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        _FORKED_SPECS.clear()
         if method == "fork":
             engine.warmup()  # the compiled loops loaded once, for both processes
+            _FORKED_SPECS.update({s.id: s for s in shared})
         start = mp.get_context(method)
         counter = start.Value("i", 0)
         # its process ignores Ctrl-C and ends with this one, kill -9 included (parallel)

@@ -320,7 +320,8 @@ def figure5_ratio(cfg, runs=None, simulate=None) -> tuple:
         from eha_analysis.simulation.engine import simulate
     sh = cfg.scenario.shock
     end = sh.time + SHOCK_WINDOW_S
-    after = sh.duration + events.SETTLE_S  # the shock's event window
+    # from the shock to the end of its event window (the event policy's, as everywhere)
+    after = next(b for a, b, nm in events.windows(cfg) if nm == "shock") - sh.time
     ref = without_shock(cfg)
     out = {}
     for n in ("C1-high", "C2"):
